@@ -1,0 +1,226 @@
+"""The closed loop on the controller side, shared by every backend and task.
+
+:class:`ClosedLoop` holds the reference (gait schedule), the lambda-tracker, the gait
+transition, the interval loads it feeds back, the actuator saturation and the slope changes,
+for a batch of worms. A backend only integrates the mechanics: each step it asks
+:meth:`ClosedLoop.control` for the actuator forces at time t, steps its physics on the slope
+:attr:`ClosedLoop.slope_rad`, and reports the spike forces back through
+:meth:`ClosedLoop.observe`. This module imports no MuJoCo.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from mjworm import gait as gaits
+from mjworm.controller import LambdaTracker
+from mjworm.gait import Gait, SinusoidReference, WaveSchedule
+from mjworm.params import FREQUENCY_MAX, ParameterError, Scenario
+from mjworm.transition import GaitTransition, IntervalLoads
+
+
+def scenario_gait(scenario: Scenario) -> Gait:
+    """The scenario's starting gait, checked against its N."""
+    g = scenario.gait
+    return Gait(n=scenario.worm.n, a=g.a, start=g.start, direction=g.direction)
+
+
+def start_frequency(scenario: Scenario, gait: Gait) -> float:
+    """Hz, the first frequency: gait.frequency, or f_max(a) on the starting slope for "max"."""
+    frequency = scenario.gait.frequency
+    if frequency == FREQUENCY_MAX:
+        if scenario.gait.reference == "sinusoid":
+            raise ParameterError("gait.frequency", frequency,
+                                 'the sinusoidal reference needs a frequency in Hz, not "max"')
+        return gaits.f_max(scenario.worm.n, gait.a, scenario.gait.epsilon,
+                           scenario.worm.rest_length, math.radians(scenario.ramp.slope_deg),
+                           scenario.ramp.gravity)
+    return float(frequency)
+
+
+class ClosedLoop:
+    """Reference, adaptive controller, transition, loads and slope for ``batch`` worms.
+
+    ``gaits`` and ``frequencies`` give each worm its own starting gait and frequency (the
+    ranking runs all gaits at once); by default there is one worm with the scenario's gait.
+    """
+
+    def __init__(self, scenario: Scenario, gaits_: Sequence[Gait] | None = None,
+                 frequencies: Sequence[float] | None = None) -> None:
+        self.scenario = scenario
+        worm = scenario.worm
+        self.n = worm.n
+        self.dt = scenario.integration.dt
+        wave = scenario.gait.reference == "wave"
+        if gaits_ is None:
+            gaits_ = [scenario_gait(scenario)] if wave else [None]
+        self.batch = len(gaits_)
+        if frequencies is None:
+            if wave:
+                frequencies = [start_frequency(scenario, g) for g in gaits_]
+            else:
+                frequencies = [start_frequency(scenario, None)] * self.batch
+        frequencies = [float(f) for f in frequencies]
+        for f in frequencies:
+            if not (math.isfinite(f) and f > 0):
+                raise ParameterError("gait.frequency", f, "must be a finite number > 0 Hz")
+        if wave:
+            self.reference = WaveSchedule(gaits_, frequencies, epsilon=scenario.gait.epsilon,
+                                          rest_length=worm.rest_length)
+        else:
+            self.reference = SinusoidReference(self.n, frequencies[0],
+                                               epsilon=scenario.gait.epsilon,
+                                               rest_length=worm.rest_length, batch=self.batch)
+        self.tracker = LambdaTracker(scenario.controller, self.batch)
+        tp = scenario.transition
+        self.saturation = tp.actuator_saturation
+        self.transitions: list[GaitTransition] | None = None
+        if tp.enabled:
+            if not wave:
+                raise ParameterError("transition.enabled", True,
+                                     'the transition needs gait.reference = "wave"')
+            self.transitions = [
+                GaitTransition(tp, start=g, epsilon=scenario.gait.epsilon,
+                               rest_length=worm.rest_length, gravity=scenario.ramp.gravity)
+                for g in gaits_
+            ]
+        self.load_measure = tp.load_measure
+        links = worm.links
+        self._spike_peak = np.zeros(self.batch)
+        self._actuator_peak = np.zeros((self.batch, links))
+        self._actuator_integral = np.zeros((self.batch, links))
+        self._interval_time = np.zeros(self.batch)
+        self.slope_deg = np.full(self.batch, float(scenario.ramp.slope_deg))
+        self.slope_rad = np.radians(self.slope_deg)
+        self._next_change = np.zeros(self.batch, dtype=int)
+        self._change_at = np.array(
+            [c.at_mean_distance for c in scenario.ramp.changes] + [math.inf])
+        self._mean_start = np.mean(self.initial_positions(), axis=1)
+        a0 = [g.a if g is not None else 0 for g in gaits_]
+        self.gait_changes: list[list[dict]] = [
+            [{"t": 0.0, "a": a0[b], "f": frequencies[b]}] for b in range(self.batch)
+        ]
+        self.slope_changes: list[list[dict]] = [[] for _ in range(self.batch)]
+        self.link_length = np.full((self.batch, links), worm.rest_length)
+        self.link_length_ref = self.link_length.copy()
+        self.error_norm = np.zeros(self.batch)
+        self.actuator_force = np.zeros((self.batch, links))
+
+    def initial_positions(self) -> np.ndarray:
+        """m, x_i(0) = -i l0 for every worm, (B, N)."""
+        x = -np.arange(self.n) * self.scenario.worm.rest_length
+        return np.tile(x, (self.batch, 1))
+
+    @property
+    def frequency(self) -> np.ndarray:
+        """Hz, each worm's current frequency, (B,)."""
+        return self.reference.frequency
+
+    @property
+    def gait_a(self) -> np.ndarray:
+        """Each worm's current number of resting points a (0 for the sinusoid), (B,)."""
+        if isinstance(self.reference, WaveSchedule):
+            return self.reference.a
+        return np.zeros(self.batch, dtype=int)
+
+    @property
+    def gain(self) -> np.ndarray:
+        """N/m, each worm's adaptive gain k, (B,)."""
+        return self.tracker.gain
+
+    def control(self, t: float, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """N, actuator forces u (B, N-1) at time ``t`` for positions and velocities (B, N).
+
+        Ends the intervals that are over (frequency control and shifting), computes the
+        references and the controller's force, saturates it, and advances the gain by dt.
+        """
+        ended = self.reference.ended(t)
+        if ended.any():
+            for worm in np.flatnonzero(ended):
+                self._end_intervals(int(worm), t)
+        u = self.measure(t, x, v)
+        self.tracker.update(t, self.error_norm, self.dt)
+        return u
+
+    def measure(self, t: float, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """N, the actuator forces at time ``t`` without advancing anything but the readings.
+
+        Sets :attr:`link_length`, :attr:`link_length_ref`, :attr:`error_norm` and
+        :attr:`actuator_force`.
+        """
+        l_ref, l_ref_rate = self.reference.reference(t)
+        length = x[:, :-1] - x[:, 1:]
+        rate = v[:, :-1] - v[:, 1:]
+        error = length - l_ref
+        error_norm = np.sqrt(np.einsum("bj,bj->b", error, error))
+        u = self.tracker.force(error, rate - l_ref_rate)
+        if self.saturation < math.inf:
+            np.clip(u, -self.saturation, self.saturation, out=u)
+        self.link_length = length
+        self.link_length_ref = l_ref
+        self.error_norm = error_norm
+        self.actuator_force = u
+        return u
+
+    def _end_intervals(self, worm: int, t: float) -> None:
+        schedule = self.reference
+        while schedule.ended(t)[worm]:
+            frequency = float(schedule.frequency[worm])
+            period_end = int(schedule.interval[worm]) == self.n - 1
+            if self.transitions is None:
+                schedule.close_interval(worm)
+                continue
+            loads = self._pop_loads(worm)
+            decision = self.transitions[worm].decide(
+                frequency, loads, float(self.slope_rad[worm]), period_end)
+            boundary = float(schedule.interval_end()[worm])
+            schedule.close_interval(worm, decision.frequency, decision.gait)
+            if decision.gait is not None:
+                self.gait_changes[worm].append(
+                    {"t": boundary, "a": decision.gait.a, "f": decision.frequency})
+
+    def _pop_loads(self, worm: int) -> IntervalLoads:
+        duration = self._interval_time[worm]
+        if self.load_measure == "mean":
+            mean = self._actuator_integral[worm] / duration if duration > 0 else 0.0
+            actuator = float(np.max(mean))
+        else:
+            actuator = float(np.max(self._actuator_peak[worm]))
+        loads = IntervalLoads(spike_force=float(self._spike_peak[worm]), actuator_force=actuator)
+        self._spike_peak[worm] = 0.0
+        self._actuator_peak[worm] = 0.0
+        self._actuator_integral[worm] = 0.0
+        self._interval_time[worm] = 0.0
+        return loads
+
+    def observe(self, t: float, x: np.ndarray, spike_force: np.ndarray, u: np.ndarray) -> bool:
+        """Take in one step's spike forces (B, N) and forces u; True if a slope changed.
+
+        ``t`` is the time at the end of the step and ``x`` the positions there.
+        """
+        if self.transitions is not None:
+            np.maximum(self._spike_peak, spike_force.max(axis=1), out=self._spike_peak)
+            np.maximum(self._actuator_peak, np.abs(u), out=self._actuator_peak)
+            self._actuator_integral += u * self.dt
+            self._interval_time += self.dt
+        changes = self.scenario.ramp.changes
+        if not changes:
+            return False
+        advance = x.mean(axis=1) - self._mean_start
+        due = advance >= self._change_at[self._next_change]
+        if not due.any():
+            return False
+        for worm in np.flatnonzero(due):
+            index = self._next_change[worm]
+            while index < len(changes) and advance[worm] >= changes[index].at_mean_distance:
+                self.slope_deg[worm] = changes[index].slope_deg
+                self.slope_changes[worm].append(
+                    {"t": t, "slope_deg": changes[index].slope_deg,
+                     "mean_distance": float(advance[worm])})
+                index += 1
+            self._next_change[worm] = index
+        self.slope_rad = np.radians(self.slope_deg)
+        return True

@@ -1,0 +1,326 @@
+"""Parameter dataclasses of the worm model, its controller, gait, ramp and transition.
+
+Defaults are the paper's Table 4 (Kraeml & Behn). Every dataclass is frozen and keyword-only,
+and validates itself on construction: a bad value raises :class:`ParameterError`, whose message
+names the field and the value.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+GRAVITY = 9.806  # m/s^2, the paper's value of g
+
+#: Frequency value meaning "use f_max(a) of eq. 12".
+FREQUENCY_MAX = "max"
+
+
+class ParameterError(ValueError):
+    """A parameter has a bad value; the message names the field and the value."""
+
+    def __init__(self, key: str, value: object, reason: str) -> None:
+        self.key = key
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{key} = {value!r}: {reason}")
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _key(owner: str, name: str) -> str:
+    return f"{owner}.{name}" if owner else name
+
+
+def _check_number(owner: str, name: str, value: object) -> float:
+    if not _is_number(value):
+        raise ParameterError(_key(owner, name), value, "must be a number")
+    if not math.isfinite(value):
+        raise ParameterError(_key(owner, name), value, "must be finite")
+    return float(value)
+
+
+def _check_positive(owner: str, name: str, value: object) -> None:
+    if _check_number(owner, name, value) <= 0:
+        raise ParameterError(_key(owner, name), value, "must be > 0")
+
+
+def _check_nonnegative(owner: str, name: str, value: object) -> None:
+    if _check_number(owner, name, value) < 0:
+        raise ParameterError(_key(owner, name), value, "must be >= 0")
+
+
+def _check_int(owner: str, name: str, value: object, minimum: int) -> None:
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise ParameterError(_key(owner, name), value, "must be an integer")
+    if value < minimum:
+        raise ParameterError(_key(owner, name), value, f"must be >= {minimum}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class WormParams:
+    """The chain of mass points and its spring-damper links (Table 4)."""
+
+    n: int = 10  # number of mass points, >= 2
+    mass: float = 1.0  # kg, every mass point
+    stiffness: float = 10.0  # N/m, spring constant c of every link
+    damping: float = 5.0  # kg/s (N s/m), damping constant d of every link
+    rest_length: float = 1.0  # m, detensioned spring length l0
+
+    def __post_init__(self) -> None:
+        _check_int("worm", "n", self.n, 2)
+        for name in ("mass", "stiffness", "damping", "rest_length"):
+            _check_positive("worm", name, getattr(self, name))
+
+    @property
+    def links(self) -> int:
+        """Number of links, N - 1."""
+        return self.n - 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControllerParams:
+    """The adaptive lambda-tracking controller of eq. 5 (Table 4)."""
+
+    lam: float = 0.05  # m, radius lambda of the tolerated tube around ||e|| = 0
+    kappa: float = 1.0  # s, weight of the error velocity in u = k (e + kappa e')
+    t_d: float = 2.0  # s, hold time inside the tube before k decays
+    gamma: float = 500.0  # gain adaptation rate (N/m per s per m^2, as printed)
+    sigma: float = 0.2  # 1/s, decay rate of k inside the tube
+    k0: float = 10.0  # N/m, initial gain k(0)
+
+    def __post_init__(self) -> None:
+        for name in ("lam", "t_d"):
+            _check_nonnegative("controller", name, getattr(self, name))
+        for name in ("kappa", "gamma", "sigma", "k0"):
+            _check_positive("controller", name, getattr(self, name))
+
+
+Direction = Literal["l", "r"]
+Reference = Literal["wave", "sinusoid"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class GaitParams:
+    """The reference gait: resting set A0, wave direction, amplitude and frequency.
+
+    ``start`` is A0, the resting mass points of the first interval; it must be ``a``
+    consecutive indices modulo N (checked against the worm in :class:`mjworm.gait.Gait`).
+    ``reference = "sinusoid"`` selects the paper's eq. 6 instead of the rest-move wave (eq. 7):
+    link j follows ``l0 (1 + epsilon sin(2 pi f t + (j-1) pi/2))``; ``a``, ``start`` and
+    ``direction`` are then unused.
+    """
+
+    a: int = 1  # number of resting mass points (active spikes) per interval
+    start: tuple[int, ...] = (1,)  # A0, resting mass points in the first interval
+    direction: Direction = "r"  # "r": the rest wave runs towards the head, "l": to the tail
+    epsilon: float = 0.4  # relative stroke: a moving point advances epsilon*l0 per interval
+    frequency: float | str = FREQUENCY_MAX  # Hz, frequency f of the A(t) sequence, or "max"
+    reference: Reference = "wave"  # "wave" (eq. 7) or "sinusoid" (eq. 6)
+
+    def __post_init__(self) -> None:
+        _check_int("gait", "a", self.a, 1)
+        if isinstance(self.start, list):
+            object.__setattr__(self, "start", tuple(self.start))
+        if not isinstance(self.start, tuple) or not all(
+            isinstance(i, int) and not isinstance(i, bool) for i in self.start
+        ):
+            raise ParameterError("gait.start", self.start, "must be a list of integers")
+        if len(self.start) != self.a:
+            raise ParameterError(
+                "gait.start", list(self.start), f"must hold a = {self.a} mass points"
+            )
+        if self.direction not in ("l", "r"):
+            raise ParameterError("gait.direction", self.direction, 'must be "l" or "r"')
+        eps = _check_number("gait", "epsilon", self.epsilon)
+        if not 0.0 < eps < 1.0:
+            raise ParameterError("gait.epsilon", self.epsilon, "must lie in (0, 1)")
+        if isinstance(self.frequency, str):
+            if self.frequency != FREQUENCY_MAX:
+                raise ParameterError(
+                    "gait.frequency", self.frequency, 'must be a number in Hz or "max"'
+                )
+        else:
+            _check_positive("gait", "frequency", self.frequency)
+        if self.reference not in ("wave", "sinusoid"):
+            raise ParameterError(
+                "gait.reference", self.reference, 'must be "wave" or "sinusoid"'
+            )
+
+
+@dataclass(frozen=True, kw_only=True)
+class SlopeChange:
+    """A change of slope once the worm's mean position has advanced a given distance."""
+
+    at_mean_distance: float  # m, advance of the mean position since the start
+    slope_deg: float  # deg, slope from then on
+
+    def __post_init__(self) -> None:
+        _check_nonnegative("ramp.changes", "at_mean_distance", self.at_mean_distance)
+        _check_slope("ramp.changes.slope_deg", self.slope_deg)
+
+
+def _check_slope(key: str, value: object) -> None:
+    owner, name = key.rsplit(".", 1)
+    if not -90.0 < _check_number(owner, name, value) < 90.0:
+        raise ParameterError(key, value, "must lie in (-90, 90) degrees")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RampParams:
+    """The ramp: its slope, and slope changes by mean distance (Examples 3-5)."""
+
+    slope_deg: float = 30.0  # deg, slope alpha at the start; positive is uphill
+    changes: tuple[SlopeChange, ...] = ()  # in order of at_mean_distance
+    gravity: float = GRAVITY  # m/s^2
+
+    def __post_init__(self) -> None:
+        _check_slope("ramp.slope_deg", self.slope_deg)
+        _check_positive("ramp", "gravity", self.gravity)
+        changes = tuple(
+            c if isinstance(c, SlopeChange) else SlopeChange(**c) for c in self.changes
+        )
+        object.__setattr__(self, "changes", changes)
+        distances = [c.at_mean_distance for c in changes]
+        if distances != sorted(distances):
+            raise ParameterError(
+                "ramp.changes", distances, "must be in increasing order of at_mean_distance"
+            )
+
+
+LoadMeasure = Literal["peak", "mean"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class TransitionParams:
+    """Frequency control and gear shifting of section 4 (DESIGN.md section 1).
+
+    ``gaits`` lists the allowed numbers of resting points a; empty means all of 1..N-1.
+    ``gait_table`` gives the gait (A0, direction) used for each a; empty means the paper's
+    Tables 1-3 for N = 4, 7, 10, and :func:`mjworm.gait.default_gait` for other N.
+    """
+
+    enabled: bool = False
+    gaits: tuple[int, ...] = ()  # allowed a; () = all of 1..N-1
+    gait_table: tuple[tuple[int, tuple[int, ...], str], ...] = ()  # (a, A0, direction)
+    weight_spike: float = 1.0  # w_Fz of eq. 10
+    weight_actuator: float = 1.0  # w_u of eq. 10
+    gain_spike: float = 0.02  # 1/N, k_p,Fz of eq. 10
+    gain_actuator: float = 0.02  # 1/N, k_p,u of eq. 10
+    spike_force_max: float = 100.0  # N, F_Z,max
+    actuator_force_max: float = 90.0  # N, u_max
+    safety_factor: float = 1.0  # s: set points are s*F_Z,max and s*u_max
+    actuator_limit: float | None = None  # fraction of u_max the actuators saturate at (Ex. 4)
+    load_measure: LoadMeasure = "peak"  # u_act from the interval "peak" |u_j| or "mean" u_j
+    frequency_floor: float = 0.01  # Hz, lowest frequency, so that a period always ends
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise ParameterError("transition.enabled", self.enabled, "must be true or false")
+        gaits = tuple(self.gaits)
+        for a in gaits:
+            if not isinstance(a, int) or isinstance(a, bool) or a < 1:
+                raise ParameterError("transition.gaits", list(gaits), "must be integers >= 1")
+        if len(set(gaits)) != len(gaits):
+            raise ParameterError("transition.gaits", list(gaits), "must not repeat an entry")
+        object.__setattr__(self, "gaits", tuple(sorted(gaits)))
+        table = []
+        for entry in self.gait_table:
+            if isinstance(entry, dict):
+                try:
+                    entry = (entry["a"], tuple(entry["start"]), entry["direction"])
+                except (KeyError, TypeError) as exc:
+                    raise ParameterError(
+                        "transition.gait_table", entry, "entries need a, start and direction"
+                    ) from exc
+            a, start, direction = entry
+            GaitParams(a=a, start=tuple(start), direction=direction)
+            table.append((a, tuple(start), direction))
+        object.__setattr__(self, "gait_table", tuple(table))
+        for name in ("weight_spike", "weight_actuator", "gain_spike", "gain_actuator"):
+            _check_nonnegative("transition", name, getattr(self, name))
+        if self.weight_spike + self.weight_actuator <= 0:
+            raise ParameterError(
+                "transition.weight_spike", self.weight_spike, "weights must not both be 0"
+            )
+        for name in ("spike_force_max", "actuator_force_max", "safety_factor", "frequency_floor"):
+            _check_positive("transition", name, getattr(self, name))
+        if self.actuator_limit is not None:
+            _check_positive("transition", "actuator_limit", self.actuator_limit)
+        if self.load_measure not in ("peak", "mean"):
+            raise ParameterError(
+                "transition.load_measure", self.load_measure, 'must be "peak" or "mean"'
+            )
+
+    @property
+    def spike_force_set(self) -> float:
+        """N, set point F_Z,set = s F_Z,max."""
+        return self.safety_factor * self.spike_force_max
+
+    @property
+    def actuator_force_set(self) -> float:
+        """N, set point u_set = s u_max."""
+        return self.safety_factor * self.actuator_force_max
+
+    @property
+    def actuator_saturation(self) -> float:
+        """N, the largest |u| the actuators can give (inf when unlimited)."""
+        if self.actuator_limit is None:
+            return math.inf
+        return self.actuator_limit * self.actuator_force_max
+
+
+SpikeMode = Literal["exact", "ratchet"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class SpikeParams:
+    """How the MuJoCo backend realises the ideal spikes (the ODE backend is always exact)."""
+
+    mode: SpikeMode = "exact"  # "exact" complementarity, or "ratchet" joint limits
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("exact", "ratchet"):
+            raise ParameterError("spikes.mode", self.mode, 'must be "exact" or "ratchet"')
+
+
+@dataclass(frozen=True, kw_only=True)
+class IntegrationParams:
+    """Time stepping and recording."""
+
+    dt: float = 2e-4  # s, physics step; the controller's velocity term is explicit
+    record_dt: float = 0.01  # s, sampling interval of trajectory.npz
+
+    def __post_init__(self) -> None:
+        _check_positive("integration", "dt", self.dt)
+        _check_positive("integration", "record_dt", self.record_dt)
+        if self.record_dt < self.dt:
+            raise ParameterError(
+                "integration.record_dt", self.record_dt, f"must be >= dt = {self.dt}"
+            )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A whole run: every parameter group, a name and a duration."""
+
+    name: str = "scenario"
+    description: str = ""
+    duration: float = 40.0  # s
+    worm: WormParams = field(default_factory=WormParams)
+    controller: ControllerParams = field(default_factory=ControllerParams)
+    gait: GaitParams = field(default_factory=GaitParams)
+    ramp: RampParams = field(default_factory=RampParams)
+    transition: TransitionParams = field(default_factory=TransitionParams)
+    spikes: SpikeParams = field(default_factory=SpikeParams)
+    integration: IntegrationParams = field(default_factory=IntegrationParams)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise ParameterError("name", self.name, "must be a string")
+        if not isinstance(self.description, str):
+            raise ParameterError("description", self.description, "must be a string")
+        _check_positive("", "duration", self.duration)

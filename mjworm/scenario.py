@@ -1,0 +1,346 @@
+"""Scenario files: TOML in ``tasks/``, with ``--set`` overrides by dotted key.
+
+Schema (every key optional; defaults are the paper's Table 4)::
+
+    name, description, duration            # s
+    [worm]        n, mass, stiffness, damping, rest_length
+    [controller]  lam, kappa, t_d, gamma, sigma, k0
+    [gait]        a, start, direction, epsilon, frequency (Hz or "max"), reference
+    [ramp]        slope_deg, gravity, changes = [{at_mean_distance, slope_deg}, ...]
+    [transition]  enabled, gaits, gait_table, weight_spike, weight_actuator, gain_spike,
+                  gain_actuator, spike_force_max, actuator_force_max, safety_factor,
+                  actuator_limit, load_measure, frequency_floor
+    [spikes]      mode ("exact" | "ratchet")
+    [integration] dt, record_dt            # s
+
+Every error is a :class:`ScenarioError` (a :class:`~mjworm.params.ParameterError`) whose
+message names the key and the value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import os
+import tomllib
+import types
+import typing
+from pathlib import Path
+from typing import Any
+
+from mjworm.params import (
+    ControllerParams,
+    GaitParams,
+    IntegrationParams,
+    ParameterError,
+    RampParams,
+    Scenario,
+    SlopeChange,
+    SpikeParams,
+    TransitionParams,
+    WormParams,
+)
+
+#: The scenario's tables and the dataclass behind each.
+SECTIONS: dict[str, type] = {
+    "worm": WormParams,
+    "controller": ControllerParams,
+    "gait": GaitParams,
+    "ramp": RampParams,
+    "transition": TransitionParams,
+    "spikes": SpikeParams,
+    "integration": IntegrationParams,
+}
+TOP_LEVEL = ("name", "description", "duration")
+NESTED: dict[str, dict[str, type]] = {
+    "ramp.changes": {"at_mean_distance": float, "slope_deg": float},
+    "transition.gait_table": {"a": int, "start": list, "direction": str},
+}
+
+
+class ScenarioError(ParameterError):
+    """A scenario file, key or override is bad; the message names it."""
+
+
+def tasks_dir() -> Path:
+    """The folder of the bundled scenario files (``$MJWORM_TASKS`` overrides it)."""
+    env = os.environ.get("MJWORM_TASKS")
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parent.parent / "tasks"
+
+
+def list_tasks() -> list[str]:
+    """Names of the scenario files in :func:`tasks_dir`."""
+    return sorted(p.stem for p in tasks_dir().glob("*.toml"))
+
+
+def resolve(name_or_path: str | os.PathLike) -> Path:
+    """The scenario file for a path, or for the name of a file in ``tasks/``."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    candidate = tasks_dir() / f"{path.name}.toml"
+    if path.suffix == "" and candidate.is_file():
+        return candidate
+    known = list_tasks()
+    hint = difflib.get_close_matches(str(name_or_path), known, n=1)
+    suggestion = f"; did you mean {hint[0]!r}?" if hint else f"; known: {', '.join(known)}"
+    raise ScenarioError("scenario", str(name_or_path),
+                        f"no such file, nor a scenario in {tasks_dir()}{suggestion}")
+
+
+def parse_toml(text: str, source: str = "<string>") -> dict[str, Any]:
+    """Parse TOML text, turning a syntax error into a ScenarioError naming the place."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, text if len(text) < 60 else "...",
+                            f"malformed TOML: {exc}") from None
+
+
+def load_raw(name_or_path: str | os.PathLike) -> dict[str, Any]:
+    """The scenario file's TOML as a dict."""
+    path = resolve(name_or_path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError("scenario", str(path), f"cannot be read: {exc}") from None
+    raw = parse_toml(text, str(path))
+    raw.setdefault("name", path.stem)
+    return raw
+
+
+def parse_override(assignment: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` with VALUE in TOML syntax; a bare word is taken as a string."""
+    if not isinstance(assignment, str) or "=" not in assignment:
+        raise ScenarioError("--set", assignment, "must have the form KEY=VALUE, e.g. worm.n=7")
+    key, text = assignment.split("=", 1)
+    key = key.strip()
+    parts = key.split(".")
+    if not key or any(not p or not p.replace("_", "").isalnum() for p in parts):
+        raise ScenarioError("--set", assignment, "KEY must be a dotted name, e.g. ramp.slope_deg")
+    text = text.strip()
+    if not text:
+        raise ScenarioError("--set", assignment, "VALUE is empty")
+    try:
+        value = tomllib.loads(f"value = {text}")["value"]
+    except tomllib.TOMLDecodeError:
+        if text.replace("_", "").replace("-", "").isalnum() and not text[0].isdigit():
+            value = text
+        else:
+            raise ScenarioError("--set", assignment,
+                                "VALUE must be written in TOML syntax, e.g. [2,3,4] or 0.5"
+                                ) from None
+    return key, value
+
+
+def apply_overrides(raw: dict[str, Any], overrides: list[str] | tuple[str, ...]) -> dict:
+    """A copy of ``raw`` with each ``KEY=VALUE`` override set by its dotted key."""
+    result = _deep_copy(raw)
+    for assignment in overrides:
+        key, value = parse_override(assignment)
+        *tables, last = key.split(".")
+        node = result
+        for i, part in enumerate(tables):
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ScenarioError("--set", assignment,
+                                    f"{'.'.join(tables[: i + 1])} is not a table")
+            node = child
+        node[last] = value
+    return result
+
+
+def _deep_copy(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _deep_copy(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_deep_copy(v) for v in value]
+    return value
+
+
+def _unknown(key: str, known: list[str], value: Any) -> ScenarioError:
+    name = key.rsplit(".", 1)[-1]
+    hint = difflib.get_close_matches(name, known, n=1)
+    prefix = key.rsplit(".", 1)[0] + "." if "." in key else ""
+    suggestion = f"; did you mean {prefix}{hint[0]}?" if hint else f"; known: {', '.join(known)}"
+    return ScenarioError(key, value, f"unknown key{suggestion}")
+
+
+def _check_type(key: str, value: Any, hint: Any) -> Any:
+    """Check ``value`` against a field's type hint; returns it converted (lists to tuples)."""
+    origin = typing.get_origin(hint)
+    if origin is typing.Literal:
+        if value not in typing.get_args(hint):
+            choices = " or ".join(repr(c) for c in typing.get_args(hint))
+            raise ScenarioError(key, value, f"must be {choices}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        errors = []
+        for option in typing.get_args(hint):
+            try:
+                return _check_type(key, value, option)
+            except ScenarioError as exc:
+                errors.append(exc.reason)
+        raise ScenarioError(key, value, " or ".join(dict.fromkeys(errors)))
+    if hint is type(None):
+        if value is not None:
+            raise ScenarioError(key, value, "must be absent")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(key, value, "must be true or false")
+        return value
+    if hint is int:
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise ScenarioError(key, value, "must be an integer")
+        return value
+    if hint is float:
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            raise ScenarioError(key, value, "must be a number")
+        if not math.isfinite(value):
+            raise ScenarioError(key, value, "must be finite")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ScenarioError(key, value, "must be a string")
+        return value
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ScenarioError(key, value, "must be a list")
+        args = typing.get_args(hint)
+        item = args[0] if args else Any
+        if item is Any or (len(args) == 2 and args[1] is Ellipsis and item is Any):
+            return tuple(value)
+        if item in (int, float, str, bool):
+            return tuple(_check_type(f"{key}[{i}]", v, item) for i, v in enumerate(value))
+        return tuple(value)
+    return value
+
+
+def _section(section: str, table: Any) -> Any:
+    cls = SECTIONS[section]
+    if not isinstance(table, dict):
+        raise ScenarioError(section, table, "must be a table")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    kwargs: dict[str, Any] = {}
+    for key, value in table.items():
+        full = f"{section}.{key}"
+        if key not in names:
+            raise _unknown(full, names, value)
+        nested = NESTED.get(full)
+        if nested is not None:
+            value = _nested_list(full, value, nested)
+        else:
+            value = _check_type(full, value, hints[key])
+        kwargs[key] = value
+    if section == "ramp" and "changes" in kwargs:
+        kwargs["changes"] = tuple(SlopeChange(**c) for c in kwargs["changes"])
+    if section == "transition" and "gait_table" in kwargs:
+        kwargs["gait_table"] = tuple(
+            (c["a"], tuple(c["start"]), c["direction"]) for c in kwargs["gait_table"])
+    try:
+        return cls(**kwargs)
+    except ParameterError as exc:
+        raise ScenarioError(exc.key, exc.value, exc.reason) from None
+
+
+def _nested_list(key: str, value: Any, fields: dict[str, type]) -> list[dict]:
+    if not isinstance(value, list):
+        raise ScenarioError(key, value, "must be a list of tables")
+    entries = []
+    for i, entry in enumerate(value):
+        where = f"{key}[{i}]"
+        if not isinstance(entry, dict):
+            raise ScenarioError(where, entry, "must be a table")
+        for name in entry:
+            if name not in fields:
+                raise _unknown(f"{where}.{name}", list(fields), entry[name])
+        for name, kind in fields.items():
+            if name not in entry:
+                raise ScenarioError(f"{where}.{name}", None, "is missing")
+            item = entry[name]
+            if kind is list:
+                if not isinstance(item, list) or not all(
+                        isinstance(i, int) and not isinstance(i, bool) for i in item):
+                    raise ScenarioError(f"{where}.{name}", item, "must be a list of integers")
+            else:
+                entry = {**entry, name: _check_type(f"{where}.{name}", item, kind)}
+        entries.append(entry)
+    return entries
+
+
+def from_dict(raw: dict[str, Any]) -> Scenario:
+    """Build and validate a Scenario from a TOML-like dict."""
+    if not isinstance(raw, dict):
+        raise ScenarioError("scenario", raw, "must be a table")
+    known = list(TOP_LEVEL) + list(SECTIONS)
+    kwargs: dict[str, Any] = {}
+    for key, value in raw.items():
+        if key in SECTIONS:
+            kwargs[key] = _section(key, value)
+        elif key in TOP_LEVEL:
+            hint = float if key == "duration" else str
+            kwargs[key] = _check_type(key, value, hint)
+        else:
+            raise _unknown(key, known, value)
+    try:
+        scenario = Scenario(**kwargs)
+    except ParameterError as exc:
+        raise ScenarioError(exc.key, exc.value, exc.reason) from None
+    check(scenario)
+    return scenario
+
+
+def check(scenario: Scenario) -> None:
+    """Cross-field checks: the gait against N, frequency "max" against the slope."""
+    from mjworm import gait as gaits
+    from mjworm.loop import scenario_gait, start_frequency
+
+    try:
+        if scenario.gait.reference == "wave":
+            start = scenario_gait(scenario)
+            start_frequency(scenario, start)
+            tp = scenario.transition
+            if tp.enabled:
+                n = scenario.worm.n
+                for a in tp.gaits:
+                    if not 1 <= a < n:
+                        raise ParameterError("transition.gaits", list(tp.gaits),
+                                             f"a = {a} is outside [1, N-1] = [1, {n - 1}]")
+                if tp.gaits and start.a not in tp.gaits:
+                    raise ParameterError("gait.a", start.a,
+                                         f"must be one of transition.gaits = {list(tp.gaits)}")
+                for a, s, d in tp.gait_table:
+                    gaits.Gait(n=n, a=a, start=s, direction=d)
+        else:
+            start_frequency(scenario, None)
+    except ParameterError as exc:
+        raise ScenarioError(exc.key, exc.value, exc.reason) from None
+
+
+def load(name_or_path: str | os.PathLike, overrides: list[str] | tuple[str, ...] = ()
+         ) -> Scenario:
+    """Load a scenario by path or ``tasks/`` name, apply ``--set`` overrides, validate."""
+    return from_dict(apply_overrides(load_raw(name_or_path), list(overrides)))
+
+
+def to_dict(scenario: Scenario) -> dict[str, Any]:
+    """The scenario as a JSON/TOML-ready dict (tuples as lists, None left out)."""
+
+    def clean(value: Any) -> Any:
+        if dataclasses.is_dataclass(value):
+            return {f.name: clean(getattr(value, f.name)) for f in dataclasses.fields(value)
+                    if getattr(value, f.name) is not None}
+        if isinstance(value, tuple | list):
+            return [clean(v) for v in value]
+        return value
+
+    result = clean(scenario)
+    table = result["transition"]["gait_table"]
+    result["transition"]["gait_table"] = [
+        {"a": a, "start": start, "direction": d} for a, start, d in table]
+    return result
