@@ -1,0 +1,7 @@
+"""``python -m mjworm`` runs the command line."""
+
+import sys
+
+from mjworm.cli import main
+
+sys.exit(main())

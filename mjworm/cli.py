@@ -1,0 +1,189 @@
+"""The ``mjworm`` command line.
+
+``run`` lives here; every other subcommand is a module with ``add_arguments(parser)`` and
+``main(args) -> int``, listed in :data:`COMMANDS`. Bad input exits with code 2 and a one-line
+message that names the key and the value; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from mjworm.params import ParameterError
+
+#: Subcommands implemented in other modules: name -> (module, help).
+COMMANDS: dict[str, tuple[str, str]] = {
+    "validate": ("mjworm.validate", "run both backends and compare them"),
+    "rank": ("mjworm.ranking", "rank every gait by the weighting function (eq. 8-9)"),
+    "sweep": ("mjworm.sweep", "run a scenario over a grid of overrides"),
+    "bench": ("mjworm.bench", "measure speed against raw mj_step and a plain loop"),
+}
+
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+
+class UsageError(Exception):
+    """A command-line or output problem to report in one line with exit code 2."""
+
+
+def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
+    """The positional SCENARIO and repeated ``--set KEY=VALUE``, shared by subcommands."""
+    parser.add_argument("scenario", help="scenario file, or the name of one in tasks/")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE",
+                        help="override a scenario key, value in TOML syntax (repeatable)")
+
+
+def add_backend_argument(parser: argparse.ArgumentParser, default: str | None = None) -> None:
+    """``--backend ode|mujoco``."""
+    from mjworm.runner import BACKENDS, DEFAULT_BACKEND
+
+    parser.add_argument("--backend", choices=BACKENDS, default=default or DEFAULT_BACKEND,
+                        help=f"physics backend (default: {default or DEFAULT_BACKEND})")
+
+
+def progress_bar(total: float, description: str, unit: str = "s"):
+    """A tqdm progress bar on stderr (silent when stderr is not a terminal)."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=description, unit=unit, leave=False, disable=None,
+                file=sys.stderr, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} {unit} "
+                "[{elapsed}<{remaining}]")
+
+
+def _add_run(sub: argparse._SubParsersAction) -> None:
+    run = sub.add_parser("run", help="simulate a scenario and write summary.json, trajectory.npz")
+    add_scenario_arguments(run)
+    add_backend_argument(run)
+    run.add_argument("--out", type=Path, default=None,
+                     help="output folder (default: runs/<scenario name>)")
+    run.add_argument("--force", action="store_true", help="replace an existing result")
+    run.add_argument("--plots", action="store_true", help="write PNG figures like the paper's")
+    run.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
+                     help="render the run to a video")
+    run.add_argument("--fps", type=int, default=30, help="video frames per second")
+    run.add_argument("--width", type=int, default=640, help="video width in pixels")
+    run.add_argument("--height", type=int, default=360, help="video height in pixels")
+    run.add_argument("--camera", default=None, help="camera name (default: the tracking one)")
+    run.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="mjworm", description="Worm-like crawling robots on MuJoCo (Kraeml & Behn).")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_run(sub)
+    for name, (module, help_text) in COMMANDS.items():
+        command = sub.add_parser(name, help=help_text)
+        try:
+            importlib.import_module(module).add_arguments(command)
+        except ImportError:
+            command.set_defaults(unavailable=module)
+    return parser
+
+
+def check_output(out: Path, names: Sequence[str], force: bool) -> None:
+    """Refuse to overwrite a previous result in ``out`` unless ``force``."""
+    existing = [name for name in names if (out / name).exists()]
+    if existing and not force:
+        raise UsageError(f"--out {out}: {', '.join(existing)} exists already; "
+                         "use --force to replace it, or another --out")
+
+
+def run_main(args: argparse.Namespace) -> int:
+    """``mjworm run``: simulate, write the outputs, print a short summary."""
+    from mjworm import runner, scenario
+
+    sc = scenario.load(args.scenario, args.overrides)
+    out = args.out if args.out is not None else Path("runs") / sc.name
+    check_output(out, ("summary.json", "trajectory.npz"), args.force)
+    for flag in ("fps", "width", "height"):
+        if getattr(args, flag) <= 0:
+            raise UsageError(f"--{flag} = {getattr(args, flag)}: must be > 0")
+    if args.video is not None:
+        check_output(args.video.parent, (args.video.name,), args.force)
+    if args.backend == "mujoco":
+        try:
+            import mjworm.mujoco_backend  # noqa: F401
+        except ImportError as exc:
+            raise UsageError(f"--backend mujoco: the MuJoCo backend is not available ({exc}); "
+                             "use --backend ode") from None
+    with progress_bar(sc.duration, f"{sc.name} [{args.backend}]") as bar:
+        def advance(t: float) -> None:
+            bar.update(t - bar.n)
+
+        result = runner.simulate(sc, args.backend, progress=None if args.quiet else advance)
+    paths = runner.write_outputs(result, out)
+    if not args.quiet:
+        print(format_summary(result.summary, paths))
+    if result.error:
+        print(f"mjworm: error: {result.error}; what was computed is saved in {out}",
+              file=sys.stderr)
+        return 1
+    if result.interrupted:
+        print(f"mjworm: interrupted at t = {result.summary['t_end']:.3f} s; "
+              f"what was computed is saved in {out}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if args.plots:
+        from mjworm import plots
+
+        for path in plots.plot_run(result, out):
+            if not args.quiet:
+                print(f"  plot        {path}")
+    if args.video is not None:
+        from mjworm import render
+
+        stats = render.render_run(result, args.video, fps=args.fps, width=args.width,
+                                  height=args.height, camera=args.camera,
+                                  progress=not args.quiet)
+        if not args.quiet:
+            print(f"  video       {args.video} ({stats})")
+    return 0
+
+
+def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
+    """A few lines for a person."""
+    shifts = len(summary["gait_changes"]) - 1
+    lines = [
+        f"{summary['name']} [{summary['backend']}]: {summary['t_end']:.1f} s simulated "
+        f"in {summary['wall_time_s']:.1f} s",
+        f"  head distance          {summary['head_distance']:9.3f} m",
+        f"  mean distance          {summary['mean_distance']:9.3f} m",
+        f"  max spike force        {summary['max_spike_force']:9.3f} N",
+        f"  max |actuator force|   {summary['max_abs_actuator_force']:9.3f} N",
+        f"  gain final / max       {summary['gain_final']:9.1f} / {summary['gain_max']:.1f} N/m",
+        f"  gait shifts            {shifts:9d}",
+    ]
+    for name, path in (paths or {}).items():
+        lines.append(f"  {name:<11} {path}")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``mjworm`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "run":
+            return run_main(args)
+        if getattr(args, "unavailable", None):
+            raise UsageError(f"{args.command}: not available in this version "
+                             f"({args.unavailable} is missing)")
+        module = importlib.import_module(COMMANDS[args.command][0])
+        return int(module.main(args) or 0)
+    except (ParameterError, UsageError) as exc:
+        print(f"mjworm: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("mjworm: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())
