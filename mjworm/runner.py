@@ -167,6 +167,7 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
         if on_step is not None:
             on_step(t_next, physics, loop, spike, u)
         if record_every and (step + 1) % record_every == 0:
+            loop.measure(t_next, physics.x, physics.v)
             recorder.sample(t_next, physics, loop, spike)
             _check_finite(t_next, physics, loop)
         if progress is not None and (step + 1) % progress_every == 0:
