@@ -16,8 +16,54 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from mjworm.params import GRAVITY, ParameterError
+
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True, inline="always")
+def stroke_motion(t: float, interval_start: float, frequency: float, n: int,
+                  stroke: float) -> tuple[float, float]:
+    """Advance and velocity of a moving point at time t in its interval (eq. 7).
+
+    ``stroke (phi - sin(2 pi phi) / (2 pi))`` and ``stroke N f (1 - cos(2 pi phi))``, with the
+    phase ``phi = (t - interval_start) N f`` clipped to [0, 1].
+    """
+    phase = (t - interval_start) * n * frequency
+    phase = min(max(phase, 0.0), 1.0)
+    advance = stroke * (phase - math.sin(TWO_PI * phase) / TWO_PI)
+    speed = stroke * n * frequency * (1.0 - math.cos(TWO_PI * phase))
+    return advance, speed
+
+
+@njit(cache=True)
+def wave_kinematics_into(t: float, interval_start: np.ndarray, frequency: np.ndarray,
+                         displacement: np.ndarray, moving: np.ndarray, stroke: float,
+                         position: np.ndarray, velocity: np.ndarray) -> None:
+    """Kinematic displacement and velocity of every point (B, N) at time t, in place."""
+    n = displacement.shape[1]
+    for b in range(displacement.shape[0]):
+        advance, speed = stroke_motion(t, interval_start[b], frequency[b], n, stroke)
+        for i in range(n):
+            position[b, i] = displacement[b, i] + moving[b, i] * advance
+            velocity[b, i] = moving[b, i] * speed
+
+
+@njit(cache=True)
+def wave_reference_into(t: float, interval_start: np.ndarray, frequency: np.ndarray,
+                        displacement: np.ndarray, moving: np.ndarray, stroke: float,
+                        rest_length: float, l_ref: np.ndarray, l_ref_rate: np.ndarray) -> None:
+    """Reference lengths ``l0 + D_{j-1} - D_j`` and their rates (B, N-1) at time t, in place."""
+    n = displacement.shape[1]
+    for b in range(displacement.shape[0]):
+        advance, speed = stroke_motion(t, interval_start[b], frequency[b], n, stroke)
+        for j in range(n - 1):
+            ahead = displacement[b, j] + moving[b, j] * advance
+            behind = displacement[b, j + 1] + moving[b, j + 1] * advance
+            l_ref[b, j] = rest_length + ahead - behind
+            l_ref_rate[b, j] = (moving[b, j] - moving[b, j + 1]) * speed
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -183,7 +229,7 @@ class WaveSchedule:
         self.interval_start = np.full(batch, float(t0))
         self.displacement = np.zeros((batch, n))  # at the start of the current interval
         self.periods = np.zeros(batch, dtype=int)
-        self._moving = ~self._tables[:, 0, :]
+        self.moving = (~self._tables[:, 0, :]).astype(float)  # 1.0 where a point moves
 
     @property
     def batch(self) -> int:
@@ -198,7 +244,7 @@ class WaveSchedule:
     @property
     def resting(self) -> np.ndarray:
         """Points resting in the current interval, (B, N) bool."""
-        return ~self._moving
+        return self.moving == 0.0
 
     def interval_end(self) -> np.ndarray:
         """s, the time each worm's current interval ends, (B,)."""
@@ -215,7 +261,7 @@ class WaveSchedule:
         ``frequency`` applies from the next interval on; ``gait`` only at a period end.
         """
         end = self.interval_start[worm] + 1.0 / (self.n * self.frequency[worm])
-        self.displacement[worm] += self.stroke * self._moving[worm]
+        self.displacement[worm] += self.stroke * self.moving[worm]
         self.interval_start[worm] = end
         self.interval[worm] += 1
         period_end = bool(self.interval[worm] == self.n)
@@ -233,25 +279,28 @@ class WaveSchedule:
             if not frequency > 0:
                 raise ValueError(f"frequency must be > 0, got {frequency!r}")
             self.frequency[worm] = frequency
-        self._moving[worm] = ~self._tables[worm, self.interval[worm]]
+        self.moving[worm] = ~self._tables[worm, self.interval[worm]]
         return period_end
 
     def kinematics(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Kinematic displacement D and velocity D' of every point at time t, (B, N) each."""
-        phase = np.clip((t - self.interval_start) * self.n * self.frequency, 0.0, 1.0)
-        two_pi = 2.0 * np.pi
-        advance = self.stroke * (phase - np.sin(two_pi * phase) / two_pi)
-        speed = self.stroke * self.n * self.frequency * (1.0 - np.cos(two_pi * phase))
-        position = self.displacement + self._moving * advance[:, None]
-        velocity = self._moving * speed[:, None]
+        position = np.empty_like(self.displacement)
+        velocity = np.empty_like(self.displacement)
+        wave_kinematics_into(float(t), self.interval_start, self.frequency, self.displacement,
+                             self.moving, self.stroke, position, velocity)
         return position, velocity
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Reference link lengths l_ref and their rates l_ref', (B, N-1) each."""
-        position, velocity = self.kinematics(t)
-        length = self.rest_length + position[:, :-1] - position[:, 1:]
-        rate = velocity[:, :-1] - velocity[:, 1:]
+        shape = (self.batch, self.n - 1)
+        length, rate = np.empty(shape), np.empty(shape)
+        self.reference_into(t, length, rate)
         return length, rate
+
+    def reference_into(self, t: float, length: np.ndarray, rate: np.ndarray) -> None:
+        """:meth:`reference` written into given arrays (B, N-1)."""
+        wave_reference_into(float(t), self.interval_start, self.frequency, self.displacement,
+                            self.moving, self.stroke, self.rest_length, length, rate)
 
 
 class SinusoidReference:
@@ -284,3 +333,7 @@ class SinusoidReference:
         angle = omega * t + self._phase[None, :]
         amplitude = self.epsilon * self.rest_length
         return self.rest_length + amplitude * np.sin(angle), amplitude * omega * np.cos(angle)
+
+    def reference_into(self, t: float, length: np.ndarray, rate: np.ndarray) -> None:
+        """:meth:`reference` written into given arrays (B, N-1)."""
+        length[:], rate[:] = self.reference(t)

@@ -16,8 +16,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from mjworm import gait as gaits
-from mjworm.controller import LambdaTracker
+from mjworm.controller import LambdaTracker, tracking_force_into
 from mjworm.gait import Gait, SinusoidReference, WaveSchedule
+from mjworm.ode import accumulate_loads_into
 from mjworm.params import FREQUENCY_MAX, ParameterError, Scenario
 from mjworm.transition import GaitTransition, IntervalLoads
 
@@ -98,7 +99,7 @@ class ClosedLoop:
         self._next_change = np.zeros(self.batch, dtype=int)
         self._change_at = np.array(
             [c.at_mean_distance for c in scenario.ramp.changes] + [math.inf])
-        self._mean_start = np.mean(self.initial_positions(), axis=1)
+        self.mean_start = np.mean(self.initial_positions(), axis=1)  # m, mean x at t = 0
         a0 = [g.a if g is not None else 0 for g in gaits_]
         self.gait_changes: list[list[dict]] = [
             [{"t": 0.0, "a": a0[b], "f": frequencies[b]}] for b in range(self.batch)
@@ -106,8 +107,10 @@ class ClosedLoop:
         self.slope_changes: list[list[dict]] = [[] for _ in range(self.batch)]
         self.link_length = np.full((self.batch, links), worm.rest_length)
         self.link_length_ref = self.link_length.copy()
+        self.link_length_ref_rate = np.zeros((self.batch, links))
         self.error_norm = np.zeros(self.batch)
         self.actuator_force = np.zeros((self.batch, links))
+        self.gain_rate_buffer = np.zeros(self.batch)
 
     def initial_positions(self) -> np.ndarray:
         """m, x_i(0) = -i l0 for every worm, (B, N)."""
@@ -142,7 +145,7 @@ class ClosedLoop:
             for worm in np.flatnonzero(ended):
                 self._end_intervals(int(worm), t)
         u = self.measure(t, x, v)
-        self.tracker.update(t, self.error_norm, self.dt)
+        self.tracker.update(t, self.error_norm, self.dt, out=self.gain_rate_buffer)
         return u
 
     def measure(self, t: float, x: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -151,19 +154,21 @@ class ClosedLoop:
         Sets :attr:`link_length`, :attr:`link_length_ref`, :attr:`error_norm` and
         :attr:`actuator_force`.
         """
-        l_ref, l_ref_rate = self.reference.reference(t)
-        length = x[:, :-1] - x[:, 1:]
-        rate = v[:, :-1] - v[:, 1:]
-        error = length - l_ref
-        error_norm = np.sqrt(np.einsum("bj,bj->b", error, error))
-        u = self.tracker.force(error, rate - l_ref_rate)
-        if self.saturation < math.inf:
-            np.clip(u, -self.saturation, self.saturation, out=u)
-        self.link_length = length
-        self.link_length_ref = l_ref
-        self.error_norm = error_norm
-        self.actuator_force = u
-        return u
+        self.reference.reference_into(t, self.link_length_ref, self.link_length_ref_rate)
+        tracking_force_into(np.asarray(x, dtype=float), np.asarray(v, dtype=float),
+                            self.link_length_ref, self.link_length_ref_rate, self.tracker.gain,
+                            self.tracker.params.kappa, self.saturation, self.link_length,
+                            self.error_norm, self.actuator_force)
+        return self.actuator_force
+
+    def load_buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The running interval loads: spike peak (B,), |u| peak, u integral (B, L), time."""
+        return (self._spike_peak, self._actuator_peak, self._actuator_integral,
+                self._interval_time)
+
+    def change_thresholds(self) -> np.ndarray:
+        """m, the mean-distance advance at which each worm's next slope change falls (B,)."""
+        return self._change_at[self._next_change]
 
     def _end_intervals(self, worm: int, t: float) -> None:
         schedule = self.reference
@@ -182,14 +187,18 @@ class ClosedLoop:
                 self.gait_changes[worm].append(
                     {"t": boundary, "a": decision.gait.a, "f": decision.frequency})
 
-    def _pop_loads(self, worm: int) -> IntervalLoads:
+    def interval_loads(self, worm: int = 0) -> IntervalLoads:
+        """The loads of worm ``worm``'s running interval so far, as eq. 10 will read them."""
         duration = self._interval_time[worm]
         if self.load_measure == "mean":
             mean = self._actuator_integral[worm] / duration if duration > 0 else 0.0
             actuator = float(np.max(mean))
         else:
             actuator = float(np.max(self._actuator_peak[worm]))
-        loads = IntervalLoads(spike_force=float(self._spike_peak[worm]), actuator_force=actuator)
+        return IntervalLoads(spike_force=float(self._spike_peak[worm]), actuator_force=actuator)
+
+    def _pop_loads(self, worm: int) -> IntervalLoads:
+        loads = self.interval_loads(worm)
         self._spike_peak[worm] = 0.0
         self._actuator_peak[worm] = 0.0
         self._actuator_integral[worm] = 0.0
@@ -201,15 +210,21 @@ class ClosedLoop:
 
         ``t`` is the time at the end of the step and ``x`` the positions there.
         """
+        self.accumulate(spike_force, u)
+        return self.update_slope(t, x)
+
+    def accumulate(self, spike_force: np.ndarray, u: np.ndarray) -> None:
+        """Add one step's spike forces (B, N) and actuator forces to the interval loads."""
         if self.transitions is not None:
-            np.maximum(self._spike_peak, spike_force.max(axis=1), out=self._spike_peak)
-            np.maximum(self._actuator_peak, np.abs(u), out=self._actuator_peak)
-            self._actuator_integral += u * self.dt
-            self._interval_time += self.dt
+            accumulate_loads_into(np.asarray(spike_force, dtype=float),
+                                  np.asarray(u, dtype=float), self.dt, *self.load_buffers())
+
+    def update_slope(self, t: float, x: np.ndarray) -> bool:
+        """Apply the slope changes the worms' mean positions (B, N) have reached; True if any."""
         changes = self.scenario.ramp.changes
         if not changes:
             return False
-        advance = x.mean(axis=1) - self._mean_start
+        advance = x.mean(axis=1) - self.mean_start
         due = advance >= self._change_at[self._next_change]
         if not due.any():
             return False

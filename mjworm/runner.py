@@ -11,8 +11,10 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import tempfile
 import time
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,10 +22,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from mjworm.gait import Gait
+from mjworm.gait import Gait, WaveSchedule
 from mjworm.loop import ClosedLoop
-from mjworm.ode import OdePhysics
-from mjworm.params import Scenario
+from mjworm.ode import STOP_INTERVAL, OdePhysics, update_maxima_into
+from mjworm.params import Scenario, max_stable_dt, max_stable_gain
 from mjworm.scenario import to_dict
 
 BACKENDS = ("mujoco", "ode")
@@ -71,40 +73,145 @@ TRAJECTORY_FIELDS = ("t", "x", "v", "link_length", "link_length_ref", "error_nor
                      "actuator_force", "spike_force", "gait_a", "frequency", "slope_deg")
 
 
-class Recorder:
-    """Samples the run every ``record_dt`` into growing chunks; worm ``b`` of a batch."""
+#: Samples a Recorder holds in memory before it appends them to its stream files.
+CHUNK_SAMPLES = 100
+#: The file describing a stream folder (fields, dtypes, shapes, scenario).
+STREAM_MANIFEST = "stream.json"
+STREAM_FORMAT = "mjworm-stream/1"
 
-    def __init__(self, record_every: int) -> None:
+
+class Recorder:
+    """Samples the run every ``record_every`` steps and streams the samples to disk in chunks.
+
+    Each field of :data:`TRAJECTORY_FIELDS` goes to its own raw file ``<field>.bin`` in
+    ``stream_dir`` (rows appended in C order, described by ``stream.json``). Only
+    ``chunk_samples`` rows are held in memory, so memory stays bounded however long the run,
+    and a killed process loses at most the last chunk: :func:`read_stream` reads what is on
+    disk. Without ``stream_dir`` the files go to a temporary folder that :meth:`close`
+    removes (arrays already returned by :meth:`arrays` stay valid: they are mapped).
+    """
+
+    def __init__(self, record_every: int, *, stream_dir: str | os.PathLike | None = None,
+                 chunk_samples: int = CHUNK_SAMPLES, metadata: dict[str, Any] | None = None
+                 ) -> None:
         self.record_every = max(1, int(record_every))
-        self._rows: dict[str, list[np.ndarray]] = {k: [] for k in TRAJECTORY_FIELDS}
+        self.chunk_samples = max(1, int(chunk_samples))
+        self.metadata = dict(metadata or {})
+        temporary = stream_dir is None
+        if temporary:
+            self.stream_dir = Path(tempfile.mkdtemp(prefix="mjworm-stream-"))
+        else:
+            self.stream_dir = Path(stream_dir)
+            self.stream_dir.mkdir(parents=True, exist_ok=True)
+        self._buffers: dict[str, np.ndarray] = {}
+        self._files: dict[str, Any] = {}
+        self._on_disk = dict.fromkeys(TRAJECTORY_FIELDS, 0)
+        self._rows = (0, 0)  # (rows on disk before the buffers, rows in the buffers)
+        self._finalizer = weakref.finalize(self, _close_stream, self._files,
+                                           self.stream_dir if temporary else None)
+
+    @property
+    def samples(self) -> int:
+        """Number of samples recorded so far."""
+        return sum(self._rows)
 
     def sample(self, t: float, physics: Physics, loop: ClosedLoop,
                spike_force: np.ndarray) -> None:
         """Record the state at time ``t`` (all worms of the batch)."""
-        rows = self._rows
-        rows["t"].append(np.array(t))
-        rows["x"].append(physics.x.copy())
-        rows["v"].append(physics.v.copy())
-        rows["link_length"].append(loop.link_length.copy())
-        rows["link_length_ref"].append(loop.link_length_ref.copy())
-        rows["error_norm"].append(loop.error_norm.copy())
-        rows["gain"].append(loop.gain.copy())
-        rows["actuator_force"].append(loop.actuator_force.copy())
-        rows["spike_force"].append(np.array(spike_force, copy=True))
-        rows["gait_a"].append(loop.gait_a.copy())
-        rows["frequency"].append(loop.frequency.copy())
-        rows["slope_deg"].append(loop.slope_deg.copy())
+        values = {
+            "t": t, "x": physics.x, "v": physics.v, "link_length": loop.link_length,
+            "link_length_ref": loop.link_length_ref, "error_norm": loop.error_norm,
+            "gain": loop.gain, "actuator_force": loop.actuator_force,
+            "spike_force": spike_force, "gait_a": loop.gait_a, "frequency": loop.frequency,
+            "slope_deg": loop.slope_deg,
+        }
+        if not self._buffers:
+            self._open({k: np.asarray(v) for k, v in values.items()})
+        base, count = self._rows
+        for key, value in values.items():
+            self._buffers[key][count] = value
+        self._rows = (base, count + 1)
+        if count + 1 >= self.chunk_samples:
+            self.flush()
+
+    def _open(self, first: dict[str, np.ndarray]) -> None:
+        fields = {k: {"dtype": v.dtype.str, "shape": list(v.shape)} for k, v in first.items()}
+        manifest = {"format": STREAM_FORMAT, "fields": fields,
+                    "record_every": self.record_every, **self.metadata}
+        text = json.dumps(manifest, indent=1, allow_nan=True)
+        _atomic_write(self.stream_dir / STREAM_MANIFEST, lambda f: f.write(text), mode="w")
+        for key, value in first.items():
+            self._buffers[key] = np.zeros((self.chunk_samples, *value.shape), value.dtype)
+            self._files[key] = open(self.stream_dir / f"{key}.bin", "wb")
+
+    def flush(self) -> None:
+        """Append the buffered samples to the stream files (safe to repeat after Ctrl-C)."""
+        base, count = self._rows
+        end = base + count
+        for key, handle in self._files.items():
+            done = self._on_disk[key]
+            if done < end:
+                rows = self._buffers[key][done - base:count]
+                handle.seek(done * rows[0].nbytes)
+                handle.write(rows.tobytes())
+                handle.flush()
+                self._on_disk[key] = end
+        self._rows = (end, 0)
 
     def arrays(self, worm: int | None = 0) -> dict[str, np.ndarray]:
-        """The recorded arrays, time first; of one worm, or (T, B, ...) for ``worm=None``."""
-        out = {}
-        for key, rows in self._rows.items():
-            if not rows:
-                out[key] = np.zeros((0,))
-                continue
-            stacked = np.stack(rows)
-            out[key] = stacked if key == "t" or worm is None else stacked[:, worm]
-        return out
+        """The recorded arrays, time first; of one worm, or (T, B, ...) for ``worm=None``.
+
+        They are mapped from the stream files (copy-on-write), not held in memory.
+        """
+        self.flush()
+        if not self._buffers:
+            return {key: np.zeros((0,)) for key in TRAJECTORY_FIELDS}
+        shapes = {k: (b.dtype, b.shape[1:]) for k, b in self._buffers.items()}
+        return _map_stream(self.stream_dir, shapes, self._rows[0], worm)
+
+    def close(self) -> None:
+        """Flush, close the stream files, and remove the folder if it is a temporary one."""
+        if self._buffers:
+            self.flush()
+        self._finalizer()
+
+
+def _close_stream(files: dict[str, Any], temporary: Path | None) -> None:
+    for handle in files.values():
+        handle.close()
+    files.clear()
+    if temporary is not None:
+        shutil.rmtree(temporary, ignore_errors=True)
+
+
+def _map_stream(folder: Path, shapes: dict[str, tuple[np.dtype, tuple[int, ...]]], rows: int,
+                worm: int | None) -> dict[str, np.ndarray]:
+    out = {}
+    for key, (dtype, shape) in shapes.items():
+        if rows == 0:
+            array = np.zeros((0, *shape), dtype)
+        else:
+            array = np.asarray(np.memmap(folder / f"{key}.bin", dtype=dtype, mode="c",
+                                         shape=(rows, *shape)))
+        out[key] = array if key == "t" or worm is None else array[:, worm]
+    return out
+
+
+def read_stream(stream_dir: str | os.PathLike, worm: int | None = 0) -> dict[str, np.ndarray]:
+    """The samples a :class:`Recorder` streamed to ``stream_dir``, e.g. of a killed run.
+
+    Every field is cut to the number of complete samples that all fields have on disk.
+    Raises FileNotFoundError if the folder holds no stream.
+    """
+    folder = Path(stream_dir)
+    manifest = json.loads((folder / STREAM_MANIFEST).read_text(encoding="utf-8"))
+    if manifest.get("format") != STREAM_FORMAT:
+        raise ValueError(f"{folder}: not an {STREAM_FORMAT} stream")
+    shapes = {k: (np.dtype(f["dtype"]), tuple(f["shape"]))
+              for k, f in manifest["fields"].items()}
+    rows = min((folder / f"{k}.bin").stat().st_size // max(1, dtype.itemsize * math.prod(shape))
+               for k, (dtype, shape) in shapes.items())
+    return _map_stream(folder, shapes, rows, worm)
 
 
 @dataclass
@@ -139,63 +246,109 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
              progress: Callable[[float], None] | None = None) -> RunStats:
     """Step ``physics`` under ``loop`` for the scenario's duration; returns the running maxima.
 
-    Raises :class:`SimulationDiverged` (after recording what it had) on a non-finite state.
+    Every ``record_dt`` (after recording the sample) it checks that the state, the forces and
+    the gain are finite, and that the gain is below the stability limit of the explicit step
+    (:func:`mjworm.params.max_stable_gain`); else it raises :class:`SimulationDiverged`.
     """
     dt = scenario.integration.dt
     steps = int(math.ceil(scenario.duration / dt - 1e-9))
     stats = RunStats(max_spike_force=np.zeros(loop.batch),
                      max_abs_actuator_force=np.zeros(loop.batch),
                      gain_max=loop.gain.copy())
-    record_every = recorder.record_every if recorder else 0
+    check_every = (recorder.record_every if recorder is not None
+                   else max(1, round(scenario.integration.record_dt / dt)))
+    guard = _Guard(scenario)
     progress_every = max(1, steps // 200)
     spike = np.zeros_like(physics.x)
     if recorder is not None:
         loop.measure(0.0, physics.x, physics.v)
         recorder.sample(0.0, physics, loop, spike)
-    for step in range(steps):
-        t = step * dt
-        u = loop.control(t, physics.x, physics.v)
-        spike = physics.step(u, loop.slope_rad)
-        t_next = (step + 1) * dt
-        loop.observe(t_next, physics.x, spike, u)
-        np.maximum(stats.max_spike_force, spike.max(axis=1), out=stats.max_spike_force)
-        np.maximum(stats.max_abs_actuator_force, np.abs(u).max(axis=1),
-                   out=stats.max_abs_actuator_force)
-        np.maximum(stats.gain_max, loop.gain, out=stats.gain_max)
-        stats.steps = step + 1
-        stats.t = t_next
-        if on_step is not None:
-            on_step(t_next, physics, loop, spike, u)
-        if record_every and (step + 1) % record_every == 0:
-            loop.measure(t_next, physics.x, physics.v)
-            recorder.sample(t_next, physics, loop, spike)
-            _check_finite(t_next, physics, loop)
-        if progress is not None and (step + 1) % progress_every == 0:
-            progress(t_next)
-    _check_finite(stats.t, physics, loop)
+    with np.errstate(all="ignore"):  # a divergence is detected and reported by the guard
+        for step in range(steps):
+            t = step * dt
+            u = loop.control(t, physics.x, physics.v)
+            spike = physics.step(u, loop.slope_rad)
+            t_next = (step + 1) * dt
+            loop.observe(t_next, physics.x, spike, u)
+            np.maximum(stats.max_spike_force, spike.max(axis=1), out=stats.max_spike_force)
+            np.maximum(stats.max_abs_actuator_force, np.abs(u).max(axis=1),
+                       out=stats.max_abs_actuator_force)
+            np.maximum(stats.gain_max, loop.gain, out=stats.gain_max)
+            stats.steps = step + 1
+            stats.t = t_next
+            if on_step is not None:
+                on_step(t_next, physics, loop, spike, u)
+            if (step + 1) % check_every == 0:
+                if recorder is not None:
+                    recorder.sample(t_next, physics, loop, spike)
+                guard.check(t_next, physics, loop, spike)
+            if progress is not None and (step + 1) % progress_every == 0:
+                progress(t_next)
+        guard.check(stats.t, physics, loop, spike)
     return stats
 
 
-def _check_finite(t: float, physics: Physics, loop: ClosedLoop) -> None:
-    for name, value in (("position x", physics.x), ("velocity v", physics.v),
-                        ("actuator force u", loop.actuator_force), ("gain k", loop.gain)):
-        if not np.all(np.isfinite(value)):
-            raise SimulationDiverged(t, f"{name} is not finite")
+class _Guard:
+    """The checks of :func:`run_loop`: finite quantities and a gain the step can take."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.dt = scenario.integration.dt
+        self.gain_limit = max_stable_gain(scenario.worm, scenario.controller, self.dt)
+        self.t_ok = 0.0
+
+    def check(self, t: float, physics: Physics, loop: ClosedLoop, spike: np.ndarray) -> None:
+        quantities = (("position x", "mass", physics.x), ("velocity v", "mass", physics.v),
+                      ("actuator force u", "link", loop.actuator_force),
+                      ("gain k", "", loop.gain), ("spike force F_Z", "mass", spike))
+        bad = [(name, part, np.asarray(value)) for name, part, value in quantities
+               if not np.all(np.isfinite(value))]
+        if bad:
+            name, part, value = bad[0]
+            index = np.unravel_index(int(np.argmin(np.isfinite(value))), value.shape)
+            where = _where(index, part, loop.batch)
+            also = f"; also not finite: {', '.join(b[0] for b in bad[1:])}" if bad[1:] else ""
+            raise SimulationDiverged(t, f"{name} is {value[index]}{where}",
+                                     f"all finite at t = {self.t_ok:.6g} s{also}")
+        worm = int(np.argmax(loop.gain))
+        gain = float(loop.gain[worm])
+        if gain > self.gain_limit:
+            sc = self.scenario
+            suggestion = max_stable_dt(sc.worm, sc.controller, 2.0 * gain)
+            where = f" of worm {worm}" if loop.batch > 1 else ""
+            raise SimulationDiverged(
+                t, f"gain k = {gain:.1f} N/m{where} is above {self.gain_limit:.1f} N/m, the "
+                f"stability limit of the explicit step dt = {self.dt:g} s",
+                f"see mjworm.params.max_stable_dt; use integration.dt <= {suggestion:.2g} s")
+        self.t_ok = t
+
+
+def _where(index: tuple[int, ...], part: str, batch: int) -> str:
+    """`` (worm b, mass i)`` for an index into a (B, ...) array; links are numbered from 1."""
+    words = [f"worm {index[0]}"] if batch > 1 else []
+    if part and len(index) > 1:
+        words.append(f"{part} {index[1] + (1 if part == 'link' else 0)}")
+    return f" ({', '.join(words)})" if words else ""
 
 
 def simulate(scenario: Scenario, backend: str = "ode", *,
              gaits: Sequence[Gait] | None = None,
              progress: Callable[[float], None] | None = None,
-             record: bool = True) -> RunResult:
+             record: bool = True, stream_dir: str | os.PathLike | None = None) -> RunResult:
     """Run one worm (the scenario's gait) and return its summary and trajectory.
 
     A divergence or Ctrl-C ends the run early; what was computed is still returned, with
-    ``error`` or ``interrupted`` set.
+    ``error`` or ``interrupted`` set. The trajectory is streamed to ``stream_dir`` as it is
+    computed (to a temporary folder if None, removed at the end); the returned arrays are
+    mapped from those files, so memory stays bounded however long the run.
     """
     loop = ClosedLoop(scenario, gaits)
     physics = make_physics(scenario, backend, loop.initial_positions())
     dt = scenario.integration.dt
-    recorder = Recorder(round(scenario.integration.record_dt / dt)) if record else None
+    recorder = None
+    if record:
+        recorder = Recorder(round(scenario.integration.record_dt / dt), stream_dir=stream_dir,
+                            metadata={"backend": backend, "scenario": to_dict(scenario)})
     start = time.perf_counter()
     error = None
     interrupted = False
@@ -207,7 +360,10 @@ def simulate(scenario: Scenario, backend: str = "ode", *,
     except KeyboardInterrupt:
         interrupted = True
     wall = time.perf_counter() - start
-    trajectory = recorder.arrays(0) if recorder else {}
+    trajectory = {}
+    if recorder is not None:
+        trajectory = recorder.arrays(0)
+        recorder.close()
     summary = summarize(scenario, backend, loop, physics, trajectory, stats, wall)
     if error:
         summary["error"] = error
