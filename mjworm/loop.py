@@ -14,13 +14,99 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
 from mjworm import gait as gaits
-from mjworm.controller import LambdaTracker, tracking_force_into
-from mjworm.gait import Gait, SinusoidReference, WaveSchedule
-from mjworm.ode import accumulate_loads_into
+from mjworm.controller import LambdaTracker, gain_rate_into, tracking_force_into
+from mjworm.gait import Gait, SinusoidReference, WaveSchedule, wave_reference_into
 from mjworm.params import FREQUENCY_MAX, ParameterError, Scenario
 from mjworm.transition import GaitTransition, IntervalLoads
+
+
+@njit(cache=True)
+def accumulate_loads_into(spike_force: np.ndarray, actuator_force: np.ndarray, dt: float,
+                          spike_peak: np.ndarray, actuator_peak: np.ndarray,
+                          actuator_integral: np.ndarray, interval_time: np.ndarray) -> None:
+    """Add one step to each worm's interval loads (eq. 11), in place."""
+    for b in range(spike_force.shape[0]):
+        for i in range(spike_force.shape[1]):
+            spike_peak[b] = max(spike_peak[b], spike_force[b, i])
+        for j in range(actuator_force.shape[1]):
+            actuator_peak[b, j] = max(actuator_peak[b, j], abs(actuator_force[b, j]))
+            actuator_integral[b, j] += actuator_force[b, j] * dt
+        interval_time[b] += dt
+
+
+@njit(cache=True)
+def update_maxima_into(spike_force: np.ndarray, actuator_force: np.ndarray, gain: np.ndarray,
+                       max_spike: np.ndarray, max_actuator: np.ndarray,
+                       gain_max: np.ndarray) -> None:
+    """The run's maxima over every step: spike force, |u| and k per worm, in place."""
+    for b in range(spike_force.shape[0]):
+        for i in range(spike_force.shape[1]):
+            max_spike[b] = max(max_spike[b], spike_force[b, i])
+        for j in range(actuator_force.shape[1]):
+            max_actuator[b] = max(max_actuator[b], abs(actuator_force[b, j]))
+        gain_max[b] = max(gain_max[b], gain[b])
+
+
+#: Why :func:`closed_loop_run` returned.
+STOP_END, STOP_INTERVAL, STOP_SLOPE, STOP_RECORD, STOP_FAULT = 0, 1, 2, 3, 4
+
+
+@njit(cache=True)
+def closed_loop_run(physics_step, physics_state: tuple, step: int, stop: int, dt: float,
+                    record_every: int, x: np.ndarray, v: np.ndarray, spike_force: np.ndarray,
+                    sin_slope: np.ndarray, interval_start: np.ndarray, frequency: np.ndarray,
+                    displacement: np.ndarray, moving: np.ndarray, stroke: float,
+                    rest_length: float, l_ref: np.ndarray, l_ref_rate: np.ndarray,
+                    length: np.ndarray, error_norm: np.ndarray, actuator_force: np.ndarray,
+                    gain: np.ndarray, entered: np.ndarray, inside: np.ndarray, lam: float,
+                    kappa: float, gamma: float, sigma: float, t_d: float, rate: np.ndarray,
+                    saturation: float, track_loads: bool, spike_peak: np.ndarray,
+                    actuator_peak: np.ndarray, actuator_integral: np.ndarray,
+                    interval_time: np.ndarray, mean_start: np.ndarray,
+                    next_change_at: np.ndarray, max_spike: np.ndarray,
+                    max_actuator: np.ndarray, gain_max: np.ndarray) -> tuple[int, int]:
+    """Steps ``step .. stop-1`` of the closed loop, compiled; returns (next step, reason).
+
+    Per step, as :meth:`ClosedLoop.control` + ``physics.step`` + :meth:`ClosedLoop.observe`:
+    the wave references, the control law, the gain adaptation, ``physics_step(physics_state,
+    u, sin_slope, spike_force)`` (a compiled function that advances x and v in place and
+    returns False on a fault), the interval loads and the run's maxima. It stops before a
+    step whose time ends an interval of some worm (STOP_INTERVAL), after a step that carries
+    some worm past its next slope change (STOP_SLOPE), after a step that is a record sample
+    (STOP_RECORD), after a faulty step (STOP_FAULT), or at ``stop`` (STOP_END).
+    """
+    n = x.shape[1]
+    batch = x.shape[0]
+    while step < stop:
+        t = step * dt
+        for b in range(batch):
+            if t >= interval_start[b] + 1.0 / (n * frequency[b]) - 1e-12:
+                return step, STOP_INTERVAL
+        wave_reference_into(t, interval_start, frequency, displacement, moving, stroke,
+                            rest_length, l_ref, l_ref_rate)
+        tracking_force_into(x, v, l_ref, l_ref_rate, gain, kappa, saturation, length,
+                            error_norm, actuator_force)
+        gain_rate_into(t, error_norm, gain, entered, inside, lam, gamma, sigma, t_d, rate)
+        for b in range(batch):
+            gain[b] += dt * rate[b]
+        ok = physics_step(physics_state, actuator_force, sin_slope, spike_force)
+        if track_loads:
+            accumulate_loads_into(spike_force, actuator_force, dt, spike_peak, actuator_peak,
+                                  actuator_integral, interval_time)
+        update_maxima_into(spike_force, actuator_force, gain, max_spike, max_actuator,
+                           gain_max)
+        step += 1
+        if not ok:
+            return step, STOP_FAULT
+        for b in range(batch):
+            if x[b].mean() - mean_start[b] >= next_change_at[b]:
+                return step, STOP_SLOPE
+        if record_every > 0 and step % record_every == 0:
+            return step, STOP_RECORD
+    return step, STOP_END
 
 
 def scenario_gait(scenario: Scenario) -> Gait:
@@ -160,6 +246,33 @@ class ClosedLoop:
                             self.tracker.params.kappa, self.saturation, self.link_length,
                             self.error_norm, self.actuator_force)
         return self.actuator_force
+
+    def run_compiled(self, physics_step, physics_state: tuple, x: np.ndarray, v: np.ndarray,
+                     spike_force: np.ndarray, step: int, stop: int, record_every: int,
+                     stats) -> tuple[int, int]:
+        """Run steps ``step .. stop-1`` in one compiled call (:func:`closed_loop_run`).
+
+        ``physics_step`` and ``physics_state`` come from the backend; ``x``, ``v`` and
+        ``spike_force`` are its (B, N) arrays, and ``stats`` the runner's RunStats. Only the
+        rest-move wave runs compiled (:attr:`compiled`).
+        """
+        schedule = self.reference
+        p = self.tracker.params
+        return closed_loop_run(
+            physics_step, physics_state, step, stop, self.dt, record_every, x, v, spike_force,
+            np.sin(self.slope_rad), schedule.interval_start, schedule.frequency,
+            schedule.displacement, schedule.moving, schedule.stroke, schedule.rest_length,
+            self.link_length_ref, self.link_length_ref_rate, self.link_length,
+            self.error_norm, self.actuator_force, self.tracker.gain, self.tracker.entered,
+            self.tracker.inside, p.lam, p.kappa, p.gamma, p.sigma, p.t_d,
+            self.gain_rate_buffer, self.saturation, self.transitions is not None,
+            *self.load_buffers(), self.mean_start, self.change_thresholds(),
+            stats.max_spike_force, stats.max_abs_actuator_force, stats.gain_max)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether :meth:`run_compiled` applies (the rest-move wave reference)."""
+        return isinstance(self.reference, WaveSchedule)
 
     def load_buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The running interval loads: spike peak (B,), |u| peak, u integral (B, L), time."""

@@ -8,10 +8,9 @@ ideal spikes (eq. 2) are solved exactly per mass (Moreau time stepping): with th
 velocity ``v_free = v + dt F / m``, ``v+ = max(v_free, 0)`` and ``F_Z = m (v+ - v_free) / dt``,
 which at ``v = 0`` is exactly eq. 3.
 
-:meth:`OdePhysics.advance` runs many steps of the whole closed loop in one compiled call,
-built from the same kernels as the step-by-step path (the control law, the gait references,
-the gain adaptation and the load bookkeeping), and returns to Python at every event: an
-interval boundary, a slope change, a record sample.
+:meth:`OdePhysics.advance` runs many steps of the whole closed loop in one compiled call
+(:func:`mjworm.loop.closed_loop_run` with :func:`ode_physics_step`), returning to Python at
+every event: an interval boundary, a slope change, a record sample.
 """
 
 from __future__ import annotations
@@ -19,8 +18,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mjworm.controller import gain_rate_into, tracking_force_into
-from mjworm.gait import wave_reference_into
 from mjworm.params import WormParams
 
 
@@ -65,87 +62,13 @@ def ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
 
 
 @njit(cache=True)
-def accumulate_loads_into(spike_force: np.ndarray, actuator_force: np.ndarray, dt: float,
-                          spike_peak: np.ndarray, actuator_peak: np.ndarray,
-                          actuator_integral: np.ndarray, interval_time: np.ndarray) -> None:
-    """Add one step to each worm's interval loads (eq. 11), in place."""
-    for b in range(spike_force.shape[0]):
-        for i in range(spike_force.shape[1]):
-            spike_peak[b] = max(spike_peak[b], spike_force[b, i])
-        for j in range(actuator_force.shape[1]):
-            actuator_peak[b, j] = max(actuator_peak[b, j], abs(actuator_force[b, j]))
-            actuator_integral[b, j] += actuator_force[b, j] * dt
-        interval_time[b] += dt
-
-
-@njit(cache=True)
-def update_maxima_into(spike_force: np.ndarray, actuator_force: np.ndarray, gain: np.ndarray,
-                       max_spike: np.ndarray, max_actuator: np.ndarray,
-                       gain_max: np.ndarray) -> None:
-    """The run's maxima over every step: spike force, |u| and k per worm, in place."""
-    for b in range(spike_force.shape[0]):
-        for i in range(spike_force.shape[1]):
-            max_spike[b] = max(max_spike[b], spike_force[b, i])
-        for j in range(actuator_force.shape[1]):
-            max_actuator[b] = max(max_actuator[b], abs(actuator_force[b, j]))
-        gain_max[b] = max(gain_max[b], gain[b])
-
-
-#: Why :func:`closed_loop_run` returned.
-STOP_END, STOP_INTERVAL, STOP_SLOPE, STOP_RECORD = 0, 1, 2, 3
-
-
-@njit(cache=True)
-def closed_loop_run(step: int, stop: int, dt: float, record_every: int,
-                    x: np.ndarray, v: np.ndarray, spike_force: np.ndarray, force: np.ndarray,
-                    mass: float, stiffness: float, damping: float, rest_length: float,
-                    gravity: float, sin_slope: np.ndarray,
-                    interval_start: np.ndarray, frequency: np.ndarray,
-                    displacement: np.ndarray, moving: np.ndarray, stroke: float,
-                    l_ref: np.ndarray, l_ref_rate: np.ndarray, length: np.ndarray,
-                    error_norm: np.ndarray, actuator_force: np.ndarray,
-                    gain: np.ndarray, entered: np.ndarray, inside: np.ndarray,
-                    lam: float, kappa: float, gamma: float, sigma: float, t_d: float,
-                    rate: np.ndarray, saturation: float, track_loads: bool,
-                    spike_peak: np.ndarray, actuator_peak: np.ndarray,
-                    actuator_integral: np.ndarray, interval_time: np.ndarray,
-                    mean_start: np.ndarray, next_change_at: np.ndarray,
-                    max_spike: np.ndarray, max_actuator: np.ndarray,
-                    gain_max: np.ndarray) -> tuple[int, int]:
-    """Steps ``step .. stop-1`` of the closed loop; returns (next step, why it stopped).
-
-    It stops before a step whose time ends an interval of some worm (STOP_INTERVAL), after a
-    step that carries some worm past its next slope change (STOP_SLOPE), after a step that
-    is a record sample (STOP_RECORD), or at ``stop`` (STOP_END).
-    """
-    n = x.shape[1]
-    batch = x.shape[0]
-    while step < stop:
-        t = step * dt
-        for b in range(batch):
-            if t >= interval_start[b] + 1.0 / (n * frequency[b]) - 1e-12:
-                return step, STOP_INTERVAL
-        wave_reference_into(t, interval_start, frequency, displacement, moving, stroke,
-                            rest_length, l_ref, l_ref_rate)
-        tracking_force_into(x, v, l_ref, l_ref_rate, gain, kappa, saturation, length,
-                            error_norm, actuator_force)
-        gain_rate_into(t, error_norm, gain, entered, inside, lam, gamma, sigma, t_d, rate)
-        for b in range(batch):
-            gain[b] += dt * rate[b]
-        ode_step_into(x, v, actuator_force, sin_slope, mass, stiffness, damping, rest_length,
-                      gravity, dt, force, spike_force)
-        if track_loads:
-            accumulate_loads_into(spike_force, actuator_force, dt, spike_peak, actuator_peak,
-                                  actuator_integral, interval_time)
-        update_maxima_into(spike_force, actuator_force, gain, max_spike, max_actuator,
-                           gain_max)
-        step += 1
-        for b in range(batch):
-            if x[b].mean() - mean_start[b] >= next_change_at[b]:
-                return step, STOP_SLOPE
-        if record_every > 0 and step % record_every == 0:
-            return step, STOP_RECORD
-    return step, STOP_END
+def ode_physics_step(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray,
+                     spike_force: np.ndarray) -> bool:
+    """The ODE physics as :func:`mjworm.loop.closed_loop_run` steps it; always succeeds."""
+    x, v, force, mass, stiffness, damping, rest_length, gravity, dt = state
+    ode_step_into(x, v, actuator_force, sin_slope, mass, stiffness, damping, rest_length,
+                  gravity, dt, force, spike_force)
+    return True
 
 
 class OdePhysics:
@@ -174,22 +97,11 @@ class OdePhysics:
     def advance(self, loop, step: int, stop: int, record_every: int, stats) -> tuple[int, int]:
         """Run the closed loop ``loop`` in one compiled call from ``step`` towards ``stop``.
 
-        Only for the rest-move wave; returns (next step, stop reason) as
-        :func:`closed_loop_run`. ``stats`` is the runner's :class:`~mjworm.runner.RunStats`.
+        Returns (next step, stop reason) as :func:`mjworm.loop.closed_loop_run`; ``stats``
+        is the runner's :class:`~mjworm.runner.RunStats`.
         """
         w = self.worm
-        schedule = loop.reference
-        tracker = loop.tracker
-        p = tracker.params
-        changes = loop.change_thresholds()
-        return closed_loop_run(
-            step, stop, self.dt, record_every, self.x, self.v, self.spike_force, self._force,
-            w.mass, w.stiffness, w.damping, w.rest_length, self.gravity,
-            np.sin(loop.slope_rad), schedule.interval_start, schedule.frequency,
-            schedule.displacement, schedule.moving, schedule.stroke,
-            loop.link_length_ref, loop.link_length_ref_rate, loop.link_length,
-            loop.error_norm, loop.actuator_force, tracker.gain, tracker.entered,
-            tracker.inside, p.lam, p.kappa, p.gamma, p.sigma, p.t_d, loop.gain_rate_buffer,
-            loop.saturation, loop.transitions is not None, *loop.load_buffers(),
-            loop.mean_start, changes, stats.max_spike_force, stats.max_abs_actuator_force,
-            stats.gain_max)
+        state = (self.x, self.v, self._force, w.mass, w.stiffness, w.damping, w.rest_length,
+                 self.gravity, self.dt)
+        return loop.run_compiled(ode_physics_step, state, self.x, self.v, self.spike_force,
+                                 step, stop, record_every, stats)

@@ -87,30 +87,3 @@ def test_compressed_link_pushes_the_head_as_a_damped_oscillator() -> None:
         checked += 1
     assert checked > 1000
 
-
-def test_compiled_loop_equals_stepping_one_step_at_a_time() -> None:
-    """OdePhysics.advance (many steps per call) gives bitwise the same run as single steps,
-    with transitions, saturation and a slope change in play."""
-    from mjworm import runner, scenario
-
-    sc = scenario.load("example1", [
-        "duration=12.0", "worm.n=5", "gait.a=2", "gait.start=[1,2]", "transition.enabled=true",
-        "transition.actuator_limit=0.9", "ramp.changes=[{at_mean_distance=2.0,slope_deg=45.0}]",
-        "integration.dt=4e-4", "integration.record_dt=0.02",
-    ])
-    results = []
-    for hook in (None, lambda *args: None):
-        loop = runner.ClosedLoop(sc)
-        physics = runner.make_physics(sc, "ode", loop.initial_positions())
-        recorder = runner.Recorder(50)
-        stats = runner.run_loop(sc, physics, loop, recorder=recorder, on_step=hook)
-        results.append((recorder.arrays(0), stats, loop))
-    (fused, fused_stats, fused_loop), (stepped, stepped_stats, stepped_loop) = results
-    assert len(fused_loop.slope_changes[0]) == 1
-    assert len(fused_loop.gait_changes[0]) > 1
-    assert fused_loop.gait_changes == stepped_loop.gait_changes
-    assert fused_loop.slope_changes == stepped_loop.slope_changes
-    for key in fused:
-        assert np.array_equal(fused[key], stepped[key]), key
-    assert np.array_equal(fused_stats.max_spike_force, stepped_stats.max_spike_force)
-    assert np.array_equal(fused_stats.gain_max, stepped_stats.gain_max)

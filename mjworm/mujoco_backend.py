@@ -1,0 +1,231 @@
+"""The MuJoCo backend: B worm chains in one model, stepped under the shared closed loop.
+
+:class:`MujocoPhysics` offers the :class:`mjworm.runner.Physics` interface. ``x`` and ``v``
+are (B, N) views of ``qpos`` and ``qvel`` (the slide joints' ``ref`` makes ``qpos`` the
+paper's ``x_i``), so they change in place with every step: copy them to keep a state.
+
+Spikes, by ``[spikes] mode``:
+
+- ``"exact"``: between ``mj_step1`` and ``mj_step2`` the smooth forces ``qfrc_smooth``
+  (springs, dampers, motors, gravity) are computed, :func:`mjworm.ode.spike_step` solves each
+  mass's complementarity over the step, and its force goes in through ``qfrc_applied``. The
+  joints are unlimited. This is the ODE backend's scheme, to rounding.
+- ``"ratchet"``: every slide joint's lower limit is ratcheted to the running maximum of its
+  position after each step, and MuJoCo's constraint solver holds it (solref ``0.002 1``,
+  solimp ``0.9999 0.9999 0.001``, :mod:`mjworm.model`). The spike force is the limit's
+  ``qfrc_constraint``.
+
+Slopes: each worm has its own ramp body, so worms of a batch may be on different slopes. A
+slope change turns that worm's ramp about the worm's centre (``model.body_quat`` and
+``body_pos`` of the ramp), so gravity stays physical and the worm does not jump in the world.
+
+MuJoCo's warnings (bad qpos/qvel/qacc/ctrl ...) are checked after every step and raised as
+:class:`mjworm.runner.SimulationDiverged`; the model also disables MuJoCo's automatic reset.
+
+Limits of agreement with the ODE backend:
+
+- A spatial tendon's length is a distance, so the model equals eq. 4 only while every link
+  keeps ``l_j > 0`` (true of every gait; masses that overtake each other are not modelled).
+- The ratchet acts one step late: at the limit (distance 0) it is inactive, so a mass that
+  rests while its load jumps abruptly backs off for one step, and the correction overshoots
+  the spike force (about 20 % for the sinusoidal reference's jump at t = 0). Under the
+  gaits' smooth loads it agrees with the exact scheme to about 1e-6 m.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import math
+import os
+
+import mujoco
+import numpy as np
+from numba import njit
+
+from mjworm import model as mjcf
+from mjworm.loop import STOP_FAULT
+from mjworm.ode import spike_step
+from mjworm.params import Scenario
+from mjworm.runner import SimulationDiverged
+
+
+def _native_functions() -> dict[str, object] | None:
+    """MuJoCo's C stepping functions through ctypes, for the compiled loop (None if absent).
+
+    They are the functions of the very library the Python bindings load; a compiled loop
+    calls them on the bindings' ``MjModel`` / ``MjData`` (``_address``).
+    """
+    folder = os.path.dirname(mujoco.__file__)
+    candidates = sorted(glob.glob(os.path.join(folder, "libmujoco.so*")) +
+                        glob.glob(os.path.join(folder, "libmujoco*.dylib")))
+    if not candidates or not hasattr(mujoco.MjData, "_address"):
+        return None
+    try:
+        library = ctypes.CDLL(candidates[0])
+        prototype = ctypes.CFUNCTYPE(None, ctypes.c_size_t, ctypes.c_size_t)
+        return {name: prototype((name, library)) for name in
+                ("mj_step", "mj_step1", "mj_step2", "mj_fwdActuation", "mj_fwdAcceleration")}
+    except (OSError, AttributeError):
+        return None
+
+
+NATIVE = _native_functions()
+
+
+@njit(cache=True)
+def exact_spike_step(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray,
+                     spike_force: np.ndarray) -> bool:
+    """One MuJoCo step with exact spikes, as :meth:`MujocoPhysics.step`; False on a warning."""
+    (step1, actuation, acceleration, step2, model, data, ctrl, applied, smooth, v, mass, dt,
+     warnings) = state
+    ctrl[:] = actuator_force
+    step1(model, data)
+    applied[:] = 0.0
+    actuation(model, data)
+    acceleration(model, data)
+    _, spike = spike_step(v, smooth, mass, dt)
+    spike_force[:] = spike
+    applied[:] = spike
+    step2(model, data)
+    return not warnings.any()
+
+
+@njit(cache=True)
+def ratchet_spike_step(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray,
+                       spike_force: np.ndarray) -> bool:
+    """One MuJoCo step with ratchet spikes, as :meth:`MujocoPhysics.step`; False on a warning."""
+    step, model, data, ctrl, constraint, x, lower_limit, warnings = state
+    ctrl[:] = actuator_force
+    step(model, data)
+    spike_force[:] = constraint
+    for b in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            lower_limit[b, i] = max(lower_limit[b, i], x[b, i])
+    return not warnings.any()
+
+
+class MujocoPhysics:
+    """B independent worm chains in one MuJoCo model; positions and velocities (B, N)."""
+
+    def __init__(self, scenario: Scenario, *, x0: np.ndarray,
+                 layout: mjcf.SceneLayout | None = None) -> None:
+        worm = scenario.worm
+        x0 = np.array(x0, dtype=float)
+        if x0.ndim != 2 or x0.shape[1] != worm.n:
+            raise ValueError(f"x0 must have shape (batch, {worm.n}), got {x0.shape}")
+        self.scenario = scenario
+        self.batch, self.n = x0.shape
+        self.dt = scenario.integration.dt
+        self.mass = worm.mass
+        self.mode = scenario.spikes.mode
+        self.model = mjcf.build_model(scenario, self.batch, layout)
+        self.data = mujoco.MjData(self.model)
+        m, d = self.model, self.data
+        self._check_layout()
+        shape = (self.batch, self.n)
+        self.x = d.qpos.reshape(shape)
+        self.v = d.qvel.reshape(shape)
+        self.x[:] = x0
+        self._ctrl = d.ctrl.reshape(self.batch, self.n - 1)
+        self._applied = d.qfrc_applied.reshape(shape)
+        self._smooth = d.qfrc_smooth.reshape(shape)
+        self._constraint = d.qfrc_constraint.reshape(shape)
+        self._lower_limit = m.jnt_range[:, 0].reshape(shape)
+        if self.mode == "ratchet":
+            self._lower_limit[:] = x0
+        self._warnings = d.warning.number
+        self.spike_force = np.zeros(shape)
+        prefixes = [mjcf.prefix(self.batch, b) for b in range(self.batch)]
+        self._ramp_ids = np.array([m.body(f"{p}ramp").id for p in prefixes])
+        self._surface_height = float(m.body_pos[m.body(f"{prefixes[0]}segment_0").id][2])
+        self.slope_rad = np.full(self.batch, math.radians(scenario.ramp.slope_deg))
+        self.time = 0.0
+        mujoco.mj_forward(m, d)
+        self._raise_on_warning()
+
+    def _check_layout(self) -> None:
+        m = self.model
+        if m.nq != self.batch * self.n or m.nv != m.nq or m.nu != self.batch * (self.n - 1):
+            raise RuntimeError("unexpected model layout: one slide joint per segment expected")
+        if not np.all(m.jnt_type == mujoco.mjtJoint.mjJNT_SLIDE):
+            raise RuntimeError("unexpected model layout: every joint must be a slide")
+
+    def step(self, actuator_force: np.ndarray, slope_rad: np.ndarray) -> np.ndarray:
+        """Advance one step under forces u (B, N-1) on slopes (B,); returns F_Z (B, N).
+
+        The returned array is :attr:`spike_force`, overwritten by the next step.
+        """
+        m, d = self.model, self.data
+        if (slope_rad != self.slope_rad).any():
+            self.set_slope(slope_rad)
+        self._ctrl[:] = actuator_force
+        if self.mode == "exact":
+            mujoco.mj_step1(m, d)
+            self._applied[:] = 0.0
+            mujoco.mj_fwdActuation(m, d)
+            mujoco.mj_fwdAcceleration(m, d)
+            _, self.spike_force[:] = spike_step(self.v, self._smooth, self.mass, self.dt)
+            self._applied[:] = self.spike_force
+            mujoco.mj_step2(m, d)
+        else:
+            mujoco.mj_step(m, d)
+            self.spike_force[:] = self._constraint
+            np.maximum(self._lower_limit, self.x, out=self._lower_limit)
+        self.time += self.dt
+        if self._warnings.any():
+            self._raise_on_warning()
+        return self.spike_force
+
+    def advance(self, loop, step: int, stop: int, record_every: int, stats) -> tuple[int, int]:
+        """Run the closed loop ``loop`` in one compiled call from ``step`` towards ``stop``.
+
+        The same steps as :meth:`step` under :meth:`mjworm.loop.ClosedLoop.control`, with
+        MuJoCo's C functions called from compiled code (:func:`mjworm.loop.closed_loop_run`).
+        Returns (next step, stop reason).
+        """
+        if NATIVE is None:
+            raise RuntimeError("MuJoCo's native library was not found: step one at a time")
+        m, d = self.model, self.data
+        if (loop.slope_rad != self.slope_rad).any():
+            self.set_slope(loop.slope_rad)
+        if self.mode == "exact":
+            state = (NATIVE["mj_step1"], NATIVE["mj_fwdActuation"], NATIVE["mj_fwdAcceleration"],
+                     NATIVE["mj_step2"], m._address, d._address, self._ctrl, self._applied,
+                     self._smooth, self.v, float(self.mass), float(self.dt), self._warnings)
+            step_function = exact_spike_step
+        else:
+            state = (NATIVE["mj_step"], m._address, d._address, self._ctrl, self._constraint,
+                     self.x, self._lower_limit, self._warnings)
+            step_function = ratchet_spike_step
+        start = step
+        step, reason = loop.run_compiled(step_function, state, self.x, self.v, self.spike_force,
+                                         step, stop, record_every, stats)
+        self.time += (step - start) * self.dt
+        if reason == STOP_FAULT:
+            self._raise_on_warning()
+        return step, reason
+
+    def set_slope(self, slope_rad: np.ndarray) -> None:
+        """Turn each worm's ramp to its slope (rad, (B,)) about the worm's mean position."""
+        m = self.model
+        slope = np.broadcast_to(np.asarray(slope_rad, dtype=float), (self.batch,))
+        for b in np.flatnonzero(slope != self.slope_rad):
+            ramp = self._ramp_ids[b]
+            centre = np.array([float(np.mean(self.x[b])), 0.0, self._surface_height])
+            rotation = np.empty(9)
+            mujoco.mju_quat2Mat(rotation, m.body_quat[ramp])
+            pivot = m.body_pos[ramp] + rotation.reshape(3, 3) @ centre
+            quat = mjcf.ramp_quat(float(slope[b]))
+            mujoco.mju_quat2Mat(rotation, quat)
+            m.body_quat[ramp] = quat
+            m.body_pos[ramp] = pivot - rotation.reshape(3, 3) @ centre
+            self.slope_rad[b] = slope[b]
+
+    def _raise_on_warning(self) -> None:
+        if not self._warnings.any():
+            return
+        info = self.data.warning.lastinfo
+        found = [f"{mujoco.mjtWarning(i).name.removeprefix('mjWARN_')} x{self._warnings[i]}"
+                 f" (info {info[i]})" for i in np.flatnonzero(self._warnings)]
+        raise SimulationDiverged(self.time, "MuJoCo warning", ", ".join(found))

@@ -1,0 +1,199 @@
+"""Cross-validation: one scenario on the analytic ODE backend and on MuJoCo, compared.
+
+:func:`compare` runs both backends through :func:`mjworm.runner.simulate` and measures the
+deviations of the head distance, of the largest ``|x_i^mujoco(t) - x_i^ode(t)|`` over every
+recorded sample and point, of the largest spike force, of the largest ``|u|``, and of the gain
+(final and largest). Tolerances depend on the spike mode (:data:`TOLERANCES`): the exact mode
+is the ODE's own scheme and must agree closely; the ratchet (MuJoCo joint limits) is a stiff
+but soft constraint and gets looser bounds. ``mjworm validate SCENARIO [--set KEY=VALUE ...]``
+prints the table and exits with 1 when any deviation exceeds its tolerance.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+from mjworm import runner
+from mjworm.params import ParameterError, Scenario
+
+
+@dataclass(frozen=True, kw_only=True)
+class Tolerance:
+    """Allowed deviation: ``|mujoco - ode| <= relative * |ode| + absolute``."""
+
+    relative: float = 0.0  # fraction of the ODE value
+    absolute: float = 0.0  # in the quantity's unit
+
+
+#: Quantities compared, with their units, in table order.
+QUANTITIES: dict[str, str] = {
+    "head_distance": "m",
+    "max_abs_dx": "m",
+    "max_spike_force": "N",
+    "max_abs_actuator_force": "N",
+    "gain_final": "N/m",
+    "gain_max": "N/m",
+}
+
+_FLOOR = 1e-9  # absolute slack for quantities that are zero on both backends
+
+
+def _tolerances(relative: float, dx: float) -> dict[str, Tolerance]:
+    table = {q: Tolerance(relative=relative, absolute=_FLOOR) for q in QUANTITIES}
+    table["max_abs_dx"] = Tolerance(absolute=dx)
+    return table
+
+
+#: Tolerances per spike mode: 0.5 % and 1 cm for "exact", 2 % and 5 cm for "ratchet".
+TOLERANCES: dict[str, dict[str, Tolerance]] = {
+    "exact": _tolerances(0.005, 0.01),
+    "ratchet": _tolerances(0.02, 0.05),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Row:
+    """One compared quantity."""
+
+    quantity: str
+    unit: str
+    ode: float  # value on the ODE backend (0 for max_abs_dx)
+    mujoco: float  # value on MuJoCo (the largest deviation itself for max_abs_dx)
+    deviation: float  # |mujoco - ode|
+    tolerance: Tolerance
+    ok: bool
+
+    @property
+    def allowed(self) -> float:
+        """The largest deviation allowed for this row."""
+        return self.tolerance.relative * abs(self.ode) + self.tolerance.absolute
+
+
+@dataclass(frozen=True, kw_only=True)
+class Report:
+    """The comparison of one scenario on both backends."""
+
+    scenario: Scenario
+    mode: str
+    rows: tuple[Row, ...]
+    errors: tuple[str, ...]  # divergence or incomplete runs, each failing the report
+    summaries: dict[str, dict]  # backend -> summary.json fields
+
+    @property
+    def ok(self) -> bool:
+        """True when every row is within tolerance and both runs completed."""
+        return not self.errors and all(r.ok for r in self.rows)
+
+    def row(self, quantity: str) -> Row:
+        """The row of ``quantity``."""
+        return next(r for r in self.rows if r.quantity == quantity)
+
+
+def _row(quantity: str, ode: float, mujoco: float, tolerance: Tolerance) -> Row:
+    deviation = abs(mujoco - ode)
+    allowed = tolerance.relative * abs(ode) + tolerance.absolute
+    ok = math.isfinite(deviation) and deviation <= allowed
+    return Row(quantity=quantity, unit=QUANTITIES[quantity], ode=ode, mujoco=mujoco,
+               deviation=deviation, tolerance=tolerance, ok=ok)
+
+
+def max_trajectory_deviation(x_ode: np.ndarray, x_mujoco: np.ndarray) -> float:
+    """m, the largest ``|x_i(t)|`` difference over the common samples (T, N)."""
+    samples = min(len(x_ode), len(x_mujoco))
+    if samples == 0:
+        return math.nan
+    return float(np.max(np.abs(x_mujoco[:samples] - x_ode[:samples])))
+
+
+def compare(scenario: Scenario,
+            tolerances: dict[str, Tolerance] | None = None) -> Report:
+    """Run ``scenario`` on both backends and compare; tolerances default by spike mode."""
+    mode = scenario.spikes.mode
+    tolerances = tolerances or TOLERANCES[mode]
+    results = {backend: runner.simulate(scenario, backend) for backend in ("ode", "mujoco")}
+    errors = []
+    for backend, result in results.items():
+        if result.error:
+            errors.append(f"{backend}: {result.error}")
+        if result.interrupted:
+            errors.append(f"{backend}: interrupted")
+    ode, mj = results["ode"], results["mujoco"]
+    if len(ode.trajectory["t"]) != len(mj.trajectory["t"]):
+        errors.append(f"the runs recorded {len(ode.trajectory['t'])} and "
+                      f"{len(mj.trajectory['t'])} samples")
+    rows = []
+    for quantity in QUANTITIES:
+        if quantity == "max_abs_dx":
+            dx = max_trajectory_deviation(ode.trajectory["x"], mj.trajectory["x"])
+            rows.append(_row(quantity, 0.0, dx, tolerances[quantity]))
+        else:
+            rows.append(_row(quantity, float(ode.summary[quantity]),
+                             float(mj.summary[quantity]), tolerances[quantity]))
+    return Report(scenario=scenario, mode=mode, rows=tuple(rows), errors=tuple(errors),
+                  summaries={"ode": ode.summary, "mujoco": mj.summary})
+
+
+def _tolerance_text(row: Row) -> str:
+    t = row.tolerance
+    if t.relative and t.absolute > _FLOOR:
+        return f"{100 * t.relative:g} % + {t.absolute:g} {row.unit}"
+    if t.relative:
+        return f"{100 * t.relative:g} %"
+    return f"{t.absolute:g} {row.unit}"
+
+
+def format_report(report: Report) -> str:
+    """The report as a text table with values, deviations, tolerances and a verdict."""
+    sc = report.scenario
+    lines = [
+        f"validate {sc.name}: N = {sc.worm.n}, slope {sc.ramp.slope_deg:g} deg, "
+        f"{sc.duration:g} s, dt = {sc.integration.dt:g} s, spikes = {report.mode}",
+        f"{'quantity':<28}{'ode':>14}{'mujoco':>14}{'deviation':>12}{'rel':>10}"
+        f"{'tolerance':>16}  ok",
+    ]
+    for r in report.rows:
+        if r.quantity == "max_abs_dx":
+            ode, mj, rel = "", "", ""
+        else:
+            ode, mj = f"{r.ode:.6g}", f"{r.mujoco:.6g}"
+            rel = f"{100 * r.deviation / abs(r.ode):.2g} %" if r.ode else "-"
+        name = f"{r.quantity} [{r.unit}]"
+        lines.append(f"{name:<28}{ode:>14}{mj:>14}{r.deviation:>12.3g}{rel:>10}"
+                     f"{_tolerance_text(r):>16}  {'yes' if r.ok else 'NO'}")
+    lines.extend(f"error: {e}" for e in report.errors)
+    lines.append("PASS" if report.ok else "FAIL")
+    return "\n".join(lines)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The ``mjworm validate`` arguments: SCENARIO and ``--set KEY=VALUE``."""
+    parser.add_argument("scenario", help="scenario file, or the name of one in tasks/")
+    parser.add_argument("--set", action="append", dest="overrides", default=[],
+                        metavar="KEY=VALUE",
+                        help="override a scenario key, e.g. --set spikes.mode=ratchet")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the comparison, print the table; 0 if it passes, 1 if not, 2 on a bad scenario."""
+    from mjworm.scenario import load
+
+    try:
+        scenario = load(args.scenario, args.overrides or [])
+    except ParameterError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    report = compare(scenario)
+    print(format_report(report))
+    return 0 if report.ok else 1
+
+
+if __name__ == "__main__":
+    _parser = argparse.ArgumentParser(prog="python -m mjworm.validate", description=__doc__
+                                      .split("\n\n")[0])
+    add_arguments(_parser)
+    raise SystemExit(main(_parser.parse_args()))

@@ -1,0 +1,41 @@
+"""The compiled closed loop (``physics.advance``) is the step-by-step loop, bitwise."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mjworm import runner, scenario
+
+OVERRIDES = [
+    "duration=12.0", "worm.n=5", "gait.a=2", "gait.start=[1,2]", "transition.enabled=true",
+    "transition.actuator_limit=0.9", "ramp.changes=[{at_mean_distance=2.0,slope_deg=45.0}]",
+    "integration.dt=4e-4", "integration.record_dt=0.02",
+]
+
+
+def run(sc, backend: str, hook) -> tuple[dict, runner.RunStats, runner.ClosedLoop]:
+    loop = runner.ClosedLoop(sc)
+    physics = runner.make_physics(sc, backend, loop.initial_positions())
+    recorder = runner.Recorder(round(sc.integration.record_dt / sc.integration.dt))
+    stats = runner.run_loop(sc, physics, loop, recorder=recorder, on_step=hook)
+    return recorder.arrays(0), stats, loop
+
+
+@pytest.mark.parametrize("backend, mode", [("ode", "exact"), ("mujoco", "exact"),
+                                           ("mujoco", "ratchet")])
+def test_compiled_loop_equals_stepping_one_step_at_a_time(backend: str, mode: str) -> None:
+    """With transitions, saturation and a slope change in play."""
+    sc = scenario.load("example1", [*OVERRIDES, f'spikes.mode="{mode}"'])
+    fused, fused_stats, fused_loop = run(sc, backend, None)
+    stepped, stepped_stats, stepped_loop = run(sc, backend, lambda *args: None)
+    assert len(fused_loop.slope_changes[0]) == 1
+    assert len(fused_loop.gait_changes[0]) > 1
+    assert fused_loop.gait_changes == stepped_loop.gait_changes
+    assert fused_loop.slope_changes == stepped_loop.slope_changes
+    for key in fused:
+        assert np.array_equal(fused[key], stepped[key]), key
+    assert np.array_equal(fused_stats.max_spike_force, stepped_stats.max_spike_force)
+    assert np.array_equal(fused_stats.max_abs_actuator_force,
+                          stepped_stats.max_abs_actuator_force)
+    assert np.array_equal(fused_stats.gain_max, stepped_stats.gain_max)

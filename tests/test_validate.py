@@ -1,0 +1,143 @@
+"""Cross-validation of the MuJoCo backend against the ODE backend (mjworm validate)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from mjworm import validate
+from mjworm.params import (
+    ControllerParams,
+    GaitParams,
+    IntegrationParams,
+    RampParams,
+    Scenario,
+    SlopeChange,
+    SpikeParams,
+    TransitionParams,
+    WormParams,
+)
+
+EXAMPLE_1 = Scenario(name="example1")  # Table 4 defaults: N=10, A0={1}, r, f_max, 30 deg, 40 s
+
+CONFIGURATIONS = {
+    # N = 7, two resting points, smaller stroke, a slope change from 20 to 45 deg mid-run
+    "n7_slope_change": Scenario(
+        name="n7_slope_change", duration=6.0, worm=WormParams(n=7),
+        gait=GaitParams(a=2, start=(0, 1), direction="r", epsilon=0.3),
+        ramp=RampParams(slope_deg=20.0, changes=(SlopeChange(at_mean_distance=0.5,
+                                                             slope_deg=45.0),))),
+    # N = 4, leftward wave, larger stroke, steep ramp, ratchet spikes
+    "n4_steep_ratchet": Scenario(
+        name="n4_steep_ratchet", duration=5.0, worm=WormParams(n=4),
+        gait=GaitParams(a=1, start=(1,), direction="l", epsilon=0.5),
+        ramp=RampParams(slope_deg=45.0), spikes=SpikeParams(mode="ratchet")),
+    # N = 10, a = 3 with frequency control and shifting, coarser step
+    "n10_transition": Scenario(
+        name="n10_transition", duration=8.0,
+        gait=GaitParams(a=3, start=(0, 1, 2), direction="r"),
+        transition=TransitionParams(enabled=True),
+        integration=IntegrationParams(dt=4e-4, record_dt=0.02)),
+    # N = 3, the paper's sinusoidal reference (eq. 6) on a gentle slope. Its error jumps at
+    # t = 0, a step load the ratchet answers one step late (spike peak about 20 % high), so
+    # this one runs with exact spikes.
+    "n3_sinusoid": Scenario(
+        name="n3_sinusoid", duration=6.0, worm=WormParams(n=3),
+        gait=GaitParams(reference="sinusoid", frequency=0.5, epsilon=0.25),
+        ramp=RampParams(slope_deg=10.0), controller=ControllerParams(k0=20.0)),
+}
+
+
+@pytest.mark.parametrize("name", list(CONFIGURATIONS))
+def test_validate_passes(name: str) -> None:
+    report = validate.compare(CONFIGURATIONS[name])
+    assert report.ok, validate.format_report(report)
+    ode = report.summaries["ode"]
+    assert ode["head_distance"] > 0.05  # the worm crawled: the comparison means something
+    if name == "n7_slope_change":
+        assert [c["slope_deg"] for c in report.summaries["mujoco"]["slope_changes"]] == [45.0]
+        assert report.summaries["mujoco"]["slope_changes"] == ode["slope_changes"]
+    if name == "n10_transition":
+        assert report.summaries["mujoco"]["gait_changes"] == ode["gait_changes"]
+
+
+def test_example_1_exact() -> None:
+    """Example 1 on MuJoCo with exact spikes: within 0.5 % of the ODE, |dx| < 1 cm."""
+    report = validate.compare(EXAMPLE_1)
+    assert report.mode == "exact"
+    assert report.ok, validate.format_report(report)
+    assert report.row("max_abs_dx").mujoco < 0.01
+    for quantity in ("head_distance", "max_spike_force", "max_abs_actuator_force"):
+        row = report.row(quantity)
+        assert row.deviation <= 0.005 * abs(row.ode), quantity
+    mj = report.summaries["mujoco"]
+    # the paper's numbers (section 5): 18 m, 98.3 N, 90.3 N
+    assert mj["head_distance"] == pytest.approx(18.0, abs=0.1)
+    assert mj["max_spike_force"] == pytest.approx(98.3, abs=0.1)
+    assert mj["max_abs_actuator_force"] == pytest.approx(90.3, abs=0.1)
+
+
+def test_example_1_ratchet_first_10_s() -> None:
+    sc = dataclasses.replace(EXAMPLE_1, duration=10.0, spikes=SpikeParams(mode="ratchet"))
+    report = validate.compare(sc)
+    assert report.mode == "ratchet"
+    assert report.ok, validate.format_report(report)
+    for quantity in ("head_distance", "max_spike_force", "max_abs_actuator_force"):
+        row = report.row(quantity)
+        assert row.deviation <= 0.02 * abs(row.ode), quantity
+
+
+def test_tolerances_per_mode() -> None:
+    exact, ratchet = validate.TOLERANCES["exact"], validate.TOLERANCES["ratchet"]
+    assert exact["head_distance"].relative == 0.005
+    assert exact["max_abs_dx"].absolute == 0.01
+    assert ratchet["max_spike_force"].relative == 0.02
+    assert set(exact) == set(ratchet) == set(validate.QUANTITIES)
+
+
+SHORT = Scenario(name="short", duration=1.0, worm=WormParams(n=4),
+                 spikes=SpikeParams(mode="ratchet"))
+
+
+def test_report_fails_beyond_tolerance() -> None:
+    """With zero tolerance the ratchet's tiny but real deviations fail the report."""
+    zero = {q: validate.Tolerance() for q in validate.QUANTITIES}
+    report = validate.compare(SHORT, tolerances=zero)
+    assert not report.ok
+    assert report.row("max_abs_dx").mujoco > 0.0
+    text = validate.format_report(report)
+    assert "FAIL" in text and " NO" in text
+
+
+def test_diverged_run_fails_the_report() -> None:
+    sc = Scenario(name="coarse", duration=20.0, worm=WormParams(n=4),
+                  integration=IntegrationParams(dt=0.05, record_dt=0.05))
+    report = validate.compare(sc)
+    assert not report.ok
+    assert report.errors
+    assert "FAIL" in validate.format_report(report)
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    validate.add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def test_cli_arguments_and_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = tmp_path / "tiny.toml"
+    path.write_text('name = "tiny"\nduration = 1.0\n[worm]\nn = 4\n', encoding="utf-8")
+    args = _parse([str(path), "--set", "ramp.slope_deg=40", "--set", "spikes.mode=ratchet"])
+    assert args.scenario == str(path)
+    assert args.overrides == ["ramp.slope_deg=40", "spikes.mode=ratchet"]
+    assert validate.main(args) == 0
+    out = capsys.readouterr().out
+    assert "spikes = ratchet" in out and "slope 40 deg" in out and "PASS" in out
+    for quantity in validate.QUANTITIES:
+        assert quantity in out
+    assert "2 %" in out and "0.05 m" in out  # the tolerances are printed
+    assert validate.main(_parse([str(path), "--set", "worm.n=1"])) == 2
+    assert "worm.n" in capsys.readouterr().err
