@@ -3,13 +3,21 @@
 ``run`` lives here; every other subcommand is a module with ``add_arguments(parser)`` and
 ``main(args) -> int``, listed in :data:`COMMANDS`. Bad input exits with code 2 and a one-line
 message that names the key and the value; no traceback.
+
+Exit codes: 0 done; 1 the run failed (it diverged, or its results could not be written; what
+was computed is saved); 2 bad input (scenario, ``--set``, options, an existing result without
+``--force``); 130 interrupted (Ctrl-C or SIGTERM; what was computed is saved).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import re
+import shutil
+import signal
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -21,8 +29,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "rank": ("mjworm.ranking", "rank every gait by the weighting function (eq. 8-9)"),
     "sweep": ("mjworm.sweep", "run a scenario over a grid of overrides"),
     "bench": ("mjworm.bench", "measure speed against raw mj_step and a plain loop"),
+    "plot": ("mjworm.plots", "re-draw the figures of a finished run"),
 }
 
+EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 
@@ -69,7 +79,10 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--fps", type=int, default=30, help="video frames per second")
     run.add_argument("--width", type=int, default=640, help="video width in pixels")
     run.add_argument("--height", type=int, default=360, help="video height in pixels")
-    run.add_argument("--camera", default=None, help="camera name (default: the tracking one)")
+    run.add_argument("--camera", default=None,
+                     help="camera: side (default, follows the worm), track, chase, overview")
+    run.add_argument("--speed", type=float, default=None,
+                     help="video playback speed, simulated s per video s (default: automatic)")
     run.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
@@ -88,12 +101,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The files of a result in an output folder; the stream folder exists only while a run is
+#: going, or after it was killed (read it with :func:`mjworm.runner.read_stream`).
+RESULT_FILES = ("summary.json", "trajectory.npz")
+STREAM_NAME = "trajectory.stream"
+
+
 def check_output(out: Path, names: Sequence[str], force: bool) -> None:
     """Refuse to overwrite a previous result in ``out`` unless ``force``."""
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: is a file, not a folder")
     existing = [name for name in names if (out / name).exists()]
     if existing and not force:
-        raise UsageError(f"--out {out}: {', '.join(existing)} exists already; "
+        verb = "exists" if len(existing) == 1 else "exist"
+        raise UsageError(f"--out {out}: {', '.join(existing)} {verb} already; "
                          "use --force to replace it, or another --out")
+
+
+def _prepare_output(out: Path, force: bool) -> Path:
+    """Check and create the output folder; returns the (fresh) stream folder in it."""
+    check_output(out, (*RESULT_FILES, STREAM_NAME), force)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=out, prefix=".mjworm-probe-")
+        probe.close()
+    except OSError as exc:
+        raise UsageError(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
+    stream = out / STREAM_NAME
+    if stream.exists():  # only with --force: the stream of an earlier, killed run
+        shutil.rmtree(stream)
+    return stream
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: the run stops and saves what it computed."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise _Terminated
 
 
 def run_main(args: argparse.Namespace) -> int:
@@ -101,31 +146,50 @@ def run_main(args: argparse.Namespace) -> int:
     from mjworm import runner, scenario
 
     sc = scenario.load(args.scenario, args.overrides)
+    if args.out is None and not _SAFE_NAME.fullmatch(sc.name):
+        raise UsageError(f"name = {sc.name!r}: not usable as a folder name under runs/; "
+                         "give --out DIR")
     out = args.out if args.out is not None else Path("runs") / sc.name
-    check_output(out, ("summary.json", "trajectory.npz"), args.force)
     for flag in ("fps", "width", "height"):
         if getattr(args, flag) <= 0:
             raise UsageError(f"--{flag} = {getattr(args, flag)}: must be > 0")
     if args.video is not None:
         check_output(args.video.parent, (args.video.name,), args.force)
+        from mjworm import render
+
+        render.check_options(sc, render.VideoOptions(fps=args.fps, width=args.width,
+                                                     height=args.height, camera=args.camera,
+                                                     speed=args.speed))
     if args.backend == "mujoco":
         try:
             import mjworm.mujoco_backend  # noqa: F401
         except ImportError as exc:
             raise UsageError(f"--backend mujoco: the MuJoCo backend is not available ({exc}); "
                              "use --backend ode") from None
-    with progress_bar(sc.duration, f"{sc.name} [{args.backend}]") as bar:
-        def advance(t: float) -> None:
-            bar.update(t - bar.n)
+    stream = _prepare_output(out, args.force)
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        with progress_bar(sc.duration, f"{sc.name} [{args.backend}]") as bar:
+            def advance(t: float) -> None:
+                bar.update(t - bar.n)
 
-        result = runner.simulate(sc, args.backend, progress=None if args.quiet else advance)
-    paths = runner.write_outputs(result, out)
+            result = runner.simulate(sc, args.backend, stream_dir=stream,
+                                     progress=None if args.quiet else advance)
+        try:
+            paths = runner.write_outputs(result, out)
+        except OSError as exc:
+            print(f"mjworm: error: writing the results to {out} failed ({exc}); the samples "
+                  f"computed are in {stream}", file=sys.stderr)
+            return EXIT_FAILED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    shutil.rmtree(stream, ignore_errors=True)
     if not args.quiet:
         print(format_summary(result.summary, paths))
     if result.error:
         print(f"mjworm: error: {result.error}; what was computed is saved in {out}",
               file=sys.stderr)
-        return 1
+        return EXIT_FAILED
     if result.interrupted:
         print(f"mjworm: interrupted at t = {result.summary['t_end']:.3f} s; "
               f"what was computed is saved in {out}", file=sys.stderr)
@@ -141,10 +205,13 @@ def run_main(args: argparse.Namespace) -> int:
 
         stats = render.render_run(result, args.video, fps=args.fps, width=args.width,
                                   height=args.height, camera=args.camera,
-                                  progress=not args.quiet)
+                                  speed=args.speed, progress=not args.quiet)
         if not args.quiet:
             print(f"  video       {args.video} ({stats})")
     return 0
+
+
+_SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+=,-]*")
 
 
 def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
@@ -168,7 +235,10 @@ def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``mjworm`` console script."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse has printed its message (or the help)
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     try:
         if args.command == "run":
             return run_main(args)

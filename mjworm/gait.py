@@ -82,7 +82,12 @@ class Gait:
             raise ParameterError("gait.a", self.a, f"must lie in [1, N-1] = [1, {self.n - 1}]")
         if self.direction not in ("l", "r"):
             raise ParameterError("gait.direction", self.direction, 'must be "l" or "r"')
-        start = tuple(self.start)
+        try:
+            start = tuple(self.start)
+        except TypeError:
+            raise ParameterError("gait.start", self.start, "must be a list of integers") from None
+        if not all(isinstance(i, int) and not isinstance(i, bool) for i in start):
+            raise ParameterError("gait.start", list(start), "must be a list of integers")
         if len(start) != self.a or len(set(start)) != self.a:
             raise ParameterError(
                 "gait.start", list(start), f"must hold a = {self.a} distinct mass points"
@@ -201,6 +206,30 @@ def f_new(n: int, a_old: int, a_new: int, f_old: float) -> float:
     return (n - a_old) / (n - a_new) * f_old
 
 
+@njit(cache=True)
+def close_interval_into(worm: int, interval_start: np.ndarray, frequency: np.ndarray,
+                        displacement: np.ndarray, moving: np.ndarray, interval: np.ndarray,
+                        periods: np.ndarray, moving_tables: np.ndarray, stroke: float) -> bool:
+    """End worm ``worm``'s interval and start the next at the boundary time, in place.
+
+    The moving points advance one stroke, the next interval's moving set is taken from
+    ``moving_tables`` (B, N intervals, N points; 1.0 where a point moves). True at a period
+    end (then the caller may change the gait and must call it again for the moving set).
+    """
+    n = displacement.shape[1]
+    interval_start[worm] += 1.0 / (n * frequency[worm])
+    for i in range(n):
+        displacement[worm, i] += stroke * moving[worm, i]
+    interval[worm] += 1
+    period_end = interval[worm] == n
+    if period_end:
+        interval[worm] = 0
+        periods[worm] += 1
+    for i in range(n):
+        moving[worm, i] = moving_tables[worm, interval[worm], i]
+    return period_end
+
+
 class WaveSchedule:
     """Kinematic rest-move references for a batch of worms, each with its own gait and f.
 
@@ -223,13 +252,14 @@ class WaveSchedule:
         self.stroke = self.epsilon * self.rest_length
         batch = len(gaits)
         self.gaits: list[Gait] = list(gaits)
-        self._tables = np.stack([g.rest_table() for g in gaits])  # (B, N intervals, N points)
+        # (B, N intervals, N points): 1.0 where a point moves in that interval
+        self.moving_tables = np.stack([~g.rest_table() for g in gaits]).astype(float)
         self.frequency = np.array(frequencies, dtype=float).reshape(batch)
-        self.interval = np.zeros(batch, dtype=int)
+        self.interval = np.zeros(batch, dtype=np.int64)
         self.interval_start = np.full(batch, float(t0))
         self.displacement = np.zeros((batch, n))  # at the start of the current interval
-        self.periods = np.zeros(batch, dtype=int)
-        self.moving = (~self._tables[:, 0, :]).astype(float)  # 1.0 where a point moves
+        self.periods = np.zeros(batch, dtype=np.int64)
+        self.moving = self.moving_tables[:, 0, :].copy()  # 1.0 where a point moves now
 
     @property
     def batch(self) -> int:
@@ -260,27 +290,23 @@ class WaveSchedule:
 
         ``frequency`` applies from the next interval on; ``gait`` only at a period end.
         """
-        end = self.interval_start[worm] + 1.0 / (self.n * self.frequency[worm])
-        self.displacement[worm] += self.stroke * self.moving[worm]
-        self.interval_start[worm] = end
-        self.interval[worm] += 1
-        period_end = bool(self.interval[worm] == self.n)
-        if period_end:
-            self.interval[worm] = 0
-            self.periods[worm] += 1
-            if gait is not None:
-                if gait.n != self.n:
-                    raise ValueError(f"gait has N = {gait.n}, the schedule N = {self.n}")
-                self.gaits[worm] = gait
-                self._tables[worm] = gait.rest_table()
-        elif gait is not None and gait != self.gaits[worm]:
+        if gait is not None and int(self.interval[worm]) != self.n - 1 \
+                and gait != self.gaits[worm]:
             raise ValueError("a gait may only change at a period boundary")
+        period_end = close_interval_into(worm, self.interval_start, self.frequency,
+                                         self.displacement, self.moving, self.interval,
+                                         self.periods, self.moving_tables, self.stroke)
+        if period_end and gait is not None:
+            if gait.n != self.n:
+                raise ValueError(f"gait has N = {gait.n}, the schedule N = {self.n}")
+            self.gaits[worm] = gait
+            self.moving_tables[worm] = ~gait.rest_table()
+            self.moving[worm] = self.moving_tables[worm, 0]
         if frequency is not None:
             if not frequency > 0:
                 raise ValueError(f"frequency must be > 0, got {frequency!r}")
             self.frequency[worm] = frequency
-        self.moving[worm] = ~self._tables[worm, self.interval[worm]]
-        return period_end
+        return bool(period_end)
 
     def kinematics(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Kinematic displacement D and velocity D' of every point at time t, (B, N) each."""

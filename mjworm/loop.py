@@ -18,7 +18,13 @@ from numba import njit
 
 from mjworm import gait as gaits
 from mjworm.controller import LambdaTracker, gain_rate_into, tracking_force_into
-from mjworm.gait import Gait, SinusoidReference, WaveSchedule, wave_reference_into
+from mjworm.gait import (
+    Gait,
+    SinusoidReference,
+    WaveSchedule,
+    close_interval_into,
+    wave_reference_into,
+)
 from mjworm.params import FREQUENCY_MAX, ParameterError, Scenario
 from mjworm.transition import GaitTransition, IntervalLoads
 
@@ -54,11 +60,23 @@ def update_maxima_into(spike_force: np.ndarray, actuator_force: np.ndarray, gain
 STOP_END, STOP_INTERVAL, STOP_SLOPE, STOP_RECORD, STOP_FAULT = 0, 1, 2, 3, 4
 
 
+def physics_step(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray,
+                 spike_force: np.ndarray) -> bool:
+    """Advance a backend's physics one step inside :func:`closed_loop_run`; False on a fault.
+
+    A compiled generic function: each backend registers its implementation for the
+    ``NamedTuple`` type of its state with ``numba.extending.overload`` (see
+    :class:`mjworm.ode.OdeState`). It advances x and v in place and writes the spike forces.
+    """
+    raise NotImplementedError("physics_step runs compiled, inside closed_loop_run")
+
+
 @njit(cache=True)
-def closed_loop_run(physics_step, physics_state: tuple, step: int, stop: int, dt: float,
+def closed_loop_run(physics_state: tuple, step: int, stop: int, dt: float,
                     record_every: int, x: np.ndarray, v: np.ndarray, spike_force: np.ndarray,
                     sin_slope: np.ndarray, interval_start: np.ndarray, frequency: np.ndarray,
-                    displacement: np.ndarray, moving: np.ndarray, stroke: float,
+                    displacement: np.ndarray, moving: np.ndarray, interval: np.ndarray,
+                    periods: np.ndarray, moving_tables: np.ndarray, stroke: float,
                     rest_length: float, l_ref: np.ndarray, l_ref_rate: np.ndarray,
                     length: np.ndarray, error_norm: np.ndarray, actuator_force: np.ndarray,
                     gain: np.ndarray, entered: np.ndarray, inside: np.ndarray, lam: float,
@@ -72,8 +90,9 @@ def closed_loop_run(physics_step, physics_state: tuple, step: int, stop: int, dt
 
     Per step, as :meth:`ClosedLoop.control` + ``physics.step`` + :meth:`ClosedLoop.observe`:
     the wave references, the control law, the gain adaptation, ``physics_step(physics_state,
-    u, sin_slope, spike_force)`` (a compiled function that advances x and v in place and
-    returns False on a fault), the interval loads and the run's maxima. It stops before a
+    u, sin_slope, spike_force)`` (compiled for the backend's state type), the interval loads
+    and the run's maxima. Without transitions (``track_loads`` False) it also ends the
+    intervals itself; with them it stops before a
     step whose time ends an interval of some worm (STOP_INTERVAL), after a step that carries
     some worm past its next slope change (STOP_SLOPE), after a step that is a record sample
     (STOP_RECORD), after a faulty step (STOP_FAULT), or at ``stop`` (STOP_END).
@@ -83,8 +102,11 @@ def closed_loop_run(physics_step, physics_state: tuple, step: int, stop: int, dt
     while step < stop:
         t = step * dt
         for b in range(batch):
-            if t >= interval_start[b] + 1.0 / (n * frequency[b]) - 1e-12:
-                return step, STOP_INTERVAL
+            while t >= interval_start[b] + 1.0 / (n * frequency[b]) - 1e-12:
+                if track_loads:
+                    return step, STOP_INTERVAL
+                close_interval_into(b, interval_start, frequency, displacement, moving,
+                                    interval, periods, moving_tables, stroke)
         wave_reference_into(t, interval_start, frequency, displacement, moving, stroke,
                             rest_length, l_ref, l_ref_rate)
         tracking_force_into(x, v, l_ref, l_ref_rate, gain, kappa, saturation, length,
@@ -247,21 +269,22 @@ class ClosedLoop:
                             self.error_norm, self.actuator_force)
         return self.actuator_force
 
-    def run_compiled(self, physics_step, physics_state: tuple, x: np.ndarray, v: np.ndarray,
+    def run_compiled(self, physics_state: tuple, x: np.ndarray, v: np.ndarray,
                      spike_force: np.ndarray, step: int, stop: int, record_every: int,
                      stats) -> tuple[int, int]:
         """Run steps ``step .. stop-1`` in one compiled call (:func:`closed_loop_run`).
 
-        ``physics_step`` and ``physics_state`` come from the backend; ``x``, ``v`` and
+        ``physics_state`` comes from the backend (see :func:`physics_step`); ``x``, ``v`` and
         ``spike_force`` are its (B, N) arrays, and ``stats`` the runner's RunStats. Only the
         rest-move wave runs compiled (:attr:`compiled`).
         """
         schedule = self.reference
         p = self.tracker.params
         return closed_loop_run(
-            physics_step, physics_state, step, stop, self.dt, record_every, x, v, spike_force,
+            physics_state, step, stop, self.dt, record_every, x, v, spike_force,
             np.sin(self.slope_rad), schedule.interval_start, schedule.frequency,
-            schedule.displacement, schedule.moving, schedule.stroke, schedule.rest_length,
+            schedule.displacement, schedule.moving, schedule.interval, schedule.periods,
+            schedule.moving_tables, schedule.stroke, schedule.rest_length,
             self.link_length_ref, self.link_length_ref_rate, self.link_length,
             self.error_norm, self.actuator_force, self.tracker.gain, self.tracker.entered,
             self.tracker.inside, p.lam, p.kappa, p.gamma, p.sigma, p.t_d,

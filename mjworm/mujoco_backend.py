@@ -38,13 +38,15 @@ import ctypes
 import glob
 import math
 import os
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from mjworm import model as mjcf
-from mjworm.loop import STOP_FAULT
+from mjworm.loop import STOP_FAULT, physics_step
 from mjworm.ode import spike_step
 from mjworm.params import Scenario
 from mjworm.runner import SimulationDiverged
@@ -73,36 +75,77 @@ def _native_functions() -> dict[str, object] | None:
 NATIVE = _native_functions()
 
 
+class ExactState(NamedTuple):
+    """MuJoCo with exact spikes, as :func:`mjworm.loop.closed_loop_run` steps it."""
+
+    step1: object  # mj_step1, mj_fwdActuation, mj_fwdAcceleration, mj_step2 (ctypes)
+    actuation: object
+    acceleration: object
+    step2: object
+    model: int  # address of the mjModel
+    data: int  # address of the mjData
+    ctrl: np.ndarray  # (B, N-1) view of data.ctrl
+    applied: np.ndarray  # (B, N) view of data.qfrc_applied
+    smooth: np.ndarray  # (B, N) view of data.qfrc_smooth
+    v: np.ndarray  # m/s, (B, N) view of data.qvel
+    mass: float  # kg
+    dt: float  # s
+    warnings: np.ndarray  # data.warning.number
+
+
+class RatchetState(NamedTuple):
+    """MuJoCo with ratchet spikes, as :func:`mjworm.loop.closed_loop_run` steps it."""
+
+    step: object  # mj_step (ctypes)
+    model: int
+    data: int
+    ctrl: np.ndarray  # (B, N-1) view of data.ctrl
+    constraint: np.ndarray  # (B, N) view of data.qfrc_constraint
+    x: np.ndarray  # m, (B, N) view of data.qpos
+    lower_limit: np.ndarray  # m, (B, N) view of model.jnt_range[:, 0]
+    warnings: np.ndarray
+
+
 @njit(cache=True)
-def exact_spike_step(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray,
+def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
                      spike_force: np.ndarray) -> bool:
     """One MuJoCo step with exact spikes, as :meth:`MujocoPhysics.step`; False on a warning."""
-    (step1, actuation, acceleration, step2, model, data, ctrl, applied, smooth, v, mass, dt,
-     warnings) = state
-    ctrl[:] = actuator_force
-    step1(model, data)
-    applied[:] = 0.0
-    actuation(model, data)
-    acceleration(model, data)
-    _, spike = spike_step(v, smooth, mass, dt)
+    state.ctrl[:] = actuator_force
+    state.step1(state.model, state.data)
+    state.applied[:] = 0.0
+    state.actuation(state.model, state.data)
+    state.acceleration(state.model, state.data)
+    _, spike = spike_step(state.v, state.smooth, state.mass, state.dt)
     spike_force[:] = spike
-    applied[:] = spike
-    step2(model, data)
-    return not warnings.any()
+    state.applied[:] = spike
+    state.step2(state.model, state.data)
+    return not state.warnings.any()
 
 
 @njit(cache=True)
-def ratchet_spike_step(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray,
+def ratchet_spike_step(state: RatchetState, actuator_force: np.ndarray,
                        spike_force: np.ndarray) -> bool:
     """One MuJoCo step with ratchet spikes, as :meth:`MujocoPhysics.step`; False on a warning."""
-    step, model, data, ctrl, constraint, x, lower_limit, warnings = state
-    ctrl[:] = actuator_force
-    step(model, data)
-    spike_force[:] = constraint
+    state.ctrl[:] = actuator_force
+    state.step(state.model, state.data)
+    spike_force[:] = state.constraint
+    x, lower_limit = state.x, state.lower_limit
     for b in range(x.shape[0]):
         for i in range(x.shape[1]):
             lower_limit[b, i] = max(lower_limit[b, i], x[b, i])
-    return not warnings.any()
+    return not state.warnings.any()
+
+
+@overload(physics_step, jit_options={"cache": True})
+def _mujoco_physics_step(state, actuator_force, sin_slope, spike_force):
+    if isinstance(state, types.BaseNamedTuple):
+        if state.instance_class is ExactState:
+            return lambda state, actuator_force, sin_slope, spike_force: exact_spike_step(
+                state, actuator_force, spike_force)
+        if state.instance_class is RatchetState:
+            return lambda state, actuator_force, sin_slope, spike_force: ratchet_spike_step(
+                state, actuator_force, spike_force)
+    return None
 
 
 class MujocoPhysics:
@@ -190,17 +233,20 @@ class MujocoPhysics:
         if (loop.slope_rad != self.slope_rad).any():
             self.set_slope(loop.slope_rad)
         if self.mode == "exact":
-            state = (NATIVE["mj_step1"], NATIVE["mj_fwdActuation"], NATIVE["mj_fwdAcceleration"],
-                     NATIVE["mj_step2"], m._address, d._address, self._ctrl, self._applied,
-                     self._smooth, self.v, float(self.mass), float(self.dt), self._warnings)
-            step_function = exact_spike_step
+            state = ExactState(
+                step1=NATIVE["mj_step1"], actuation=NATIVE["mj_fwdActuation"],
+                acceleration=NATIVE["mj_fwdAcceleration"], step2=NATIVE["mj_step2"],
+                model=m._address, data=d._address, ctrl=self._ctrl, applied=self._applied,
+                smooth=self._smooth, v=self.v, mass=float(self.mass), dt=float(self.dt),
+                warnings=self._warnings)
         else:
-            state = (NATIVE["mj_step"], m._address, d._address, self._ctrl, self._constraint,
-                     self.x, self._lower_limit, self._warnings)
-            step_function = ratchet_spike_step
+            state = RatchetState(
+                step=NATIVE["mj_step"], model=m._address, data=d._address, ctrl=self._ctrl,
+                constraint=self._constraint, x=self.x, lower_limit=self._lower_limit,
+                warnings=self._warnings)
         start = step
-        step, reason = loop.run_compiled(step_function, state, self.x, self.v, self.spike_force,
-                                         step, stop, record_every, stats)
+        step, reason = loop.run_compiled(state, self.x, self.v, self.spike_force, step, stop,
+                                         record_every, stats)
         self.time += (step - start) * self.dt
         if reason == STOP_FAULT:
             self._raise_on_warning()

@@ -9,15 +9,19 @@ velocity ``v_free = v + dt F / m``, ``v+ = max(v_free, 0)`` and ``F_Z = m (v+ - 
 which at ``v = 0`` is exactly eq. 3.
 
 :meth:`OdePhysics.advance` runs many steps of the whole closed loop in one compiled call
-(:func:`mjworm.loop.closed_loop_run` with :func:`ode_physics_step`), returning to Python at
+(:func:`mjworm.loop.closed_loop_run` on an :class:`OdeState`), returning to Python at
 every event: an interval boundary, a slope change, a record sample.
 """
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit
+from typing import NamedTuple
 
+import numpy as np
+from numba import njit, types
+from numba.extending import overload
+
+from mjworm.loop import physics_step
 from mjworm.params import WormParams
 
 
@@ -61,14 +65,30 @@ def ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
     x += dt * v
 
 
-@njit(cache=True)
-def ode_physics_step(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray,
-                     spike_force: np.ndarray) -> bool:
-    """The ODE physics as :func:`mjworm.loop.closed_loop_run` steps it; always succeeds."""
-    x, v, force, mass, stiffness, damping, rest_length, gravity, dt = state
-    ode_step_into(x, v, actuator_force, sin_slope, mass, stiffness, damping, rest_length,
-                  gravity, dt, force, spike_force)
-    return True
+class OdeState(NamedTuple):
+    """The ODE physics as :func:`mjworm.loop.closed_loop_run` steps it."""
+
+    x: np.ndarray  # m, (B, N)
+    v: np.ndarray  # m/s, (B, N)
+    force: np.ndarray  # N, work buffer (B, N)
+    mass: float  # kg
+    stiffness: float  # N/m
+    damping: float  # kg/s
+    rest_length: float  # m
+    gravity: float  # m/s^2
+    dt: float  # s
+
+
+@overload(physics_step, jit_options={"cache": True})
+def _ode_physics_step(state, actuator_force, sin_slope, spike_force):
+    if isinstance(state, types.BaseNamedTuple) and state.instance_class is OdeState:
+        def step(state, actuator_force, sin_slope, spike_force):
+            ode_step_into(state.x, state.v, actuator_force, sin_slope, state.mass,
+                          state.stiffness, state.damping, state.rest_length, state.gravity,
+                          state.dt, state.force, spike_force)
+            return True
+        return step
+    return None
 
 
 class OdePhysics:
@@ -101,7 +121,8 @@ class OdePhysics:
         is the runner's :class:`~mjworm.runner.RunStats`.
         """
         w = self.worm
-        state = (self.x, self.v, self._force, w.mass, w.stiffness, w.damping, w.rest_length,
-                 self.gravity, self.dt)
-        return loop.run_compiled(ode_physics_step, state, self.x, self.v, self.spike_force,
-                                 step, stop, record_every, stats)
+        state = OdeState(x=self.x, v=self.v, force=self._force, mass=w.mass,
+                         stiffness=w.stiffness, damping=w.damping, rest_length=w.rest_length,
+                         gravity=self.gravity, dt=self.dt)
+        return loop.run_compiled(state, self.x, self.v, self.spike_force, step, stop,
+                                 record_every, stats)

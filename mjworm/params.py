@@ -24,7 +24,14 @@ class ParameterError(ValueError):
         self.key = key
         self.value = value
         self.reason = reason
-        super().__init__(f"{key} = {value!r}: {reason}")
+        shown = key if key.isprintable() else repr(key)
+        super().__init__(f"{shown} = {_short_repr(value)}: {' '.join(str(reason).split())}")
+
+
+def _short_repr(value: object, limit: int = 80) -> str:
+    """``repr(value)`` on one line, cut to about ``limit`` characters."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _is_number(value: object) -> bool:
@@ -38,9 +45,13 @@ def _key(owner: str, name: str) -> str:
 def _check_number(owner: str, name: str, value: object) -> float:
     if not _is_number(value):
         raise ParameterError(_key(owner, name), value, "must be a number")
-    if not math.isfinite(value):
+    try:
+        number = float(value)
+    except OverflowError:
+        raise ParameterError(_key(owner, name), value, "is too large") from None
+    if not math.isfinite(number):
         raise ParameterError(_key(owner, name), value, "must be finite")
-    return float(value)
+    return number
 
 
 def _check_positive(owner: str, name: str, value: object) -> None:
@@ -53,11 +64,18 @@ def _check_nonnegative(owner: str, name: str, value: object) -> None:
         raise ParameterError(_key(owner, name), value, "must be >= 0")
 
 
-def _check_int(owner: str, name: str, value: object, minimum: int) -> None:
+def _check_int(owner: str, name: str, value: object, minimum: int,
+               maximum: int | None = None) -> None:
     if not isinstance(value, int) or isinstance(value, bool):
         raise ParameterError(_key(owner, name), value, "must be an integer")
     if value < minimum:
         raise ParameterError(_key(owner, name), value, f"must be >= {minimum}")
+    if maximum is not None and value > maximum:
+        raise ParameterError(_key(owner, name), value, f"must be <= {maximum}")
+
+
+#: Largest number of mass points accepted (a sanity limit; the paper uses 3 to 10).
+MAX_POINTS = 1000
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -71,7 +89,7 @@ class WormParams:
     rest_length: float = 1.0  # m, detensioned spring length l0
 
     def __post_init__(self) -> None:
-        _check_int("worm", "n", self.n, 2)
+        _check_int("worm", "n", self.n, 2, MAX_POINTS)
         for name in ("mass", "stiffness", "damping", "rest_length"):
             _check_positive("worm", name, getattr(self, name))
 
@@ -228,17 +246,22 @@ class TransitionParams:
             raise ParameterError("transition.gaits", list(gaits), "must not repeat an entry")
         object.__setattr__(self, "gaits", tuple(sorted(gaits)))
         table = []
-        for entry in self.gait_table:
-            if isinstance(entry, dict):
-                try:
-                    entry = (entry["a"], tuple(entry["start"]), entry["direction"])
-                except (KeyError, TypeError) as exc:
-                    raise ParameterError(
-                        "transition.gait_table", entry, "entries need a, start and direction"
-                    ) from exc
-            a, start, direction = entry
-            GaitParams(a=a, start=tuple(start), direction=direction)
-            table.append((a, tuple(start), direction))
+        for i, entry in enumerate(self.gait_table):
+            where = f"transition.gait_table[{i}]"
+            try:
+                if isinstance(entry, dict):
+                    entry = (entry["a"], entry["start"], entry["direction"])
+                a, start, direction = entry
+                start = tuple(start)
+            except (KeyError, TypeError, ValueError):
+                raise ParameterError(where, entry, "entries need a, start and direction"
+                                     ) from None
+            try:
+                GaitParams(a=a, start=start, direction=direction)
+            except ParameterError as exc:
+                raise ParameterError(f"{where}.{exc.key.rsplit('.', 1)[-1]}", exc.value,
+                                     exc.reason) from None
+            table.append((a, start, direction))
         object.__setattr__(self, "gait_table", tuple(table))
         for name in ("weight_spike", "weight_actuator", "gain_spike", "gain_actuator"):
             _check_nonnegative("transition", name, getattr(self, name))
@@ -301,6 +324,64 @@ class IntegrationParams:
             raise ParameterError(
                 "integration.record_dt", self.record_dt, f"must be >= dt = {self.dt}"
             )
+
+
+def chain_eigenvalue_max(n: int) -> float:
+    """Largest eigenvalue of the Laplacian of a free chain of n points: 4 sin^2(pi (n-1) / 2n)."""
+    return 4.0 * math.sin(math.pi * (n - 1) / (2 * n)) ** 2
+
+
+def max_stable_dt(worm: WormParams, controller: ControllerParams, gain: float) -> float:
+    """s, the largest step of the explicit scheme that is stable at controller gain ``gain``.
+
+    Linearised, ``u = k (e + kappa e')`` makes every link a spring ``c + k`` and a damper
+    ``d + k kappa``. A mode of the chain then has ``w^2 = lam_i (c + k) / m`` and damping rate
+    ``b = lam_i (d + k kappa) / m``, with ``lam_i`` an eigenvalue of the chain's Laplacian,
+    at most :func:`chain_eigenvalue_max` (masses held by their spikes only lower it: Cauchy
+    interlacing). Both backends take the forces, and the controller's ``u``, from the state
+    at the start of a step and update v, then x (semi-implicit Euler). One step maps (x, v)
+    by ``[[1 - h^2 w^2, h (1 - h b)], [-h w^2, 1 - h b]]``, whose eigenvalues lie inside the
+    unit circle if and only if ``h b + h^2 w^2 / 2 < 2``, i.e.
+    ``h < 4 / (b + sqrt(b^2 + 4 w^2))`` for the top mode. In Example 1 the damper
+    ``k kappa`` is 700-800 N s/m on 1 kg masses: at k = 766 N/m this gives 6.6e-4 s
+    (measured: dt = 6.5e-4 s runs, 7e-4 s diverges). It assumes the actuators are not
+    saturated (saturation only makes the step more stable).
+    """
+    top = chain_eigenvalue_max(worm.n) / worm.mass
+    rate = top * (worm.damping + gain * controller.kappa)
+    omega2 = top * (worm.stiffness + gain)
+    return 4.0 / (rate + math.sqrt(rate * rate + 4.0 * omega2))
+
+
+def max_stable_gain(worm: WormParams, controller: ControllerParams, dt: float) -> float:
+    """N/m, the largest gain k at which the step ``dt`` is stable (inverse of max_stable_dt)."""
+    top = chain_eigenvalue_max(worm.n) / worm.mass
+    # h b + h^2 w^2 / 2 < 2 is linear in k
+    budget = 2.0 / (dt * top) - worm.damping - dt * worm.stiffness / 2.0
+    return budget / (controller.kappa + dt / 2.0)
+
+
+#: Fraction of ``N m g sin(alpha) / lambda`` taken as the gain a run reaches (see expected_gain).
+GAIN_ESTIMATE_FACTOR = 0.6
+
+
+def expected_gain(scenario: Scenario) -> float:
+    """N/m, a conservative estimate of the largest gain the adaptive controller reaches.
+
+    The gain rises until ``||e||`` stays near lambda, while the links carry forces of the
+    order of the worm's weight along the slope, ``N m g sin(alpha)``; so k is of the order of
+    ``N m g |sin(alpha)| / lambda`` on the steepest slope of the run. Measured peak gains are
+    0.6-0.85 of it for N = 4-10 on 30-60 deg slopes, so this returns 0.6 of it (at least k0):
+    a step rejected by it is unstable in those cases. On shallow slopes the gain can exceed
+    the estimate; the run then checks its actual gain (``mjworm.runner.run_loop``).
+    """
+    worm, controller, ramp = scenario.worm, scenario.controller, scenario.ramp
+    slopes = [ramp.slope_deg] + [c.slope_deg for c in ramp.changes]
+    sine = max(abs(math.sin(math.radians(s))) for s in slopes)
+    if controller.lam <= 0:
+        return controller.k0
+    weight = worm.n * worm.mass * ramp.gravity * sine
+    return max(controller.k0, GAIN_ESTIMATE_FACTOR * weight / controller.lam)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -22,9 +22,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from mjworm.gait import Gait, WaveSchedule
-from mjworm.loop import ClosedLoop
-from mjworm.ode import STOP_INTERVAL, OdePhysics, update_maxima_into
+from mjworm.gait import Gait
+from mjworm.loop import STOP_INTERVAL, ClosedLoop, update_maxima_into
+from mjworm.ode import OdePhysics
 from mjworm.params import Scenario, max_stable_dt, max_stable_gain
 from mjworm.scenario import to_dict
 
@@ -246,6 +246,10 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
              progress: Callable[[float], None] | None = None) -> RunStats:
     """Step ``physics`` under ``loop`` for the scenario's duration; returns the running maxima.
 
+    A physics with an ``advance`` method (both backends) runs the steps between events in one
+    compiled call when there is no ``on_step`` hook and the reference is the rest-move wave;
+    the result is the same as stepping one step at a time.
+
     Every ``record_dt`` (after recording the sample) it checks that the state, the forces and
     the gain are finite, and that the gain is below the stability limit of the explicit step
     (:func:`mjworm.params.max_stable_gain`); else it raises :class:`SimulationDiverged`.
@@ -257,39 +261,60 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
                      gain_max=loop.gain.copy())
     check_every = (recorder.record_every if recorder is not None
                    else max(1, round(scenario.integration.record_dt / dt)))
-    guard = _Guard(scenario)
+    guard = DivergenceGuard(scenario)
     progress_every = max(1, steps // 200)
-    spike = np.zeros_like(physics.x)
     if recorder is not None:
         loop.measure(0.0, physics.x, physics.v)
-        recorder.sample(0.0, physics, loop, spike)
+        recorder.sample(0.0, physics, loop, np.zeros_like(physics.x))
+
+    def after_steps(done: int, spike: np.ndarray) -> None:
+        t_done = done * dt
+        stats.steps = done
+        stats.t = t_done
+        loop.update_slope(t_done, physics.x)
+        if done % check_every == 0:
+            if recorder is not None:
+                loop.measure(t_done, physics.x, physics.v)
+                recorder.sample(t_done, physics, loop, spike)
+            guard.check(t_done, physics, loop, spike)
+        if progress is not None and done % progress_every == 0:
+            progress(t_done)
+
+    def single_step(step: int) -> np.ndarray:
+        u = loop.control(step * dt, physics.x, physics.v)
+        spike = physics.step(u, loop.slope_rad)
+        loop.accumulate(spike, u)
+        update_maxima_into(spike, u, loop.gain, stats.max_spike_force,
+                           stats.max_abs_actuator_force, stats.gain_max)
+        if on_step is not None:
+            on_step((step + 1) * dt, physics, loop, spike, u)
+        after_steps(step + 1, spike)
+        return spike
+
+    spike = np.zeros_like(physics.x)
+    advance = getattr(physics, "advance", None)
     with np.errstate(all="ignore"):  # a divergence is detected and reported by the guard
-        for step in range(steps):
-            t = step * dt
-            u = loop.control(t, physics.x, physics.v)
-            spike = physics.step(u, loop.slope_rad)
-            t_next = (step + 1) * dt
-            loop.observe(t_next, physics.x, spike, u)
-            np.maximum(stats.max_spike_force, spike.max(axis=1), out=stats.max_spike_force)
-            np.maximum(stats.max_abs_actuator_force, np.abs(u).max(axis=1),
-                       out=stats.max_abs_actuator_force)
-            np.maximum(stats.gain_max, loop.gain, out=stats.gain_max)
-            stats.steps = step + 1
-            stats.t = t_next
-            if on_step is not None:
-                on_step(t_next, physics, loop, spike, u)
-            if (step + 1) % check_every == 0:
-                if recorder is not None:
-                    recorder.sample(t_next, physics, loop, spike)
-                guard.check(t_next, physics, loop, spike)
-            if progress is not None and (step + 1) % progress_every == 0:
-                progress(t_next)
+        if on_step is not None or advance is None or not loop.compiled:
+            for step in range(steps):
+                spike = single_step(step)
+        else:
+            step = 0
+            while step < steps:
+                stop = min(steps, (step // progress_every + 1) * progress_every)
+                step, reason = advance(loop, step, stop, check_every, stats)
+                if reason == STOP_INTERVAL:
+                    spike = single_step(step)
+                    step += 1
+                else:
+                    spike = physics.spike_force
+                    after_steps(step, spike)
         guard.check(stats.t, physics, loop, spike)
     return stats
 
 
-class _Guard:
-    """The checks of :func:`run_loop`: finite quantities and a gain the step can take."""
+class DivergenceGuard:
+    """The checks of :func:`run_loop` every ``record_dt``: finite quantities, and a gain the
+    explicit step can take. :meth:`check` raises :class:`SimulationDiverged`."""
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
@@ -410,6 +435,8 @@ def summarize(scenario: Scenario, backend: str, loop: ClosedLoop, physics: Physi
 
 
 def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
+    """Write ``path`` through a temporary file in the same folder and a rename: readers see
+    the old file or the whole new one, never a part (and a crash leaves no partial file)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -417,10 +444,20 @@ def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") ->
             write(handle)
             handle.flush()
             os.fsync(handle.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _umask()
 
 
 def write_outputs(result: RunResult, out_dir: str | os.PathLike) -> dict[str, Path]:

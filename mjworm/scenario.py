@@ -23,6 +23,7 @@ import dataclasses
 import difflib
 import math
 import os
+import re
 import tomllib
 import types
 import typing
@@ -92,12 +93,22 @@ def resolve(name_or_path: str | os.PathLike) -> Path:
 
 
 def parse_toml(text: str, source: str = "<string>") -> dict[str, Any]:
-    """Parse TOML text, turning a syntax error into a ScenarioError naming the place."""
+    """Parse TOML text, turning a syntax error into a ScenarioError naming the place.
+
+    The error's key is ``source:LINE`` and its value the offending line.
+    """
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, text if len(text) < 60 else "...",
-                            f"malformed TOML: {exc}") from None
+        reason = str(exc)
+        match = re.search(r"\(at line (\d+), column \d+\)", reason)
+        lines = text.splitlines()
+        if match is None:  # "(at end of document)"
+            number = max(1, len(lines))
+        else:
+            number = int(match.group(1))
+        line = lines[number - 1] if 0 < number <= len(lines) else ""
+        raise ScenarioError(f"{source}:{number}", line, f"malformed TOML: {reason}") from None
 
 
 def load_raw(name_or_path: str | os.PathLike) -> dict[str, Any]:
@@ -112,6 +123,11 @@ def load_raw(name_or_path: str | os.PathLike) -> dict[str, Any]:
     return raw
 
 
+#: A ``--set`` value taken as a string without quotes, e.g. ``spikes.mode=ratchet``.
+_BARE_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
+_KEY_PART = re.compile(r"[A-Za-z0-9_-]+")
+
+
 def parse_override(assignment: str) -> tuple[str, Any]:
     """``KEY=VALUE`` with VALUE in TOML syntax; a bare word is taken as a string."""
     if not isinstance(assignment, str) or "=" not in assignment:
@@ -119,20 +135,22 @@ def parse_override(assignment: str) -> tuple[str, Any]:
     key, text = assignment.split("=", 1)
     key = key.strip()
     parts = key.split(".")
-    if not key or any(not p or not p.replace("_", "").isalnum() for p in parts):
+    if not all(_KEY_PART.fullmatch(p) for p in parts):
         raise ScenarioError("--set", assignment, "KEY must be a dotted name, e.g. ramp.slope_deg")
     text = text.strip()
     if not text:
         raise ScenarioError("--set", assignment, "VALUE is empty")
     try:
-        value = tomllib.loads(f"value = {text}")["value"]
+        parsed = tomllib.loads(f"value = {text}")
     except tomllib.TOMLDecodeError:
-        if text.replace("_", "").replace("-", "").isalnum() and not text[0].isdigit():
-            value = text
-        else:
-            raise ScenarioError("--set", assignment,
-                                "VALUE must be written in TOML syntax, e.g. [2,3,4] or 0.5"
-                                ) from None
+        parsed = None
+    if parsed is not None and list(parsed) == ["value"]:
+        value = parsed["value"]
+    elif parsed is None and _BARE_WORD.fullmatch(text):
+        value = text
+    else:
+        raise ScenarioError("--set", assignment,
+                            "VALUE must be one value in TOML syntax, e.g. [2,3,4], 0.5 or \"l\"")
     return key, value
 
 
@@ -200,9 +218,13 @@ def _check_type(key: str, value: Any, hint: Any) -> Any:
     if hint is float:
         if not isinstance(value, int | float) or isinstance(value, bool):
             raise ScenarioError(key, value, "must be a number")
-        if not math.isfinite(value):
+        try:
+            number = float(value)
+        except OverflowError:
+            raise ScenarioError(key, value, "is too large") from None
+        if not math.isfinite(number):
             raise ScenarioError(key, value, "must be finite")
-        return float(value)
+        return number
     if hint is str:
         if not isinstance(value, str):
             raise ScenarioError(key, value, "must be a string")
@@ -280,6 +302,8 @@ def from_dict(raw: dict[str, Any]) -> Scenario:
     known = list(TOP_LEVEL) + list(SECTIONS)
     kwargs: dict[str, Any] = {}
     for key, value in raw.items():
+        if not isinstance(key, str):
+            raise ScenarioError("scenario", key, "keys must be strings")
         if key in SECTIONS:
             kwargs[key] = _section(key, value)
         elif key in TOP_LEVEL:
@@ -296,30 +320,86 @@ def from_dict(raw: dict[str, Any]) -> Scenario:
 
 
 def check(scenario: Scenario) -> None:
-    """Cross-field checks: the gait against N, frequency "max" against the slope."""
+    """Cross-field checks of a scenario; raises ScenarioError naming the key and value.
+
+    The gait against N, a frequency of "max" against the slope, the intervals ``T/N`` against
+    ``dt``, and ``dt`` against the stability bound of the explicit step
+    (:func:`mjworm.params.max_stable_dt` at :func:`mjworm.params.expected_gain`).
+    """
+    try:
+        _check_gaits(scenario)
+        _check_time_step(scenario)
+    except ParameterError as exc:
+        raise ScenarioError(exc.key, exc.value, exc.reason) from None
+    except ArithmeticError as exc:  # extreme but finite values, e.g. 1e-300 * 1e-300
+        raise ScenarioError("gait.frequency", scenario.gait.frequency,
+                            f"cannot be computed from these parameters ({exc})") from None
+
+
+def _check_gaits(scenario: Scenario) -> None:
     from mjworm import gait as gaits
     from mjworm.loop import scenario_gait, start_frequency
 
-    try:
-        if scenario.gait.reference == "wave":
-            start = scenario_gait(scenario)
-            start_frequency(scenario, start)
-            tp = scenario.transition
-            if tp.enabled:
-                n = scenario.worm.n
-                for a in tp.gaits:
-                    if not 1 <= a < n:
-                        raise ParameterError("transition.gaits", list(tp.gaits),
-                                             f"a = {a} is outside [1, N-1] = [1, {n - 1}]")
-                if tp.gaits and start.a not in tp.gaits:
-                    raise ParameterError("gait.a", start.a,
-                                         f"must be one of transition.gaits = {list(tp.gaits)}")
-                for a, s, d in tp.gait_table:
-                    gaits.Gait(n=n, a=a, start=s, direction=d)
-        else:
-            start_frequency(scenario, None)
-    except ParameterError as exc:
-        raise ScenarioError(exc.key, exc.value, exc.reason) from None
+    if scenario.gait.reference != "wave":
+        _check_frequency(scenario, start_frequency(scenario, None))
+        return
+    start = scenario_gait(scenario)
+    _check_frequency(scenario, start_frequency(scenario, start))
+    tp = scenario.transition
+    if not tp.enabled:
+        return
+    n = scenario.worm.n
+    for a in tp.gaits:
+        if not 1 <= a < n:
+            raise ParameterError("transition.gaits", list(tp.gaits),
+                                 f"a = {a} is outside [1, N-1] = [1, {n - 1}]")
+    if tp.gaits and start.a not in tp.gaits:
+        raise ParameterError("gait.a", start.a,
+                             f"must be one of transition.gaits = {list(tp.gaits)}")
+    for i, (a, s, d) in enumerate(tp.gait_table):
+        try:
+            gaits.Gait(n=n, a=a, start=s, direction=d)
+        except ParameterError as exc:
+            name = exc.key.rsplit(".", 1)[-1]
+            raise ParameterError(f"transition.gait_table[{i}].{name}", exc.value,
+                                 exc.reason) from None
+    # The transition may raise f up to f_max(a) of the fastest gait on the steepest slope.
+    ramp = scenario.ramp
+    slope = max([ramp.slope_deg] + [c.slope_deg for c in ramp.changes])
+    if slope > 0:
+        fastest = min(tp.gaits) if tp.gaits else 1
+        f_top = gaits.f_max(n, fastest, scenario.gait.epsilon, scenario.worm.rest_length,
+                            math.radians(slope), ramp.gravity)
+        _check_frequency(scenario, f_top, f"f_max(a = {fastest}) at {slope:g} deg")
+
+
+def _check_frequency(scenario: Scenario, frequency: float, what: str = "") -> None:
+    """The frequency must be finite and > 0, and an interval T/N must last at least one step."""
+    value = scenario.gait.frequency
+    label = f" ({what} = {frequency:.4g} Hz)" if what else ""
+    if not (math.isfinite(frequency) and frequency > 0):
+        raise ParameterError("gait.frequency", value,
+                             f"gives f = {frequency!r} Hz{label}; must be finite and > 0")
+    interval = 1.0 / (frequency * scenario.worm.n)
+    dt = scenario.integration.dt
+    if interval < dt:
+        raise ParameterError("gait.frequency", value,
+                             f"an interval T/N = {interval:.3g} s{label} is shorter than "
+                             f"integration.dt = {dt:g} s")
+
+
+def _check_time_step(scenario: Scenario) -> None:
+    """``dt`` must be stable at the gain the controller is expected to reach."""
+    from mjworm.params import expected_gain, max_stable_dt
+
+    dt = scenario.integration.dt
+    gain = expected_gain(scenario)
+    limit = max_stable_dt(scenario.worm, scenario.controller, gain)
+    if dt >= limit:
+        raise ParameterError(
+            "integration.dt", dt,
+            f"too large for a stable run: the explicit step needs dt < {limit:.3g} s at the "
+            f"expected gain k = {gain:.0f} N/m (see mjworm.params.max_stable_dt)")
 
 
 def load(name_or_path: str | os.PathLike, overrides: list[str] | tuple[str, ...] = ()

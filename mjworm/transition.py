@@ -1,12 +1,21 @@
 """Frequency control and gear shifting (section 4), reconstructed in DESIGN.md section 1.
 
-After every interval ``T/N`` the frequency follows the P-law of eq. 10 from the interval's
-loads, clipped to ``[frequency_floor, f_max(a)]``. After every full period the worm upshifts
-(to the next faster allowed gait, smaller a) when ``f >= f_max(a)``, and downshifts (to the next
-slower one) when ``f <= f_min(a)`` (eq. 14); after a shift the frequency keeps the mean
-velocity (eq. 15). ``f_max`` and ``f_min`` use the slope the worm is on now. On a slope with
-no ``f_max`` (flat or downhill) the frequency is not capped and the gear is held. This module
-imports no MuJoCo.
+The paper's Fig. 4 (the algorithm) is missing from its text; this is the reconstruction:
+
+- After every interval ``T/N`` (the paper's "single period") the frequency follows the P-law
+  of eq. 10 from the interval's loads (:class:`IntervalLoads`, measured by
+  :class:`mjworm.loop.ClosedLoop`), clipped to ``[frequency_floor, f_max(a)]``.
+- After every full period ``T``, with that updated frequency, the worm upshifts to the next
+  faster allowed gait (smaller a) when ``f >= f_max(a)``, else downshifts to the next slower
+  allowed one when ``f <= f_min(a)`` (eq. 14, with that slower gait's ``f_max``). After a shift
+  the frequency keeps the mean reference velocity ``(N - a) eps l0 f`` (eq. 15).
+- ``f_max`` and ``f_min`` use the slope the worm is on now. On a slope with no ``f_max`` (flat
+  or downhill) the frequency is not capped and the gear is held.
+
+The load measure is an open point of fidelity (DESIGN.md): ``u_act`` is the largest
+interval-mean ``u_j`` (``load_measure = "mean"``, the literal eq. 11) or the largest peak
+``|u_j|`` within the interval (``"peak"``, which matches the paper's Examples 3 and 5). This
+module imports no MuJoCo.
 """
 
 from __future__ import annotations
@@ -16,7 +25,7 @@ from dataclasses import dataclass
 
 from mjworm import gait as gaits
 from mjworm.gait import Gait
-from mjworm.params import TransitionParams
+from mjworm.params import ParameterError, TransitionParams
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -37,7 +46,13 @@ class Decision:
 
 
 class GaitTransition:
-    """The gear box of one worm: its allowed gaits, current gait and frequency."""
+    """The gear box of one worm: its allowed gaits and its current gait.
+
+    The frequency itself lives in the reference schedule; :meth:`decide` takes the current
+    one and returns the next. ``start`` is the starting gait; it is the gait used for its
+    ``a`` from then on, the others come from ``params.gait_table`` or
+    :func:`mjworm.gait.default_gait` (the paper's Tables 1-3).
+    """
 
     def __init__(self, params: TransitionParams, *, start: Gait, epsilon: float,
                  rest_length: float, gravity: float) -> None:
@@ -49,13 +64,11 @@ class GaitTransition:
         allowed = params.gaits or tuple(range(1, self.n))
         for a in allowed:
             if not 1 <= a < self.n:
-                raise ValueError(
-                    f"transition.gaits = {list(allowed)}: a = {a} is outside [1, {self.n - 1}]"
-                )
+                raise ParameterError("transition.gaits", list(allowed),
+                                     f"a = {a} is outside [1, N-1] = [1, {self.n - 1}]")
         if start.a not in allowed:
-            raise ValueError(
-                f"gait.a = {start.a} is not among transition.gaits = {list(allowed)}"
-            )
+            raise ParameterError("gait.a", start.a,
+                                 f"must be one of transition.gaits = {list(allowed)}")
         self.allowed = tuple(sorted(allowed))
         table = {a: Gait(n=self.n, a=a, start=s, direction=d) for a, s, d in params.gait_table}
         self.table = {a: table.get(a) or gaits.default_gait(self.n, a) for a in self.allowed}
@@ -78,25 +91,46 @@ class GaitTransition:
         new = (spike_term + actuator_term) / (p.weight_spike + p.weight_actuator)
         return max(min(new, self.f_max(self.gait.a, slope_rad)), p.frequency_floor)
 
+    def faster(self, a: int) -> int | None:
+        """The next faster allowed gait (the largest allowed a' < a), or None."""
+        smaller = [b for b in self.allowed if b < a]
+        return smaller[-1] if smaller else None
+
+    def slower(self, a: int) -> int | None:
+        """The next slower allowed gait (the smallest allowed a' > a), or None."""
+        larger = [b for b in self.allowed if b > a]
+        return larger[0] if larger else None
+
+    def f_min(self, a: int, slope_rad: float) -> float:
+        """Hz, the downshift frequency of eq. 14 towards the next slower allowed gait.
+
+        0 for the slowest allowed gait, which cannot downshift.
+        """
+        slower = self.slower(a)
+        if slower is None:
+            return 0.0
+        return gaits.f_min(self.n, a, slower, self.f_max(slower, slope_rad))
+
     def decide(self, frequency: float, loads: IntervalLoads, slope_rad: float,
                period_end: bool) -> Decision:
-        """The frequency for the next interval and, at a period end, a possible shift."""
+        """The frequency for the next interval and, at a period end, a possible shift.
+
+        The shift test uses the frequency just updated by eq. 10 from the last interval.
+        """
         new = self.frequency_update(frequency, loads, slope_rad)
         if not period_end or math.sin(slope_rad) <= 0:
             return Decision(frequency=new, gait=None, shifted=0)
         a = self.gait.a
-        index = self.allowed.index(a)
-        faster = self.allowed[index - 1] if index > 0 else None
-        slower = self.allowed[index + 1] if index + 1 < len(self.allowed) else None
+        faster = self.faster(a)
         if faster is not None and new >= self.f_max(a, slope_rad) * (1.0 - 1e-12):
             return self._shift(faster, new, -1, slope_rad)
-        if slower is not None:
-            threshold = gaits.f_min(self.n, a, slower, self.f_max(slower, slope_rad))
-            if new <= threshold:
-                return self._shift(slower, new, +1, slope_rad)
+        slower = self.slower(a)
+        if slower is not None and new <= self.f_min(a, slope_rad):
+            return self._shift(slower, new, +1, slope_rad)
         return Decision(frequency=new, gait=None, shifted=0)
 
     def _shift(self, a_new: int, frequency: float, direction: int, slope_rad: float) -> Decision:
+        """Shift to ``a_new`` with the frequency of eq. 15 (kept within [floor, f_max])."""
         matched = gaits.f_new(self.n, self.gait.a, a_new, frequency)
         matched = max(min(matched, self.f_max(a_new, slope_rad)), self.params.frequency_floor)
         self.gait = self.table[a_new]

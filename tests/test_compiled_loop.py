@@ -8,7 +8,7 @@ import pytest
 from mjworm import runner, scenario
 
 OVERRIDES = [
-    "duration=12.0", "worm.n=5", "gait.a=2", "gait.start=[1,2]", "transition.enabled=true",
+    "duration=12.0", "worm.n=5", "gait.a=2", "gait.start=[1,2]",
     "transition.actuator_limit=0.9", "ramp.changes=[{at_mean_distance=2.0,slope_deg=45.0}]",
     "integration.dt=4e-4", "integration.record_dt=0.02",
 ]
@@ -22,15 +22,18 @@ def run(sc, backend: str, hook) -> tuple[dict, runner.RunStats, runner.ClosedLoo
     return recorder.arrays(0), stats, loop
 
 
+@pytest.mark.parametrize("transition", [True, False])
 @pytest.mark.parametrize("backend, mode", [("ode", "exact"), ("mujoco", "exact"),
                                            ("mujoco", "ratchet")])
-def test_compiled_loop_equals_stepping_one_step_at_a_time(backend: str, mode: str) -> None:
-    """With transitions, saturation and a slope change in play."""
-    sc = scenario.load("example1", [*OVERRIDES, f'spikes.mode="{mode}"'])
+def test_compiled_loop_equals_stepping_one_step_at_a_time(backend: str, mode: str,
+                                                          transition: bool) -> None:
+    """With saturation, a slope change and (or not) transitions in play."""
+    sc = scenario.load("example1", [*OVERRIDES, f'spikes.mode="{mode}"',
+                                    f"transition.enabled={str(transition).lower()}"])
     fused, fused_stats, fused_loop = run(sc, backend, None)
     stepped, stepped_stats, stepped_loop = run(sc, backend, lambda *args: None)
     assert len(fused_loop.slope_changes[0]) == 1
-    assert len(fused_loop.gait_changes[0]) > 1
+    assert (len(fused_loop.gait_changes[0]) > 1) == transition
     assert fused_loop.gait_changes == stepped_loop.gait_changes
     assert fused_loop.slope_changes == stepped_loop.slope_changes
     for key in fused:
@@ -39,3 +42,24 @@ def test_compiled_loop_equals_stepping_one_step_at_a_time(backend: str, mode: st
     assert np.array_equal(fused_stats.max_abs_actuator_force,
                           stepped_stats.max_abs_actuator_force)
     assert np.array_equal(fused_stats.gain_max, stepped_stats.gain_max)
+
+
+@pytest.mark.parametrize("backend", ["ode", "mujoco"])
+def test_compiled_batch_equals_stepping(backend: str) -> None:
+    """All 2N gaits of every a at their own f_max in one batch, as the ranking runs them."""
+    from mjworm import gait as gaits
+
+    sc = scenario.load("example1", ["duration=6.0", "worm.n=4", "gait.start=[1]"])
+    family = [g for a in range(1, 4) for g in gaits.all_gaits(4, a)]
+    results = []
+    for hook in (None, lambda *args: None):
+        loop = runner.ClosedLoop(sc, family)
+        physics = runner.make_physics(sc, backend, loop.initial_positions())
+        recorder = runner.Recorder(50)
+        stats = runner.run_loop(sc, physics, loop, recorder=recorder, on_step=hook)
+        results.append((recorder.arrays(None), stats))
+    (fused, fused_stats), (stepped, stepped_stats) = results
+    assert fused["x"].shape[1] == len(family) == 24
+    for key in fused:
+        assert np.array_equal(fused[key], stepped[key]), key
+    assert np.array_equal(fused_stats.max_spike_force, stepped_stats.max_spike_force)

@@ -1,0 +1,307 @@
+"""``mjworm bench``: speed, measured side by side in one run and reported as ratios.
+
+The machine is shared and noisy, so every quantity is measured several times, interleaved
+with the others (round-robin), and the best of each is kept; a ratio compares two numbers of
+the same run. What is measured, on Example 1 (N = 10, dt = 2e-4 s) unless said otherwise:
+
+- ``raw mj_step``: MuJoCo stepping the same model in C (``mj_step(m, d, nstep)``), no Python
+  between steps: the limit.
+- the single-worm closed loop of mjworm on MuJoCo, exact and ratchet spikes, and on the ODE;
+- the batch rate in worm-steps/s: ranking N = 10, all 180 gaits in one simulation;
+- the plain implementation (:mod:`mjworm.plain`), a per-step numpy loop at the same step;
+- Example 1 end to end (40 s, with recording) against the plain implementation;
+- rendering in frames per second;
+- how the closed loop's cost grows with N, and the batch rate with the number of worms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mjworm import gait as gaits
+from mjworm import runner, scenario
+from mjworm.loop import ClosedLoop
+from mjworm.params import Scenario
+
+
+@dataclass
+class Measurement:
+    """One timed quantity: work units per second, best of the repeats."""
+
+    name: str
+    unit: str  # what is counted: "steps", "worm-steps", "frames", "runs"
+    work: float  # units of work per repeat
+    seconds: list[float] = field(default_factory=list)
+
+    @property
+    def best(self) -> float:
+        """s, the fastest repeat."""
+        return min(self.seconds)
+
+    @property
+    def rate(self) -> float:
+        """Units per second of the fastest repeat."""
+        return self.work / self.best
+
+
+def _scenario(duration: float, overrides: tuple[str, ...] = ()) -> Scenario:
+    return scenario.load("example1", [f"duration={duration}", *overrides])
+
+
+def raw_step_rate(sc: Scenario, steps: int, batch: int = 1) -> Callable[[], float]:
+    """A timer of MuJoCo's own stepping of the scenario's model (zero controls)."""
+    import mujoco
+
+    from mjworm import model as mjcf
+
+    m = mjcf.build_model(sc, batch)
+    d = mujoco.MjData(m)
+
+    def run() -> float:
+        mujoco.mj_resetData(m, d)
+        start = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=steps)
+        return time.perf_counter() - start
+
+    return run
+
+
+def closed_loop(sc: Scenario, backend: str, record: bool = False) -> Callable[[], float]:
+    """A timer of one mjworm run of the scenario."""
+
+    def run() -> float:
+        start = time.perf_counter()
+        runner.simulate(sc, backend, record=record)
+        return time.perf_counter() - start
+
+    return run
+
+
+def batch_loop(sc: Scenario, backend: str, worms: int | None = None) -> Callable[[], float]:
+    """A timer of the ranking batch: every gait of every a at f_max(a) in one simulation."""
+    family = [g for a in range(1, sc.worm.n) for g in gaits.all_gaits(sc.worm.n, a)]
+    if worms is not None:
+        family = [family[i % len(family)] for i in range(worms)]
+
+    def run() -> float:
+        loop = ClosedLoop(sc, family)
+        physics = runner.make_physics(sc, backend, loop.initial_positions())
+        start = time.perf_counter()
+        runner.run_loop(sc, physics, loop)
+        return time.perf_counter() - start
+
+    return run
+
+
+def plain_loop(duration: float, n: int = 10) -> Callable[[], float]:
+    """A timer of the plain per-step numpy implementation."""
+    from mjworm.plain import plain_run
+
+    def run() -> float:
+        start = time.perf_counter()
+        plain_run(duration=duration, n=n, a=1, start=1 % n)
+        return time.perf_counter() - start
+
+    return run
+
+
+def render_rate(frames: int = 30) -> tuple[Callable[[], float], int]:
+    """A timer of rendering ``frames`` frames of an Example 1 trajectory (640x360)."""
+    from mjworm import render
+
+    sc = _scenario(frames / 30.0)
+    result = runner.simulate(sc, "ode")
+    options = render.VideoOptions(fps=30, speed=1.0)
+
+    counted: list[int] = []
+
+    def run() -> float:
+        start = time.perf_counter()
+        counted.append(sum(1 for _ in render.iter_frames(sc, result.trajectory, options)))
+        return time.perf_counter() - start
+
+    run()
+    return run, counted[0]
+
+
+def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
+            report: Callable[[str], None] = print) -> dict:
+    """Run every benchmark, interleaved, and return the results with their ratios."""
+    dt = 2e-4
+    loop_duration = 4.0 if quick else 10.0
+    batch_duration = 0.4 if quick else 1.0
+    steps = round(loop_duration / dt)
+    batch_steps = round(batch_duration / dt)
+    base = _scenario(loop_duration)
+    ratchet = _scenario(loop_duration, ('spikes.mode="ratchet"',))
+    batch_sc = _scenario(batch_duration)
+    items: list[tuple[Measurement, Callable[[], float]]] = [
+        (Measurement("raw mj_step (exact model)", "steps", steps), raw_step_rate(base, steps)),
+        (Measurement("raw mj_step (ratchet model)", "steps", steps),
+         raw_step_rate(ratchet, steps)),
+        (Measurement("closed loop, MuJoCo exact", "steps", steps), closed_loop(base, "mujoco")),
+        (Measurement("closed loop, MuJoCo ratchet", "steps", steps),
+         closed_loop(ratchet, "mujoco")),
+        (Measurement("closed loop, ODE", "steps", steps), closed_loop(base, "ode")),
+        (Measurement("plain numpy loop", "steps", steps), plain_loop(loop_duration)),
+        (Measurement("batch 180 worms, MuJoCo exact", "worm-steps", 180 * batch_steps),
+         batch_loop(batch_sc, "mujoco")),
+        (Measurement("batch 180 worms, ODE", "worm-steps", 180 * batch_steps),
+         batch_loop(batch_sc, "ode")),
+    ]
+    if not quick:
+        full = _scenario(40.0)
+        items += [
+            (Measurement("Example 1 end to end, ODE", "runs", 1), closed_loop(full, "ode", True)),
+            (Measurement("Example 1 end to end, MuJoCo", "runs", 1),
+             closed_loop(full, "mujoco", True)),
+            (Measurement("Example 1 end to end, plain", "runs", 1), plain_loop(40.0)),
+        ]
+    if with_render:
+        timer, frames = render_rate(15 if quick else 60)
+        items.append((Measurement("rendering 640x360", "frames", frames), timer))
+    report(f"warming up (compiling) {len(items)} benchmarks ...")
+    for _, timer in items:
+        timer()
+    for r in range(repeats):
+        report(f"round {r + 1}/{repeats}")
+        for item, timer in items:
+            item.seconds.append(timer())
+    rates = {item.name: item for item, _ in items}
+    scaling = measure_scaling(quick, repeats)
+
+    def ratio(a: str, b: str) -> float:
+        return rates[a].rate / rates[b].rate
+
+    ratios = {
+        "closed loop MuJoCo exact / raw mj_step": ratio("closed loop, MuJoCo exact",
+                                                        "raw mj_step (exact model)"),
+        "closed loop MuJoCo ratchet / raw mj_step": ratio("closed loop, MuJoCo ratchet",
+                                                          "raw mj_step (ratchet model)"),
+        "batch MuJoCo / raw single-worm mj_step": ratio("batch 180 worms, MuJoCo exact",
+                                                        "raw mj_step (exact model)"),
+        "batch ODE / raw single-worm mj_step": ratio("batch 180 worms, ODE",
+                                                     "raw mj_step (exact model)"),
+        "closed loop ODE / plain numpy loop": ratio("closed loop, ODE", "plain numpy loop"),
+        "closed loop MuJoCo exact / plain numpy loop": ratio("closed loop, MuJoCo exact",
+                                                             "plain numpy loop"),
+    }
+    if not quick:
+        ratios["Example 1 end to end: ODE vs plain"] = ratio(
+            "Example 1 end to end, ODE", "Example 1 end to end, plain")
+        ratios["Example 1 end to end: MuJoCo vs plain"] = ratio(
+            "Example 1 end to end, MuJoCo", "Example 1 end to end, plain")
+    if with_render:
+        ratios["simulated s per rendering s at 30 fps (ODE loop)"] = (
+            rates["rendering 640x360"].rate / 30.0)
+    return {
+        "machine": machine(),
+        "measurements": {m.name: {"unit": m.unit, "rate": m.rate, "best_s": m.best,
+                                  "seconds": m.seconds} for m in rates.values()},
+        "ratios": ratios,
+        "scaling": scaling,
+    }
+
+
+def measure_scaling(quick: bool, repeats: int) -> dict:
+    """Closed-loop and raw rates against N, and batch rates against the number of worms.
+
+    A long worm needs a smaller step (its gain grows with N, :func:`params.max_stable_dt`):
+    each N runs at ``min(2e-4 s, half its stable step)``; the rates are per step.
+    """
+    from mjworm import params
+
+    duration = 1.0 if quick else 2.0
+    by_n = {}
+    for n in (4, 10, 30, 100):
+        sc = _scenario(duration, (f"worm.n={n}", "integration.dt=1e-6"))
+        stable = params.max_stable_dt(sc.worm, sc.controller, params.expected_gain(sc))
+        dt = min(2e-4, 0.5 * stable)
+        sc = _scenario(duration, (f"worm.n={n}", f"integration.dt={dt!r}",
+                                  f"integration.record_dt={dt * 50!r}"))
+        steps = round(duration / dt)
+        timers = {"raw mj_step": raw_step_rate(sc, steps),
+                  "MuJoCo exact": closed_loop(sc, "mujoco"), "ODE": closed_loop(sc, "ode")}
+        for timer in timers.values():
+            timer()
+        by_n[n] = {name: steps / min(timer() for _ in range(repeats))
+                   for name, timer in timers.items()} | {"dt": dt}
+    by_batch = {}
+    dt = 2e-4
+    batch_duration = 0.2 if quick else 0.5
+    batch_steps = round(batch_duration / dt)
+    sc = _scenario(batch_duration)
+    for worms in (1, 10, 100, 1000):
+        timers = {"MuJoCo exact": batch_loop(sc, "mujoco", worms),
+                  "ODE": batch_loop(sc, "ode", worms)}
+        for timer in timers.values():
+            timer()
+        by_batch[worms] = {name: worms * batch_steps / min(timer() for _ in range(repeats))
+                           for name, timer in timers.items()}
+    return {"steps_per_s_by_n": by_n, "worm_steps_per_s_by_batch": by_batch}
+
+
+def machine() -> dict:
+    """What the numbers were measured on."""
+    import mujoco
+    import numba
+
+    return {"platform": platform.platform(), "processor": platform.processor(),
+            "cpus": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "numba": numba.__version__,
+            "mujoco": mujoco.__version__,
+            "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None}
+
+
+def format_results(results: dict) -> str:
+    """The results as text tables."""
+    lines = ["machine: " + ", ".join(f"{k}={v}" for k, v in results["machine"].items()), "",
+             f"{'measurement':<40} {'rate':>14}  unit/s"]
+    for name, m in results["measurements"].items():
+        lines.append(f"{name:<40} {m['rate']:>14,.0f}  {m['unit']}/s")
+    lines += ["", f"{'ratio':<52} {'value':>8}"]
+    for name, value in results["ratios"].items():
+        lines.append(f"{name:<52} {value:>8.2f}")
+    by_n = results["scaling"]["steps_per_s_by_n"]
+    lines += ["", "steps/s by N:     " + "".join(f"{'N=' + str(n):>12}" for n in by_n)]
+    for name in next(iter(by_n.values())):
+        fmt = "{:>12.1e}" if name == "dt" else "{:>12,.0f}"
+        lines.append(f"  {name:<16}" + "".join(fmt.format(row[name]) for row in by_n.values()))
+    by_batch = results["scaling"]["worm_steps_per_s_by_batch"]
+    lines += ["", "worm-steps/s by batch:" + "".join(f"{'B=' + str(b):>12}" for b in by_batch)]
+    for name in next(iter(by_batch.values())):
+        lines.append(f"  {name:<20}" + "".join(
+            f"{row[name]:>12,.0f}" for row in by_batch.values()))
+    return "\n".join(lines)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``mjworm bench [--quick] [--repeats R] [--no-render] [--out FILE.json]``."""
+    parser.add_argument("--quick", action="store_true", help="shorter runs (about a minute)")
+    parser.add_argument("--repeats", type=int, default=3, help="rounds of measurements")
+    parser.add_argument("--no-render", action="store_true", help="skip the rendering benchmark")
+    parser.add_argument("--out", type=Path, default=None, help="also write the results as JSON")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the benchmarks and print the tables."""
+    from mjworm.cli import UsageError
+
+    if args.repeats < 1:
+        raise UsageError(f"--repeats = {args.repeats}: must be >= 1")
+    results = measure(quick=args.quick, repeats=args.repeats, with_render=not args.no_render,
+                      report=lambda text: print(text, flush=True))
+    print(format_results(results))
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(results, indent=2, default=str) + "\n")
+    return 0

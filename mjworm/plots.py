@@ -1,0 +1,240 @@
+"""Figures of a run like the paper's Figs. 5-12, as PNG files (matplotlib, Agg canvas).
+
+:func:`plot_run` draws a :class:`~mjworm.runner.RunResult`; :func:`plot_saved` re-draws a
+finished run from its ``summary.json`` and ``trajectory.npz``
+(``python -m mjworm.plots RUN_DIR``). Every figure marks the slope changes with vertical red
+lines. The figures, one file each:
+
+- ``gait_frequency.png``: gait a(t) and frequency f(t), with f_max(a(t)) of eq. 12 (Figs. 7a, 9a);
+- ``gain_error.png``: gain k(t), and the error norm ||e(t)|| with the lambda tube (Fig. 5b);
+- ``positions.png``: positions x_i(t) (Fig. 5c);
+- ``velocities.png``: velocities v_i(t) (Fig. 6a);
+- ``spike_forces.png``: spike forces F_Z,i(t) with F_Z,max (Fig. 6b);
+- ``actuator_forces.png``: actuator forces u_j(t) with +-u_max and the saturation (Fig. 6c).
+
+The trajectory is sampled every ``record_dt``; the maxima in the titles are the summary's,
+taken over every integration step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from mjworm import gait as gaits
+from mjworm.params import Scenario
+
+#: The files :func:`plot_run` writes, in order.
+FIGURES = ("gait_frequency.png", "gain_error.png", "positions.png", "velocities.png",
+           "spike_forces.png", "actuator_forces.png")
+DPI = 120
+SIZE = (8.0, 4.2)  # inches
+SLOPE_COLOR = "red"
+
+
+def plot_run(result: Any, out_dir: str | os.PathLike) -> list[Path]:
+    """Write the figures of a finished run into ``out_dir``; returns their paths."""
+    return plot_arrays(result.trajectory, result.summary, result.scenario, out_dir)
+
+
+def plot_saved(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None
+               ) -> list[Path]:
+    """Re-draw a run from ``run_dir/summary.json`` and ``trajectory.npz`` (into ``run_dir``)."""
+    from mjworm.scenario import from_dict
+
+    run = Path(run_dir)
+    summary_path, trajectory_path = run / "summary.json", run / "trajectory.npz"
+    for path in (summary_path, trajectory_path):
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no such file; is {run} the --out of a run?")
+    summary = json.loads(summary_path.read_text(encoding="utf-8"))
+    with np.load(trajectory_path) as data:
+        trajectory = {key: data[key] for key in data.files}
+    scenario = from_dict(summary["scenario"])
+    return plot_arrays(trajectory, summary, scenario, run if out_dir is None else out_dir)
+
+
+def plot_arrays(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
+                scenario: Scenario, out_dir: str | os.PathLike) -> list[Path]:
+    """Write the figures from trajectory arrays (the trajectory.npz fields) and a summary."""
+    t = np.asarray(trajectory["t"], dtype=float)
+    if t.size == 0:
+        raise ValueError("the run recorded no samples: nothing to plot (was record=False?)")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    slope_changes = summary.get("slope_changes", [])
+    title = f"{summary.get('name', scenario.name)} [{summary.get('backend', '?')}]"
+    drawers = (_gait_frequency, _gain_error, _positions, _velocities, _spike_forces,
+               _actuator_forces)
+    paths = []
+    for name, draw in zip(FIGURES, drawers, strict=True):
+        figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
+        FigureCanvasAgg(figure)
+        axes = figure.add_subplot()
+        draw(axes, t, trajectory, summary, scenario)
+        _mark_slope_changes(axes, slope_changes)
+        axes.set_xlabel("time t [s]")
+        axes.set_xlim(t[0], t[-1])
+        axes.grid(True, alpha=0.3)
+        axes.set_title(f"{title}: {axes.get_title()}", fontsize=10)
+        path = out / name
+        figure.savefig(path)
+        paths.append(path)
+    return paths
+
+
+def _mark_slope_changes(axes: Axes, changes: Sequence[dict]) -> None:
+    for change in changes:
+        axes.axvline(change["t"], color=SLOPE_COLOR, linewidth=1.2)
+        axes.annotate(f"{change['slope_deg']:g}°", (change["t"], 0.0),
+                      xycoords=("data", "axes fraction"), xytext=(3, 4),
+                      textcoords="offset points", color=SLOPE_COLOR, fontsize=8)
+
+
+def _lines(axes: Axes, t: np.ndarray, values: np.ndarray, symbol: str, first: int) -> None:
+    """One line per column of ``values`` (T, K), coloured along the worm."""
+    values = np.asarray(values, dtype=float).reshape(len(t), -1)
+    count = values.shape[1]
+    colors = _colors(count)
+    for k in range(count):
+        axes.plot(t, values[:, k], color=colors[k], linewidth=0.8,
+                  label=f"${symbol}_{{{k + first}}}$")
+    axes.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False)
+
+
+def _colors(count: int) -> list:
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"]
+    return [cmap(k / max(count - 1, 1) * 0.9) for k in range(count)]
+
+
+def _f_max_curve(a: np.ndarray, slope_deg: np.ndarray, scenario: Scenario) -> np.ndarray:
+    """Hz, f_max(a(t)) of eq. 12 on the slope of each sample (NaN where there is none)."""
+    n, worm = scenario.worm.n, scenario.worm
+    curve = np.full(len(a), np.nan)
+    for k, (gait_a, slope) in enumerate(zip(a, slope_deg, strict=True)):
+        radians = math.radians(float(slope))
+        if 1 <= gait_a < n and math.sin(radians) > 0:
+            curve[k] = gaits.f_max(n, int(gait_a), scenario.gait.epsilon, worm.rest_length,
+                                   radians, scenario.ramp.gravity)
+    return curve
+
+
+def _gait_frequency(axes: Axes, t, trajectory, summary, scenario) -> None:
+    a = np.asarray(trajectory["gait_a"]).reshape(-1)
+    frequency = np.asarray(trajectory["frequency"], dtype=float).reshape(-1)
+    axes.step(t, a, where="post", color="black", linewidth=1.2, label="gait a")
+    axes.set_ylabel("active spikes a")
+    n = scenario.worm.n
+    axes.set_ylim(0.5, n - 0.5)
+    axes.set_yticks(range(1, n))
+    right = axes.twinx()
+    right.plot(t, frequency, color="tab:blue", linewidth=1.0, label="f")
+    if scenario.gait.reference == "wave":
+        right.plot(t, _f_max_curve(a, trajectory["slope_deg"], scenario), color="tab:blue",
+                   linewidth=0.8, linestyle=":", label="f_max(a)")
+    right.set_ylabel("frequency f [Hz]", color="tab:blue")
+    right.set_ylim(bottom=0.0)
+    shifts = len(summary.get("gait_changes", [])) - 1
+    handles = axes.get_legend_handles_labels()[0] + right.get_legend_handles_labels()[0]
+    axes.legend(handles=handles, loc="upper right", fontsize=8)
+    axes.set_title(f"gait and frequency, {max(shifts, 0)} shifts")
+
+
+def _gain_error(axes: Axes, t, trajectory, summary, scenario) -> None:
+    axes.plot(t, trajectory["gain"], color="black", linewidth=1.0, label="k")
+    axes.set_ylabel("gain k [N/m]")
+    right = axes.twinx()
+    lam = scenario.controller.lam
+    right.plot(t, trajectory["error_norm"], color="tab:orange", linewidth=0.8, label="||e||")
+    right.axhspan(0.0, lam, color="tab:green", alpha=0.15, label=f"λ tube ({lam:g} m)")
+    right.axhline(lam, color="tab:green", linewidth=0.8)
+    right.set_ylabel("error norm ||e|| [m]", color="tab:orange")
+    right.set_ylim(bottom=0.0)
+    handles = axes.get_legend_handles_labels()[0] + right.get_legend_handles_labels()[0]
+    axes.legend(handles=handles, loc="upper right", fontsize=8)
+    axes.set_title(f"gain and error, k_max = {summary.get('gain_max', float('nan')):.0f} N/m")
+
+
+def _positions(axes: Axes, t, trajectory, summary, scenario) -> None:
+    _lines(axes, t, trajectory["x"], "x", 0)
+    axes.set_ylabel("position x_i [m]")
+    axes.set_title(f"positions, head {summary.get('head_distance', float('nan')):.2f} m")
+
+
+def _velocities(axes: Axes, t, trajectory, summary, scenario) -> None:
+    _lines(axes, t, trajectory["v"], "v", 0)
+    axes.set_ylabel("velocity v_i [m/s]")
+    axes.set_title("velocities")
+
+
+def _spike_forces(axes: Axes, t, trajectory, summary, scenario) -> None:
+    _lines(axes, t, trajectory["spike_force"], "F", 0)
+    limit = scenario.transition.spike_force_max
+    axes.axhline(limit, color="black", linestyle="--", linewidth=1.0)
+    axes.annotate(f"F_Z,max = {limit:g} N", (t[0], limit), xytext=(4, 3),
+                  textcoords="offset points", fontsize=8)
+    axes.set_ylabel("spike force F_Z,i [N]")
+    axes.set_title(f"spike forces, max {summary.get('max_spike_force', float('nan')):.1f} N")
+
+
+def _actuator_forces(axes: Axes, t, trajectory, summary, scenario) -> None:
+    _lines(axes, t, trajectory["actuator_force"], "u", 1)
+    tp = scenario.transition
+    for sign in (1.0, -1.0):
+        axes.axhline(sign * tp.actuator_force_max, color="black", linestyle="--", linewidth=1.0)
+        if tp.actuator_limit is not None:
+            axes.axhline(sign * tp.actuator_saturation, color="tab:red", linestyle=":",
+                         linewidth=1.0)
+    label = f"u_max = {tp.actuator_force_max:g} N"
+    if tp.actuator_limit is not None:
+        label += f", saturation {tp.actuator_limit:g} u_max = {tp.actuator_saturation:g} N"
+    axes.annotate(label, (t[0], tp.actuator_force_max), xytext=(4, 3),
+                  textcoords="offset points", fontsize=8)
+    axes.set_ylabel("actuator force u_j [N]")
+    axes.set_title("actuator forces, max |u| "
+                   f"{summary.get('max_abs_actuator_force', float('nan')):.1f} N")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``RUN_DIR [--out DIR]``: re-draw a finished run."""
+    parser.add_argument("run_dir", type=Path, help="folder with summary.json and trajectory.npz")
+    parser.add_argument("--out", type=Path, default=None, help="figure folder (default: RUN_DIR)")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Re-draw the figures of a finished run and print their paths."""
+    from mjworm.cli import UsageError
+
+    try:
+        paths = plot_saved(args.run_dir, args.out)
+    except FileNotFoundError as exc:
+        raise UsageError(str(exc)) from None
+    for path in paths:
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    from mjworm.cli import UsageError
+
+    cli = argparse.ArgumentParser(prog="python -m mjworm.plots", description=main.__doc__)
+    add_arguments(cli)
+    try:
+        raise SystemExit(main(cli.parse_args()))
+    except UsageError as exc:
+        print(f"mjworm.plots: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None

@@ -1,0 +1,665 @@
+"""Headless video of runs: a trajectory of either backend replayed through the MuJoCo model.
+
+A recorded trajectory (``RunResult.trajectory`` or a run folder's ``trajectory.npz``) is
+replayed, not re-simulated: every frame sets the slide joints' ``qpos`` to the recorded
+``x_i(t)`` (the model's joint ``ref`` makes ``qpos`` the paper's ``x_i``), turns the ramp to
+the recorded ``slope_deg(t)`` with the MuJoCo backend's own
+:meth:`~mjworm.mujoco_backend.MujocoPhysics.set_slope` (about the worm's centre, at the sample
+where the slope changed), runs ``mj_forward`` and renders with :class:`mujoco.Renderer`.
+ODE and MuJoCo runs therefore look the same.
+
+What the picture shows:
+
+- segments green when **resting** on their spike (spike force > 0 or v ~ 0, with a spike drawn
+  into the ramp), orange when **moving**;
+- links coloured by strain ``l/l0``: blue compressed, grey at rest length, red stretched (full
+  colour at ``l/l0 = 1 -+ epsilon``), and thicker when compressed;
+- the ramp at the current slope: the default camera ``"side"`` is level with the world and
+  follows the worm's centre, so a slope change turns the ramp in the picture. The model's
+  cameras ``track`` and ``chase`` (which turn with the ramp) and ``overview`` work as well;
+- a text overlay with time, slope, gait a, frequency f and gain k, and a colour legend.
+
+Cost: on software GL (Mesa llvmpipe) shadows and multisampling are off by default, since
+llvmpipe is 10-40x slower with shadows. Long runs play faster than real time (``speed``,
+chosen so that the video lasts at most a minute unless given). Frames stream into ffmpeg
+(from imageio-ffmpeg), so memory does not grow with the length of the run.
+
+``python -m mjworm.render RUN_DIR VIDEO.mp4`` renders a saved run folder; ``--still T PNG``
+saves the frame at time T.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from mjworm.params import ParameterError, Scenario
+
+#: The built-in camera: level with the world, following the worm's centre from the side.
+SIDE_CAMERA = "side"
+#: Longest video (s) when the playback speed is chosen automatically.
+AUTO_SPEED_MAX_VIDEO = 60.0
+
+RESTING_RGBA = (0.20, 0.72, 0.33, 1.0)  # segment held by its spike
+MOVING_RGBA = (0.98, 0.60, 0.12, 1.0)  # segment sliding uphill
+COMPRESSED_RGBA = (0.15, 0.35, 0.95, 1.0)  # link at l/l0 = 1 - epsilon or shorter
+NEUTRAL_RGBA = (0.80, 0.80, 0.80, 1.0)  # link at rest length
+STRETCHED_RGBA = (0.92, 0.12, 0.12, 1.0)  # link at l/l0 = 1 + epsilon or longer
+SKY_TOP_RGB = (0.36, 0.46, 0.58)  # background at the top of the frame
+SKY_BOTTOM_RGB = (0.13, 0.16, 0.21)  # background at the bottom of the frame
+SPIKE_RGBA = (0.05, 0.25, 0.08, 1.0)  # spike of a resting segment
+
+RESTING_SPIKE_FORCE = 1e-9  # N, a spike force above this means "resting"
+RESTING_VELOCITY = 1e-3  # m/s, a speed below this (1 mm/s) means "resting"
+ZOOM_TIME = 0.3  # s of video, time constant of the side camera's zoom after a slope change
+LINK_WIDTH = 0.5  # in units of the segment radius, link width at rest length
+
+
+@dataclass(frozen=True, kw_only=True)
+class VideoOptions:
+    """How to render: size, timing, camera and quality."""
+
+    fps: int = 30  # 1/s, video frames per second
+    width: int = 640  # px, even (H.264)
+    height: int = 360  # px, even (H.264)
+    camera: str | None = None  # "side" (default), or a camera of the model
+    speed: float | None = None  # simulated seconds per video second; None: automatic
+    start: float = 0.0  # s, first simulated time shown
+    end: float | None = None  # s, last simulated time shown; None: end of the run
+    shadows: bool | None = None  # None: only on hardware GL
+    antialias: bool | None = None  # multisampling; None: only on hardware GL
+    overlay: bool = True  # text and legend on the frame
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.fps, int) or isinstance(self.fps, bool) or self.fps <= 0:
+            raise ParameterError("video.fps", self.fps, "must be an integer > 0")
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 16:
+                raise ParameterError(f"video.{name}", value, "must be an integer >= 16 px")
+            if value % 2:
+                raise ParameterError(f"video.{name}", value, "must be even (H.264 needs it)")
+        if self.speed is not None and not (isinstance(self.speed, int | float)
+                                           and math.isfinite(self.speed) and self.speed > 0):
+            raise ParameterError("video.speed", self.speed, "must be a number > 0")
+        if not (isinstance(self.start, int | float) and math.isfinite(self.start)
+                and self.start >= 0):
+            raise ParameterError("video.start", self.start, "must be a number >= 0 s")
+        if self.end is not None and not (isinstance(self.end, int | float)
+                                         and self.end > self.start):
+            raise ParameterError("video.end", self.end, f"must be > start = {self.start} s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class VideoStats:
+    """What :func:`write_video` did, and how fast."""
+
+    path: Path
+    frames: int
+    fps: int
+    speed: float  # simulated seconds per video second
+    width: int  # px
+    height: int  # px
+    wall_time_s: float  # s, rendering and encoding
+
+    @property
+    def frames_per_second(self) -> float:
+        """Frames rendered and encoded per second of wall time."""
+        return self.frames / self.wall_time_s if self.wall_time_s > 0 else math.inf
+
+    def __str__(self) -> str:
+        return (f"{self.frames} frames, {self.width}x{self.height} at {self.fps} fps, "
+                f"{self.speed:g}x speed; rendered at {self.frames_per_second:.0f} frames/s "
+                f"in {self.wall_time_s:.1f} s")
+
+
+def use_bundled_ffmpeg() -> str:
+    """Point mediapy at imageio-ffmpeg's ffmpeg binary (no system ffmpeg needed); its path."""
+    import imageio_ffmpeg
+    import mediapy
+
+    exe = imageio_ffmpeg.get_ffmpeg_exe()
+    mediapy.set_ffmpeg(exe)
+    return exe
+
+
+def auto_speed(duration: float, max_video: float = AUTO_SPEED_MAX_VIDEO) -> float:
+    """Playback speed for a run of ``duration`` s: 1, or the next of 2, 2.5, 4, 5, 8, 10, ...
+    times a power of ten that keeps the video within ``max_video`` s."""
+    need = duration / max_video
+    if need <= 1.0:
+        return 1.0
+    decade = 10.0 ** math.floor(math.log10(need))
+    for step in (1.0, 2.0, 2.5, 4.0, 5.0, 8.0, 10.0):
+        if step * decade >= need * (1 - 1e-12):
+            return step * decade
+    return 10.0 * decade
+
+
+def frame_times(t_first: float, t_last: float, fps: int, speed: float) -> np.ndarray:
+    """Simulated time of every frame: from ``t_first`` every ``speed/fps`` s up to ``t_last``."""
+    count = int(math.floor((t_last - t_first) * fps / speed + 1e-9)) + 1
+    return t_first + np.arange(count) * (speed / fps)
+
+
+def strain_rgba(stretch: np.ndarray, epsilon: float) -> np.ndarray:
+    """Link colours (..., 4) for ``stretch = l/l0``: compressed blue, grey, stretched red."""
+    s = np.clip((np.asarray(stretch, dtype=float) - 1.0) / epsilon, -1.0, 1.0)[..., None]
+    neutral = np.asarray(NEUTRAL_RGBA)
+    toward = np.where(s < 0, np.asarray(COMPRESSED_RGBA), np.asarray(STRETCHED_RGBA))
+    return neutral + np.abs(s) * (toward - neutral)
+
+
+def resting(spike_force: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Which segments rest on their spike: a spike force, or (almost) no velocity."""
+    return (np.asarray(spike_force) > RESTING_SPIKE_FORCE) | (np.asarray(v) < RESTING_VELOCITY)
+
+
+def check_trajectory(scenario: Scenario, trajectory: Mapping[str, np.ndarray]) -> None:
+    """Raise ValueError unless the trajectory has what a video needs, for one worm of N."""
+    needed = ("t", "x", "v", "spike_force", "slope_deg", "gait_a", "frequency", "gain")
+    missing = [k for k in needed if k not in trajectory]
+    if missing:
+        raise ValueError(f"trajectory lacks {', '.join(missing)}: cannot render it")
+    t = np.asarray(trajectory["t"])
+    if t.ndim != 1 or len(t) == 0:
+        raise ValueError(f"trajectory t has shape {t.shape}: need at least one sample")
+    n = scenario.worm.n
+    for key in ("x", "v", "spike_force"):
+        shape = np.shape(trajectory[key])
+        if shape != (len(t), n):
+            raise ValueError(f"trajectory {key} has shape {shape}: expected ({len(t)}, {n}) "
+                             "(one worm of the scenario's N)")
+
+
+def is_software_gl(renderer: mujoco.Renderer) -> bool:
+    """True when the renderer's OpenGL is a software one (llvmpipe, softpipe, SwiftShader)."""
+    try:
+        from OpenGL import GL
+
+        renderer._gl_context.make_current()
+        name = GL.glGetString(GL.GL_RENDERER)
+        name = name.decode() if isinstance(name, bytes) else str(name)
+    except Exception:  # noqa: BLE001 -- unknown context: assume the slow case
+        return True
+    return any(s in name.lower() for s in ("llvmpipe", "softpipe", "swiftshader", "software"))
+
+
+def camera_names(scenario: Scenario) -> list[str]:
+    """The cameras a video can use: ``"side"`` and those of the scenario's model."""
+    from mjworm import model as mjcf
+
+    m = mjcf.build_model(scenario)
+    return [SIDE_CAMERA, *(m.camera(i).name for i in range(m.ncam))]
+
+
+def check_options(scenario: Scenario, options: VideoOptions) -> None:
+    """Raise ParameterError for a camera the scenario's model lacks (before a long run)."""
+    if options.camera is not None:
+        names = camera_names(scenario)
+        if options.camera not in names:
+            raise ParameterError("camera", options.camera, f"must be one of {', '.join(names)}")
+
+
+def sky_gradient(height: int, width: int) -> np.ndarray:
+    """An RGB image (height, width, 3) of the sky: lighter at the top."""
+    top, bottom = np.array(SKY_TOP_RGB), np.array(SKY_BOTTOM_RGB)
+    column = top + np.linspace(0.0, 1.0, height)[:, None] * (bottom - top)
+    rows = np.round(255 * column).astype(np.uint8)[:, None, :]
+    return np.ascontiguousarray(np.broadcast_to(rows, (height, width, 3)))
+
+
+def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """A :class:`mujoco.Renderer`, or a RuntimeError that says how to get OpenGL headless."""
+    try:
+        return mujoco.Renderer(model, height, width)
+    except Exception as exc:  # noqa: BLE001 -- MuJoCo raises FatalError or GL errors
+        from mujoco.rendering.classic import gl_context
+
+        now = os.environ.get("MUJOCO_GL", "")
+        seen = getattr(gl_context, "_MUJOCO_GL", now)
+        why = (f"mujoco was imported before MUJOCO_GL was set to {now!r} (it saw {seen!r}), "
+               "so import mjworm before mujoco, or set MUJOCO_GL=egl before Python starts"
+               if seen != now.lower().strip() else
+               f"MUJOCO_GL={now!r}; without a display use MUJOCO_GL=egl (or osmesa)")
+        raise RuntimeError(f"cannot create an OpenGL context for rendering: {why} "
+                           f"({exc})") from exc
+
+
+class TrajectoryRenderer:
+    """Replays one worm's trajectory through the MuJoCo model and renders frames.
+
+    Use as a context manager, or call :meth:`close`. :meth:`frame` gives the RGB image
+    (height, width, 3) at a simulated time.
+    """
+
+    def __init__(self, scenario: Scenario, trajectory: Mapping[str, np.ndarray],
+                 options: VideoOptions | None = None, *, label: str = "") -> None:
+        from mjworm.mujoco_backend import MujocoPhysics
+
+        check_trajectory(scenario, trajectory)
+        self.scenario = scenario
+        self.options = options = options or VideoOptions()
+        self.label = label or scenario.name
+        self.trajectory = {k: np.asarray(v) for k, v in trajectory.items()}
+        tr = self.trajectory
+        self.t = tr["t"]
+        self.physics = MujocoPhysics(scenario, x0=tr["x"][:1])
+        self.model, self.data = self.physics.model, self.physics.data
+        m = self.model
+        n = scenario.worm.n
+        self._segment_geoms = np.array([m.geom(f"body_{i}").id for i in range(n)])
+        self._segment_bodies = np.array([m.body(f"segment_{i}").id for i in range(n)])
+        self._ramp = m.body("ramp").id
+        self._initial_ramp = (m.body_pos[self._ramp].copy(), m.body_quat[self._ramp].copy(),
+                              self.physics.slope_rad.copy())
+        self._links = np.array([m.tendon(f"link_{j}").id for j in range(1, n)])
+        self.radius = float(m.geom_size[self._segment_geoms[0], 0])
+        m.geom_matid[self._segment_geoms] = -1
+        m.tendon_matid[self._links] = -1
+        m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), options.width)
+        m.vis.global_.offheight = max(int(m.vis.global_.offheight), options.height)
+        probe = make_renderer(m, 16, 16)
+        self.software_gl = is_software_gl(probe)
+        probe.close()
+        hardware = not self.software_gl
+        self.shadows = hardware if options.shadows is None else options.shadows
+        self.antialias = hardware if options.antialias is None else options.antialias
+        m.vis.quality.offsamples = 4 if self.antialias else 0
+        if self.shadows:
+            m.vis.quality.shadowsize = 4096
+            m.light_castshadow[:] = 1
+        self.renderer = make_renderer(m, options.height, options.width)
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(self.shadows)
+        # Without multisampling nothing blends with the black clear colour, so the sky can be
+        # painted in afterwards where nothing was drawn: on llvmpipe that is cheaper.
+        self._sky = None if self.antialias else sky_gradient(options.height, options.width)
+        if self._sky is not None:
+            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
+        self.camera = self._camera(options.camera)
+        changes = np.flatnonzero(np.diff(tr["slope_deg"]) != 0) + 1
+        self._slope_changes = [int(i) for i in changes]
+        self._applied_changes = 0
+        self._last_t: float | None = None
+        self._overlay = (_Overlay(options.width, options.height, self.label)
+                         if options.overlay else None)
+
+    def _camera(self, name: str | None) -> mujoco.MjvCamera | str:
+        if name is None or name == SIDE_CAMERA:
+            return self._side_camera()
+        check_options(self.scenario, self.options)
+        return name
+
+    def _side_camera(self) -> mujoco.MjvCamera:
+        """A free camera level with the world, looking at the worm from its left side."""
+        camera = mujoco.MjvCamera()
+        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        camera.azimuth = 90.0
+        camera.elevation = -10.0
+        camera.distance = self.side_distance(float(self.trajectory["slope_deg"][0]))
+        return camera
+
+    def side_distance(self, slope_deg: float) -> float:
+        """m, distance of the side camera at which the worm fills about 70 % of the frame."""
+        worm = self.scenario.worm
+        length = (worm.n - 1) * worm.rest_length + 4 * self.radius
+        tan_v = math.tan(math.radians(float(self.model.vis.global_.fovy)) / 2)
+        tan_h = tan_v * self.options.width / self.options.height
+        slope = math.radians(slope_deg)
+        return max(4.0 * worm.rest_length, 0.7 * length * abs(math.cos(slope)) / tan_h,
+                   0.7 * length * abs(math.sin(slope)) / tan_v)
+
+    def _follow(self, t: float, state: Mapping) -> None:
+        """Aim the side camera at the worm's centre; zoom to a new slope over ~1 s of video."""
+        camera, d = self.camera, self.data
+        camera.lookat[:] = d.xpos[self._segment_bodies].mean(axis=0)
+        target = self.side_distance(state["slope_deg"])
+        last, self._last_t = self._last_t, t
+        if last is None or t <= last:
+            camera.distance = target
+            return
+        video_dt = (t - last) / (self.options.speed or 1.0)
+        camera.distance += (target - camera.distance) * (1 - math.exp(-video_dt / ZOOM_TIME))
+
+    def close(self) -> None:
+        """Free the OpenGL context."""
+        self.renderer.close()
+
+    def __enter__(self) -> TrajectoryRenderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def state(self, t: float) -> dict[str, np.ndarray | float | int]:
+        """The recorded state at time t: x interpolated, the rest from the latest sample."""
+        tr, times = self.trajectory, self.t
+        i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 1))
+        x = tr["x"][i]
+        if i + 1 < len(times) and t > times[i]:
+            w = (t - times[i]) / (times[i + 1] - times[i])
+            x = (1 - w) * x + w * tr["x"][i + 1]
+        return {"index": i, "t": float(t), "x": x, "v": tr["v"][i],
+                "spike_force": tr["spike_force"][i], "slope_deg": float(tr["slope_deg"][i]),
+                "gait_a": int(tr["gait_a"][i]), "frequency": float(tr["frequency"][i]),
+                "gain": float(tr["gain"][i])}
+
+    def pose(self, t: float) -> dict:
+        """Set the model to the state at time t (``mj_forward`` included); returns the state."""
+        state = self.state(t)
+        self._turn_ramp(state["index"])
+        self.physics.x[0] = state["x"]
+        mujoco.mj_forward(self.model, self.data)
+        return state
+
+    def _turn_ramp(self, index: int) -> None:
+        """Apply the recorded slope changes up to sample ``index``, each where it happened."""
+        tr, changes, m, physics = self.trajectory, self._slope_changes, self.model, self.physics
+        if self._applied_changes and changes[self._applied_changes - 1] > index:
+            m.body_pos[self._ramp], m.body_quat[self._ramp], physics.slope_rad[:] = \
+                self._initial_ramp
+            self._applied_changes = 0
+        while self._applied_changes < len(changes) and changes[self._applied_changes] <= index:
+            c = changes[self._applied_changes]
+            physics.x[0] = tr["x"][c]
+            physics.set_slope(np.array([math.radians(float(tr["slope_deg"][c]))]))
+            self._applied_changes += 1
+
+    def frame(self, t: float) -> np.ndarray:
+        """The RGB frame (height, width, 3) at simulated time t."""
+        state = self.pose(t)
+        m, d = self.model, self.data
+        rest = resting(state["spike_force"], state["v"])
+        m.geom_rgba[self._segment_geoms] = np.where(rest[:, None], RESTING_RGBA, MOVING_RGBA)
+        x = state["x"]
+        l0 = self.scenario.worm.rest_length
+        stretch = (x[:-1] - x[1:]) / l0
+        m.tendon_rgba[self._links] = strain_rgba(stretch, self.scenario.gait.epsilon)
+        m.tendon_width[self._links] = LINK_WIDTH * self.radius / np.sqrt(np.maximum(stretch,
+                                                                                     0.2))
+        if isinstance(self.camera, mujoco.MjvCamera):
+            self._follow(t, state)
+        self.renderer.update_scene(d, camera=self.camera)
+        self._add_spikes(rest)
+        image = self.renderer.render()
+        if self._sky is not None:
+            nothing = (image[..., 0] | image[..., 1] | image[..., 2]) == 0
+            image += self._sky * nothing[..., None]
+        if self._overlay is not None:
+            image = self._overlay.draw(image, state)
+        return image
+
+    def _add_spikes(self, rest: np.ndarray) -> None:
+        """A spike from each resting segment backwards into the ramp."""
+        scene, d = self.renderer.scene, self.data
+        ramp = d.xmat[self._ramp].reshape(3, 3)
+        r = self.radius
+        tip = ramp @ np.array([-3.2 * r, 0.0, -1.05 * r])
+        rgba = np.asarray(SPIKE_RGBA, dtype=np.float32)
+        for i in np.flatnonzero(rest):
+            if scene.ngeom >= scene.maxgeom:
+                return
+            centre = d.xpos[self._segment_bodies[i]]
+            geom = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
+                                np.eye(3).ravel(), rgba)
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.3 * r, centre,
+                                 centre + tip)
+            geom.objtype = mujoco.mjtObj.mjOBJ_UNKNOWN  # mjv_initGeom leaves these unset
+            geom.objid = -1
+            geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+            geom.segid = scene.ngeom
+            scene.ngeom += 1
+
+
+class _Overlay:
+    """Text (top left) and colour legend (bottom right) drawn on frames with Pillow.
+
+    The label, the legend and the panel sizes are drawn or measured once; each frame only
+    draws the two lines of numbers and blends two small patches.
+    """
+
+    LEGEND = ((RESTING_RGBA, "resting (spike)"), (MOVING_RGBA, "moving"),
+              (COMPRESSED_RGBA, "link compressed"), (STRETCHED_RGBA, "link stretched"))
+    WIDEST_STATE = {"t": 9999.99, "slope_deg": -88.0, "gait_a": 88, "frequency": 8.888,
+                    "gain": 88888.0}
+
+    def __init__(self, width: int, height: int, label: str) -> None:
+        from PIL import Image, ImageDraw, ImageFont
+
+        self.size = max(10, round(height / 24))
+        self.pad = max(4, self.size // 2)
+        self.line = self.size + 4
+        try:
+            self.font = ImageFont.load_default(size=self.size)
+        except TypeError:  # Pillow without FreeType
+            self.font = ImageFont.load_default()
+        self.width, self.height = width, height
+        self._measure = ImageDraw.Draw(Image.new("RGBA", (1, 1)))
+        widest = [label, *overlay_text(self.WIDEST_STATE).split("\n")]
+        self.panel, draw = self._panel(self._text_width(widest), len(widest), 140)
+        draw.text((self.pad, self.pad), label, font=self.font, fill=(255, 255, 255, 255))
+        self.legend = _premultiplied(np.asarray(self._legend()))
+
+    def _text_width(self, lines) -> float:
+        return max(self._measure.textlength(line, font=self.font) for line in lines)
+
+    def _panel(self, width: float, lines: int, alpha: int):
+        from PIL import Image, ImageDraw
+
+        w = min(self.width, int(math.ceil(width)) + 2 * self.pad)
+        h = min(self.height, lines * self.line + 2 * self.pad)
+        panel = Image.new("RGBA", (w, h), (0, 0, 0, alpha))
+        return panel, ImageDraw.Draw(panel)
+
+    def _legend(self):
+        s, pad = self.size, self.pad
+        text_w = self._text_width([text for _, text in self.LEGEND])
+        panel, draw = self._panel(text_w + s + pad, len(self.LEGEND), 120)
+        for k, (rgba, text) in enumerate(self.LEGEND):
+            y = pad + k * self.line
+            colour = tuple(round(255 * c) for c in rgba[:3]) + (255,)
+            draw.rectangle([pad, y + 2, pad + s - 4, y + s - 2], fill=colour)
+            draw.text((2 * pad + s, y), text, font=self.font, fill=(255, 255, 255, 255))
+        return panel
+
+    def draw(self, image: np.ndarray, state: Mapping) -> np.ndarray:
+        """The frame with the overlay (the input array is modified)."""
+        from PIL import ImageDraw
+
+        panel = self.panel.copy()
+        draw = ImageDraw.Draw(panel)
+        for k, line in enumerate(overlay_text(state).split("\n"), start=1):
+            draw.text((self.pad, self.pad + k * self.line), line, font=self.font,
+                      fill=(255, 255, 255, 255))
+        _blend(image, _premultiplied(np.asarray(panel)), 0, 0)
+        h, w = self.legend[0].shape[:2]
+        _blend(image, self.legend, self.height - h, self.width - w)
+        return image
+
+
+def _premultiplied(rgba: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """An RGBA patch as (colour * alpha, 255 - alpha), uint16, ready for :func:`_blend`."""
+    alpha = rgba[..., 3:4].astype(np.uint16)
+    return rgba[..., :3].astype(np.uint16) * alpha, 255 - alpha
+
+
+def _blend(image: np.ndarray, patch: tuple[np.ndarray, np.ndarray], top: int,
+           left: int) -> None:
+    """Alpha-blend a premultiplied patch onto the RGB image in place, at (top, left)."""
+    colour, keep = patch
+    h, w = colour.shape[:2]
+    region = image[top:top + h, left:left + w]
+    region[:] = (region * keep + colour + 127) // 255
+
+
+def overlay_text(state: Mapping) -> str:
+    """The overlay's lines: time, slope, gait a, frequency f and gain k."""
+    return (f"t = {state['t']:7.2f} s   slope {state['slope_deg']:.0f}\N{DEGREE SIGN}\n"
+            f"gait a = {state['gait_a']}   f = {state['frequency']:.3f} Hz   "
+            f"k = {state['gain']:.0f} N/m")
+
+
+def _time_window(trajectory: Mapping[str, np.ndarray], options: VideoOptions
+                 ) -> tuple[float, float, float]:
+    t = np.asarray(trajectory["t"])
+    first = max(float(t[0]), options.start)
+    last = float(t[-1]) if options.end is None else min(float(t[-1]), options.end)
+    if last < first:
+        raise ParameterError("video.start", options.start,
+                             f"the run ends at t = {float(t[-1]):g} s")
+    speed = options.speed if options.speed is not None else auto_speed(last - first)
+    return first, last, speed
+
+
+def iter_frames(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
+                options: VideoOptions | None = None, *, label: str = "",
+                progress: Callable[[float], None] | None = None
+                ) -> Iterator[tuple[float, np.ndarray]]:
+    """Yield ``(t, frame)`` for every frame of the video; ``progress(t)`` after each one."""
+    options = options or VideoOptions()
+    first, last, speed = _time_window(trajectory, options)
+    options = replace(options, speed=speed)
+    with TrajectoryRenderer(scenario, trajectory, options, label=label) as renderer:
+        for t in frame_times(first, last, options.fps, speed):
+            yield float(t), renderer.frame(float(t))
+            if progress is not None:
+                progress(float(t))
+
+
+def render_trajectory(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
+                      options: VideoOptions | None = None, *, label: str = "") -> np.ndarray:
+    """All frames (F, height, width, 3) in memory: for short clips and notebooks
+    (``mediapy.show_video(frames, fps=options.fps)``)."""
+    return np.stack([frame for _, frame in iter_frames(scenario, trajectory, options,
+                                                       label=label)])
+
+
+def write_video(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
+                path: str | Path, options: VideoOptions | None = None, *, label: str = "",
+                progress: bool = True) -> VideoStats:
+    """Render the trajectory into a video file (H.264 .mp4, or what ffmpeg makes of the name)."""
+    import mediapy
+
+    options = options or VideoOptions()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    first, last, speed = _time_window(trajectory, options)
+    options = replace(options, speed=speed)
+    use_bundled_ffmpeg()
+    # GIF if asked for by name; else H.264 with a fast preset (on a small machine the encoder
+    # competes with software GL for the cores; veryfast also made smaller files here).
+    codec, ffmpeg_args = ("gif", []) if path.suffix.lower() == ".gif" else \
+        ("h264", ["-preset", "veryfast"])
+    frames = 0
+    start = time.perf_counter()
+    bar = None
+    if progress:
+        from mjworm.cli import progress_bar
+
+        bar = progress_bar(last - first, "video", "s")
+    try:
+        with mediapy.VideoWriter(path, shape=(options.height, options.width), fps=options.fps,
+                                 codec=codec, ffmpeg_args=ffmpeg_args) as writer:
+            for t, image in iter_frames(scenario, trajectory, options, label=label):
+                writer.add_image(image)
+                frames += 1
+                if bar is not None:
+                    bar.update(t - first - bar.n)
+    finally:
+        if bar is not None:
+            bar.close()
+    return VideoStats(path=path, frames=frames, fps=options.fps, speed=speed,
+                      width=options.width, height=options.height,
+                      wall_time_s=time.perf_counter() - start)
+
+
+def render_run(result, path: str | Path, *, fps: int = 30, width: int = 640, height: int = 360,
+               camera: str | None = None, speed: float | None = None,
+               progress: bool = True) -> str:
+    """Render a :class:`~mjworm.runner.RunResult` to ``path``; returns a one-line stats text."""
+    options = VideoOptions(fps=fps, width=width, height=height, camera=camera, speed=speed)
+    label = f"{result.scenario.name} [{result.backend}]"
+    return str(write_video(result.scenario, result.trajectory, path, options, label=label,
+                           progress=progress))
+
+
+def save_frame(scenario: Scenario, trajectory: Mapping[str, np.ndarray], t: float,
+               path: str | Path, options: VideoOptions | None = None, *,
+               label: str = "") -> Path:
+    """Save the frame at simulated time t as a PNG; returns its path."""
+    from PIL import Image
+
+    with TrajectoryRenderer(scenario, trajectory, options, label=label) as renderer:
+        image = renderer.frame(float(t))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(image).save(path)
+    return path
+
+
+def load_run(folder: str | Path):
+    """A :class:`~mjworm.runner.RunResult` from a run folder (summary.json, trajectory.npz)."""
+    from mjworm.runner import RunResult
+    from mjworm.scenario import from_dict
+
+    folder = Path(folder)
+    for name in ("summary.json", "trajectory.npz"):
+        if not (folder / name).is_file():
+            raise FileNotFoundError(f"{folder / name}: not found (is {folder} a run folder?)")
+    summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    with np.load(folder / "trajectory.npz") as data:
+        trajectory = {key: data[key] for key in data.files}
+    return RunResult(scenario=from_dict(summary["scenario"]), backend=summary["backend"],
+                     summary=summary, trajectory=trajectory, error=summary.get("error"),
+                     interrupted=bool(summary.get("interrupted", False)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mjworm.render RUN_DIR [VIDEO] [--still T PNG] [options]``."""
+    parser = argparse.ArgumentParser(prog="python -m mjworm.render",
+                                     description="Render a saved run folder to a video.")
+    parser.add_argument("run_dir", type=Path, help="folder with summary.json, trajectory.npz")
+    parser.add_argument("video", type=Path, nargs="?", help="video file to write (.mp4)")
+    parser.add_argument("--still", nargs=2, metavar=("T", "PNG"), action="append", default=[],
+                        help="also save the frame at time T (s) as PNG (repeatable)")
+    parser.add_argument("--fps", type=int, default=30)
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=360)
+    parser.add_argument("--camera", default=None)
+    parser.add_argument("--speed", type=float, default=None,
+                        help="simulated seconds per video second (default: automatic)")
+    parser.add_argument("--start", type=float, default=0.0)
+    parser.add_argument("--end", type=float, default=None)
+    args = parser.parse_args(argv)
+    try:
+        result = load_run(args.run_dir)
+        options = VideoOptions(fps=args.fps, width=args.width, height=args.height,
+                               camera=args.camera, speed=args.speed, start=args.start,
+                               end=args.end)
+        label = f"{result.scenario.name} [{result.backend}]"
+        for t, png in args.still:
+            print(save_frame(result.scenario, result.trajectory, float(t), png, options,
+                             label=label))
+        if args.video is not None:
+            stats = write_video(result.scenario, result.trajectory, args.video, options,
+                                label=label)
+            print(f"{args.video} ({stats})")
+    except (ParameterError, FileNotFoundError, ValueError) as exc:
+        print(f"mjworm.render: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,76 @@
+"""Policies of the paper on the suite's observations: its controller, and its gait transition.
+
+:class:`PaperPolicy` drives the force-level tasks (``example1`` ... ``example5``) with the
+paper's adaptive lambda-tracking controller and, where the scenario enables it, its gait
+transition: it is :class:`mjworm.loop.ClosedLoop` fed with the observations. At a control
+timestep equal to the scenario's dt it repeats the runner's loop call for call.
+
+:class:`TransitionPolicy` is the baseline of the ``gait`` task: the paper's frequency control
+and gear shifting (:class:`mjworm.transition.GaitTransition`) decides (a, f) from the running
+interval's loads whenever the observation says an interval ends during the next control step.
+
+Both are callables ``policy(time_step) -> action``; reset happens on a FIRST time step.
+"""
+
+from __future__ import annotations
+
+import dm_env
+import numpy as np
+
+from mjworm.loop import ClosedLoop, scenario_gait
+from mjworm.params import Scenario
+from mjworm.transition import GaitTransition, IntervalLoads
+
+
+class PaperPolicy:
+    """The paper's controller (with the transition where enabled) as a force-task policy."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.loop = ClosedLoop(scenario)
+
+    def reset(self) -> None:
+        """Start over: reference, gain and transition back to t = 0."""
+        self.loop = ClosedLoop(self.scenario)
+
+    def __call__(self, time_step: dm_env.TimeStep) -> np.ndarray:
+        """N, actuator forces u (N-1,) from ``time``, ``positions``, ``velocities`` and loads."""
+        obs = time_step.observation
+        t = float(obs["time"])
+        x = obs["positions"][None, :]
+        if time_step.first():
+            self.reset()
+        else:
+            self.loop.observe(t, x, obs["spike_forces"][None, :],
+                              obs["actuator_forces"][None, :])
+        return self.loop.control(t, x, obs["velocities"][None, :])[0].copy()
+
+
+class TransitionPolicy:
+    """The paper's gait transition as the baseline policy of the ``gait`` task."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.reset()
+
+    def reset(self) -> None:
+        """Start over in the scenario's starting gait."""
+        sc = self.scenario
+        self.transition = GaitTransition(sc.transition, start=scenario_gait(sc),
+                                         epsilon=sc.gait.epsilon,
+                                         rest_length=sc.worm.rest_length,
+                                         gravity=sc.ramp.gravity)
+
+    def __call__(self, time_step: dm_env.TimeStep) -> np.ndarray:
+        """``(a, f)``: the current gait and frequency, or the transition's decision."""
+        obs = time_step.observation
+        if time_step.first():
+            self.reset()
+        frequency = float(obs["frequency"])
+        if obs["interval_ends"] > 0.5:
+            spike, actuator = obs["interval_loads"]
+            loads = IntervalLoads(spike_force=float(spike), actuator_force=float(actuator))
+            period_end = int(obs["interval"]) == self.scenario.worm.n - 1
+            decision = self.transition.decide(frequency, loads, float(obs["slope"]), period_end)
+            frequency = decision.frequency
+        return np.array([float(self.transition.gait.a), frequency])

@@ -1,0 +1,623 @@
+"""Worm domain: the paper's chain of N mass points with ideal spikes, crawling up a ramp.
+
+In the style of dm_control's ``suite/swimmer.py``: the model comes from the MJCF generator
+(:func:`mjworm.model.build_model`), a :class:`Physics` subclass names the quantities, two
+:class:`~dm_control.suite.base.Task` subclasses define observations and reward, and factories
+registered in :data:`SUITE` build the environments.
+
+Tasks:
+
+- ``example1`` ... ``example5`` (tags ``paper``, ``force``): the paper's scenarios from
+  ``tasks/``. The action is the N-1 actuator forces u_j (N, positive = tension that shortens
+  link j), held over the control step. It is bounded by the actuators' hard limit: the
+  scenario's saturation ``transition.actuator_limit * u_max`` where it has one (Example 4),
+  else ``force_bound * u_max`` (``force_bound = 2`` by default). ``u_max`` itself is the rated
+  limit that the reward penalises exceeding.
+- ``gait`` (tag ``gait``): the action ``(a, f)`` picks the gait and the frequency; the
+  built-in adaptive controller (:class:`mjworm.loop.ClosedLoop`) tracks the gait. At every
+  interval boundary (the paper's "single period" T/N) the latest action's frequency applies,
+  clipped to ``[transition.frequency_floor, f_max(a)]`` on the current slope, and at every
+  period boundary its gait (the allowed a nearest to ``round(action[0])``, from the paper's
+  gait tables). The paper's transition algorithm is the baseline policy
+  (:class:`mjworm.suite.policies.TransitionPolicy`). Based on Example 3 by default.
+
+Every physics step (``integration.dt``) applies the exact spikes of the MuJoCo backend
+(:class:`mjworm.mujoco_backend.MujocoPhysics`), and the ramp tilts when the worm's mean
+position passes the scenario's slope-change distances (:meth:`ClosedLoop.observe`).
+
+Reward per control step, in [0, 1]::
+
+    r = progress * g(F_Z,peak / F_Z,max) * g(|u|_peak / u_max)
+    progress = min(1, (mean-position advance over the step) / (v_ref * control timestep))
+    g(rho) = 1 for rho <= 1, 1 - (rho - 1) / margin down to 0 (margin = 0.5)
+
+with ``v_ref`` the kinematic mean speed (eq. 13) of the fastest gait a = 1 at f_max(1) (eq. 12)
+on the starting slope, ``F_Z,peak`` the largest spike force on any point and ``|u|_peak`` the
+largest actuator force on any link during the step. The spikes forbid backward motion, so the
+advance is never negative.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco as mj
+import numpy as np
+from dm_control import mujoco
+from dm_control.mujoco import wrapper
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_control.utils import containers
+from dm_env import specs
+
+from mjworm import gait as gaits
+from mjworm import model as mjcf
+from mjworm import scenario as scenarios
+from mjworm.gait import Gait
+from mjworm.loop import ClosedLoop, scenario_gait
+from mjworm.mujoco_backend import MujocoPhysics
+from mjworm.params import ParameterError, Scenario, WormParams
+from mjworm.runner import SimulationDiverged
+from mjworm.transition import Decision, GaitTransition, IntervalLoads
+
+SUITE = containers.TaggedTasks()
+
+CONTROL_TIMESTEP = 0.01  # s, default agent step of the force-level tasks
+GAIT_CONTROL_TIMESTEP = 0.02  # s, default agent step of the gait task
+FORCE_BOUND = 2.0  # hard actuator bound in units of u_max where the scenario has no saturation
+PENALTY_MARGIN = 0.5  # relative excess over a limit at which the reward reaches 0
+
+
+def get_model(scenario: Scenario) -> mj.MjModel:
+    """The compiled MuJoCo model of the scenario's worm and ramp (one worm)."""
+    return mjcf.build_model(scenario)
+
+
+def task_scenario(name: str, n: int | None = None,
+                  overrides: Sequence[str] = ()) -> Scenario:
+    """The scenario ``name`` from ``tasks/`` with ``--set``-style overrides and N mass points.
+
+    With an ``n`` other than the file's, the starting gait becomes the paper's (or the
+    default) gait of ``a' = min(a, n-1)`` resting points, the allowed gaits drop those with
+    ``a >= n``, and a gait table is dropped.
+    """
+    raw = scenarios.apply_overrides(scenarios.load_raw(name), list(overrides))
+    if n is not None:
+        raw = _resized(raw, n)
+    return scenarios.from_dict(raw)
+
+
+def _resized(raw: dict[str, Any], n: int) -> dict[str, Any]:
+    if not isinstance(n, int) or isinstance(n, bool):
+        raise ParameterError("n", n, "must be an integer (the number of mass points)")
+    worm = dict(raw.get("worm", {}))
+    if worm.get("n", WormParams().n) == n:
+        return raw
+    worm["n"] = n
+    raw = {**raw, "worm": worm}
+    gait = dict(raw.get("gait", {}))
+    if gait.get("reference", "wave") != "wave":
+        return raw
+    transition = dict(raw.get("transition", {}))
+    allowed = [a for a in transition.get("gaits", []) if a < n]
+    a = max(min(int(gait.get("a", 1)), n - 1), 1)
+    if allowed and a not in allowed:
+        a = max([g for g in allowed if g <= a], default=min(allowed))
+    start = gaits.default_gait(n, a)
+    gait.update(a=a, start=list(start.start), direction=start.direction)
+    transition["gaits"] = allowed
+    transition.pop("gait_table", None)
+    return {**raw, "gait": gait, "transition": transition}
+
+
+def uphill_reference_speed(scenario: Scenario) -> float:
+    """m/s, v_ref of the reward: eq. 13 for a = 1 at f_max(1) of eq. 12 on the starting slope."""
+    worm, gait, ramp = scenario.worm, scenario.gait, scenario.ramp
+    slope = math.radians(ramp.slope_deg)
+    if math.sin(slope) <= 0:
+        raise ParameterError("ramp.slope_deg", ramp.slope_deg,
+                             "the reward needs an uphill start (or give reference_speed)")
+    f_top = gaits.f_max(worm.n, 1, gait.epsilon, worm.rest_length, slope, ramp.gravity)
+    return gaits.mean_velocity(worm.n, 1, gait.epsilon, worm.rest_length, f_top)
+
+
+def actuator_bound(scenario: Scenario, force_bound: float = FORCE_BOUND) -> float:
+    """N, the hard bound of the actuator forces: the saturation, else force_bound * u_max."""
+    tp = scenario.transition
+    if math.isfinite(tp.actuator_saturation):
+        return tp.actuator_saturation
+    if not (isinstance(force_bound, int | float) and force_bound > 0):
+        raise ParameterError("force_bound", force_bound, "must be a number > 0")
+    return float(force_bound) * tp.actuator_force_max
+
+
+class Environment(control.Environment):
+    """dm_control's Environment whose ``observation_spec`` also describes flat observations."""
+
+    def observation_spec(self):
+        """The task's spec, or the single flat array's spec with ``flat_observation=True``."""
+        spec = super().observation_spec()
+        if not self._flat_observation:
+            return spec
+        size = sum(int(np.prod(s.shape)) for s in spec.values())
+        key = control.FLAT_OBSERVATION_KEY
+        return collections.OrderedDict([(key, specs.Array((size,), np.float64, name=key))])
+
+
+def _make_environment(task: base.Task, physics: Physics, time_limit: float | None,
+                      control_timestep: float, environment_kwargs: dict | None) -> Environment:
+    kwargs = dict(environment_kwargs or {})
+    if "n_sub_steps" not in kwargs:
+        kwargs.setdefault("control_timestep", control_timestep)
+    if time_limit is None:
+        time_limit = task.scenario.duration
+    env = Environment(physics, task, time_limit=time_limit, **kwargs)
+    task.control_substeps = round(env.control_timestep() / physics.timestep())
+    return env
+
+
+def _make_force_task(name: str, n: int | None, time_limit: float | None, random: Any,
+                     overrides: Sequence[str], environment_kwargs: dict | None,
+                     **task_kwargs: Any) -> Environment:
+    scenario = task_scenario(name, n, overrides)
+    physics = Physics.from_scenario(scenario)
+    task = Crawl(scenario, random=random, **task_kwargs)
+    return _make_environment(task, physics, time_limit, CONTROL_TIMESTEP, environment_kwargs)
+
+
+@SUITE.add("paper", "force", "benchmarking")
+def example1(n=None, time_limit=None, random=None, overrides=(), environment_kwargs=None,
+             **task_kwargs):
+    """Example 1: constant 30 deg ramp; the agent gives the actuator forces."""
+    return _make_force_task("example1", n, time_limit, random, overrides, environment_kwargs,
+                            **task_kwargs)
+
+
+@SUITE.add("paper", "force")
+def example2(n=None, time_limit=None, random=None, overrides=(), environment_kwargs=None,
+             **task_kwargs):
+    """Example 2: constant 30 deg ramp, starting in the slowest gait."""
+    return _make_force_task("example2", n, time_limit, random, overrides, environment_kwargs,
+                            **task_kwargs)
+
+
+@SUITE.add("paper", "force", "benchmarking")
+def example3(n=None, time_limit=None, random=None, overrides=(), environment_kwargs=None,
+             **task_kwargs):
+    """Example 3: 30 deg, 60 deg from 25 m, 30 deg from 50 m of mean advance."""
+    return _make_force_task("example3", n, time_limit, random, overrides, environment_kwargs,
+                            **task_kwargs)
+
+
+@SUITE.add("paper", "force")
+def example4(n=None, time_limit=None, random=None, overrides=(), environment_kwargs=None,
+             **task_kwargs):
+    """Example 4: Example 3 with the actuators saturated at 0.99 u_max."""
+    return _make_force_task("example4", n, time_limit, random, overrides, environment_kwargs,
+                            **task_kwargs)
+
+
+@SUITE.add("paper", "force")
+def example5(n=None, time_limit=None, random=None, overrides=(), environment_kwargs=None,
+             **task_kwargs):
+    """Example 5: Example 3's ramp, gaits a in {2, 5, 8}."""
+    return _make_force_task("example5", n, time_limit, random, overrides, environment_kwargs,
+                            **task_kwargs)
+
+
+@SUITE.add("gait", "benchmarking")
+def gait(n=None, scenario="example3", time_limit=None, random=None, overrides=(),
+         environment_kwargs=None, **task_kwargs):
+    """Gait-level task: the agent picks (a, f); the adaptive controller tracks the gait."""
+    sc = task_scenario(scenario, n, overrides)
+    physics = Physics.from_scenario(sc)
+    task = GaitSelection(sc, random=random, **task_kwargs)
+    return _make_environment(task, physics, time_limit, GAIT_CONTROL_TIMESTEP,
+                             environment_kwargs)
+
+
+def _slope_tracker(scenario: Scenario) -> ClosedLoop:
+    """A closed loop used only for its slope changes (no transition)."""
+    tp = dataclasses.replace(scenario.transition, enabled=False)
+    return ClosedLoop(dataclasses.replace(scenario, transition=tp))
+
+
+class Physics(mujoco.Physics):
+    """The worm's physics: named quantities, exact spikes and slope changes every physics step.
+
+    Build it with :meth:`from_scenario`. Each physics step either holds the force set by
+    :meth:`set_control` or, after :meth:`attach` with ``builtin_controller=True``, asks the
+    attached :class:`ClosedLoop` for the forces; either way the loop's :meth:`observe` sees
+    every step, so the ramp tilts as in the scenario. :meth:`reset` rebuilds the model.
+    """
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> Physics:
+        """The physics of the scenario's single worm on its ramp, in the initial state."""
+        loop = _slope_tracker(scenario)
+        backend = MujocoPhysics(scenario, x0=loop.initial_positions())
+        physics = cls(wrapper.MjData(backend.data))
+        physics._start(scenario, backend, loop)
+        return physics
+
+    def _start(self, scenario: Scenario, backend: MujocoPhysics, loop: ClosedLoop) -> None:
+        self.scenario = scenario
+        self._backend = backend
+        self._dt = scenario.integration.dt
+        n = scenario.worm.n
+        self._steps = 0
+        self._held_force = np.zeros((1, n - 1))
+        self._force = np.zeros(n - 1)
+        self._peak_spike = np.zeros(n)
+        self._peak_force = np.zeros(n - 1)
+        self._mean_before = self.mean_position()
+        self._mean_start = self._mean_before
+        self.attach(loop, builtin_controller=False)
+
+    def attach(self, loop: ClosedLoop, builtin_controller: bool) -> None:
+        """Use ``loop`` for slope changes and, if ``builtin_controller``, for the forces."""
+        if loop.batch != 1 or loop.n != self.scenario.worm.n:
+            raise ValueError(f"the loop must hold one worm of N = {self.scenario.worm.n}")
+        self.closed_loop = loop
+        self.builtin_controller = bool(builtin_controller)
+
+    def reset(self, keyframe_id=None) -> None:
+        """Rebuild the model and data: initial state, starting slope, no history."""
+        if keyframe_id is not None:
+            raise ValueError(f"keyframe_id = {keyframe_id!r}: the worm model has no keyframes")
+        loop = _slope_tracker(self.scenario)
+        backend = MujocoPhysics(self.scenario, x0=loop.initial_positions())
+        self._reload_from_data(wrapper.MjData(backend.data))
+        self._start(self.scenario, backend, loop)
+
+    def copy(self, share_model=False):
+        """Not supported: the slope and controller state live outside MjData."""
+        raise NotImplementedError("worm Physics cannot be copied; build a new one "
+                                  "with Physics.from_scenario and replay the actions")
+
+    def set_control(self, control) -> None:
+        """Hold actuator forces u (N-1,) in N for the next steps (without the built-in loop)."""
+        self._held_force[0] = control
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance ``nstep`` physics steps of dt, spikes and slope changes at each one."""
+        backend, loop, dt = self._backend, self.closed_loop, self._dt
+        self._peak_spike[:] = 0.0
+        self._peak_force[:] = 0.0
+        self._mean_before = self.mean_position()
+        u = self._held_force
+        try:
+            for _ in range(nstep):
+                if self.builtin_controller:
+                    u = loop.control(self._steps * dt, backend.x, backend.v)
+                spike = backend.step(u, loop.slope_rad)
+                self._steps += 1
+                loop.observe(self._steps * dt, backend.x, spike, u)
+                np.maximum(self._peak_spike, spike[0], out=self._peak_spike)
+                np.maximum(self._peak_force, np.abs(u[0]), out=self._peak_force)
+        except SimulationDiverged as exc:
+            raise control.PhysicsError(str(exc)) from exc
+        finally:
+            self.data.time = self._steps * dt
+        self._force[:] = u[0]
+        if self.legacy_step:
+            mj.mj_step1(self.model.ptr, self.data.ptr)
+
+    def time(self) -> float:
+        """s, elapsed time: physics steps times dt (exact, as in the runner)."""
+        return self._steps * self._dt
+
+    def steps(self) -> int:
+        """Physics steps taken since the reset."""
+        return self._steps
+
+    def positions(self) -> np.ndarray:
+        """m, positions x_i along the ramp (uphill positive), head first, (N,)."""
+        return self._backend.x[0].copy()
+
+    def velocities(self) -> np.ndarray:
+        """m/s, velocities x_i', (N,)."""
+        return self._backend.v[0].copy()
+
+    def link_lengths(self) -> np.ndarray:
+        """m, link lengths l_j = x_{j-1} - x_j, (N-1,)."""
+        x = self._backend.x[0]
+        return x[:-1] - x[1:]
+
+    def link_velocities(self) -> np.ndarray:
+        """m/s, link length rates l_j', (N-1,)."""
+        v = self._backend.v[0]
+        return v[:-1] - v[1:]
+
+    def head_position(self) -> float:
+        """m, position of the head x_0."""
+        return float(self._backend.x[0, 0])
+
+    def head_velocity(self) -> float:
+        """m/s, velocity of the head x_0'."""
+        return float(self._backend.v[0, 0])
+
+    def mean_position(self) -> float:
+        """m, mean position of the mass points (the centre of mass for equal masses)."""
+        x = self._backend.x[0]
+        return float(x.sum()) / x.shape[0]
+
+    def distance(self) -> float:
+        """m, advance of the mean position since the start."""
+        return self.mean_position() - self._mean_start
+
+    def progress(self) -> float:
+        """m, advance of the mean position during the last :meth:`step` call."""
+        return self.mean_position() - self._mean_before
+
+    def spike_forces(self) -> np.ndarray:
+        """N, spike forces F_Z,i >= 0 of the last physics step, (N,)."""
+        return self._backend.spike_force[0].copy()
+
+    def peak_spike_forces(self) -> np.ndarray:
+        """N, each point's largest spike force during the last :meth:`step` call, (N,)."""
+        return self._peak_spike.copy()
+
+    def actuator_forces(self) -> np.ndarray:
+        """N, actuator forces u_j of the last physics step, (N-1,)."""
+        return self._force.copy()
+
+    def peak_actuator_forces(self) -> np.ndarray:
+        """N, each link's largest |u_j| during the last :meth:`step` call, (N-1,)."""
+        return self._peak_force.copy()
+
+    def slope(self) -> float:
+        """rad, the slope the worm is on."""
+        return float(self.closed_loop.slope_rad[0])
+
+    def slope_deg(self) -> float:
+        """deg, the slope the worm is on."""
+        return float(self.closed_loop.slope_deg[0])
+
+
+def crawl_reward(speed: float, spike_force: float, actuator_force: float, *,
+                 reference_speed: float, spike_force_max: float, actuator_force_max: float,
+                 margin: float = PENALTY_MARGIN) -> float:
+    """The reward in [0, 1]: ``progress * g(F_Z / F_Z,max) * g(|u| / u_max)``.
+
+    ``progress = clip(speed / reference_speed, 0, 1)`` and ``g(rho) = clip(1 - (rho - 1) /
+    margin, 0, 1)``, so g is 1 up to the limit and 0 at ``(1 + margin)`` times it.
+    """
+    progress = min(max(speed / reference_speed, 0.0), 1.0)
+    spike = min(max(1.0 - (spike_force / spike_force_max - 1.0) / margin, 0.0), 1.0)
+    actuator = min(max(1.0 - (actuator_force / actuator_force_max - 1.0) / margin, 0.0), 1.0)
+    return progress * spike * actuator
+
+
+def _checked_action(action: Any, spec: specs.BoundedArray) -> np.ndarray:
+    """The action as a float array of the spec's shape; a bad one raises naming it."""
+    try:
+        value = np.asarray(action, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"action = {action!r}: must be an array of numbers") from None
+    if value.shape != spec.shape:
+        raise ValueError(f"action = {action!r}: must have shape {spec.shape} ({spec.name})")
+    if not np.all(np.isfinite(value)):
+        raise ValueError(f"action = {action!r}: must be finite")
+    return value
+
+
+def _array(shape: tuple[int, ...], name: str) -> specs.Array:
+    return specs.Array(shape, np.float64, name=name)
+
+
+class Crawl(base.Task):
+    """Crawl uphill: the action is the actuator forces; reward as in the module docstring."""
+
+    def __init__(self, scenario: Scenario, random=None, *, force_bound: float = FORCE_BOUND,
+                 reference_speed: float | None = None,
+                 penalty_margin: float = PENALTY_MARGIN) -> None:
+        super().__init__(random=random)
+        self.scenario = scenario
+        self.n = scenario.worm.n
+        self.force_bound = actuator_bound(scenario, force_bound)
+        if reference_speed is None:
+            reference_speed = uphill_reference_speed(scenario)
+        if not (isinstance(reference_speed, int | float) and reference_speed > 0):
+            raise ParameterError("reference_speed", reference_speed, "must be a number > 0 m/s")
+        if not (isinstance(penalty_margin, int | float) and penalty_margin > 0):
+            raise ParameterError("penalty_margin", penalty_margin, "must be a number > 0")
+        self.reference_speed = float(reference_speed)
+        self.penalty_margin = float(penalty_margin)
+        self.control_substeps = 1
+        self._action_spec: specs.BoundedArray | None = None
+
+    #: Whether the physics steps the task's closed loop for the forces (the gait task).
+    builtin_controller = False
+
+    def initialize_episode(self, physics: Physics) -> None:
+        """The paper's initial state x_i = -i l0, v = 0 on the starting slope (no randomness)."""
+        physics.attach(self.make_loop(), builtin_controller=self.builtin_controller)
+        super().initialize_episode(physics)
+
+    def make_loop(self) -> ClosedLoop:
+        """The closed loop the physics steps with (here only for the slope changes)."""
+        return _slope_tracker(self.scenario)
+
+    def action_spec(self, physics: Physics | None = None) -> specs.BoundedArray:
+        """The action's spec (built once)."""
+        if self._action_spec is None:
+            self._action_spec = self._make_action_spec()
+        return self._action_spec
+
+    def _make_action_spec(self) -> specs.BoundedArray:
+        """Actuator forces u_j in N, within the hard actuator bound."""
+        bound = np.full(self.n - 1, self.force_bound)
+        return specs.BoundedArray((self.n - 1,), np.float64, -bound, bound,
+                                  name="actuator_forces")
+
+    def before_step(self, action, physics: Physics) -> None:
+        """Hold the action, clipped to the actuator bound, over the control step."""
+        action = _checked_action(action, self.action_spec(physics))
+        physics.set_control(np.clip(action, -self.force_bound, self.force_bound))
+
+    def after_step(self, physics: Physics) -> None:
+        """Nothing: the worm model has no reward-coloured materials."""
+
+    def observation_spec(self, physics: Physics) -> collections.OrderedDict:
+        """Shapes of :meth:`get_observation` (all float64)."""
+        n = self.n
+        shapes = {"time": (), "positions": (n,), "velocities": (n,), "link_lengths": (n - 1,),
+                  "link_velocities": (n - 1,), "head_velocity": (), "spike_forces": (n,),
+                  "actuator_forces": (n - 1,), "slope": ()}
+        shapes.update(self._extra_shapes())
+        return collections.OrderedDict((k, _array(s, k)) for k, s in shapes.items())
+
+    def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
+        return {}
+
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        """Time, state, link lengths and rates, loads of the last control step and slope.
+
+        ``spike_forces`` is each point's peak over the control step; ``actuator_forces`` the
+        forces of its last physics step.
+        """
+        obs = collections.OrderedDict()
+        obs["time"] = np.array(physics.time())
+        obs["positions"] = physics.positions()
+        obs["velocities"] = physics.velocities()
+        obs["link_lengths"] = physics.link_lengths()
+        obs["link_velocities"] = physics.link_velocities()
+        obs["head_velocity"] = np.array(physics.head_velocity())
+        obs["spike_forces"] = physics.peak_spike_forces()
+        obs["actuator_forces"] = physics.actuator_forces()
+        obs["slope"] = np.array(physics.slope())
+        return obs
+
+    def get_reward(self, physics: Physics) -> float:
+        """Uphill progress times the spike and actuator penalties, in [0, 1]."""
+        tp = self.scenario.transition
+        speed = physics.progress() / (self.control_substeps * physics.timestep())
+        return crawl_reward(speed, float(physics.peak_spike_forces().max()),
+                            float(physics.peak_actuator_forces().max()),
+                            reference_speed=self.reference_speed,
+                            spike_force_max=tp.spike_force_max,
+                            actuator_force_max=tp.actuator_force_max,
+                            margin=self.penalty_margin)
+
+
+class Gearbox:
+    """Stands in for :class:`GaitTransition` in the gait task's loop: applies the agent's choice.
+
+    :meth:`decide` is called by :class:`ClosedLoop` at every interval boundary.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        tp = scenario.transition
+        self.params = tp
+        self.box = GaitTransition(tp, start=scenario_gait(scenario),
+                                  epsilon=scenario.gait.epsilon,
+                                  rest_length=scenario.worm.rest_length,
+                                  gravity=scenario.ramp.gravity)
+        self.allowed = np.array(self.box.allowed)
+        self.gait: Gait = self.box.gait
+        self.requested_a = self.gait.a
+        self.requested_frequency = 0.0
+
+    def request(self, a: float, frequency: float) -> None:
+        """The agent's latest choice: a (rounded to the nearest allowed gait) and f in Hz."""
+        self.requested_a = int(self.allowed[np.argmin(np.abs(self.allowed - a))])
+        self.requested_frequency = float(frequency)
+
+    def decide(self, frequency: float, loads: IntervalLoads, slope_rad: float,
+               period_end: bool) -> Decision:
+        """The requested gait (at a period end) and frequency, clipped to [floor, f_max(a)]."""
+        shifted = 0
+        new_gait = None
+        if period_end and self.requested_a != self.gait.a:
+            shifted = 1 if self.requested_a > self.gait.a else -1
+            new_gait = self.box.table[self.requested_a]
+            self.gait = new_gait
+        f = min(max(self.requested_frequency, self.params.frequency_floor),
+                self.box.f_max(self.gait.a, slope_rad))
+        return Decision(frequency=f, gait=new_gait, shifted=shifted)
+
+
+class GaitSelection(Crawl):
+    """Pick the gait and frequency; the built-in adaptive controller produces the forces."""
+
+    builtin_controller = True
+
+    def __init__(self, scenario: Scenario, random=None, *, frequency_max: float | None = None,
+                 reference_speed: float | None = None,
+                 penalty_margin: float = PENALTY_MARGIN) -> None:
+        if scenario.gait.reference != "wave":
+            raise ParameterError("gait.reference", scenario.gait.reference,
+                                 'the gait task needs the rest-move wave ("wave")')
+        if not scenario.transition.enabled:
+            tp = dataclasses.replace(scenario.transition, enabled=True)
+            scenario = dataclasses.replace(scenario, transition=tp)
+        super().__init__(scenario, random=random, reference_speed=reference_speed,
+                         penalty_margin=penalty_margin)
+        self.gearbox = Gearbox(scenario)
+        self.allowed = tuple(int(a) for a in self.gearbox.allowed)
+        self.frequency_max = self._frequency_bound(frequency_max)
+
+    def _frequency_bound(self, frequency_max: float | None) -> float:
+        if frequency_max is not None:
+            if not (isinstance(frequency_max, int | float) and 0 < frequency_max < math.inf):
+                raise ParameterError("frequency_max", frequency_max, "must be a number > 0 Hz")
+            return float(frequency_max)
+        ramp = self.scenario.ramp
+        slopes = [ramp.slope_deg] + [c.slope_deg for c in ramp.changes]
+        uphill = [math.radians(s) for s in slopes if math.sin(math.radians(s)) > 0]
+        if not uphill:
+            raise ParameterError("ramp.slope_deg", ramp.slope_deg,
+                                 "no uphill slope, so no f_max: give frequency_max in Hz")
+        return max(self.gearbox.box.f_max(a, s) for a in self.allowed for s in uphill)
+
+    def make_loop(self) -> ClosedLoop:
+        """The scenario's closed loop, with the agent's gearbox in place of the transition."""
+        loop = ClosedLoop(self.scenario)
+        self.gearbox = Gearbox(self.scenario)
+        loop.transitions = [self.gearbox]
+        self.gearbox.request(self.gearbox.gait.a, float(loop.frequency[0]))
+        return loop
+
+    def _make_action_spec(self) -> specs.BoundedArray:
+        """``(a, f)``: resting points a (rounded to an allowed gait) and frequency f in Hz."""
+        return specs.BoundedArray((2,), np.float64,
+                                  np.array([min(self.allowed), 0.0]),
+                                  np.array([max(self.allowed), self.frequency_max]),
+                                  name="gait_a_and_frequency")
+
+    def before_step(self, action, physics: Physics) -> None:
+        """Latch (a, f), clipped to the action spec, for the next interval boundaries."""
+        spec = self.action_spec(physics)
+        a, f = np.clip(_checked_action(action, spec), spec.minimum, spec.maximum)
+        self.gearbox.request(a, f)
+
+    def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
+        return {"gait": (), "frequency": (), "interval": (), "interval_ends": (),
+                "interval_loads": (2,), "gain": (), "error_norm": ()}
+
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        """The force task's observations, plus the gait, frequency and interval state.
+
+        ``interval`` is the index p of the running interval within the period (0..N-1),
+        ``interval_ends`` is 1 when it ends during the next control step (so the action of
+        this step applies there), ``interval_loads`` holds F_Z,act and u_act of eq. 10-11
+        over the running interval so far.
+        """
+        obs = super().get_observation(physics)
+        loop = physics.closed_loop
+        schedule = loop.reference
+        last = (physics.steps() + self.control_substeps - 1) * physics.timestep()
+        loads = loop.interval_loads(0)
+        obs["gait"] = np.array(float(loop.gait_a[0]))
+        obs["frequency"] = np.array(float(loop.frequency[0]))
+        obs["interval"] = np.array(float(schedule.interval[0]))
+        obs["interval_ends"] = np.array(float(schedule.ended(last)[0]))
+        obs["interval_loads"] = np.array([loads.spike_force, loads.actuator_force])
+        obs["gain"] = np.array(float(loop.gain[0]))
+        obs["error_norm"] = np.array(float(loop.error_norm[0]))
+        return obs

@@ -1,0 +1,253 @@
+"""Bad input gets a one-line error naming the key and the value, exit code 2, no traceback;
+a run that diverges says when and in what, and keeps what it computed (exit code 1)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjworm import cli, params, runner, scenario
+from mjworm.ode import OdePhysics
+
+MJWORM = Path(sys.executable).with_name("mjworm")
+
+
+def run_cli(capsys: pytest.CaptureFixture, *argv: str) -> tuple[int, str]:
+    code = cli.main(list(argv))
+    return code, capsys.readouterr().err
+
+
+def assert_one_line_error(err: str, *needles: str) -> None:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("mjworm: error: ") and "Traceback" not in err
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+
+
+# (override, text the message must contain: the key, then the value)
+BAD_OVERRIDES = [
+    ("worm.nn=3", "worm.nn", "did you mean worm.n"),
+    ("wrom.n=3", "wrom", "did you mean worm"),
+    ("gait.frequncy=0.1", "gait.frequncy", "did you mean gait.frequency"),
+    ("duraton=5", "duraton", "did you mean duration"),
+    ('worm.n="ten"', "worm.n", "'ten'", "integer"),
+    ("worm.mass=true", "worm.mass", "True", "number"),
+    ('gait.start="1"', "gait.start", "'1'", "list"),
+    ("gait.start=[1.5]", "gait.start[0]", "1.5", "integer"),
+    ("worm=3", "worm", "3", "table"),
+    ("worm.n=1", "worm.n", "1", ">= 2"),
+    ("worm.mass=0", "worm.mass", "0", "> 0"),
+    ("worm.stiffness=-1", "worm.stiffness", "-1", "> 0"),
+    ("worm.damping=0.0", "worm.damping", "0.0", "> 0"),
+    ("worm.mass=nan", "worm.mass", "nan", "finite"),
+    ("worm.mass=1e999", "worm.mass", "inf", "finite"),
+    ("gait.epsilon=1", "gait.epsilon", "1", "(0, 1)"),
+    ("gait.epsilon=0", "gait.epsilon", "0", "(0, 1)"),
+    ("gait.epsilon=-0.2", "gait.epsilon", "-0.2", "(0, 1)"),
+    ("gait.a=0", "gait.a", "0"),
+    ("gait.direction=x", "gait.direction", "'x'", "'l' or 'r'"),
+    ("gait.direction=R", "gait.direction", "'R'"),
+    ("gait.frequency=0", "gait.frequency", "0", "> 0"),
+    ("gait.frequency=-0.1", "gait.frequency", "-0.1"),
+    ("gait.frequency=fast", "gait.frequency", "'fast'"),
+    ("gait.frequency=1e6", "gait.frequency", "1000000", "shorter than integration.dt"),
+    ("ramp.slope_deg=0", "ramp.slope_deg", "0", "uphill"),
+    ("ramp.slope_deg=-20", "ramp.slope_deg", "-20", "uphill"),
+    ("ramp.slope_deg=90", "ramp.slope_deg", "90", "(-90, 90)"),
+    ("ramp.slope_deg=-90", "ramp.slope_deg", "-90", "(-90, 90)"),
+    ("ramp.slope_deg=120.5", "ramp.slope_deg", "120.5", "(-90, 90)"),
+    ("integration.dt=0", "integration.dt", "0", "> 0"),
+    ("integration.dt=-2e-4", "integration.dt", "-0.0002", "> 0"),
+    ("integration.dt=1e-3", "integration.dt", "0.001", "too large for a stable run"),
+    ("integration.dt=0.01", "integration.dt", "0.01", "too large for a stable run"),
+    ("duration=0", "duration", "0", "> 0"),
+    ("duration=-40", "duration", "-40", "> 0"),
+    ("worm.n=99999999999999999999999", "worm.n", "99999999999999999999999", "<= 1000"),
+]
+
+
+@pytest.mark.parametrize("override, needles", [(o, n) for o, *n in BAD_OVERRIDES],
+                         ids=[o for o, *_ in BAD_OVERRIDES])
+def test_bad_value_is_one_line_naming_key_and_value(capsys, tmp_path, override, needles):
+    code, err = run_cli(capsys, "run", "example1", "--backend", "ode", "--set", override,
+                        "--out", str(tmp_path / "out"))
+    assert code == 2
+    assert_one_line_error(err, *needles)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("overrides, needles", [
+    (["gait.a=10", "gait.start=[0,1,2,3,4,5,6,7,8,9]"], ("gait.a", "10", "[1, N-1]")),
+    (["worm.n=4", "gait.a=4", "gait.start=[0,1,2,3]"], ("gait.a", "4", "[1, 3]")),
+    (["gait.a=2", "gait.start=[1,3]"], ("gait.start", "[1, 3]", "consecutive")),
+    (["gait.a=3", "gait.start=[9,0,2]"], ("gait.start", "[9, 0, 2]", "consecutive")),
+    (["gait.start=[1,2]"], ("gait.start", "[1, 2]", "a = 1")),
+    (["gait.a=2", "gait.start=[4]"], ("gait.start", "[4]", "a = 2")),
+    (["gait.start=[10]"], ("gait.start", "[10]", "[0, N-1]")),
+    (["ramp.slope_deg=0", "gait.frequency=0.1"], ()),  # valid: f given in Hz on flat ground
+], ids=["a=N", "a=N small", "gap", "gap wrapped", "too many", "too few", "index", "flat Hz"])
+def test_gait_against_the_worm(capsys, tmp_path, overrides, needles):
+    argv = ["run", "example1", "--backend", "ode", "--out", str(tmp_path), "--quiet",
+            "--set", "duration=0.01"]
+    code, err = run_cli(capsys, *argv, *sum((["--set", o] for o in overrides), []))
+    if not needles:
+        assert code == 0, err
+        return
+    assert code == 2
+    assert_one_line_error(err, *needles)
+
+
+@pytest.mark.parametrize("assignment, needle", [
+    ("worm.n", "KEY=VALUE"), ("=3", "dotted name"), ("worm..n=3", "dotted name"),
+    ("worm.n=", "VALUE is empty"), ("gait.start=[1,", "TOML syntax"),
+    ("worm.n=3\nworm.mass=2", "one value"), ("gait.direction=l r", "TOML syntax"),
+    ("worm.n w=3", "dotted name"),
+])
+def test_bad_set_syntax(capsys, tmp_path, assignment, needle):
+    code, err = run_cli(capsys, "run", "example1", "--backend", "ode", "--set", assignment,
+                        "--out", str(tmp_path))
+    assert code == 2
+    assert_one_line_error(err, "--set", needle)
+
+
+@pytest.mark.parametrize("text, line", [
+    ("[worm\nn = 3\n", 1), ("[worm]\nn = = 3\n", 2), ('name = "x"\n[gait]\nstart = [1,\n', 3),
+    ("duration = 40\nduration = 20\n", 2),
+])
+def test_malformed_toml_names_the_file_and_line(capsys, tmp_path, text, line):
+    path = tmp_path / "bad.toml"
+    path.write_text(text, encoding="utf-8")
+    code, err = run_cli(capsys, "run", str(path), "--backend", "ode", "--out", str(tmp_path))
+    assert code == 2
+    assert_one_line_error(err, f"{path}:{line}", "malformed TOML")
+
+
+def test_unknown_scenario_name_suggests_one(capsys, tmp_path):
+    code, err = run_cli(capsys, "run", "exampel1", "--backend", "ode", "--out", str(tmp_path))
+    assert code == 2
+    assert_one_line_error(err, "'exampel1'", "did you mean 'example1'")
+
+
+def test_console_script_exits_2_with_one_line_and_no_traceback(tmp_path):
+    done = subprocess.run([str(MJWORM), "run", "example1", "--backend", "ode", "--set",
+                           "worm.n=1", "--out", str(tmp_path / "out")],
+                          capture_output=True, text=True, check=False)
+    assert done.returncode == 2
+    assert done.stdout == ""
+    assert_one_line_error(done.stderr, "worm.n = 1", ">= 2")
+
+
+# -- the stability bound of the explicit step ---------------------------------------------
+
+def _step_matrix(worm: params.WormParams, gain: float, kappa: float, dt: float) -> np.ndarray:
+    """The linear map of one OdePhysics step under u = k (e + kappa e'), by finite differences.
+
+    All masses move forward fast, so no spike acts and the map is affine in (x, v).
+    """
+    n = worm.n
+    base = np.concatenate([-np.arange(n) * worm.rest_length, np.full(n, 50.0)])
+
+    def step(state: np.ndarray) -> np.ndarray:
+        physics = OdePhysics(worm, dt=dt, gravity=0.0, x0=state[None, :n])
+        physics.v[:] = state[n:]
+        length = physics.x[:, :-1] - physics.x[:, 1:]
+        rate = physics.v[:, :-1] - physics.v[:, 1:]
+        u = gain * (length - worm.rest_length + kappa * rate)
+        physics.step(u, np.zeros(1))
+        return np.concatenate([physics.x[0], physics.v[0]])
+
+    origin = step(base)
+    return np.stack([step(base + 1e-3 * e) - origin for e in np.eye(2 * n)], axis=1) / 1e-3
+
+
+@pytest.mark.parametrize("n, gain", [(10, 766.0), (4, 300.0), (7, 10.0)])
+def test_stability_bound_is_where_the_step_turns_unstable(n, gain):
+    """The spectral radius of the real integrator's step crosses 1 at max_stable_dt."""
+    worm = params.WormParams(n=n)
+    controller = params.ControllerParams()
+    limit = params.max_stable_dt(worm, controller, gain)
+    radius = {f: max(abs(np.linalg.eigvals(_step_matrix(worm, gain, controller.kappa,
+                                                         f * limit))))
+              for f in (0.98, 1.02)}
+    # (the rigid translation is a double eigenvalue 1; finite differences blur it by ~1e-8)
+    assert radius[0.98] <= 1.0 + 1e-6 < 1.001 < radius[1.02]
+    assert params.max_stable_gain(worm, controller, limit) == pytest.approx(gain, rel=1e-9)
+
+
+def test_example1_bound_matches_design_numerics(example1):
+    """DESIGN §1: a damper k kappa of 700-800 N s/m; the explicit step must be below ~6.6e-4 s
+    at the measured k = 766 N/m, and the default 2e-4 s is well inside."""
+    limit = params.max_stable_dt(example1.worm, example1.controller, 766.0)
+    assert 6.0e-4 < limit < 7.0e-4
+    assert params.expected_gain(example1) < 766.0  # conservative: never above the real gain
+    assert example1.integration.dt < params.max_stable_dt(example1.worm, example1.controller,
+                                                          params.expected_gain(example1))
+
+
+def test_run_stops_when_the_gain_passes_the_bound(example1, tmp_path, monkeypatch):
+    """dt = 7e-4 passes the load check, but Example 1's gain rises past the bound (727 N/m):
+    the run stops there, and without the check the state really blows up."""
+    from dataclasses import replace
+
+    sc = replace(example1, duration=40.0,
+                 integration=replace(example1.integration, dt=7e-4, record_dt=0.014))
+    scenario.check(sc)
+    guarded = runner.simulate(sc, "ode")
+    assert guarded.error and "gain k" in guarded.error and "stability limit" in guarded.error
+    limit = params.max_stable_gain(sc.worm, sc.controller, sc.integration.dt)
+    assert guarded.trajectory["gain"][-1] > limit >= guarded.trajectory["gain"][-2]
+    assert np.all(np.isfinite(guarded.trajectory["x"]))
+    monkeypatch.setattr(params, "max_stable_gain", lambda *args: math.inf)
+    monkeypatch.setattr(runner, "max_stable_gain", lambda *args: math.inf)
+    unguarded = runner.simulate(sc, "ode")
+    assert unguarded.error and "not finite" not in unguarded.error.split(":")[0]
+    assert " is nan" in unguarded.error or " is inf" in unguarded.error
+    assert unguarded.summary["t_end"] > guarded.summary["t_end"]
+
+
+# -- divergence: a NaN injected mid-run ------------------------------------------------------
+
+class FaultyPhysics(OdePhysics):
+    """The ODE physics, stepped one step at a time, whose gravity turns NaN at one step."""
+
+    advance = None  # no compiled stretches: the fault lands on an exact step
+    fault_step = 12_345
+
+    def step(self, actuator_force, slope_rad):
+        self.steps = getattr(self, "steps", 0) + 1
+        if self.steps == self.fault_step:
+            self.gravity = math.nan
+        return super().step(actuator_force, slope_rad)
+
+
+def test_nan_mid_run_stops_with_time_and_quantity_and_keeps_the_trajectory(
+        capsys, tmp_path, monkeypatch):
+    def make(sc, backend, x0):
+        return FaultyPhysics(sc.worm, dt=sc.integration.dt, gravity=sc.ramp.gravity, x0=x0)
+
+    monkeypatch.setattr(runner, "make_physics", make)
+    out = tmp_path / "out"
+    code, err = run_cli(capsys, "run", "example1", "--backend", "ode", "--set", "duration=5",
+                        "--out", str(out), "--quiet")
+    assert code == 1
+    dt, record_dt = 2e-4, 0.01
+    t_fault = FaultyPhysics.fault_step * dt  # the NaN enters in the step that ends here
+    summary = json.loads((out / "summary.json").read_text())
+    message = summary["error"]
+    assert message in err and "velocity v is nan" in message.replace("position x", "velocity v")
+    t_reported = float(message.split("t = ")[1].split(" s")[0])
+    assert t_fault <= t_reported <= t_fault + record_dt
+    trajectory = np.load(out / "trajectory.npz")
+    t = trajectory["t"]
+    assert t[-1] == pytest.approx(t_reported)
+    finite = np.all(np.isfinite(trajectory["x"]), axis=1)
+    assert finite[:-1].all() and not finite[-1]  # every sample up to the fault is kept
+    assert len(t) == math.floor(t_reported / record_dt + 1e-9) + 1
+    assert summary["t_end"] == pytest.approx(t_reported)

@@ -1,0 +1,143 @@
+"""Fuzzing the scenario loader, ``--set`` parsing and gait construction with hypothesis.
+
+Whatever the input, the only exception allowed is the validation error
+(:class:`~mjworm.scenario.ScenarioError`, a :class:`~mjworm.params.ParameterError`), and its
+message is one line naming a key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from mjworm import scenario
+from mjworm.gait import Gait
+from mjworm.params import ParameterError, Scenario
+
+FUZZ = settings(max_examples=300, deadline=None,
+                suppress_health_check=[HealthCheck.too_slow])
+
+#: Every key the schema knows, so that fuzzed tables often reach the value checks.
+KNOWN = {name: [f.name for f in dataclasses.fields(cls)]
+         for name, cls in scenario.SECTIONS.items()}
+DOTTED = [f"{s}.{k}" for s, keys in KNOWN.items() for k in keys] + list(scenario.TOP_LEVEL)
+
+scalars = st.one_of(
+    st.none(), st.booleans(), st.integers(), st.integers(min_value=-10, max_value=12),
+    st.integers(min_value=10**300, max_value=10**400), st.floats(allow_nan=True),
+    st.floats(min_value=-100, max_value=100), st.sampled_from([0.0, -0.0, 1e-300, 1e300]),
+    st.text(max_size=12), st.sampled_from(["max", "l", "r", "wave", "sinusoid", "peak"]),
+)
+values = st.recursive(scalars, lambda inner: st.one_of(
+    st.lists(inner, max_size=5),
+    st.dictionaries(st.sampled_from(["a", "start", "direction", "at_mean_distance",
+                                     "slope_deg", "x"]), inner, max_size=4)), max_leaves=12)
+
+
+def _table(section: str) -> st.SearchStrategy:
+    keys = st.one_of(st.sampled_from(KNOWN[section]), st.text(max_size=8))
+    return st.dictionaries(keys, values, max_size=4)
+
+
+raw_scenarios = st.fixed_dictionaries({}, optional={
+    **{name: _table(name) for name in KNOWN},
+    "name": values, "duration": values, "descripton": values,
+}) | st.dictionaries(st.text(max_size=10), values, max_size=3)
+
+
+def _only_validation_errors(call) -> Scenario | None:
+    try:
+        return call()
+    except ParameterError as exc:
+        assert isinstance(exc, scenario.ScenarioError), type(exc)
+        message = str(exc)
+        shown = exc.key if exc.key.isprintable() else repr(exc.key)
+        assert message.isprintable() and message.startswith(f"{shown} = ")
+        return None
+
+
+@FUZZ
+@given(raw_scenarios)
+def test_from_dict_raises_only_scenario_errors(raw) -> None:
+    result = _only_validation_errors(lambda: scenario.from_dict(raw))
+    if result is not None:
+        assert isinstance(result, Scenario)
+        assert math.isfinite(result.duration) and result.duration > 0
+
+
+@FUZZ
+@given(st.text(max_size=200))
+def test_toml_text_raises_only_scenario_errors(text) -> None:
+    _only_validation_errors(lambda: scenario.from_dict(scenario.parse_toml(text, "fuzz.toml")))
+
+
+toml_lines = st.lists(st.one_of(
+    st.sampled_from(["[worm]", "[gait]", "[ramp]", "[integration]", "[[ramp.changes]]",
+                     "[transition]", "[controller]", "[spikes]", "[wrom]"]),
+    st.builds(lambda k, v: f"{k} = {v}", st.sampled_from(sum(KNOWN.values(), []) + ["n"]),
+              st.sampled_from(["1", "0", "-3", "2.5", "1e400", "nan", "inf", '"x"', "[1,2]",
+                               "true", '"max"', "[[1]]", "{a=1}", "9" * 30, ""])),
+    st.text(max_size=15)), max_size=8)
+
+
+@FUZZ
+@given(toml_lines)
+def test_toml_documents_raise_only_scenario_errors(lines) -> None:
+    text = "\n".join(lines)
+    _only_validation_errors(lambda: scenario.from_dict(scenario.parse_toml(text, "fuzz.toml")))
+
+
+@FUZZ
+@given(st.lists(st.text(max_size=30), max_size=3))
+def test_arbitrary_overrides_raise_only_scenario_errors(assignments) -> None:
+    _only_validation_errors(lambda: scenario.load("example1", assignments))
+
+
+override_values = st.one_of(
+    st.text(max_size=20), st.integers().map(str), st.floats().map(repr),
+    st.sampled_from(["[1,2]", "[0]", "[]", '"l"', "max", "true", "1e999", "-0", "[1,", "{a=1}",
+                     "1\nworm.n=3", "3 # comment", "'single'", "[[1]]"]))
+
+
+@FUZZ
+@given(st.lists(st.tuples(st.sampled_from(DOTTED + ["worm", "wrom.n", "worm.n.x", "a..b"]),
+                          override_values), max_size=3))
+def test_overrides_of_known_keys_raise_only_scenario_errors(pairs) -> None:
+    assignments = [f"{key}={value}" for key, value in pairs]
+    result = _only_validation_errors(lambda: scenario.load("example1", assignments))
+    if result is not None:
+        scenario.check(result)  # a loaded scenario passes its own cross-field checks
+
+
+@FUZZ
+@given(st.text(max_size=40))
+def test_parse_override_raises_only_scenario_errors(text) -> None:
+    parsed = _only_validation_errors(lambda: scenario.parse_override(text))
+    if parsed is not None:
+        key, _ = parsed
+        assert text.split("=", 1)[0].strip() == key
+
+
+anything = st.one_of(st.integers(), st.integers(min_value=-3, max_value=12), st.floats(),
+                     st.booleans(), st.none(), st.text(max_size=3))
+
+
+@FUZZ
+@given(n=st.integers(min_value=2, max_value=12) | anything,
+       a=st.integers(min_value=1, max_value=11) | anything,
+       start=st.one_of(st.lists(anything, max_size=12).map(tuple), st.lists(anything),
+                       st.lists(st.integers(min_value=-2, max_value=12), max_size=12), anything),
+       direction=st.sampled_from(["l", "r"]) | st.sampled_from(["L", "", "lr"]) | anything)
+def test_gait_construction_raises_only_parameter_errors(n, a, start, direction) -> None:
+    try:
+        gait = Gait(n=n, a=a, start=start, direction=direction)
+    except ParameterError as exc:
+        assert exc.key in ("worm.n", "gait.a", "gait.start", "gait.direction")
+        return
+    # An accepted gait is what the paper allows: a consecutive resting points mod N.
+    assert 1 <= gait.a < gait.n and gait.direction in ("l", "r")
+    assert sorted(gait.start) == sorted({(gait.start[0] + i) % gait.n for i in range(gait.a)})
+    assert gait.rest_table().sum(axis=1).tolist() == [gait.a] * gait.n

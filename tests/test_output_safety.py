@@ -1,0 +1,138 @@
+"""Output safety: atomic writes, no silent overwrite, Ctrl-C and killed processes lose nothing."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjworm import cli, runner
+
+MJWORM = Path(sys.executable).with_name("mjworm")
+#: A short, valid run (N = 4 worm, 2 s).
+SHORT = ["--backend", "ode", "--set", "worm.n=4", "--set", "gait.start=[0]",
+         "--set", "duration=2", "--quiet"]
+#: A run far longer than any test waits for; sparse samples keep its stream small.
+ENDLESS = ["--backend", "ode", "--set", "worm.n=4", "--set", "gait.start=[0]",
+           "--set", "duration=1e6", "--set", "integration.record_dt=0.05", "--quiet"]
+#: s, a guard against a hung child process only; no test measures time.
+HANG_GUARD = 300.0
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+def test_existing_result_is_not_replaced_without_force(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert cli.main(["run", "example1", *SHORT, "--out", str(out)]) == 0
+    before = snapshot(out)
+    assert set(before) == {"summary.json", "trajectory.npz"}
+    code = cli.main(["run", "example1", *SHORT, "--set", "duration=1", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "--force" in err and "summary.json" in err
+    assert len(err.strip().splitlines()) == 1
+    assert snapshot(out) == before
+    assert cli.main(["run", "example1", *SHORT, "--set", "duration=1", "--out", str(out),
+                     "--force"]) == 0
+    assert json.loads((out / "summary.json").read_text())["t_end"] == pytest.approx(1.0)
+    assert np.load(out / "trajectory.npz")["t"][-1] == pytest.approx(1.0)
+    assert not (out / cli.STREAM_NAME).exists()
+
+
+def test_out_must_be_a_writable_folder(tmp_path, capsys):
+    afile = tmp_path / "file"
+    afile.write_text("x")
+    assert cli.main(["run", "example1", *SHORT, "--out", str(afile)]) == 2
+    assert "is a file" in capsys.readouterr().err
+    assert afile.read_text() == "x"
+
+
+def test_a_failing_write_leaves_the_previous_file_whole(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    assert cli.main(["run", "example1", *SHORT, "--out", str(out)]) == 0
+    before = snapshot(out)
+
+    def broken(handle, **arrays):
+        handle.write(b"PK partial")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np, "savez_compressed", broken)
+    code = cli.main(["run", "example1", *SHORT, "--set", "duration=1", "--out", str(out),
+                     "--force"])
+    assert code == 1
+    stream = out / cli.STREAM_NAME
+    after = snapshot(out)
+    assert after == before  # no temporary file left, old result intact
+    assert runner.read_stream(stream)["t"][-1] == pytest.approx(1.0)  # the samples are kept
+
+
+def _start(out: Path) -> subprocess.Popen:
+    return subprocess.Popen([str(MJWORM), "run", "example1", *ENDLESS, "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_samples(process: subprocess.Popen, stream: Path, samples: int) -> None:
+    """Wait until the child's stream holds ``samples`` complete samples."""
+    limit = time.monotonic() + HANG_GUARD
+    while time.monotonic() < limit and process.poll() is None:
+        try:
+            if len(runner.read_stream(stream)["t"]) >= samples:
+                return
+        except (FileNotFoundError, ValueError, json.JSONDecodeError):
+            pass
+        time.sleep(0.05)
+    process.kill()
+    raise AssertionError(f"no stream in {stream}: {process.communicate()}")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_interrupt_saves_what_was_computed(tmp_path, signum):
+    out = tmp_path / "out"
+    process = _start(out)
+    _wait_for_samples(process, out / cli.STREAM_NAME, 2 * runner.CHUNK_SAMPLES)
+    process.send_signal(signum)
+    _, err = process.communicate(timeout=HANG_GUARD)
+    assert process.returncode == cli.EXIT_INTERRUPTED
+    assert "Traceback" not in err and "interrupted at t = " in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True
+    trajectory = np.load(out / "trajectory.npz")
+    t = trajectory["t"]
+    assert len(t) >= 2 * runner.CHUNK_SAMPLES
+    assert np.allclose(np.diff(t), 0.05)
+    assert summary["t_end"] >= t[-1]
+    assert np.all(np.isfinite(trajectory["x"])) and trajectory["x"].shape == (len(t), 4)
+    assert not (out / cli.STREAM_NAME).exists()
+
+
+def test_killed_process_keeps_previous_result_and_a_readable_stream(tmp_path):
+    out = tmp_path / "out"
+    assert cli.main(["run", "example1", *SHORT, "--out", str(out)]) == 0
+    before = snapshot(out)
+    process = subprocess.Popen([str(MJWORM), "run", "example1", *ENDLESS, "--out", str(out),
+                                "--force"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    stream = out / cli.STREAM_NAME
+    _wait_for_samples(process, stream, 3 * runner.CHUNK_SAMPLES)
+    os.kill(process.pid, signal.SIGKILL)
+    process.communicate(timeout=HANG_GUARD)
+    assert process.returncode == -signal.SIGKILL
+    assert snapshot(out) == before  # the previous result is untouched
+    partial = runner.read_stream(stream)
+    rows = len(partial["t"])
+    assert rows >= 3 * runner.CHUNK_SAMPLES
+    assert all(len(partial[k]) == rows for k in runner.TRAJECTORY_FIELDS)
+    assert np.allclose(partial["t"], np.arange(rows) * 0.05)
+    assert np.all(np.diff(partial["x"], axis=0) >= -1e-12)
+    manifest = json.loads((stream / runner.STREAM_MANIFEST).read_text())
+    assert manifest["scenario"]["duration"] == 1e6 and manifest["backend"] == "ode"
+    # the partial stream counts as a result: a new run refuses to replace it without --force
+    assert cli.main(["run", "example1", *SHORT, "--out", str(out)]) == 2
+    assert stream.exists()

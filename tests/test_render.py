@@ -1,0 +1,287 @@
+"""Headless video: a 2 s clip written and read back, replay geometry, colours, overlay, CLI.
+
+The replay is checked against the trajectory it replays (segment spacing along the ramp is
+x_0 - x_i, the ramp's pitch is the recorded slope, a slope change does not move the worm in the
+world), the overlay against the paper's f_max = 0.147 Hz of Example 1, and the video by reading
+it back with mediapy.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from dataclasses import replace
+
+import mediapy
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from mjworm import cli, render, runner
+from mjworm.params import GaitParams, ParameterError, Scenario, WormParams
+
+CLIP = 2.0  # s
+FPS = 30
+
+
+@pytest.fixture(scope="module")
+def clip_run():
+    """Example 1 (built in code) for 2 s on the ODE backend."""
+    sc = Scenario(name="example1", duration=CLIP, worm=WormParams(n=10),
+                  gait=GaitParams(a=1, start=(1,), direction="r", frequency="max"))
+    return runner.simulate(sc, "ode")
+
+
+@pytest.fixture(scope="module")
+def clip_video(clip_run, tmp_path_factory):
+    path = tmp_path_factory.mktemp("video") / "clip.mp4"
+    text = render.render_run(clip_run, path, fps=FPS, speed=1.0, progress=False)
+    render.use_bundled_ffmpeg()
+    return text, mediapy.read_video(path)
+
+
+def near(frames: np.ndarray, rgba, tol: float = 45.0) -> np.ndarray:
+    """Pixels (...,) whose colour is within tol of rgba (video compression shifts colours)."""
+    target = np.round(255 * np.asarray(rgba[:3])).astype(np.int16)
+    return np.abs(frames.astype(np.int16) - target).max(axis=-1) < tol
+
+
+def test_clip_frame_count_and_size(clip_video) -> None:
+    text, frames = clip_video
+    expected = round(CLIP * FPS) + 1  # frames at 0, 1/30, ..., 2 s
+    assert frames.shape == (expected, 360, 640, 3)
+    assert text.startswith(f"{expected} frames")
+
+
+def test_clip_frames_are_not_blank(clip_video) -> None:
+    _, frames = clip_video
+    frames = frames[:, ::2, ::2]
+    per_frame_std = frames.reshape(len(frames), -1).std(axis=1)
+    assert per_frame_std.min() > 10.0
+    assert (frames.max(axis=-1) < 10).mean() < 0.01  # the sky is painted: no black background
+    scene = frames.copy()
+    scene[:, :45, :150] = 0  # the text box (top left, 300 x 90 px at full size)
+    scene[:, 125:, 230:] = 0  # the legend (bottom right, from 460 x 250 px)
+    orange = near(scene, render.MOVING_RGBA).sum(axis=(1, 2))
+    green = near(scene, render.RESTING_RGBA).sum(axis=(1, 2))
+    segments = orange + green
+    assert segments.min() > 0.7 * segments.max()  # all ten segments in view in every frame
+    assert green.min() > 5  # with a = 1 a segment rests at any time (all, until t ~ 0.15 s)
+    assert orange[round(0.2 * FPS):].min() > 20  # the others move once the worm is going
+
+
+def test_clip_frames_change_over_time(clip_video) -> None:
+    _, frames = clip_video
+    scene = frames[:, 80:260, 100:480].astype(np.int16)  # away from the overlay boxes
+    lag = FPS // 3
+    change = np.abs(scene[lag:] - scene[:-lag]).mean(axis=(1, 2, 3))
+    assert change.min() > 0.5  # every frame differs from the one 1/3 s later
+    assert np.abs(scene[-1] - scene[0]).mean() > 2.0
+
+
+def test_frame_times() -> None:
+    t = render.frame_times(1.0, 3.0, 30, 1.0)
+    assert len(t) == 61 and t[0] == 1.0 and t[-1] == pytest.approx(3.0)
+    np.testing.assert_allclose(np.diff(t), 1 / 30)
+    fast = render.frame_times(0.0, 40.0, 25, 4.0)
+    assert len(fast) == 251
+    np.testing.assert_allclose(np.diff(fast), 4 / 25)
+
+
+@given(st.floats(min_value=0.01, max_value=1e6))
+def test_auto_speed_keeps_videos_within_a_minute(duration: float) -> None:
+    speed = render.auto_speed(duration)
+    assert speed >= 1.0
+    assert duration / speed <= render.AUTO_SPEED_MAX_VIDEO * (1 + 1e-9)
+    if duration > render.AUTO_SPEED_MAX_VIDEO:
+        assert duration / speed >= render.AUTO_SPEED_MAX_VIDEO / 2  # not needlessly fast
+
+
+@given(st.floats(min_value=0.0, max_value=3.0), st.floats(min_value=0.0, max_value=3.0))
+def test_link_colour_is_monotone_in_strain(a: float, b: float) -> None:
+    eps = 0.4
+    short, long = sorted((a, b))
+    c_short, c_long = render.strain_rgba(short, eps), render.strain_rgba(long, eps)
+    assert c_long[0] >= c_short[0] - 1e-12  # redder when longer
+    assert c_long[2] <= c_short[2] + 1e-12  # less blue when longer
+
+
+def test_link_colour_anchors() -> None:
+    eps = 0.4
+    np.testing.assert_allclose(render.strain_rgba(1.0, eps), render.NEUTRAL_RGBA)
+    np.testing.assert_allclose(render.strain_rgba(1 + eps, eps), render.STRETCHED_RGBA)
+    np.testing.assert_allclose(render.strain_rgba(1 - eps, eps), render.COMPRESSED_RGBA)
+    np.testing.assert_allclose(render.strain_rgba(3.0, eps), render.STRETCHED_RGBA)
+
+
+def with_slope_change(result, at: float, slope_deg: float) -> dict:
+    """The run's trajectory, with the recorded slope set to slope_deg from time ``at`` on."""
+    tr = dict(result.trajectory)
+    tr["slope_deg"] = np.where(tr["t"] >= at, slope_deg, tr["slope_deg"])
+    return tr
+
+
+def ramp_pitch_deg(r: render.TrajectoryRenderer) -> float:
+    axis = r.data.xmat[r.model.body("ramp").id].reshape(3, 3)[:, 0]
+    return math.degrees(math.atan2(axis[2], axis[0]))
+
+
+def test_replay_matches_the_trajectory(clip_run) -> None:
+    tr = with_slope_change(clip_run, 1.0, 60.0)
+    n = clip_run.scenario.worm.n
+    with render.TrajectoryRenderer(clip_run.scenario, tr, render.VideoOptions()) as r:
+        bodies = [r.model.body(f"segment_{i}").id for i in range(n)]
+        for t, slope in ((0.5, 30.0), (1.5, 60.0), (0.25, 30.0)):  # last: back in time
+            state = r.pose(t)
+            assert ramp_pitch_deg(r) == pytest.approx(slope, abs=1e-9)
+            axis = r.data.xmat[r.model.body("ramp").id].reshape(3, 3)[:, 0]
+            along = (r.data.xpos[bodies] - r.data.xpos[bodies[0]]) @ axis
+            np.testing.assert_allclose(along, state["x"] - state["x"][0], atol=1e-9)
+        i = int(np.searchsorted(tr["t"], 1.0))
+        centre = []
+        for k in (i - 1, i):
+            r.pose(float(tr["t"][k]))
+            centre.append(r.data.xpos[bodies].mean(axis=0))
+        step = np.linalg.norm(np.diff(tr["x"][i - 1:i + 1].mean(axis=1)))
+        # The ramp turns about the worm's centre: no jump, just the motion of one sample.
+        assert np.linalg.norm(centre[1] - centre[0]) <= step + 1e-9
+
+
+def test_segments_coloured_by_state(clip_run) -> None:
+    tr = clip_run.trajectory
+    k = int(np.flatnonzero((tr["spike_force"] > 0).sum(axis=1) == 1)[len(tr["t"]) // 4])
+    rest = int(np.argmax(tr["spike_force"][k]))
+    assert np.all(tr["v"][k][np.arange(10) != rest] > 0)
+    with render.TrajectoryRenderer(clip_run.scenario, tr, render.VideoOptions()) as r:
+        r.frame(float(tr["t"][k]))
+        scene = r.renderer.scene
+        geoms = [scene.geoms[g] for g in range(scene.ngeom)]
+        colours = {int(g.objid): np.array(g.rgba) for g in geoms
+                   if g.objtype == mujoco.mjtObj.mjOBJ_GEOM}
+        for i in range(10):
+            expected = render.RESTING_RGBA if i == rest else render.MOVING_RGBA
+            np.testing.assert_allclose(colours[r.model.geom(f"body_{i}").id], expected,
+                                       atol=1e-6)
+        spikes = [g for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_UNKNOWN
+                  and np.allclose(g.rgba, render.SPIKE_RGBA)]
+        assert len(spikes) == 1
+
+
+@pytest.mark.parametrize("camera", ["track", "chase", "overview"])
+def test_model_cameras_render(clip_run, camera: str) -> None:
+    options = render.VideoOptions(width=160, height=96, camera=camera, overlay=False)
+    frames = render.render_trajectory(clip_run.scenario, clip_run.trajectory,
+                                      replace(options, end=0.1))
+    assert frames.shape == (4, 96, 160, 3)
+    assert frames.std() > 5.0
+
+
+def test_overlay_text_shows_the_state(clip_run) -> None:
+    with render.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
+        text = render.overlay_text(r.state(1.0))
+    assert "t =    1.00 s" in text
+    assert "slope 30\N{DEGREE SIGN}" in text
+    assert "gait a = 1" in text
+    assert "f = 0.147 Hz" in text  # the paper's f_max(a = 1) of Example 1
+    k = float(np.interp(1.0, clip_run.trajectory["t"], clip_run.trajectory["gain"]))
+    assert f"k = {k:.0f} N/m" in text
+
+
+def test_shadows_follow_the_gl_and_the_option(clip_run) -> None:
+    sc, tr = clip_run.scenario, clip_run.trajectory
+    flag = mujoco.mjtRndFlag.mjRND_SHADOW
+    with render.TrajectoryRenderer(sc, tr, render.VideoOptions(width=64, height=36)) as r:
+        assert r.shadows == (not r.software_gl)
+        assert r.renderer.scene.flags[flag] == int(r.shadows)
+    options = render.VideoOptions(width=64, height=36, shadows=True)
+    with render.TrajectoryRenderer(sc, tr, options) as r:
+        assert r.renderer.scene.flags[flag] == 1
+        assert r.frame(0.0).std() > 5.0
+
+
+@pytest.mark.parametrize(("field", "value"), [("fps", 0), ("width", 641), ("height", 8),
+                                              ("speed", -1.0), ("start", -1.0)])
+def test_bad_options_name_the_value(field: str, value) -> None:
+    with pytest.raises(ParameterError, match=rf"video\.{field} = {value}"):
+        render.VideoOptions(**{field: value})
+
+
+def test_bad_camera_and_trajectory(clip_run) -> None:
+    sc, tr = clip_run.scenario, clip_run.trajectory
+    with pytest.raises(ParameterError, match="camera = 'nope'.*side, overview, track, chase"):
+        render.TrajectoryRenderer(sc, tr, render.VideoOptions(camera="nope"))
+    other = replace(sc, worm=WormParams(n=4), gait=GaitParams(a=1, start=(1,)))
+    with pytest.raises(ValueError, match=r"x has shape \(201, 10\): expected \(201, 4\)"):
+        render.TrajectoryRenderer(other, tr)
+
+
+def test_saved_run_folder_renders(clip_run, tmp_path) -> None:
+    runner.write_outputs(clip_run, tmp_path)
+    loaded = render.load_run(tmp_path)
+    assert loaded.scenario == clip_run.scenario and loaded.backend == "ode"
+    for key, value in clip_run.trajectory.items():
+        np.testing.assert_array_equal(loaded.trajectory[key], value)
+    png = render.save_frame(loaded.scenario, loaded.trajectory, 1.0, tmp_path / "still.png",
+                            render.VideoOptions(width=320, height=180))
+    assert mediapy.read_image(png).shape == (180, 320, 3)
+    with pytest.raises(FileNotFoundError, match="summary.json"):
+        render.load_run(tmp_path / "missing")
+
+
+def test_mujoco_run_renders_like_the_ode_run(clip_run) -> None:
+    sc = replace(clip_run.scenario, duration=0.5)
+    mj = runner.simulate(sc, "mujoco")
+    options = render.VideoOptions(width=320, height=180, overlay=False)
+    with render.TrajectoryRenderer(sc, mj.trajectory, options) as r:
+        frame_mj = r.frame(0.5).astype(float)
+    with render.TrajectoryRenderer(sc, clip_run.trajectory, options) as r:
+        frame_ode = r.frame(0.5).astype(float)
+    assert frame_mj.std() > 10.0
+    assert np.abs(frame_mj - frame_ode).mean() < 1.0  # the backends agree, so do the pictures
+
+
+def test_cli_run_writes_a_video(tmp_path) -> None:
+    video = tmp_path / "run.mp4"
+    code = cli.main(["run", "example1", "--backend", "ode", "--set", "duration=1.0",
+                     "--out", str(tmp_path / "out"), "--video", str(video),
+                     "--width", "320", "--height", "180", "--fps", "20", "--quiet"])
+    assert code == 0
+    render.use_bundled_ffmpeg()
+    assert mediapy.read_video(video).shape == (21, 180, 320, 3)
+
+
+def test_cli_refuses_a_bad_camera_before_running(tmp_path, capsys) -> None:
+    out = tmp_path / "out"
+    code = cli.main(["run", "example1", "--backend", "ode", "--out", str(out),
+                     "--video", str(tmp_path / "run.mp4"), "--camera", "nope", "--quiet"])
+    assert code == 2
+    assert "camera = 'nope'" in capsys.readouterr().err
+    assert not (out / "summary.json").exists()
+
+
+def test_headless_without_mujoco_gl(tmp_path) -> None:
+    """A fresh process with no display and no MUJOCO_GL: mjworm picks EGL and renders."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY", "PYOPENGL_PLATFORM")}
+    code = (
+        "import os, numpy as np\n"
+        "import mjworm\n"
+        "from mjworm import render\n"
+        "from mjworm.params import Scenario, WormParams\n"
+        "sc = Scenario(worm=WormParams(n=3))\n"
+        "z = np.zeros((1, 3))\n"
+        "tr = dict(t=np.zeros(1), x=-np.arange(3.0)[None], v=z, spike_force=z,\n"
+        "          slope_deg=np.full(1, 30.0), gait_a=np.ones(1), frequency=np.ones(1),\n"
+        "          gain=np.full(1, 10.0))\n"
+        "with render.TrajectoryRenderer(sc, tr) as r:\n"
+        "    print(os.environ['MUJOCO_GL'], r.frame(0.0).std())\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    gl, std = done.stdout.split()
+    assert gl == "egl" and float(std) > 10.0

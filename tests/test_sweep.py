@@ -1,0 +1,162 @@
+"""Parameter sweeps: grid parsing, validation before launch, dask = local, resume after Ctrl-C."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mjworm import runner, scenario, sweep
+from mjworm.scenario import ScenarioError
+
+# Cheap runs: N = 4, 0.6 s each (3000 steps).
+BASE = ("worm.n=4", "duration=0.6", "gait.start=[0]")
+GRID = ("ramp.slope_deg=20,30.5", "gait.start=[0],[2]")
+VOLATILE = ("wall_time_s",)  # the only column that is not deterministic
+
+
+def _stable(rows):
+    return [{k: v for k, v in row.items() if k not in VOLATILE} for row in rows]
+
+
+@pytest.fixture(scope="module")
+def local_sweep(tmp_path_factory):
+    """The reference sweep on the local process pool."""
+    out = tmp_path_factory.mktemp("local")
+    return sweep.run_sweep("example1", GRID, out, base_overrides=BASE, backend="ode",
+                           executor="local", workers=2)
+
+
+def test_split_values_respects_brackets_and_quotes():
+    assert sweep.split_values("[0],[1, 2]") == ["[0]", "[1, 2]"]
+    assert sweep.split_values('"a,b", c') == ['"a,b"', "c"]
+    axis = sweep.parse_grid("transition.gaits=[2,5,8],[1,2]")
+    assert axis.key == "transition.gaits"
+    assert axis.values == ([2, 5, 8], [1, 2])
+
+
+@pytest.mark.parametrize("option", ["ramp.slope_deg", "ramp.slope_deg=20,,30", "=1,2"])
+def test_bad_grid_syntax_is_an_error(option):
+    with pytest.raises(ScenarioError):
+        sweep.parse_grid(option)
+
+
+def test_every_point_is_validated_before_anything_runs(tmp_path):
+    with pytest.raises(ScenarioError) as info:
+        sweep.run_sweep("example1", ["worm.damping=5,6", "ramp.slope_deg=20,-30"], tmp_path,
+                        base_overrides=BASE, backend="ode", workers=1)
+    message = str(info.value)
+    assert "ramp.slope_deg" in message and "-30" in message
+    assert not (tmp_path / sweep.RUNS_DIR).exists()
+    with pytest.raises(ScenarioError, match="worm.damping"):
+        sweep.run_sweep("example1", ["worm.damping=5,x1"], tmp_path, base_overrides=BASE,
+                        backend="ode")
+
+
+def test_table_rows_hold_each_runs_summary(local_sweep):
+    rows = local_sweep.rows
+    assert [r["run"] for r in rows] == [0, 1, 2, 3]
+    assert [(r["ramp.slope_deg"], r["gait.start"]) for r in rows] == [
+        (20, "[0]"), (20, "[2]"), (30.5, "[0]"), (30.5, "[2]")]
+    # an independent single run of the third point gives the same summary fields
+    sc = scenario.load("example1", [*BASE, "ramp.slope_deg=30.5", "gait.start=[0]"])
+    summary = runner.simulate(sc, "ode", record=False).summary
+    row = rows[2]
+    for key in ("head_distance", "mean_distance", "max_spike_force", "max_abs_actuator_force",
+                "gain_final", "gain_max", "t_end"):
+        assert row[key] == summary[key], key
+    assert row["scenario.ramp.slope_deg"] == 30.5 and row["scenario.worm.n"] == 4
+    assert row["gait_shifts"] == 0 and row["error"] is None
+    with open(local_sweep.paths["csv"]) as handle:
+        table = list(csv.DictReader(handle))
+    assert len(table) == 4 and float(table[2]["head_distance"]) == row["head_distance"]
+
+
+def test_parquet_table_matches_csv(local_sweep):
+    pq = pytest.importorskip("pyarrow.parquet")
+    table = pq.read_table(local_sweep.paths["parquet"]).to_pylist()
+    assert _stable(table) == _stable(local_sweep.rows)
+
+
+def test_dask_local_cluster_gives_the_same_table(local_sweep, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            result = sweep.run_sweep("example1", GRID, tmp_path, base_overrides=BASE,
+                                     backend="ode", executor="dask", scheduler=client)
+    assert result.ran == 4
+    assert _stable(result.rows) == _stable(local_sweep.rows)
+
+
+def test_interrupted_sweep_resumes_with_identical_results(local_sweep, tmp_path):
+    finished = []
+
+    def interrupt_after_two(point, summary):
+        finished.append(point.run_id)
+        if len(finished) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run_sweep("example1", GRID, tmp_path, base_overrides=BASE, backend="ode",
+                        workers=1, on_result=interrupt_after_two)
+    kept = {p.stem: p.read_text() for p in (tmp_path / sweep.RUNS_DIR).glob("*.json")}
+    assert sorted(kept) == sorted(finished)
+    assert not (tmp_path / sweep.TABLE_CSV).exists()
+
+    result = sweep.run_sweep("example1", GRID, tmp_path, base_overrides=BASE, backend="ode",
+                             workers=2)
+    assert (result.resumed, result.ran) == (2, 2)
+    for run_id, text in kept.items():  # finished runs were read back, not re-run
+        assert (tmp_path / sweep.RUNS_DIR / f"{run_id}.json").read_text() == text
+    assert _stable(result.rows) == _stable(local_sweep.rows)
+    again = sweep.run_sweep("example1", GRID, tmp_path, base_overrides=BASE, backend="ode")
+    assert (again.resumed, again.ran) == (4, 0)
+    assert again.rows == result.rows
+    assert Path(again.paths["csv"]).read_text() == Path(result.paths["csv"]).read_text()
+
+
+def test_ctrl_c_on_the_command_line_keeps_finished_runs(tmp_path):
+    """SIGINT to a real ``mjworm sweep`` (and its pool) midway; the rerun completes the table."""
+    command = [sys.executable, "-m", "mjworm", "sweep", "example1", "--backend", "ode",
+               "--workers", "1", "--out", str(tmp_path), "--quiet"]
+    for assignment in BASE:
+        command += ["--set", assignment]
+    # Runs long enough to interrupt one midway (the compiled loop does ~1e5-1e6 steps/s).
+    slow = ["--set", "duration=300.0"]
+    for option in GRID:
+        command += ["--grid", option]
+    process = subprocess.Popen(command + slow, start_new_session=True,
+                               stderr=subprocess.PIPE, text=True)
+    runs = tmp_path / sweep.RUNS_DIR
+    give_up = time.monotonic() + 600  # a guard against a hang, not a speed requirement
+    while not list(runs.glob("*.json")) and process.poll() is None \
+            and time.monotonic() < give_up:
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGINT)
+    _, stderr = process.communicate(timeout=600)
+    finished = sorted(p.stem for p in runs.glob("*.json"))
+    if process.returncode == 0:
+        pytest.fail("the sweep finished before it could be interrupted")
+    assert process.returncode == 130, stderr
+    assert "resume" in stderr
+    assert 1 <= len(finished) < 4
+    records = [json.loads((runs / f"{r}.json").read_text()) for r in finished]
+    assert all(not r["summary"].get("interrupted") for r in records)
+    assert all(r["summary"]["t_end"] == pytest.approx(300.0) for r in records)
+    resumed = subprocess.run(command + slow, capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    with open(tmp_path / sweep.TABLE_CSV) as handle:
+        table = list(csv.DictReader(handle))
+    assert len(table) == 4
+    kept = {r["id"]: r["summary"]["head_distance"] for r in records}
+    for row in table:
+        if row["id"] in kept:
+            assert float(row["head_distance"]) == kept[row["id"]]
