@@ -153,6 +153,8 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
          closed_loop(ratchet, "mujoco")),
         (Measurement("closed loop, ODE", "steps", steps), closed_loop(base, "ode")),
         (Measurement("plain numpy loop", "steps", steps), plain_loop(loop_duration)),
+        (Measurement("raw mj_step, 180 chains in one model", "worm-steps", 180 * batch_steps),
+         raw_step_rate(batch_sc, batch_steps, 180)),
         (Measurement("batch 180 worms, MuJoCo exact", "worm-steps", 180 * batch_steps),
          batch_loop(batch_sc, "mujoco")),
         (Measurement("batch 180 worms, ODE", "worm-steps", 180 * batch_steps),
@@ -189,6 +191,10 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
                                                           "raw mj_step (ratchet model)"),
         "batch MuJoCo / raw single-worm mj_step": ratio("batch 180 worms, MuJoCo exact",
                                                         "raw mj_step (exact model)"),
+        "raw 180-chain mj_step / raw single-worm mj_step": ratio(
+            "raw mj_step, 180 chains in one model", "raw mj_step (exact model)"),
+        "batch MuJoCo / raw 180-chain mj_step": ratio("batch 180 worms, MuJoCo exact",
+                                                      "raw mj_step, 180 chains in one model"),
         "batch ODE / raw single-worm mj_step": ratio("batch 180 worms, ODE",
                                                      "raw mj_step (exact model)"),
         "closed loop ODE / plain numpy loop": ratio("closed loop, ODE", "plain numpy loop"),
@@ -265,9 +271,12 @@ def machine() -> dict:
 def format_results(results: dict) -> str:
     """The results as text tables."""
     lines = ["machine: " + ", ".join(f"{k}={v}" for k, v in results["machine"].items()), "",
-             f"{'measurement':<40} {'rate':>14}  unit/s"]
+             f"{'measurement':<40} {'rate':>14}  unit"]
     for name, m in results["measurements"].items():
-        lines.append(f"{name:<40} {m['rate']:>14,.0f}  {m['unit']}/s")
+        if m["unit"] == "runs":
+            lines.append(f"{name:<40} {m['best_s']:>14.2f}  s per run")
+        else:
+            lines.append(f"{name:<40} {m['rate']:>14,.0f}  {m['unit']}/s")
     lines += ["", f"{'ratio':<52} {'value':>8}"]
     for name, value in results["ratios"].items():
         lines.append(f"{name:<52} {value:>8.2f}")

@@ -20,9 +20,11 @@ What the picture shows:
 - a text overlay with time, slope, gait a, frequency f and gain k, and a colour legend.
 
 Cost: on software GL (Mesa llvmpipe) shadows and multisampling are off by default, since
-llvmpipe is 10-40x slower with shadows. Long runs play faster than real time (``speed``,
-chosen so that the video lasts at most a minute unless given). Frames stream into ffmpeg
-(from imageio-ffmpeg), so memory does not grow with the length of the run.
+llvmpipe is 10-40x slower with shadows; the sky is then painted in with numpy where nothing was
+drawn (cheaper than MuJoCo's skybox there), and x264 runs its ``veryfast`` preset. Long runs
+play faster than real time (``speed``, chosen so that the video lasts at most a minute unless
+given). Frames stream into ffmpeg (from imageio-ffmpeg), so memory does not grow with the
+length of the run.
 
 ``python -m mjworm.render RUN_DIR VIDEO.mp4`` renders a saved run folder; ``--still T PNG``
 saves the frame at time T.
