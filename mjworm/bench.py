@@ -29,7 +29,6 @@ import numpy as np
 
 from mjworm import gait as gaits
 from mjworm import runner, scenario
-from mjworm.loop import ClosedLoop
 from mjworm.params import Scenario
 
 
@@ -86,17 +85,20 @@ def closed_loop(sc: Scenario, backend: str, record: bool = False) -> Callable[[]
     return run
 
 
-def batch_loop(sc: Scenario, backend: str, worms: int | None = None) -> Callable[[], float]:
-    """A timer of the ranking batch: every gait of every a at f_max(a) in one simulation."""
+def batch_loop(sc: Scenario, backend: str, worms: int | None = None,
+               threads: int = 1) -> Callable[[], float]:
+    """A timer of the ranking batch: every gait of every a at f_max(a) in one simulation.
+
+    ``threads`` > 1 splits it into that many shards side by side (:func:`runner.run_batch`).
+    """
     family = [g for a in range(1, sc.worm.n) for g in gaits.all_gaits(sc.worm.n, a)]
     if worms is not None:
         family = [family[i % len(family)] for i in range(worms)]
 
     def run() -> float:
-        loop = ClosedLoop(sc, family)
-        physics = runner.make_physics(sc, backend, loop.initial_positions())
+        shards = runner.batch_shards(sc, backend, family, threads=threads)
         start = time.perf_counter()
-        runner.run_loop(sc, physics, loop)
+        runner.run_shards(sc, shards)
         return time.perf_counter() - start
 
     return run
@@ -144,6 +146,7 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
     base = _scenario(loop_duration)
     ratchet = _scenario(loop_duration, ('spikes.mode="ratchet"',))
     batch_sc = _scenario(batch_duration)
+    cores = runner.available_threads()
     items: list[tuple[Measurement, Callable[[], float]]] = [
         (Measurement("raw mj_step (exact model)", "steps", steps), raw_step_rate(base, steps)),
         (Measurement("raw mj_step (ratchet model)", "steps", steps),
@@ -157,8 +160,12 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
          raw_step_rate(batch_sc, batch_steps, 180)),
         (Measurement("batch 180 worms, MuJoCo exact", "worm-steps", 180 * batch_steps),
          batch_loop(batch_sc, "mujoco")),
+        (Measurement(f"batch 180 worms, MuJoCo exact, {cores} threads", "worm-steps",
+                     180 * batch_steps), batch_loop(batch_sc, "mujoco", threads=cores)),
         (Measurement("batch 180 worms, ODE", "worm-steps", 180 * batch_steps),
          batch_loop(batch_sc, "ode")),
+        (Measurement(f"batch 180 worms, ODE, {cores} threads", "worm-steps",
+                     180 * batch_steps), batch_loop(batch_sc, "ode", threads=cores)),
     ]
     if not quick:
         full = _scenario(40.0)
@@ -191,12 +198,16 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
                                                           "raw mj_step (ratchet model)"),
         "batch MuJoCo / raw single-worm mj_step": ratio("batch 180 worms, MuJoCo exact",
                                                         "raw mj_step (exact model)"),
+        f"batch MuJoCo, {cores} threads / raw single-worm mj_step": ratio(
+            f"batch 180 worms, MuJoCo exact, {cores} threads", "raw mj_step (exact model)"),
         "raw 180-chain mj_step / raw single-worm mj_step": ratio(
             "raw mj_step, 180 chains in one model", "raw mj_step (exact model)"),
         "batch MuJoCo / raw 180-chain mj_step": ratio("batch 180 worms, MuJoCo exact",
                                                       "raw mj_step, 180 chains in one model"),
         "batch ODE / raw single-worm mj_step": ratio("batch 180 worms, ODE",
                                                      "raw mj_step (exact model)"),
+        f"batch ODE, {cores} threads / raw single-worm mj_step": ratio(
+            f"batch 180 worms, ODE, {cores} threads", "raw mj_step (exact model)"),
         "closed loop ODE / plain numpy loop": ratio("closed loop, ODE", "plain numpy loop"),
         "closed loop MuJoCo exact / plain numpy loop": ratio("closed loop, MuJoCo exact",
                                                              "plain numpy loop"),
@@ -242,13 +253,16 @@ def measure_scaling(quick: bool, repeats: int) -> dict:
         by_n[n] = {name: steps / min(timer() for _ in range(repeats))
                    for name, timer in timers.items()} | {"dt": dt}
     by_batch = {}
+    cores = runner.available_threads()
     dt = 2e-4
     batch_duration = 0.2 if quick else 0.5
     batch_steps = round(batch_duration / dt)
     sc = _scenario(batch_duration)
     for worms in (1, 10, 100, 1000):
         timers = {"MuJoCo exact": batch_loop(sc, "mujoco", worms),
-                  "ODE": batch_loop(sc, "ode", worms)}
+                  f"MuJoCo exact, {cores} threads": batch_loop(sc, "mujoco", worms, cores),
+                  "ODE": batch_loop(sc, "ode", worms),
+                  f"ODE, {cores} threads": batch_loop(sc, "ode", worms, cores)}
         for timer in timers.values():
             timer()
         by_batch[worms] = {name: worms * batch_steps / min(timer() for _ in range(repeats))
@@ -271,12 +285,12 @@ def machine() -> dict:
 def format_results(results: dict) -> str:
     """The results as text tables."""
     lines = ["machine: " + ", ".join(f"{k}={v}" for k, v in results["machine"].items()), "",
-             f"{'measurement':<40} {'rate':>14}  unit"]
+             f"{'measurement':<46} {'rate':>14}  unit"]
     for name, m in results["measurements"].items():
         if m["unit"] == "runs":
-            lines.append(f"{name:<40} {m['best_s']:>14.2f}  s per run")
+            lines.append(f"{name:<46} {m['best_s']:>14.2f}  s per run")
         else:
-            lines.append(f"{name:<40} {m['rate']:>14,.0f}  {m['unit']}/s")
+            lines.append(f"{name:<46} {m['rate']:>14,.0f}  {m['unit']}/s")
     lines += ["", f"{'ratio':<52} {'value':>8}"]
     for name, value in results["ratios"].items():
         lines.append(f"{name:<52} {value:>8.2f}")
@@ -286,9 +300,10 @@ def format_results(results: dict) -> str:
         fmt = "{:>12.1e}" if name == "dt" else "{:>12,.0f}"
         lines.append(f"  {name:<16}" + "".join(fmt.format(row[name]) for row in by_n.values()))
     by_batch = results["scaling"]["worm_steps_per_s_by_batch"]
-    lines += ["", "worm-steps/s by batch:" + "".join(f"{'B=' + str(b):>12}" for b in by_batch)]
+    lines += ["", "worm-steps/s by batch:    "
+              + "".join(f"{'B=' + str(b):>12}" for b in by_batch)]
     for name in next(iter(by_batch.values())):
-        lines.append(f"  {name:<20}" + "".join(
+        lines.append(f"  {name:<24}" + "".join(
             f"{row[name]:>12,.0f}" for row in by_batch.values()))
     return "\n".join(lines)
 

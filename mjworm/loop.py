@@ -71,7 +71,7 @@ def physics_step(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray
     raise NotImplementedError("physics_step runs compiled, inside closed_loop_run")
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def closed_loop_run(physics_state: tuple, step: int, stop: int, dt: float,
                     record_every: int, x: np.ndarray, v: np.ndarray, spike_force: np.ndarray,
                     sin_slope: np.ndarray, interval_start: np.ndarray, frequency: np.ndarray,

@@ -190,6 +190,10 @@ class WindowedLoads:
             self.spike[window, rows] = np.maximum(self.spike[window, rows], spike_force[rows])
             self.actuator[window, rows] = np.maximum(self.actuator[window, rows], load[rows])
 
+    def idle_span(self) -> tuple[float, float]:
+        """s: steps ending strictly between these times touch no window (they run compiled)."""
+        return self._transient_last, self._stationary_first
+
     def _actuator_load(self, u: np.ndarray) -> np.ndarray:
         if self.actuator_load == "abs":
             return np.abs(u)
@@ -253,16 +257,19 @@ class BatchLoads:
 
 def simulate_loads(sc: Scenario, gait_list: Sequence[Gait], backend: str = "ode",
                    params: RankingParams = RankingParams(),
-                   progress: Callable[[float], None] | None = None) -> BatchLoads:
-    """Run every gait at once (one batch on ``backend``) and collect its windowed maxima.
+                   progress: Callable[[float], None] | None = None,
+                   threads: int | None = None) -> BatchLoads:
+    """Run every gait at once and collect its windowed maxima.
 
-    Each gait runs at the scenario's frequency, ``f_max(a)`` for ``frequency = "max"``.
+    The gaits run as one batch on ``backend``, split into ``threads`` shards side by side
+    (:func:`mjworm.runner.run_batch`; default all cores). Each gait runs at the scenario's
+    frequency, ``f_max(a)`` for ``frequency = "max"``.
     """
     from mjworm import runner
 
     check_ranking_scenario(sc)
-    loop = ClosedLoop(sc, list(gait_list))
-    frequency = loop.frequency.copy()
+    gait_list = list(gait_list)
+    frequency = ClosedLoop(sc, gait_list).frequency.copy()
     periods = 1.0 / frequency
     dt = sc.integration.dt
     t_end = math.ceil(sc.duration / dt - 1e-9) * dt
@@ -273,13 +280,23 @@ def simulate_loads(sc: Scenario, gait_list: Sequence[Gait], backend: str = "ode"
                              f"must cover the ranking windows: >= {needed:.6g} s, "
                              f"{max(params.transient_periods, params.stationary_periods):g} "
                              f"period(s) of the slowest gait (T = {longest:.6g} s)")
-    hook = WindowedLoads(periods, t_end, sc.worm.n, params)
-    physics = runner.make_physics(sc, backend, loop.initial_positions())
+
+    def make_hook(loop: ClosedLoop) -> WindowedLoads:
+        return WindowedLoads(1.0 / loop.frequency, t_end, sc.worm.n, params)
+
     start = time.perf_counter()
-    runner.run_loop(sc, physics, loop, on_step=hook, progress=progress)
-    return BatchLoads(gaits=list(gait_list), frequency=frequency,
-                      transient=hook.maxima("transient"), stationary=hook.maxima("stationary"),
-                      t_end=t_end, wall_time_s=time.perf_counter() - start)
+    shards = runner.run_batch(sc, backend, gait_list, threads=threads, make_hook=make_hook,
+                              progress=progress)
+
+    def joined(window: str) -> WindowMaxima:
+        parts = [shard.hook.maxima(window) for shard in shards]
+        return WindowMaxima(gain=np.concatenate([m.gain for m in parts]),
+                            spike=np.concatenate([m.spike for m in parts]),
+                            actuator=np.concatenate([m.actuator for m in parts]))
+
+    return BatchLoads(gaits=gait_list, frequency=frequency, transient=joined("transient"),
+                      stationary=joined("stationary"), t_end=t_end,
+                      wall_time_s=time.perf_counter() - start)
 
 
 @dataclass
@@ -376,10 +393,15 @@ def rank_loads(loads: BatchLoads, params: RankingParams = RankingParams()
 
 def rank(sc: Scenario, a_values: Sequence[int] | None = None, backend: str = "ode",
          params: RankingParams = RankingParams(),
-         progress: Callable[[float], None] | None = None) -> Ranking:
-    """Simulate all 2N gaits of every ``a`` in one batch and rank them by eq. 8-9."""
+         progress: Callable[[float], None] | None = None,
+         threads: int | None = None) -> Ranking:
+    """Simulate all 2N gaits of every ``a`` in one batch and rank them by eq. 8-9.
+
+    ``threads`` shards the batch over that many cores (default: all; see
+    :func:`simulate_loads`); the table does not depend on it.
+    """
     gait_list = gaits_to_rank(sc.worm.n, a_values)
-    loads = simulate_loads(sc, gait_list, backend, params, progress)
+    loads = simulate_loads(sc, gait_list, backend, params, progress, threads)
     rows, discrepancy = rank_loads(loads, params)
     return Ranking(n=sc.worm.n, rows=rows, backend=backend, scenario=sc, params=params,
                    wall_time_s=loads.wall_time_s, t_end=loads.t_end,
@@ -491,6 +513,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--actuator-load", choices=ACTUATOR_LOADS, default="abs",
                         help="u_j,max of eq. 8 from |u_j| (default; mirror pairs tie), or the "
                              "signed largest tension or compression")
+    parser.add_argument("--threads", type=int, default=None, metavar="K",
+                        help="split the batch over K threads, one shard each "
+                             "(default: every core)")
     parser.add_argument("--out", type=Path, default=None,
                         help="output folder for ranking.csv and ranking.json "
                              "(default: runs/rank_n<N>)")
@@ -522,7 +547,7 @@ def main(args: argparse.Namespace) -> int:
                 bar.update(t - bar.n)
 
             ranking = rank(sc, a_values, args.backend, params,
-                           progress=None if args.quiet else advance)
+                           progress=None if args.quiet else advance, threads=args.threads)
     except NotImplementedError as exc:
         raise UsageError(f"--backend {args.backend}: {exc}") from None
     paths = write_ranking(ranking, out)

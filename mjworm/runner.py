@@ -13,9 +13,11 @@ import math
 import os
 import shutil
 import tempfile
+import threading
 import time
 import weakref
 from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -25,7 +27,7 @@ import numpy as np
 from mjworm.gait import Gait
 from mjworm.loop import STOP_INTERVAL, ClosedLoop, update_maxima_into
 from mjworm.ode import OdePhysics
-from mjworm.params import Scenario, max_stable_dt, max_stable_gain
+from mjworm.params import ParameterError, Scenario, max_stable_dt, max_stable_gain
 from mjworm.scenario import to_dict
 
 BACKENDS = ("mujoco", "ode")
@@ -247,8 +249,10 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
     """Step ``physics`` under ``loop`` for the scenario's duration; returns the running maxima.
 
     A physics with an ``advance`` method (both backends) runs the steps between events in one
-    compiled call when there is no ``on_step`` hook and the reference is the rest-move wave;
-    the result is the same as stepping one step at a time.
+    compiled call when the reference is the rest-move wave; the result is the same as stepping
+    one step at a time. An ``on_step`` hook is called after every step, in Python, except in
+    its idle span: a hook with a method ``idle_span() -> (t_first, t_last)`` declares that it
+    does nothing for steps ending strictly between those times, and those run compiled.
 
     Every ``record_dt`` (after recording the sample) it checks that the state, the forces and
     the gain are finite, and that the gain is below the stability limit of the explicit step
@@ -291,25 +295,164 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
         after_steps(step + 1, spike)
         return spike
 
+    def compiled_steps(step: int, end: int) -> np.ndarray:
+        while step < end:
+            stop = min(end, (step // progress_every + 1) * progress_every)
+            step, reason = advance(loop, step, stop, check_every, stats)
+            if reason == STOP_INTERVAL:
+                spike = single_step(step)
+                step += 1
+            else:
+                spike = physics.spike_force
+                after_steps(step, spike)
+        return spike
+
     spike = np.zeros_like(physics.x)
     advance = getattr(physics, "advance", None)
     with np.errstate(all="ignore"):  # a divergence is detected and reported by the guard
-        if on_step is not None or advance is None or not loop.compiled:
-            for step in range(steps):
-                spike = single_step(step)
+        if advance is None or not loop.compiled:
+            idle_first, idle_end = steps, steps
+        elif on_step is None:
+            idle_first, idle_end = 0, steps
         else:
-            step = 0
-            while step < steps:
-                stop = min(steps, (step // progress_every + 1) * progress_every)
-                step, reason = advance(loop, step, stop, check_every, stats)
-                if reason == STOP_INTERVAL:
-                    spike = single_step(step)
-                    step += 1
-                else:
-                    spike = physics.spike_force
-                    after_steps(step, spike)
+            idle_first, idle_end = hook_idle_steps(on_step, dt, steps)
+        for step in range(idle_first):
+            spike = single_step(step)
+        if idle_end > idle_first:
+            spike = compiled_steps(idle_first, idle_end)
+        for step in range(max(idle_first, idle_end), steps):
+            spike = single_step(step)
         guard.check(stats.t, physics, loop, spike)
     return stats
+
+
+def hook_idle_steps(on_step: StepHook, dt: float, steps: int) -> tuple[int, int]:
+    """The steps ``[first, end)`` an ``on_step`` hook lets run compiled (see :func:`run_loop`).
+
+    Step ``s`` ends at ``(s + 1) dt``; it is idle when that lies strictly inside the hook's
+    ``idle_span()``. A hook without that method is never idle: ``(steps, steps)``.
+    """
+    idle_span = getattr(on_step, "idle_span", None)
+    if idle_span is None:
+        return steps, steps
+    t_first, t_last = idle_span()
+    first = max(0, math.floor(t_first / dt))  # (first + 1) dt > t_first
+    while first < steps and (first + 1) * dt <= t_first:
+        first += 1
+    while first > 0 and first * dt > t_first:
+        first -= 1
+    end = min(steps, math.ceil(t_last / dt) - 1)  # (end - 1 + 1) dt < t_last
+    while end > first and end * dt >= t_last:
+        end -= 1
+    while end < steps and (end + 1) * dt < t_last:
+        end += 1
+    return (first, end) if end > first else (steps, steps)
+
+
+def available_threads() -> int:
+    """The CPU cores this process may use (its affinity mask where the OS has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+@dataclass
+class BatchShard:
+    """One part of a batch (see :func:`run_batch`): its gaits, loop, physics, hook, maxima."""
+
+    gaits: list[Gait]
+    loop: ClosedLoop
+    physics: Physics
+    hook: StepHook | None = None
+    stats: RunStats | None = None  # set when the shard has run
+
+
+class _Cancelled(Exception):
+    """Raised inside a shard's thread when another shard failed or the user interrupted."""
+
+
+def batch_shards(scenario: Scenario, backend: str, gaits: Sequence[Gait], *,
+                 threads: int | None = None,
+                 make_hook: Callable[[ClosedLoop], StepHook] | None = None
+                 ) -> list[BatchShard]:
+    """Split a batch of worms (one gait each) into ``threads`` shards, in gait order.
+
+    Each shard is a batch of its own: one ClosedLoop and one physics (for MuJoCo one model
+    with a chain per worm). ``threads`` defaults to every core this process may use;
+    ``make_hook(loop)`` gives a shard its ``on_step`` hook.
+    """
+    gait_list = list(gaits)
+    if not gait_list:
+        raise ValueError("a batch needs at least one gait")
+    threads = available_threads() if threads is None else threads
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ParameterError("threads", threads, "must be an integer >= 1")
+    count = min(threads, len(gait_list))
+    bounds = [round(i * len(gait_list) / count) for i in range(count + 1)]
+    shards = []
+    for i in range(count):
+        part = gait_list[bounds[i]:bounds[i + 1]]
+        loop = ClosedLoop(scenario, part)
+        physics = make_physics(scenario, backend, loop.initial_positions())
+        hook = make_hook(loop) if make_hook is not None else None
+        shards.append(BatchShard(gaits=part, loop=loop, physics=physics, hook=hook))
+    return shards
+
+
+def run_shards(scenario: Scenario, shards: Sequence[BatchShard], *,
+               progress: Callable[[float], None] | None = None) -> list[BatchShard]:
+    """Run each shard's :func:`run_loop` in a thread of its own, side by side.
+
+    The compiled stretches release the GIL, so the shards use as many cores. The worms do
+    not interact, so the result is that of one batch of all of them. ``progress`` gets the
+    simulated time the slowest shard has reached. A shard's error (or Ctrl-C) stops the
+    others at their next progress report and is raised.
+    """
+    reached = [0.0] * len(shards)
+    lock = threading.Lock()
+    cancelled = threading.Event()
+
+    def run(index: int) -> BatchShard:
+        def report(t: float) -> None:
+            if cancelled.is_set():
+                raise _Cancelled
+            with lock:
+                reached[index] = t
+                if progress is not None:
+                    progress(min(reached))
+
+        shard = shards[index]
+        shard.stats = run_loop(scenario, shard.physics, shard.loop, on_step=shard.hook,
+                               progress=report)
+        return shard
+
+    if len(shards) == 1:
+        return [run(0)]
+    with ThreadPoolExecutor(len(shards), thread_name_prefix="mjworm-shard") as pool:
+        futures = [pool.submit(run, index) for index in range(len(shards))]
+        try:
+            wait(futures, return_when=FIRST_EXCEPTION)
+            for future in futures:
+                if future.done() and future.exception() is not None:
+                    cancelled.set()
+                    future.result()  # raises the shard's error
+            return [future.result() for future in futures]
+        except BaseException:
+            cancelled.set()  # the other shards stop at their next progress report
+            raise
+
+
+def run_batch(scenario: Scenario, backend: str, gaits: Sequence[Gait], *,
+              threads: int | None = None,
+              make_hook: Callable[[ClosedLoop], StepHook] | None = None,
+              progress: Callable[[float], None] | None = None) -> list[BatchShard]:
+    """Run many worms, one gait each, as ``threads`` shards side by side; returns the shards.
+
+    :func:`batch_shards` then :func:`run_shards`.
+    """
+    shards = batch_shards(scenario, backend, gaits, threads=threads, make_hook=make_hook)
+    return run_shards(scenario, shards, progress=progress)
 
 
 class DivergenceGuard:

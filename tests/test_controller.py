@@ -26,15 +26,17 @@ def test_far_outside_the_tube_the_gain_grows_quadratically(excess: float) -> Non
     tracker = LambdaTracker(PARAMS)
     norm = PARAMS.lam + excess
     rate = tracker.gain_rate(0.0, np.array([norm]))
-    assert rate[0] == pytest.approx(PARAMS.gamma * excess**2)
+    assert rate[0] == pytest.approx(PARAMS.gamma * (norm - PARAMS.lam)**2)
 
 
 @settings(max_examples=50, deadline=None)
 @given(st.floats(0.0, 0.999))
 def test_just_outside_the_tube_the_gain_grows_with_the_square_root(excess: float) -> None:
     tracker = LambdaTracker(PARAMS)
-    rate = tracker.gain_rate(0.0, np.array([PARAMS.lam + excess]))
-    assert rate[0] == pytest.approx(PARAMS.gamma * excess**0.5)
+    norm = PARAMS.lam + excess
+    rate = tracker.gain_rate(0.0, np.array([norm]))
+    # the excess as the floats hold it (lam + 1e-29 is lam)
+    assert rate[0] == pytest.approx(PARAMS.gamma * (norm - PARAMS.lam)**0.5)
 
 
 def test_inside_the_tube_the_gain_holds_for_t_d_then_decays() -> None:

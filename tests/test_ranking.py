@@ -155,3 +155,32 @@ def test_rank_n4_against_table_1(rank_n4, capsys):
     # mirror {2,3,0}, l)
     assert comparison[3]["match"]
     assert sorted(comparison[3]["best"]) == sorted(["A0={3,0,1}, dir=r", "A0={2,3,0}, dir=l"])
+
+
+@pytest.mark.parametrize("backend", ["ode", "mujoco"])
+def test_idle_span_runs_compiled_with_the_same_maxima(backend, monkeypatch):
+    """Between the windows the ranking runs compiled; the maxima equal per-step stepping."""
+    sc = ranking.ranking_scenario(5, ["duration=8"])
+    family = ranking.gaits_to_rank(5, [1, 3])
+    compiled = ranking.simulate_loads(sc, family, backend)
+    monkeypatch.delattr(ranking.WindowedLoads, "idle_span")
+    stepwise = ranking.simulate_loads(sc, family, backend)
+    for window in ("transient", "stationary"):
+        a, b = getattr(compiled, window), getattr(stepwise, window)
+        for field in ("gain", "spike", "actuator"):
+            np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=1e-12,
+                                       atol=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["ode", "mujoco"])
+def test_threads_do_not_change_the_loads(backend):
+    """Shards in threads are the same worms as one batch: the maxima agree to rounding."""
+    sc = ranking.ranking_scenario(4, ["duration=5"])
+    family = ranking.gaits_to_rank(4, [1, 2])
+    one = ranking.simulate_loads(sc, family, backend, threads=1)
+    three = ranking.simulate_loads(sc, family, backend, threads=3)
+    for window in ("transient", "stationary"):
+        a, b = getattr(one, window), getattr(three, window)
+        for field in ("gain", "spike", "actuator"):
+            np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=1e-12,
+                                       atol=1e-12)

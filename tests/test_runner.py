@@ -1,0 +1,68 @@
+"""The runner's stepping plan: which steps an on_step hook lets run compiled."""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mjworm import gait, runner, scenario
+from mjworm.params import ParameterError
+
+
+@settings(max_examples=300, deadline=None)
+@given(dt=st.sampled_from([1e-4, 2e-4, 3e-4, 1e-3]), steps=st.integers(0, 400),
+       t_first=st.floats(-0.1, 0.2), width=st.floats(-0.05, 0.2))
+def test_hook_idle_steps_are_exactly_the_steps_inside_the_span(dt, steps, t_first, width):
+    """Step s is idle iff t_first < (s + 1) dt < t_last; the idle steps are one block."""
+    t_last = t_first + width
+    hook = types.SimpleNamespace(idle_span=lambda: (t_first, t_last))
+    first, end = runner.hook_idle_steps(hook, dt, steps)
+    idle = [s for s in range(steps) if t_first < (s + 1) * dt < t_last]
+    assert list(range(first, end)) == idle
+    assert runner.hook_idle_steps(lambda *args: None, dt, steps) == (steps, steps)
+
+
+def test_run_batch_shards_cover_the_gaits_in_order():
+    sc = scenario.load("example1", ["duration=0.5"])
+    family = gait.all_gaits(10, 2)[:7]
+    shards = runner.run_batch(sc, "ode", family, threads=3)
+    assert [len(s.gaits) for s in shards] == [2, 3, 2]
+    assert [g for s in shards for g in s.gaits] == family
+    single = runner.run_batch(sc, "ode", family, threads=1)[0]
+    gains = np.concatenate([s.loop.gain for s in shards])
+    np.testing.assert_array_equal(gains, single.loop.gain)  # the worms are independent
+    x = np.concatenate([s.physics.x for s in shards])
+    np.testing.assert_array_equal(x, single.physics.x)
+
+
+@pytest.mark.parametrize("threads", [0, -1, 1.5, True])
+def test_run_batch_refuses_a_bad_thread_count(threads):
+    sc = scenario.load("example1", ["duration=0.1"])
+    with pytest.raises(ParameterError, match="threads"):
+        runner.run_batch(sc, "ode", gait.all_gaits(10, 1), threads=threads)
+
+
+def test_a_failing_shard_stops_the_batch_with_its_error():
+    """One shard's divergence is raised; the other shard is cancelled, not run to the end."""
+    sc = scenario.load("example1", ["duration=20"])
+    family = gait.all_gaits(10, 1)[:4]
+    reached = []
+
+    def make_hook(loop):
+        shard = len(reached)
+        reached.append(0.0)
+
+        def hook(t, physics, loop_, spike, u):
+            reached[shard] = t
+            if shard == 0 and t > 0.05:
+                physics.x[0, 0] = np.nan
+        return hook
+
+    with pytest.raises(runner.SimulationDiverged, match="position x is nan"):
+        runner.run_batch(sc, "ode", family, threads=2, make_hook=make_hook)
+    assert len(reached) == 2
+    assert 0.0 < reached[1] < sc.duration / 2  # cancelled at a progress report
