@@ -7,8 +7,8 @@ paper's ``x_i``), so they change in place with every step: copy them to keep a s
 Spikes, by ``[spikes] mode``:
 
 - ``"exact"``: between ``mj_step1`` and ``mj_step2`` the smooth forces ``qfrc_smooth``
-  (springs, dampers, motors, gravity) are computed, :func:`mjworm.ode.spike_step` solves each
-  mass's complementarity over the step, and its force goes in through ``qfrc_applied``. The
+  (springs, dampers, motors, gravity) are computed, :func:`mjworm.ode.spike_step_into` solves
+  each mass's complementarity over the step, and its force goes in through ``qfrc_applied``. The
   joints are unlimited. This is the ODE backend's scheme, to rounding.
 - ``"ratchet"``: every slide joint's lower limit is ratcheted to the running maximum of its
   position after each step, and MuJoCo's constraint solver holds it (solref ``0.002 1``,
@@ -47,7 +47,7 @@ from numba.extending import overload
 
 from mjworm import model as mjcf
 from mjworm.loop import STOP_FAULT, physics_step
-from mjworm.ode import spike_step
+from mjworm.ode import spike_step_into
 from mjworm.params import Scenario
 from mjworm.runner import SimulationDiverged
 
@@ -91,6 +91,7 @@ class ExactState(NamedTuple):
     mass: float  # kg
     dt: float  # s
     warnings: np.ndarray  # data.warning.number
+    free_velocity: np.ndarray  # m/s, (B, N) work buffer: the velocity the spikes allow
 
 
 class RatchetState(NamedTuple):
@@ -115,9 +116,9 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
     state.applied[:] = 0.0
     state.actuation(state.model, state.data)
     state.acceleration(state.model, state.data)
-    _, spike = spike_step(state.v, state.smooth, state.mass, state.dt)
-    spike_force[:] = spike
-    state.applied[:] = spike
+    spike_step_into(state.v, state.smooth, state.mass, state.dt, state.free_velocity,
+                    spike_force)
+    state.applied[:] = spike_force
     state.step2(state.model, state.data)
     return not state.warnings.any()
 
@@ -179,6 +180,7 @@ class MujocoPhysics:
             self._lower_limit[:] = x0
         self._warnings = d.warning.number
         self.spike_force = np.zeros(shape)
+        self._free_velocity = np.zeros(shape)
         prefixes = [mjcf.prefix(self.batch, b) for b in range(self.batch)]
         self._ramp_ids = np.array([m.body(f"{p}ramp").id for p in prefixes])
         self._surface_height = float(m.body_pos[m.body(f"{prefixes[0]}segment_0").id][2])
@@ -208,7 +210,8 @@ class MujocoPhysics:
             self._applied[:] = 0.0
             mujoco.mj_fwdActuation(m, d)
             mujoco.mj_fwdAcceleration(m, d)
-            _, self.spike_force[:] = spike_step(self.v, self._smooth, self.mass, self.dt)
+            spike_step_into(self.v, self._smooth, self.mass, self.dt, self._free_velocity,
+                            self.spike_force)
             self._applied[:] = self.spike_force
             mujoco.mj_step2(m, d)
         else:
@@ -238,7 +241,7 @@ class MujocoPhysics:
                 acceleration=NATIVE["mj_fwdAcceleration"], step2=NATIVE["mj_step2"],
                 model=m._address, data=d._address, ctrl=self._ctrl, applied=self._applied,
                 smooth=self._smooth, v=self.v, mass=float(self.mass), dt=float(self.dt),
-                warnings=self._warnings)
+                warnings=self._warnings, free_velocity=self._free_velocity)
         else:
             state = RatchetState(
                 step=NATIVE["mj_step"], model=m._address, data=d._address, ctrl=self._ctrl,

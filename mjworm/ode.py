@@ -26,12 +26,34 @@ from mjworm.params import WormParams
 
 
 @njit(cache=True)
+def spike_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
+                    new_velocity: np.ndarray, spike_force: np.ndarray) -> None:
+    """Exact per-mass complementarity over one step, in place, for (B, N) arrays.
+
+    Writes the velocity after the step (``new_velocity``, which may be ``velocity``) and the
+    spike force F_Z >= 0 with ``v F_Z = 0`` (eq. 2-3). Allocates nothing.
+    """
+    for b in range(velocity.shape[0]):
+        for i in range(velocity.shape[1]):
+            free = velocity[b, i] + (dt / mass) * force[b, i]
+            new = max(free, 0.0)
+            spike_force[b, i] = (mass / dt) * (new - free)
+            new_velocity[b, i] = new
+
+
+@njit(cache=True)
 def spike_step(velocity: np.ndarray, force: np.ndarray, mass: float,
                dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact per-mass complementarity over one step: (new velocity, spike force F_Z >= 0)."""
-    free = velocity + (dt / mass) * force
-    new = np.maximum(free, 0.0)
-    return new, (mass / dt) * (new - free)
+    """Exact per-mass complementarity over one step: (new velocity, spike force F_Z >= 0).
+
+    For arrays of any shape; :func:`spike_step_into` without allocating.
+    """
+    flat_velocity = np.ascontiguousarray(velocity).reshape(1, velocity.size)
+    flat_force = np.ascontiguousarray(force).reshape(1, force.size)
+    new = np.empty_like(flat_velocity)
+    spike = np.empty_like(flat_velocity)
+    spike_step_into(flat_velocity, flat_force, mass, dt, new, spike)
+    return new.reshape(velocity.shape), spike.reshape(velocity.shape)
 
 
 @njit(cache=True)
@@ -59,10 +81,10 @@ def ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
     """One symplectic Euler step with exact spikes; updates x, v and spike_force in place."""
     applied_forces_into(x, v, actuator_force, sin_slope, mass, stiffness, damping,
                         rest_length, gravity, force)
-    new, spike = spike_step(v, force, mass, dt)
-    v[:] = new
-    spike_force[:] = spike
-    x += dt * v
+    spike_step_into(v, force, mass, dt, v, spike_force)
+    for b in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            x[b, i] += dt * v[b, i]
 
 
 class OdeState(NamedTuple):

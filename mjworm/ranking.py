@@ -262,12 +262,16 @@ def simulate_loads(sc: Scenario, gait_list: Sequence[Gait], backend: str = "ode"
     """Run every gait at once and collect its windowed maxima.
 
     The gaits run as one batch on ``backend``, split into ``threads`` shards side by side
-    (:func:`mjworm.runner.run_batch`; default all cores). Each gait runs at the scenario's
-    frequency, ``f_max(a)`` for ``frequency = "max"``.
+    (:func:`mjworm.runner.run_batch`). By default MuJoCo uses every core and the ODE one
+    thread: inside the windows the steps run in Python, and ODE shards would only take turns
+    at the GIL there (measured: 15.5 s against 13.5 s for N = 10). Each gait runs at the
+    scenario's frequency, ``f_max(a)`` for ``frequency = "max"``.
     """
     from mjworm import runner
 
     check_ranking_scenario(sc)
+    if threads is None:
+        threads = 1 if backend == "ode" else runner.available_threads()
     gait_list = list(gait_list)
     frequency = ClosedLoop(sc, gait_list).frequency.copy()
     periods = 1.0 / frequency
@@ -397,7 +401,7 @@ def rank(sc: Scenario, a_values: Sequence[int] | None = None, backend: str = "od
          threads: int | None = None) -> Ranking:
     """Simulate all 2N gaits of every ``a`` in one batch and rank them by eq. 8-9.
 
-    ``threads`` shards the batch over that many cores (default: all; see
+    ``threads`` shards the batch over that many cores (default: see
     :func:`simulate_loads`); the table does not depend on it.
     """
     gait_list = gaits_to_rank(sc.worm.n, a_values)
@@ -514,8 +518,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="u_j,max of eq. 8 from |u_j| (default; mirror pairs tie), or the "
                              "signed largest tension or compression")
     parser.add_argument("--threads", type=int, default=None, metavar="K",
-                        help="split the batch over K threads, one shard each "
-                             "(default: every core)")
+                        help="split the batch over K threads, one shard each (default: "
+                             "every core for mujoco, 1 for ode)")
     parser.add_argument("--out", type=Path, default=None,
                         help="output folder for ranking.csv and ranking.json "
                              "(default: runs/rank_n<N>)")

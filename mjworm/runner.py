@@ -297,7 +297,8 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
 
     def compiled_steps(step: int, end: int) -> np.ndarray:
         while step < end:
-            stop = min(end, (step // progress_every + 1) * progress_every)
+            stop = end if progress is None else min(end, (step // progress_every + 1)
+                                                    * progress_every)
             step, reason = advance(loop, step, stop, check_every, stats)
             if reason == STOP_INTERVAL:
                 spike = single_step(step)
