@@ -42,21 +42,6 @@ def spike_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: fl
 
 
 @njit(cache=True)
-def spike_step(velocity: np.ndarray, force: np.ndarray, mass: float,
-               dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact per-mass complementarity over one step: (new velocity, spike force F_Z >= 0).
-
-    For arrays of any shape; :func:`spike_step_into` without allocating.
-    """
-    flat_velocity = np.ascontiguousarray(velocity).reshape(1, velocity.size)
-    flat_force = np.ascontiguousarray(force).reshape(1, force.size)
-    new = np.empty_like(flat_velocity)
-    spike = np.empty_like(flat_velocity)
-    spike_step_into(flat_velocity, flat_force, mass, dt, new, spike)
-    return new.reshape(velocity.shape), spike.reshape(velocity.shape)
-
-
-@njit(cache=True)
 def applied_forces_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
                         sin_slope: np.ndarray, mass: float, stiffness: float, damping: float,
                         rest_length: float, gravity: float, force: np.ndarray) -> None:

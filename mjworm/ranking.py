@@ -39,7 +39,7 @@ import numpy as np
 
 from mjworm import gait as gaits
 from mjworm.gait import Gait
-from mjworm.loop import ClosedLoop
+from mjworm.loop import ClosedLoop, start_frequency
 from mjworm.params import ParameterError, Scenario
 
 BASE_SCENARIO = "example1"
@@ -273,7 +273,7 @@ def simulate_loads(sc: Scenario, gait_list: Sequence[Gait], backend: str = "ode"
     if threads is None:
         threads = 1 if backend == "ode" else runner.available_threads()
     gait_list = list(gait_list)
-    frequency = ClosedLoop(sc, gait_list).frequency.copy()
+    frequency = np.array([start_frequency(sc, g) for g in gait_list])
     periods = 1.0 / frequency
     dt = sc.integration.dt
     t_end = math.ceil(sc.duration / dt - 1e-9) * dt

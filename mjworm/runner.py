@@ -313,8 +313,6 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
     with np.errstate(all="ignore"):  # a divergence is detected and reported by the guard
         if advance is None or not loop.compiled:
             idle_first, idle_end = steps, steps
-        elif on_step is None:
-            idle_first, idle_end = 0, steps
         else:
             idle_first, idle_end = hook_idle_steps(on_step, dt, steps)
         for step in range(idle_first):
@@ -327,27 +325,35 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
     return stats
 
 
-def hook_idle_steps(on_step: StepHook, dt: float, steps: int) -> tuple[int, int]:
+def hook_idle_steps(on_step: StepHook | None, dt: float, steps: int) -> tuple[int, int]:
     """The steps ``[first, end)`` an ``on_step`` hook lets run compiled (see :func:`run_loop`).
 
     Step ``s`` ends at ``(s + 1) dt``; it is idle when that lies strictly inside the hook's
-    ``idle_span()``. A hook without that method is never idle: ``(steps, steps)``.
+    ``idle_span()``. No hook is idle throughout, ``(0, steps)``; a hook without that method is
+    never idle, ``(steps, steps)``.
     """
+    if on_step is None:
+        return 0, steps
     idle_span = getattr(on_step, "idle_span", None)
     if idle_span is None:
         return steps, steps
     t_first, t_last = idle_span()
-    first = max(0, math.floor(t_first / dt))  # (first + 1) dt > t_first
-    while first < steps and (first + 1) * dt <= t_first:
-        first += 1
-    while first > 0 and first * dt > t_first:
-        first -= 1
-    end = min(steps, math.ceil(t_last / dt) - 1)  # (end - 1 + 1) dt < t_last
-    while end > first and end * dt >= t_last:
-        end -= 1
-    while end < steps and (end + 1) * dt < t_last:
-        end += 1
+    first = _steps_ending_before(t_first, dt, steps, inclusive=True)
+    end = _steps_ending_before(t_last, dt, steps, inclusive=False)
     return (first, end) if end > first else (steps, steps)
+
+
+def _steps_ending_before(t: float, dt: float, steps: int, *, inclusive: bool) -> int:
+    """How many of the steps ``0 .. steps-1`` end before ``t`` (at ``t`` too if inclusive)."""
+    def ends_before(k: int) -> bool:  # does step k - 1 end before t?
+        return k * dt <= t if inclusive else k * dt < t
+
+    count = min(steps, max(0, math.floor(t / dt)))
+    while count > 0 and not ends_before(count):
+        count -= 1
+    while count < steps and ends_before(count + 1):
+        count += 1
+    return count
 
 
 def available_threads() -> int:

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjworm.ode import OdePhysics, spike_step
+from mjworm.ode import OdePhysics, spike_step_into
 from mjworm.params import WormParams
 
 
@@ -21,7 +21,8 @@ def test_spike_step_is_the_complementarity_of_eq2(velocity, force) -> None:
     f = np.array(force[: len(velocity)])
     dt, mass = 1e-3, 2.0
     v = np.maximum(v, 0.0)
-    new, spike = spike_step(v, f, mass, dt)
+    new, spike = np.empty_like(v), np.empty_like(v)
+    spike_step_into(v[None], f[None], mass, dt, new[None], spike[None])
     assert np.all(new >= 0.0)
     assert np.all(spike >= -1e-12)
     assert np.allclose(new * spike, 0.0, atol=1e-9)

@@ -24,6 +24,7 @@ def test_hook_idle_steps_are_exactly_the_steps_inside_the_span(dt, steps, t_firs
     idle = [s for s in range(steps) if t_first < (s + 1) * dt < t_last]
     assert list(range(first, end)) == idle
     assert runner.hook_idle_steps(lambda *args: None, dt, steps) == (steps, steps)
+    assert runner.hook_idle_steps(None, dt, steps) == (0, steps)
 
 
 def test_run_batch_shards_cover_the_gaits_in_order():
