@@ -30,7 +30,7 @@ bench: setup
 	$(BIN)/mjworm bench
 
 models: setup
-	$(BIN)/python -m mjworm.model --write models
+	$(BIN)/python -m mjworm.engines.mujoco.model --write models
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .ruff_cache

@@ -21,7 +21,8 @@ def one(duration: float, backend: str) -> dict:
     """Run Example 1 for ``duration`` s in this process, streaming to a temporary folder."""
     import numpy as np
 
-    from mjworm import runner, scenario
+    from mjworm.sim import run as runner
+    from mjworm.sim import scenario
 
     sc = scenario.load("example1", [f"duration={duration}"])
     with tempfile.TemporaryDirectory() as folder:

@@ -16,7 +16,8 @@ import time
 
 import numpy as np
 
-from mjworm import runner, suite
+from mjworm import suite
+from mjworm.sim import run as runner
 from mjworm.suite import worm
 
 

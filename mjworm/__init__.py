@@ -14,7 +14,7 @@ if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY") \
     # dm_control are imported, since both read it then.
     _os.environ["MUJOCO_GL"] = "egl"
 
-from mjworm.params import (  # noqa: E402
+from mjworm.core.params import (  # noqa: E402
     ControllerParams,
     GaitParams,
     IntegrationParams,

@@ -21,15 +21,15 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from mjworm.params import ParameterError
+from mjworm.core.params import ParameterError
 
 #: Subcommands implemented in other modules: name -> (module, help).
 COMMANDS: dict[str, tuple[str, str]] = {
-    "validate": ("mjworm.validate", "run both backends and compare them"),
-    "rank": ("mjworm.ranking", "rank every gait by the weighting function (eq. 8-9)"),
-    "sweep": ("mjworm.sweep", "run a scenario over a grid of overrides"),
-    "bench": ("mjworm.bench", "measure speed against raw mj_step and a plain loop"),
-    "plot": ("mjworm.plots", "re-draw the figures of a finished run"),
+    "validate": ("mjworm.studies.validate", "run both backends and compare them"),
+    "rank": ("mjworm.studies.ranking", "rank every gait by the weighting function (eq. 8-9)"),
+    "sweep": ("mjworm.studies.sweep", "run a scenario over a grid of overrides"),
+    "bench": ("mjworm.studies.bench", "measure speed against raw mj_step and a plain loop"),
+    "plot": ("mjworm.viz.plots", "re-draw the figures of a finished run"),
 }
 
 EXIT_FAILED = 1
@@ -51,7 +51,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
 
 def add_backend_argument(parser: argparse.ArgumentParser, default: str | None = None) -> None:
     """``--backend ode|mujoco``."""
-    from mjworm.runner import BACKENDS, DEFAULT_BACKEND
+    from mjworm.sim.run import BACKENDS, DEFAULT_BACKEND
 
     parser.add_argument("--backend", choices=BACKENDS, default=default or DEFAULT_BACKEND,
                         help=f"physics backend (default: {default or DEFAULT_BACKEND})")
@@ -102,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: The files of a result in an output folder; the stream folder exists only while a run is
-#: going, or after it was killed (read it with :func:`mjworm.runner.read_stream`).
+#: going, or after it was killed (read it with :func:`mjworm.sim.run.read_stream`).
 RESULT_FILES = ("summary.json", "trajectory.npz")
 STREAM_NAME = "trajectory.stream"
 
@@ -143,7 +143,8 @@ def _on_sigterm(signum: int, frame: object) -> None:
 
 def run_main(args: argparse.Namespace) -> int:
     """``mjworm run``: simulate, write the outputs, print a short summary."""
-    from mjworm import runner, scenario
+    from mjworm.sim import run as runner
+    from mjworm.sim import scenario
 
     sc = scenario.load(args.scenario, args.overrides)
     if args.out is None and not _SAFE_NAME.fullmatch(sc.name):
@@ -155,14 +156,14 @@ def run_main(args: argparse.Namespace) -> int:
             raise UsageError(f"--{flag} = {getattr(args, flag)}: must be > 0")
     if args.video is not None:
         check_output(args.video.parent, (args.video.name,), args.force)
-        from mjworm import render
+        from mjworm.viz import video as render
 
         render.check_options(sc, render.VideoOptions(fps=args.fps, width=args.width,
                                                      height=args.height, camera=args.camera,
                                                      speed=args.speed))
     if args.backend == "mujoco":
         try:
-            import mjworm.mujoco_backend  # noqa: F401
+            import mjworm.engines.mujoco.physics  # noqa: F401
         except ImportError as exc:
             raise UsageError(f"--backend mujoco: the MuJoCo backend is not available ({exc}); "
                              "use --backend ode") from None
@@ -195,13 +196,13 @@ def run_main(args: argparse.Namespace) -> int:
               f"what was computed is saved in {out}", file=sys.stderr)
         return EXIT_INTERRUPTED
     if args.plots:
-        from mjworm import plots
+        from mjworm.viz import plots
 
         for path in plots.plot_run(result, out):
             if not args.quiet:
                 print(f"  plot        {path}")
     if args.video is not None:
-        from mjworm import render
+        from mjworm.viz import video as render
 
         stats = render.render_run(result, args.video, fps=args.fps, width=args.width,
                                   height=args.height, camera=args.camera,

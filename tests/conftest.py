@@ -12,7 +12,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 @pytest.fixture
 def example1():
     """The paper's Example 1 (Table 4 defaults, N=10, a=1, A0={1}, dir=r, f_max, 30 deg)."""
-    from mjworm.params import GaitParams, Scenario, WormParams
+    from mjworm.core.params import GaitParams, Scenario, WormParams
 
     return Scenario(name="example1", duration=40.0, worm=WormParams(n=10),
                     gait=GaitParams(a=1, start=(1,), direction="r", frequency="max"))

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from mjworm import bench, cli
+from mjworm import cli
+from mjworm.studies import bench
 
 
 def test_measurement_rate_is_work_over_the_best_repeat() -> None:

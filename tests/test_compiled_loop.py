@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mjworm import runner, scenario
+from mjworm.sim import run as runner
+from mjworm.sim import scenario
 
 OVERRIDES = [
     "duration=12.0", "worm.n=5", "gait.a=2", "gait.start=[1,2]",
@@ -47,7 +48,7 @@ def test_compiled_loop_equals_stepping_one_step_at_a_time(backend: str, mode: st
 @pytest.mark.parametrize("backend", ["ode", "mujoco"])
 def test_compiled_batch_equals_stepping(backend: str) -> None:
     """All 2N gaits of every a at their own f_max in one batch, as the ranking runs them."""
-    from mjworm import gait as gaits
+    from mjworm.core import gait as gaits
 
     sc = scenario.load("example1", ["duration=6.0", "worm.n=4", "gait.start=[1]"])
     family = [g for a in range(1, 4) for g in gaits.all_gaits(4, a)]

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjworm.controller import LambdaTracker
-from mjworm.params import ControllerParams
+from mjworm.core.controller import LambdaTracker
+from mjworm.core.params import ControllerParams
 
 PARAMS = ControllerParams(lam=0.05, gamma=500.0, sigma=0.2, t_d=2.0, k0=10.0, kappa=1.0)
 

@@ -12,8 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjworm import cli, params, runner, scenario
-from mjworm.ode import OdePhysics
+from mjworm import cli
+from mjworm.core import params
+from mjworm.engines.ode import OdePhysics
+from mjworm.sim import run as runner
+from mjworm.sim import scenario
 
 MJWORM = Path(sys.executable).with_name("mjworm")
 

@@ -12,7 +12,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mjworm import cli, runner, scenario
+from mjworm import cli
+from mjworm.sim import run as runner
+from mjworm.sim import scenario
 
 
 @pytest.fixture(scope="module")

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mjworm import runner
-from mjworm.scenario import load
+from mjworm.sim import run as runner
+from mjworm.sim.scenario import load
 
 EXAMPLES = ("example2", "example3", "example4", "example5")
 
@@ -26,7 +26,7 @@ def example_run():
         key = (name, backend)
         if key not in cache:
             if backend == "mujoco":
-                pytest.importorskip("mjworm.mujoco_backend")
+                pytest.importorskip("mjworm.engines.mujoco.physics")
             result = runner.simulate(load(name), backend, record=backend == "ode")
             assert result.error is None, result.error
             assert result.summary["t_end"] == pytest.approx(result.scenario.duration)

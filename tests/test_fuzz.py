@@ -1,7 +1,8 @@
 """Fuzzing the scenario loader, ``--set`` parsing and gait construction with hypothesis.
 
 Whatever the input, the only exception allowed is the validation error
-(:class:`~mjworm.scenario.ScenarioError`, a :class:`~mjworm.params.ParameterError`), and its
+(:class:`~mjworm.sim.scenario.ScenarioError`, a :class:`~mjworm.core.params.ParameterError`), and
+its
 message is one line naming a key.
 """
 
@@ -13,9 +14,9 @@ import math
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mjworm import scenario
-from mjworm.gait import Gait
-from mjworm.params import ParameterError, Scenario
+from mjworm.core.gait import Gait
+from mjworm.core.params import ParameterError, Scenario
+from mjworm.sim import scenario
 
 FUZZ = settings(max_examples=300, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow])

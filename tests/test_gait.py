@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjworm import gait as gaits
-from mjworm.gait import Gait, WaveSchedule
-from mjworm.params import ParameterError
+from mjworm.core import gait as gaits
+from mjworm.core.gait import Gait, WaveSchedule
+from mjworm.core.params import ParameterError
 
 EPSILON = 0.4
 L0 = 1.0

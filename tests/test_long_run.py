@@ -14,8 +14,9 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from mjworm import gait, runner
-from mjworm.params import GaitParams, Scenario, WormParams
+from mjworm.core import gait
+from mjworm.core.params import GaitParams, Scenario, WormParams
+from mjworm.sim import run as runner
 
 #: m, the largest backward step of a mass between samples we accept. The exact spikes keep
 #: v >= 0 at every step, so x never decreases; this only allows rounding.

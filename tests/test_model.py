@@ -9,14 +9,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjworm import model
-from mjworm.params import (
+from mjworm.core.params import (
     IntegrationParams,
     RampParams,
     Scenario,
     SpikeParams,
     WormParams,
 )
+from mjworm.engines.mujoco import model
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 
@@ -157,9 +157,9 @@ def test_lights_cast_no_shadows() -> None:
 def test_models_files_are_up_to_date(n: int) -> None:
     """The golden scene files equal what the generator writes now."""
     path = model.scene_path(MODELS, n)
-    assert path.is_file(), f"missing {path}; run python -m mjworm.model --write models/"
+    assert path.is_file(), f"missing {path}; run mjworm models"
     assert path.read_text(encoding="utf-8") == model.scene_xml(n), (
-        f"{path} is stale; run python -m mjworm.model --write models/")
+        f"{path} is stale; run mjworm models")
 
 
 @pytest.mark.parametrize("n", model.SCENE_SIZES)

@@ -8,10 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjworm import runner
-from mjworm.mujoco_backend import MujocoPhysics
-from mjworm.ode import OdePhysics
-from mjworm.params import (
+from mjworm.core.params import (
     GaitParams,
     IntegrationParams,
     RampParams,
@@ -19,7 +16,10 @@ from mjworm.params import (
     SpikeParams,
     WormParams,
 )
-from mjworm.runner import SimulationDiverged
+from mjworm.engines.mujoco.physics import MujocoPhysics
+from mjworm.engines.ode import OdePhysics
+from mjworm.sim import run as runner
+from mjworm.sim.run import SimulationDiverged
 
 MODES = ("exact", "ratchet")
 

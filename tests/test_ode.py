@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjworm.ode import OdePhysics, spike_step_into
-from mjworm.params import WormParams
+from mjworm.core.params import WormParams
+from mjworm.engines.ode import OdePhysics, spike_step_into
 
 
 @settings(max_examples=100, deadline=None)

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjworm import cli, runner
+from mjworm import cli
+from mjworm.sim import run as runner
 
 MJWORM = Path(sys.executable).with_name("mjworm")
 #: A short, valid run (N = 4 worm, 2 s).

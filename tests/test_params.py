@@ -7,8 +7,7 @@ import math
 
 import pytest
 
-from mjworm import scenario
-from mjworm.params import (
+from mjworm.core.params import (
     ControllerParams,
     GaitParams,
     ParameterError,
@@ -16,6 +15,7 @@ from mjworm.params import (
     Scenario,
     WormParams,
 )
+from mjworm.sim import scenario
 
 
 def test_defaults_are_table_4() -> None:

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from mjworm import runner, scenario
-from mjworm.plain import plain_run
+from mjworm.sim import run as runner
+from mjworm.sim import scenario
+from mjworm.studies.plain import plain_run
 
 
 @pytest.mark.parametrize("overrides, plain", [

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from mjworm import plots, runner
-from mjworm.scenario import load
+from mjworm.sim import run as runner
+from mjworm.sim.scenario import load
+from mjworm.viz import plots
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

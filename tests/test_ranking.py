@@ -9,9 +9,11 @@ import types
 import numpy as np
 import pytest
 
-from mjworm import cli, gait, ranking
-from mjworm.params import ParameterError
-from mjworm.ranking import RankingParams, WindowMaxima
+from mjworm import cli
+from mjworm.core import gait
+from mjworm.core.params import ParameterError
+from mjworm.studies import ranking
+from mjworm.studies.ranking import RankingParams, WindowMaxima
 
 
 def test_load_weight_by_hand():

@@ -21,8 +21,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mjworm import cli, render, runner
-from mjworm.params import GaitParams, ParameterError, Scenario, WormParams
+from mjworm import cli
+from mjworm.core.params import GaitParams, ParameterError, Scenario, WormParams
+from mjworm.sim import run as runner
+from mjworm.viz import video as render
 
 CLIP = 2.0  # s
 FPS = 30
@@ -270,8 +272,8 @@ def test_headless_without_mujoco_gl(tmp_path) -> None:
     code = (
         "import os, numpy as np\n"
         "import mjworm\n"
-        "from mjworm import render\n"
-        "from mjworm.params import Scenario, WormParams\n"
+        "from mjworm.viz import video as render\n"
+        "from mjworm.core.params import Scenario, WormParams\n"
         "sc = Scenario(worm=WormParams(n=3))\n"
         "z = np.zeros((1, 3))\n"
         "tr = dict(t=np.zeros(1), x=-np.arange(3.0)[None], v=z, spike_force=z,\n"

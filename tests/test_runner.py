@@ -9,8 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjworm import gait, runner, scenario
-from mjworm.params import ParameterError
+from mjworm.core import gait
+from mjworm.core.params import ParameterError
+from mjworm.sim import run as runner
+from mjworm.sim import scenario
 
 
 @settings(max_examples=300, deadline=None)

@@ -20,10 +20,11 @@ from dm_control.rl import control
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mjworm import runner, suite
-from mjworm import scenario as scenarios
-from mjworm.ode import OdePhysics
-from mjworm.params import ParameterError
+from mjworm import suite
+from mjworm.core.params import ParameterError
+from mjworm.engines.ode import OdePhysics
+from mjworm.sim import run as runner
+from mjworm.sim import scenario as scenarios
 from mjworm.suite import worm
 
 TASKS = suite.ALL_TASKS

@@ -13,8 +13,10 @@ from pathlib import Path
 
 import pytest
 
-from mjworm import runner, scenario, sweep
-from mjworm.scenario import ScenarioError
+from mjworm.sim import run as runner
+from mjworm.sim import scenario
+from mjworm.sim.scenario import ScenarioError
+from mjworm.studies import sweep
 
 # Cheap runs: N = 4, 0.6 s each (3000 steps).
 BASE = ("worm.n=4", "duration=0.6", "gait.start=[0]")

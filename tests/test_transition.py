@@ -12,9 +12,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjworm.gait import Gait, default_gait
-from mjworm.params import ParameterError, Scenario, TransitionParams, WormParams
-from mjworm.transition import GaitTransition, IntervalLoads
+from mjworm.core.gait import Gait, default_gait
+from mjworm.core.params import ParameterError, Scenario, TransitionParams, WormParams
+from mjworm.core.transition import GaitTransition, IntervalLoads
 
 G = 9.806
 EPS = 0.4
@@ -204,8 +204,8 @@ def test_decisions_keep_the_invariants(allowed, start_index, slope_deg, steps, w
 
 
 def loop_with_transition(load_measure: str):
-    from mjworm.loop import ClosedLoop
-    from mjworm.params import GaitParams, IntegrationParams
+    from mjworm.core.loop import ClosedLoop
+    from mjworm.core.params import GaitParams, IntegrationParams
 
     sc = Scenario(worm=WormParams(n=4), gait=GaitParams(a=2, start=(1, 2), direction="r"),
                   transition=TransitionParams(enabled=True, load_measure=load_measure),

@@ -8,8 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from mjworm import validate
-from mjworm.params import (
+from mjworm.core.params import (
     ControllerParams,
     GaitParams,
     IntegrationParams,
@@ -20,6 +19,7 @@ from mjworm.params import (
     TransitionParams,
     WormParams,
 )
+from mjworm.studies import validate
 
 EXAMPLE_1 = Scenario(name="example1")  # Table 4 defaults: N=10, A0={1}, r, f_max, 30 deg, 40 s
 

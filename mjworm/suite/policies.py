@@ -2,11 +2,11 @@
 
 :class:`PaperPolicy` drives the force-level tasks (``example1`` ... ``example5``) with the
 paper's adaptive lambda-tracking controller and, where the scenario enables it, its gait
-transition: it is :class:`mjworm.loop.ClosedLoop` fed with the observations. At a control
+transition: it is :class:`mjworm.core.loop.ClosedLoop` fed with the observations. At a control
 timestep equal to the scenario's dt it repeats the runner's loop call for call.
 
 :class:`TransitionPolicy` is the baseline of the ``gait`` task: the paper's frequency control
-and gear shifting (:class:`mjworm.transition.GaitTransition`) decides (a, f) from the running
+and gear shifting (:class:`mjworm.core.transition.GaitTransition`) decides (a, f) from the running
 interval's loads whenever the observation says an interval ends during the next control step.
 
 Both are callables ``policy(time_step) -> action``; reset happens on a FIRST time step.
@@ -17,9 +17,9 @@ from __future__ import annotations
 import dm_env
 import numpy as np
 
-from mjworm.loop import ClosedLoop, scenario_gait
-from mjworm.params import Scenario
-from mjworm.transition import GaitTransition, IntervalLoads
+from mjworm.core.loop import ClosedLoop, scenario_gait
+from mjworm.core.params import Scenario
+from mjworm.core.transition import GaitTransition, IntervalLoads
 
 
 class PaperPolicy:

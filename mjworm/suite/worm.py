@@ -1,7 +1,8 @@
 """Worm domain: the paper's chain of N mass points with ideal spikes, crawling up a ramp.
 
 In the style of dm_control's ``suite/swimmer.py``: the model comes from the MJCF generator
-(:func:`mjworm.model.build_model`), a :class:`Physics` subclass names the quantities, two
+(:func:`mjworm.engines.mujoco.model.build_model`), a :class:`Physics` subclass names the
+quantities, two
 :class:`~dm_control.suite.base.Task` subclasses define observations and reward, and factories
 registered in :data:`SUITE` build the environments.
 
@@ -14,7 +15,7 @@ Tasks:
   else ``force_bound * u_max`` (``force_bound = 2`` by default). ``u_max`` itself is the rated
   limit that the reward penalises exceeding.
 - ``gait`` (tag ``gait``): the action ``(a, f)`` picks the gait and the frequency; the
-  built-in adaptive controller (:class:`mjworm.loop.ClosedLoop`) tracks the gait. At every
+  built-in adaptive controller (:class:`mjworm.core.loop.ClosedLoop`) tracks the gait. At every
   interval boundary (the paper's "single period" T/N) the latest action's frequency applies,
   clipped to ``[transition.frequency_floor, f_max(a)]`` on the current slope, and at every
   period boundary its gait (the allowed a nearest to ``round(action[0])``, from the paper's
@@ -22,7 +23,7 @@ Tasks:
   (:class:`mjworm.suite.policies.TransitionPolicy`). Based on Example 3 by default.
 
 Every physics step (``integration.dt``) applies the exact spikes of the MuJoCo backend
-(:class:`mjworm.mujoco_backend.MujocoPhysics`), and the ramp tilts when the worm's mean
+(:class:`mjworm.engines.mujoco.physics.MujocoPhysics`), and the ramp tilts when the worm's mean
 position passes the scenario's slope-change distances (:meth:`ClosedLoop.observe`).
 
 Reward per control step, in [0, 1]::
@@ -54,15 +55,15 @@ from dm_control.suite import base
 from dm_control.utils import containers
 from dm_env import specs
 
-from mjworm import gait as gaits
-from mjworm import model as mjcf
-from mjworm import scenario as scenarios
-from mjworm.gait import Gait
-from mjworm.loop import ClosedLoop, scenario_gait
-from mjworm.mujoco_backend import MujocoPhysics
-from mjworm.params import ParameterError, Scenario, WormParams
-from mjworm.runner import SimulationDiverged
-from mjworm.transition import Decision, GaitTransition, IntervalLoads
+from mjworm.core import gait as gaits
+from mjworm.core.gait import Gait
+from mjworm.core.loop import ClosedLoop, scenario_gait
+from mjworm.core.params import ParameterError, Scenario, WormParams
+from mjworm.core.transition import Decision, GaitTransition, IntervalLoads
+from mjworm.engines.mujoco import model as mjcf
+from mjworm.engines.mujoco.physics import MujocoPhysics
+from mjworm.sim import scenario as scenarios
+from mjworm.sim.run import SimulationDiverged
 
 SUITE = containers.TaggedTasks()
 

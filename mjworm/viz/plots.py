@@ -1,8 +1,8 @@
 """Figures of a run like the paper's Figs. 5-12, as PNG files (matplotlib, Agg canvas).
 
-:func:`plot_run` draws a :class:`~mjworm.runner.RunResult`; :func:`plot_saved` re-draws a
+:func:`plot_run` draws a :class:`~mjworm.sim.run.RunResult`; :func:`plot_saved` re-draws a
 finished run from its ``summary.json`` and ``trajectory.npz``
-(``python -m mjworm.plots RUN_DIR``). Every figure marks the slope changes with vertical red
+(``python -m mjworm.viz.plots RUN_DIR``). Every figure marks the slope changes with vertical red
 lines. The figures, one file each:
 
 - ``gait_frequency.png``: gait a(t) and frequency f(t), with f_max(a(t)) of eq. 12 (Figs. 7a, 9a);
@@ -31,8 +31,8 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from mjworm import gait as gaits
-from mjworm.params import Scenario
+from mjworm.core import gait as gaits
+from mjworm.core.params import Scenario
 
 #: The files :func:`plot_run` writes, in order.
 FIGURES = ("gait_frequency.png", "gain_error.png", "positions.png", "velocities.png",
@@ -50,7 +50,7 @@ def plot_run(result: Any, out_dir: str | os.PathLike) -> list[Path]:
 def plot_saved(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None
                ) -> list[Path]:
     """Re-draw a run from ``run_dir/summary.json`` and ``trajectory.npz`` (into ``run_dir``)."""
-    from mjworm.scenario import from_dict
+    from mjworm.sim.scenario import from_dict
 
     run = Path(run_dir)
     summary_path, trajectory_path = run / "summary.json", run / "trajectory.npz"
@@ -231,10 +231,10 @@ if __name__ == "__main__":
 
     from mjworm.cli import UsageError
 
-    cli = argparse.ArgumentParser(prog="python -m mjworm.plots", description=main.__doc__)
+    cli = argparse.ArgumentParser(prog="python -m mjworm.viz.plots", description=main.__doc__)
     add_arguments(cli)
     try:
         raise SystemExit(main(cli.parse_args()))
     except UsageError as exc:
-        print(f"mjworm.plots: error: {exc}", file=sys.stderr)
+        print(f"mjworm.viz.plots: error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None

@@ -14,7 +14,7 @@ Within equal ``a`` both are scaled by their minimum, and
     W_tot = (W_T,sc + W_S,sc)/2 + W_T,sc/W_S,sc + W_S,sc/W_T,sc
 
 is minimal for the most advantageous gait. A gait and its head-tail mirror image
-(:meth:`~mjworm.gait.Gait.mirror`) have identical ``k``, ``F_Z`` and ``|u|`` (up to rounding,
+(:meth:`~mjworm.core.gait.Gait.mirror`) have identical ``k``, ``F_Z`` and ``|u|`` (up to rounding,
 about 1e-13 relative), so they tie: gaits whose ``W_tot`` agree within ``tie_rtol`` share a rank.
 
 All gaits of all ``a`` run at once as one batch: the ODE batch, or one MuJoCo model with many
@@ -37,10 +37,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-from mjworm import gait as gaits
-from mjworm.gait import Gait
-from mjworm.loop import ClosedLoop, start_frequency
-from mjworm.params import ParameterError, Scenario
+from mjworm.core import gait as gaits
+from mjworm.core.gait import Gait
+from mjworm.core.loop import ClosedLoop, start_frequency
+from mjworm.core.params import ParameterError, Scenario
 
 BASE_SCENARIO = "example1"
 #: The columns of ranking.csv, in order.
@@ -149,7 +149,7 @@ def tie_ranks(values: np.ndarray, groups: np.ndarray, rtol: float = 1e-8
 
 
 class WindowedLoads:
-    """An ``on_step`` hook of :func:`mjworm.runner.run_loop`: per-gait windowed load maxima.
+    """An ``on_step`` hook of :func:`mjworm.sim.run.run_loop`: per-gait windowed load maxima.
 
     Worm ``b`` has period ``periods[b]``; its transient window is ``(0, transient_periods T_b]``
     and its stationary one ``[t_end - stationary_periods T_b, t_end]``, judged at the end
@@ -209,7 +209,7 @@ class WindowedLoads:
 def ranking_scenario(n: int, overrides: Sequence[str] = (),
                      base: str = BASE_SCENARIO) -> Scenario:
     """The base scenario (Example 1 by default) for N mass points, with ``--set`` overrides."""
-    from mjworm import scenario
+    from mjworm.sim import scenario
 
     for assignment in overrides:
         key = assignment.split("=", 1)[0].strip()
@@ -262,12 +262,12 @@ def simulate_loads(sc: Scenario, gait_list: Sequence[Gait], backend: str = "ode"
     """Run every gait at once and collect its windowed maxima.
 
     The gaits run as one batch on ``backend``, split into ``threads`` shards side by side
-    (:func:`mjworm.runner.run_batch`). By default MuJoCo uses every core and the ODE one
+    (:func:`mjworm.sim.run.run_batch`). By default MuJoCo uses every core and the ODE one
     thread: inside the windows the steps run in Python, and ODE shards would only take turns
     at the GIL there (measured: 15.5 s against 13.5 s for N = 10). Each gait runs at the
     scenario's frequency, ``f_max(a)`` for ``frequency = "max"``.
     """
-    from mjworm import runner
+    from mjworm.sim import run as runner
 
     check_ranking_scenario(sc)
     if threads is None:
@@ -447,7 +447,7 @@ def format_ranking(ranking: Ranking) -> str:
 
 def ranking_json(ranking: Ranking) -> dict[str, Any]:
     """The whole ranking as a JSON-ready dict: metadata, the paper comparison, the rows."""
-    from mjworm.scenario import to_dict
+    from mjworm.sim.scenario import to_dict
 
     matched, compared = ranking.matches()
     return {
@@ -471,7 +471,7 @@ def _csv_cell(value: Any) -> Any:
 
 def write_ranking(ranking: Ranking, out_dir: str | Path) -> dict[str, Path]:
     """Write ``ranking.csv`` (per-point maxima reduced to their max) and ``ranking.json``."""
-    from mjworm.runner import _atomic_write
+    from mjworm.sim.run import _atomic_write
 
     out = Path(out_dir)
     paths = {"csv": out / "ranking.csv", "json": out / "ranking.json"}

@@ -2,7 +2,7 @@
 
 Every backend exposes the same small physics interface (``x``, ``v`` of shape (B, N) and
 ``step(actuator_force, slope_rad) -> spike_force``); :func:`run_loop` drives it with a
-:class:`~mjworm.loop.ClosedLoop`. The ODE backend is always there; the MuJoCo backend is
+:class:`~mjworm.core.loop.ClosedLoop`. The ODE backend is always there; the MuJoCo backend is
 imported on demand.
 """
 
@@ -24,11 +24,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from mjworm.gait import Gait
-from mjworm.loop import STOP_INTERVAL, ClosedLoop, update_maxima_into
-from mjworm.ode import OdePhysics
-from mjworm.params import ParameterError, Scenario, max_stable_dt, max_stable_gain
-from mjworm.scenario import to_dict
+from mjworm.core.gait import Gait
+from mjworm.core.loop import STOP_INTERVAL, ClosedLoop, update_maxima_into
+from mjworm.core.params import ParameterError, Scenario, max_stable_dt, max_stable_gain
+from mjworm.engines.ode import OdePhysics
+from mjworm.sim.scenario import to_dict
 
 BACKENDS = ("mujoco", "ode")
 DEFAULT_BACKEND = "mujoco"
@@ -62,7 +62,7 @@ def make_physics(scenario: Scenario, backend: str, x0: np.ndarray) -> Physics:
                           gravity=scenario.ramp.gravity, x0=x0)
     if backend == "mujoco":
         try:
-            from mjworm.mujoco_backend import MujocoPhysics
+            from mjworm.engines.mujoco.physics import MujocoPhysics
         except ImportError as exc:
             raise NotImplementedError(
                 f"the MuJoCo backend is not available ({exc}); use --backend ode") from exc
@@ -256,7 +256,7 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
 
     Every ``record_dt`` (after recording the sample) it checks that the state, the forces and
     the gain are finite, and that the gain is below the stability limit of the explicit step
-    (:func:`mjworm.params.max_stable_gain`); else it raises :class:`SimulationDiverged`.
+    (:func:`mjworm.core.params.max_stable_gain`); else it raises :class:`SimulationDiverged`.
     """
     dt = scenario.integration.dt
     steps = int(math.ceil(scenario.duration / dt - 1e-9))
@@ -494,7 +494,7 @@ class DivergenceGuard:
             raise SimulationDiverged(
                 t, f"gain k = {gain:.1f} N/m{where} is above {self.gain_limit:.1f} N/m, the "
                 f"stability limit of the explicit step dt = {self.dt:g} s",
-                f"see mjworm.params.max_stable_dt; use integration.dt <= {suggestion:.2g} s")
+                f"see mjworm.core.params.max_stable_dt; use integration.dt <= {suggestion:.2g} s")
         self.t_ok = t
 
 

@@ -1,6 +1,6 @@
 """Cross-validation: one scenario on the analytic ODE backend and on MuJoCo, compared.
 
-:func:`compare` runs both backends through :func:`mjworm.runner.simulate` and measures the
+:func:`compare` runs both backends through :func:`mjworm.sim.run.simulate` and measures the
 deviations of the head distance, of the largest ``|x_i^mujoco(t) - x_i^ode(t)|`` over every
 recorded sample and point, of the largest spike force, of the largest ``|u|``, and of the gain
 (final and largest). Tolerances depend on the spike mode (:data:`TOLERANCES`): the exact mode
@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjworm import runner
-from mjworm.params import ParameterError, Scenario
+from mjworm.core.params import ParameterError, Scenario
+from mjworm.sim import run as runner
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -180,7 +180,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run the comparison, print the table; 0 if it passes, 1 if not, 2 on a bad scenario."""
-    from mjworm.scenario import load
+    from mjworm.sim.scenario import load
 
     try:
         scenario = load(args.scenario, args.overrides or [])
@@ -193,7 +193,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    _parser = argparse.ArgumentParser(prog="python -m mjworm.validate", description=__doc__
+    _parser = argparse.ArgumentParser(prog="python -m mjworm.studies.validate", description=__doc__
                                       .split("\n\n")[0])
     add_arguments(_parser)
     raise SystemExit(main(_parser.parse_args()))

@@ -9,7 +9,7 @@ velocity ``v_free = v + dt F / m``, ``v+ = max(v_free, 0)`` and ``F_Z = m (v+ - 
 which at ``v = 0`` is exactly eq. 3.
 
 :meth:`OdePhysics.advance` runs many steps of the whole closed loop in one compiled call
-(:func:`mjworm.loop.closed_loop_run` on an :class:`OdeState`), returning to Python at
+(:func:`mjworm.core.loop.closed_loop_run` on an :class:`OdeState`), returning to Python at
 every event: an interval boundary, a slope change, a record sample.
 """
 
@@ -21,8 +21,8 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-from mjworm.loop import physics_step
-from mjworm.params import WormParams
+from mjworm.core.loop import physics_step
+from mjworm.core.params import WormParams
 
 
 @njit(cache=True)
@@ -73,7 +73,7 @@ def ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
 
 
 class OdeState(NamedTuple):
-    """The ODE physics as :func:`mjworm.loop.closed_loop_run` steps it."""
+    """The ODE physics as :func:`mjworm.core.loop.closed_loop_run` steps it."""
 
     x: np.ndarray  # m, (B, N)
     v: np.ndarray  # m/s, (B, N)
@@ -124,8 +124,8 @@ class OdePhysics:
     def advance(self, loop, step: int, stop: int, record_every: int, stats) -> tuple[int, int]:
         """Run the closed loop ``loop`` in one compiled call from ``step`` towards ``stop``.
 
-        Returns (next step, stop reason) as :func:`mjworm.loop.closed_loop_run`; ``stats``
-        is the runner's :class:`~mjworm.runner.RunStats`.
+        Returns (next step, stop reason) as :func:`mjworm.core.loop.closed_loop_run`; ``stats``
+        is the runner's :class:`~mjworm.sim.run.RunStats`.
         """
         w = self.worm
         state = OdeState(x=self.x, v=self.v, force=self._force, mass=w.mass,

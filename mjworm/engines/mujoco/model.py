@@ -25,7 +25,8 @@ Names: ``ramp``, ``segment_i``, ``slide_i``, ``anchor_i`` (tendon sites), ``link
 and ``chase`` (from behind and above), and the world camera ``overview``. In a batch of B > 1
 worms each chain's names carry the prefix ``w{b}/`` and the chains stand side by side in y.
 
-``python -m mjworm.model --write models/`` writes the scene files ``models/worm_n{N}.xml``
+``python -m mjworm.engines.mujoco.model --write models/`` writes the scene files
+``models/worm_n{N}.xml``
 (N = 3, 4, 7, 10; Table 4 defaults, ratchet spikes so that the viewer holds the worm on the
 ramp).
 """
@@ -41,7 +42,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mjworm.params import Scenario, SpikeParams, WormParams
+from mjworm.core.params import Scenario, SpikeParams, WormParams
 
 #: N of the scene files in models/.
 SCENE_SIZES = (3, 4, 7, 10)
@@ -238,9 +239,9 @@ def write_scenes(directory: str | Path, sizes: tuple[int, ...] = SCENE_SIZES) ->
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mjworm.model --write DIR`` writes the scene files; ``--n N`` prints one."""
-    parser = argparse.ArgumentParser(prog="python -m mjworm.model", description=__doc__
-                                     .split("\n\n")[0])
+    """``python -m mjworm.engines.mujoco.model --write DIR`` writes the scenes."""
+    parser = argparse.ArgumentParser(prog="python -m mjworm.engines.mujoco.model",
+                                     description=__doc__.split("\n\n")[0])
     parser.add_argument("--write", metavar="DIR", help="write models/worm_n{N}.xml into DIR")
     parser.add_argument("--n", type=int, help="print the scene of N mass points")
     args = parser.parse_args(argv)

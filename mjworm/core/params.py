@@ -126,7 +126,7 @@ class GaitParams:
     """The reference gait: resting set A0, wave direction, amplitude and frequency.
 
     ``start`` is A0, the resting mass points of the first interval; it must be ``a``
-    consecutive indices modulo N (checked against the worm in :class:`mjworm.gait.Gait`).
+    consecutive indices modulo N (checked against the worm in :class:`mjworm.core.gait.Gait`).
     ``reference = "sinusoid"`` selects the paper's eq. 6 instead of the rest-move wave (eq. 7):
     link j follows ``l0 (1 + epsilon sin(2 pi f t + (j-1) pi/2))``; ``a``, ``start`` and
     ``direction`` are then unused.
@@ -218,7 +218,7 @@ class TransitionParams:
 
     ``gaits`` lists the allowed numbers of resting points a; empty means all of 1..N-1.
     ``gait_table`` gives the gait (A0, direction) used for each a; empty means the paper's
-    Tables 1-3 for N = 4, 7, 10, and :func:`mjworm.gait.default_gait` for other N.
+    Tables 1-3 for N = 4, 7, 10, and :func:`mjworm.core.gait.default_gait` for other N.
     """
 
     enabled: bool = False
@@ -373,7 +373,7 @@ def expected_gain(scenario: Scenario) -> float:
     ``N m g |sin(alpha)| / lambda`` on the steepest slope of the run. Measured peak gains are
     0.6-0.85 of it for N = 4-10 on 30-60 deg slopes, so this returns 0.6 of it (at least k0):
     a step rejected by it is unstable in those cases. On shallow slopes the gain can exceed
-    the estimate; the run then checks its actual gain (``mjworm.runner.run_loop``).
+    the estimate; the run then checks its actual gain (``mjworm.sim.run.run_loop``).
     """
     worm, controller, ramp = scenario.worm, scenario.controller, scenario.ramp
     slopes = [ramp.slope_deg] + [c.slope_deg for c in ramp.changes]

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mjworm.params import ControllerParams
+from mjworm.core.params import ControllerParams
 
 
 @njit(cache=True, inline="always")

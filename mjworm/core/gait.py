@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mjworm.params import GRAVITY, ParameterError
+from mjworm.core.params import GRAVITY, ParameterError
 
 TWO_PI = 2.0 * math.pi
 

@@ -1,8 +1,8 @@
 """Parameter sweeps: a scenario over the cartesian product of ``--grid KEY=V1,V2,...`` overrides.
 
 Every grid point is validated before anything runs (a bad value raises a
-:class:`~mjworm.scenario.ScenarioError` naming the key and the value). Each point runs through
-:func:`mjworm.runner.simulate` (no trajectory), on a local process pool over all cores or on a
+:class:`~mjworm.sim.scenario.ScenarioError` naming the key and the value). Each point runs through
+:func:`mjworm.sim.run.simulate` (no trajectory), on a local process pool over all cores or on a
 dask.distributed cluster. As soon as a run finishes, the main process writes its summary to
 ``OUT/runs/<id>.json`` atomically; ``<id>`` hashes the point's resolved scenario and backend.
 Run the same command again after an interruption: finished points are read back, not re-run,
@@ -28,8 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mjworm.params import Scenario
-from mjworm.scenario import ScenarioError, load, parse_override, to_dict
+from mjworm.core.params import Scenario
+from mjworm.sim.scenario import ScenarioError, load, parse_override, to_dict
 
 EXECUTORS = ("local", "dask")
 RUNS_DIR = "runs"
@@ -139,7 +139,7 @@ class RunInterrupted(Exception):
 
 def run_point(sc: Scenario, backend: str) -> dict[str, Any]:
     """Simulate one grid point without a trajectory; its summary.json fields."""
-    from mjworm import runner
+    from mjworm.sim import run as runner
 
     result = runner.simulate(sc, backend, record=False)
     if result.interrupted:
@@ -148,7 +148,7 @@ def run_point(sc: Scenario, backend: str) -> dict[str, Any]:
 
 
 def _atomic_json(path: Path, data: Any) -> None:
-    from mjworm.runner import _atomic_write
+    from mjworm.sim.run import _atomic_write
 
     text = json.dumps(data, indent=1, allow_nan=True)
     _atomic_write(path, lambda f: f.write(text + "\n"), mode="w")
@@ -231,7 +231,7 @@ def table_rows(points: Sequence[SweepPoint], records: dict[str, dict[str, Any]]
 
 def write_table(rows: list[dict[str, Any]], out: Path) -> dict[str, Path]:
     """Write ``sweep.csv`` and, when pyarrow is importable, ``sweep.parquet``."""
-    from mjworm.runner import _atomic_write
+    from mjworm.sim.run import _atomic_write
 
     paths = {"csv": out / TABLE_CSV}
     columns = list(rows[0]) if rows else []
@@ -337,13 +337,13 @@ def run_sweep(scenario: str | os.PathLike, grid: Sequence[str | GridAxis], out: 
 
 
 def _check_backend(backend: str) -> None:
-    from mjworm.runner import BACKENDS
+    from mjworm.sim.run import BACKENDS
 
     if backend not in BACKENDS:
         raise ScenarioError("--backend", backend, f"must be one of {', '.join(BACKENDS)}")
     if backend == "mujoco":
         try:
-            import mjworm.mujoco_backend  # noqa: F401
+            import mjworm.engines.mujoco.physics  # noqa: F401
         except ImportError as exc:
             raise ScenarioError("--backend", backend,
                                 f"the MuJoCo backend is not available ({exc})") from None

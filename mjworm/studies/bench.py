@@ -8,7 +8,7 @@ the same run. What is measured, on Example 1 (N = 10, dt = 2e-4 s) unless said o
   between steps: the limit.
 - the single-worm closed loop of mjworm on MuJoCo, exact and ratchet spikes, and on the ODE;
 - the batch rate in worm-steps/s: ranking N = 10, all 180 gaits in one simulation;
-- the plain implementation (:mod:`mjworm.plain`), a per-step numpy loop at the same step;
+- the plain implementation (:mod:`mjworm.studies.plain`), a per-step numpy loop at the same step;
 - Example 1 end to end (40 s, with recording) against the plain implementation;
 - rendering in frames per second;
 - how the closed loop's cost grows with N, and the batch rate with the number of worms.
@@ -27,9 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mjworm import gait as gaits
-from mjworm import runner, scenario
-from mjworm.params import Scenario
+from mjworm.core import gait as gaits
+from mjworm.core.params import Scenario
+from mjworm.sim import run as runner
+from mjworm.sim import scenario
 
 
 @dataclass
@@ -60,7 +61,7 @@ def raw_step_rate(sc: Scenario, steps: int, batch: int = 1) -> Callable[[], floa
     """A timer of MuJoCo's own stepping of the scenario's model (zero controls)."""
     import mujoco
 
-    from mjworm import model as mjcf
+    from mjworm.engines.mujoco import model as mjcf
 
     m = mjcf.build_model(sc, batch)
     d = mujoco.MjData(m)
@@ -106,7 +107,7 @@ def batch_loop(sc: Scenario, backend: str, worms: int | None = None,
 
 def plain_loop(duration: float, n: int = 10) -> Callable[[], float]:
     """A timer of the plain per-step numpy implementation."""
-    from mjworm.plain import plain_run
+    from mjworm.studies.plain import plain_run
 
     def run() -> float:
         start = time.perf_counter()
@@ -118,7 +119,7 @@ def plain_loop(duration: float, n: int = 10) -> Callable[[], float]:
 
 def render_rate(frames: int = 30) -> tuple[Callable[[], float], int]:
     """A timer of rendering ``frames`` frames of an Example 1 trajectory (640x360)."""
-    from mjworm import render
+    from mjworm.viz import video as render
 
     sc = _scenario(frames / 30.0)
     result = runner.simulate(sc, "ode")
@@ -235,7 +236,7 @@ def measure_scaling(quick: bool, repeats: int) -> dict:
     A long worm needs a smaller step (its gain grows with N, :func:`params.max_stable_dt`):
     each N runs at ``min(2e-4 s, half its stable step)``; the rates are per step.
     """
-    from mjworm import params
+    from mjworm.core import params
 
     duration = 1.0 if quick else 2.0
     by_n = {}

@@ -4,7 +4,8 @@ A recorded trajectory (``RunResult.trajectory`` or a run folder's ``trajectory.n
 replayed, not re-simulated: every frame sets the slide joints' ``qpos`` to the recorded
 ``x_i(t)`` (the model's joint ``ref`` makes ``qpos`` the paper's ``x_i``), turns the ramp to
 the recorded ``slope_deg(t)`` with the MuJoCo backend's own
-:meth:`~mjworm.mujoco_backend.MujocoPhysics.set_slope` (about the worm's centre, at the sample
+:meth:`~mjworm.engines.mujoco.physics.MujocoPhysics.set_slope` (about the worm's centre, at the
+sample
 where the slope changed), runs ``mj_forward`` and renders with :class:`mujoco.Renderer`.
 ODE and MuJoCo runs therefore look the same.
 
@@ -26,7 +27,7 @@ play faster than real time (``speed``, chosen so that the video lasts at most a 
 given). Frames stream into ffmpeg (from imageio-ffmpeg), so memory does not grow with the
 length of the run.
 
-``python -m mjworm.render RUN_DIR VIDEO.mp4`` renders a saved run folder; ``--still T PNG``
+``python -m mjworm.viz.video RUN_DIR VIDEO.mp4`` renders a saved run folder; ``--still T PNG``
 saves the frame at time T.
 """
 
@@ -45,7 +46,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mjworm.params import ParameterError, Scenario
+from mjworm.core.params import ParameterError, Scenario
 
 #: The built-in camera: level with the world, following the worm's centre from the side.
 SIDE_CAMERA = "side"
@@ -199,7 +200,7 @@ def is_software_gl(renderer: mujoco.Renderer) -> bool:
 
 def camera_names(scenario: Scenario) -> list[str]:
     """The cameras a video can use: ``"side"`` and those of the scenario's model."""
-    from mjworm import model as mjcf
+    from mjworm.engines.mujoco import model as mjcf
 
     m = mjcf.build_model(scenario)
     return [SIDE_CAMERA, *(m.camera(i).name for i in range(m.ncam))]
@@ -247,7 +248,7 @@ class TrajectoryRenderer:
 
     def __init__(self, scenario: Scenario, trajectory: Mapping[str, np.ndarray],
                  options: VideoOptions | None = None, *, label: str = "") -> None:
-        from mjworm.mujoco_backend import MujocoPhysics
+        from mjworm.engines.mujoco.physics import MujocoPhysics
 
         check_trajectory(scenario, trajectory)
         self.scenario = scenario
@@ -589,7 +590,7 @@ def write_video(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
 def render_run(result, path: str | Path, *, fps: int = 30, width: int = 640, height: int = 360,
                camera: str | None = None, speed: float | None = None,
                progress: bool = True) -> str:
-    """Render a :class:`~mjworm.runner.RunResult` to ``path``; returns a one-line stats text."""
+    """Render a :class:`~mjworm.sim.run.RunResult` to ``path``; returns a one-line stats text."""
     options = VideoOptions(fps=fps, width=width, height=height, camera=camera, speed=speed)
     label = f"{result.scenario.name} [{result.backend}]"
     return str(write_video(result.scenario, result.trajectory, path, options, label=label,
@@ -611,9 +612,9 @@ def save_frame(scenario: Scenario, trajectory: Mapping[str, np.ndarray], t: floa
 
 
 def load_run(folder: str | Path):
-    """A :class:`~mjworm.runner.RunResult` from a run folder (summary.json, trajectory.npz)."""
-    from mjworm.runner import RunResult
-    from mjworm.scenario import from_dict
+    """A :class:`~mjworm.sim.run.RunResult` from a run folder (summary.json, trajectory.npz)."""
+    from mjworm.sim.run import RunResult
+    from mjworm.sim.scenario import from_dict
 
     folder = Path(folder)
     for name in ("summary.json", "trajectory.npz"):
@@ -628,8 +629,8 @@ def load_run(folder: str | Path):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mjworm.render RUN_DIR [VIDEO] [--still T PNG] [options]``."""
-    parser = argparse.ArgumentParser(prog="python -m mjworm.render",
+    """``python -m mjworm.viz.video RUN_DIR [VIDEO] [--still T PNG] [options]``."""
+    parser = argparse.ArgumentParser(prog="python -m mjworm.viz.video",
                                      description="Render a saved run folder to a video.")
     parser.add_argument("run_dir", type=Path, help="folder with summary.json, trajectory.npz")
     parser.add_argument("video", type=Path, nargs="?", help="video file to write (.mp4)")
@@ -658,7 +659,7 @@ def main(argv: list[str] | None = None) -> int:
                                 label=label)
             print(f"{args.video} ({stats})")
     except (ParameterError, FileNotFoundError, ValueError) as exc:
-        print(f"mjworm.render: error: {exc}", file=sys.stderr)
+        print(f"mjworm.viz.video: error: {exc}", file=sys.stderr)
         return 2
     return 0
 

@@ -1,18 +1,20 @@
 """The MuJoCo backend: B worm chains in one model, stepped under the shared closed loop.
 
-:class:`MujocoPhysics` offers the :class:`mjworm.runner.Physics` interface. ``x`` and ``v``
+:class:`MujocoPhysics` offers the :class:`mjworm.sim.run.Physics` interface. ``x`` and ``v``
 are (B, N) views of ``qpos`` and ``qvel`` (the slide joints' ``ref`` makes ``qpos`` the
 paper's ``x_i``), so they change in place with every step: copy them to keep a state.
 
 Spikes, by ``[spikes] mode``:
 
 - ``"exact"``: between ``mj_step1`` and ``mj_step2`` the smooth forces ``qfrc_smooth``
-  (springs, dampers, motors, gravity) are computed, :func:`mjworm.ode.spike_step_into` solves
+  (springs, dampers, motors, gravity) are computed, :func:`mjworm.engines.ode.spike_step_into`
+  solves
   each mass's complementarity over the step, and its force goes in through ``qfrc_applied``. The
   joints are unlimited. This is the ODE backend's scheme, to rounding.
 - ``"ratchet"``: every slide joint's lower limit is ratcheted to the running maximum of its
   position after each step, and MuJoCo's constraint solver holds it (solref ``0.002 1``,
-  solimp ``0.9999 0.9999 0.001``, :mod:`mjworm.model`). The spike force is the limit's
+  solimp ``0.9999 0.9999 0.001``, :mod:`mjworm.engines.mujoco.model`). The spike force is the
+  limit's
   ``qfrc_constraint``.
 
 Slopes: each worm has its own ramp body, so worms of a batch may be on different slopes. A
@@ -20,7 +22,7 @@ slope change turns that worm's ramp about the worm's centre (``model.body_quat``
 ``body_pos`` of the ramp), so gravity stays physical and the worm does not jump in the world.
 
 MuJoCo's warnings (bad qpos/qvel/qacc/ctrl ...) are checked after every step and raised as
-:class:`mjworm.runner.SimulationDiverged`; the model also disables MuJoCo's automatic reset.
+:class:`mjworm.sim.run.SimulationDiverged`; the model also disables MuJoCo's automatic reset.
 
 Limits of agreement with the ODE backend:
 
@@ -45,11 +47,11 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-from mjworm import model as mjcf
-from mjworm.loop import STOP_FAULT, physics_step
-from mjworm.ode import spike_step_into
-from mjworm.params import Scenario
-from mjworm.runner import SimulationDiverged
+from mjworm.core.loop import STOP_FAULT, physics_step
+from mjworm.core.params import Scenario
+from mjworm.engines.mujoco import model as mjcf
+from mjworm.engines.ode import spike_step_into
+from mjworm.sim.run import SimulationDiverged
 
 
 def _native_functions() -> dict[str, object] | None:
@@ -76,7 +78,7 @@ NATIVE = _native_functions()
 
 
 class ExactState(NamedTuple):
-    """MuJoCo with exact spikes, as :func:`mjworm.loop.closed_loop_run` steps it."""
+    """MuJoCo with exact spikes, as :func:`mjworm.core.loop.closed_loop_run` steps it."""
 
     step1: object  # mj_step1, mj_fwdActuation, mj_fwdAcceleration, mj_step2 (ctypes)
     actuation: object
@@ -95,7 +97,7 @@ class ExactState(NamedTuple):
 
 
 class RatchetState(NamedTuple):
-    """MuJoCo with ratchet spikes, as :func:`mjworm.loop.closed_loop_run` steps it."""
+    """MuJoCo with ratchet spikes, as :func:`mjworm.core.loop.closed_loop_run` steps it."""
 
     step: object  # mj_step (ctypes)
     model: int
@@ -226,8 +228,8 @@ class MujocoPhysics:
     def advance(self, loop, step: int, stop: int, record_every: int, stats) -> tuple[int, int]:
         """Run the closed loop ``loop`` in one compiled call from ``step`` towards ``stop``.
 
-        The same steps as :meth:`step` under :meth:`mjworm.loop.ClosedLoop.control`, with
-        MuJoCo's C functions called from compiled code (:func:`mjworm.loop.closed_loop_run`).
+        The same steps as :meth:`step` under :meth:`mjworm.core.loop.ClosedLoop.control`, with
+        MuJoCo's C functions called from compiled code (:func:`mjworm.core.loop.closed_loop_run`).
         Returns (next step, stop reason).
         """
         if NATIVE is None:

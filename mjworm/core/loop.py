@@ -16,17 +16,17 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
-from mjworm import gait as gaits
-from mjworm.controller import LambdaTracker, gain_rate_into, tracking_force_into
-from mjworm.gait import (
+from mjworm.core import gait as gaits
+from mjworm.core.controller import LambdaTracker, gain_rate_into, tracking_force_into
+from mjworm.core.gait import (
     Gait,
     SinusoidReference,
     WaveSchedule,
     close_interval_into,
     wave_reference_into,
 )
-from mjworm.params import FREQUENCY_MAX, ParameterError, Scenario
-from mjworm.transition import GaitTransition, IntervalLoads
+from mjworm.core.params import FREQUENCY_MAX, ParameterError, Scenario
+from mjworm.core.transition import GaitTransition, IntervalLoads
 
 
 @njit(cache=True)
@@ -66,7 +66,7 @@ def physics_step(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray
 
     A compiled generic function: each backend registers its implementation for the
     ``NamedTuple`` type of its state with ``numba.extending.overload`` (see
-    :class:`mjworm.ode.OdeState`). It advances x and v in place and writes the spike forces.
+    :class:`mjworm.engines.ode.OdeState`). It advances x and v in place and writes the spike forces.
     """
     raise NotImplementedError("physics_step runs compiled, inside closed_loop_run")
 

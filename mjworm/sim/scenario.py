@@ -13,7 +13,7 @@ Schema (every key optional; defaults are the paper's Table 4)::
     [spikes]      mode ("exact" | "ratchet")
     [integration] dt, record_dt            # s
 
-Every error is a :class:`ScenarioError` (a :class:`~mjworm.params.ParameterError`) whose
+Every error is a :class:`ScenarioError` (a :class:`~mjworm.core.params.ParameterError`) whose
 message names the key and the value.
 """
 
@@ -30,7 +30,7 @@ import typing
 from pathlib import Path
 from typing import Any
 
-from mjworm.params import (
+from mjworm.core.params import (
     ControllerParams,
     GaitParams,
     IntegrationParams,
@@ -69,7 +69,7 @@ def tasks_dir() -> Path:
     env = os.environ.get("MJWORM_TASKS")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parent.parent / "tasks"
+    return Path(__file__).resolve().parents[2] / "tasks"
 
 
 def list_tasks() -> list[str]:
@@ -324,7 +324,7 @@ def check(scenario: Scenario) -> None:
 
     The gait against N, a frequency of "max" against the slope, the intervals ``T/N`` against
     ``dt``, and ``dt`` against the stability bound of the explicit step
-    (:func:`mjworm.params.max_stable_dt` at :func:`mjworm.params.expected_gain`).
+    (:func:`mjworm.core.params.max_stable_dt` at :func:`mjworm.core.params.expected_gain`).
     """
     try:
         _check_gaits(scenario)
@@ -337,8 +337,8 @@ def check(scenario: Scenario) -> None:
 
 
 def _check_gaits(scenario: Scenario) -> None:
-    from mjworm import gait as gaits
-    from mjworm.loop import scenario_gait, start_frequency
+    from mjworm.core import gait as gaits
+    from mjworm.core.loop import scenario_gait, start_frequency
 
     if scenario.gait.reference != "wave":
         _check_frequency(scenario, start_frequency(scenario, None))
@@ -390,7 +390,7 @@ def _check_frequency(scenario: Scenario, frequency: float, what: str = "") -> No
 
 def _check_time_step(scenario: Scenario) -> None:
     """``dt`` must be stable at the gain the controller is expected to reach."""
-    from mjworm.params import expected_gain, max_stable_dt
+    from mjworm.core.params import expected_gain, max_stable_dt
 
     dt = scenario.integration.dt
     gain = expected_gain(scenario)
@@ -399,7 +399,7 @@ def _check_time_step(scenario: Scenario) -> None:
         raise ParameterError(
             "integration.dt", dt,
             f"too large for a stable run: the explicit step needs dt < {limit:.3g} s at the "
-            f"expected gain k = {gain:.0f} N/m (see mjworm.params.max_stable_dt)")
+            f"expected gain k = {gain:.0f} N/m (see mjworm.core.params.max_stable_dt)")
 
 
 def load(name_or_path: str | os.PathLike, overrides: list[str] | tuple[str, ...] = ()

@@ -4,7 +4,7 @@ The paper's Fig. 4 (the algorithm) is missing from its text; this is the reconst
 
 - After every interval ``T/N`` (the paper's "single period") the frequency follows the P-law
   of eq. 10 from the interval's loads (:class:`IntervalLoads`, measured by
-  :class:`mjworm.loop.ClosedLoop`), clipped to ``[frequency_floor, f_max(a)]``.
+  :class:`mjworm.core.loop.ClosedLoop`), clipped to ``[frequency_floor, f_max(a)]``.
 - After every full period ``T``, with that updated frequency, the worm upshifts to the next
   faster allowed gait (smaller a) when ``f >= f_max(a)``, else downshifts to the next slower
   allowed one when ``f <= f_min(a)`` (eq. 14, with that slower gait's ``f_max``). After a shift
@@ -23,9 +23,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from mjworm import gait as gaits
-from mjworm.gait import Gait
-from mjworm.params import ParameterError, TransitionParams
+from mjworm.core import gait as gaits
+from mjworm.core.gait import Gait
+from mjworm.core.params import ParameterError, TransitionParams
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -51,7 +51,7 @@ class GaitTransition:
     The frequency itself lives in the reference schedule; :meth:`decide` takes the current
     one and returns the next. ``start`` is the starting gait; it is the gait used for its
     ``a`` from then on, the others come from ``params.gait_table`` or
-    :func:`mjworm.gait.default_gait` (the paper's Tables 1-3).
+    :func:`mjworm.core.gait.default_gait` (the paper's Tables 1-3).
     """
 
     def __init__(self, params: TransitionParams, *, start: Gait, epsilon: float,

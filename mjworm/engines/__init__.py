@@ -1,0 +1,1 @@
+"""The physics engines that integrate the worm: the analytic ODE and MuJoCo."""

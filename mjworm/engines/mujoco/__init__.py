@@ -1,0 +1,1 @@
+"""The MuJoCo engine: the MjSpec generator (:mod:`.model`) and its physics (:mod:`.physics`)."""

@@ -1,0 +1,1 @@
+"""Running a scenario: loading it, stepping, batches, recording, results and their files."""

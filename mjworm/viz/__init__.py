@@ -1,0 +1,1 @@
+"""Pictures of a run: the paper's figures and headless video."""
