@@ -14,11 +14,10 @@ if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY") \
     # dm_control are imported, since both read it then.
     _os.environ["MUJOCO_GL"] = "egl"
 
-from mjworm.core.params import (  # noqa: E402
+from mjworm.core.params import (
     ControllerParams,
     GaitParams,
     IntegrationParams,
-    ParameterError,
     RampParams,
     Scenario,
     SlopeChange,
@@ -26,6 +25,7 @@ from mjworm.core.params import (  # noqa: E402
     TransitionParams,
     WormParams,
 )
+from mjworm.errors import ParameterError
 
 __version__ = "0.1.0"
 

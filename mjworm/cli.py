@@ -21,7 +21,8 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from mjworm.core.params import ParameterError
+from mjworm.errors import ParameterError, UsageError
+from mjworm.sim.progress import progress_bar
 
 #: Subcommands implemented in other modules: name -> (module, help).
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -35,10 +36,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
-
-
-class UsageError(Exception):
-    """A command-line or output problem to report in one line with exit code 2."""
 
 
 def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
@@ -55,15 +52,6 @@ def add_backend_argument(parser: argparse.ArgumentParser, default: str | None = 
 
     parser.add_argument("--backend", choices=BACKENDS, default=default or DEFAULT_BACKEND,
                         help=f"physics backend (default: {default or DEFAULT_BACKEND})")
-
-
-def progress_bar(total: float, description: str, unit: str = "s"):
-    """A tqdm progress bar on stderr (silent when stderr is not a terminal)."""
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=description, unit=unit, leave=False, disable=None,
-                file=sys.stderr, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} {unit} "
-                "[{elapsed}<{remaining}]")
 
 
 def _add_run(sub: argparse._SubParsersAction) -> None:

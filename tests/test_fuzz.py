@@ -15,7 +15,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mjworm.core.gait import Gait
-from mjworm.core.params import ParameterError, Scenario
+from mjworm.core.params import Scenario
+from mjworm.errors import ParameterError
 from mjworm.sim import scenario
 
 FUZZ = settings(max_examples=300, deadline=None,

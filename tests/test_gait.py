@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from mjworm.core import gait as gaits
 from mjworm.core.gait import Gait, WaveSchedule
-from mjworm.core.params import ParameterError
+from mjworm.errors import ParameterError
 
 EPSILON = 0.4
 L0 = 1.0

@@ -18,8 +18,8 @@ from mjworm.core.params import (
 )
 from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.engines.ode import OdePhysics
+from mjworm.errors import SimulationDiverged
 from mjworm.sim import run as runner
-from mjworm.sim.run import SimulationDiverged
 
 MODES = ("exact", "ratchet")
 

@@ -7,14 +7,8 @@ import math
 
 import pytest
 
-from mjworm.core.params import (
-    ControllerParams,
-    GaitParams,
-    ParameterError,
-    RampParams,
-    Scenario,
-    WormParams,
-)
+from mjworm.core.params import ControllerParams, GaitParams, RampParams, Scenario, WormParams
+from mjworm.errors import ParameterError
 from mjworm.sim import scenario
 
 

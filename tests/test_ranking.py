@@ -11,7 +11,7 @@ import pytest
 
 from mjworm import cli
 from mjworm.core import gait
-from mjworm.core.params import ParameterError
+from mjworm.errors import ParameterError
 from mjworm.studies import ranking
 from mjworm.studies.ranking import RankingParams, WindowMaxima
 

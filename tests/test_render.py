@@ -22,7 +22,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mjworm import cli
-from mjworm.core.params import GaitParams, ParameterError, Scenario, WormParams
+from mjworm.core.params import GaitParams, Scenario, WormParams
+from mjworm.errors import ParameterError
 from mjworm.sim import run as runner
 from mjworm.viz import video as render
 

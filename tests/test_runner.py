@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mjworm.core import gait
-from mjworm.core.params import ParameterError
+from mjworm.errors import ParameterError
 from mjworm.sim import run as runner
 from mjworm.sim import scenario
 

@@ -21,8 +21,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mjworm import suite
-from mjworm.core.params import ParameterError
 from mjworm.engines.ode import OdePhysics
+from mjworm.errors import ParameterError
 from mjworm.sim import run as runner
 from mjworm.sim import scenario as scenarios
 from mjworm.suite import worm

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
+from mjworm.errors import ScenarioError
 from mjworm.sim import run as runner
 from mjworm.sim import scenario
-from mjworm.sim.scenario import ScenarioError
 from mjworm.studies import sweep
 
 # Cheap runs: N = 4, 0.6 s each (3000 steps).

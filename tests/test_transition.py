@@ -13,8 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mjworm.core.gait import Gait, default_gait
-from mjworm.core.params import ParameterError, Scenario, TransitionParams, WormParams
+from mjworm.core.params import Scenario, TransitionParams, WormParams
 from mjworm.core.transition import GaitTransition, IntervalLoads
+from mjworm.errors import ParameterError
 
 G = 9.806
 EPS = 0.4

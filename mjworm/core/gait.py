@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mjworm.core.params import GRAVITY, ParameterError
+from mjworm.core.params import GRAVITY
+from mjworm.errors import ParameterError
 
 TWO_PI = 2.0 * math.pi
 

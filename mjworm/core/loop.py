@@ -25,8 +25,9 @@ from mjworm.core.gait import (
     close_interval_into,
     wave_reference_into,
 )
-from mjworm.core.params import FREQUENCY_MAX, ParameterError, Scenario
+from mjworm.core.params import FREQUENCY_MAX, Scenario
 from mjworm.core.transition import GaitTransition, IntervalLoads
+from mjworm.errors import ParameterError
 
 
 @njit(cache=True)

@@ -11,27 +11,12 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
+from mjworm.errors import ParameterError
+
 GRAVITY = 9.806  # m/s^2, the paper's value of g
 
 #: Frequency value meaning "use f_max(a) of eq. 12".
 FREQUENCY_MAX = "max"
-
-
-class ParameterError(ValueError):
-    """A parameter has a bad value; the message names the field and the value."""
-
-    def __init__(self, key: str, value: object, reason: str) -> None:
-        self.key = key
-        self.value = value
-        self.reason = reason
-        shown = key if key.isprintable() else repr(key)
-        super().__init__(f"{shown} = {_short_repr(value)}: {' '.join(str(reason).split())}")
-
-
-def _short_repr(value: object, limit: int = 80) -> str:
-    """``repr(value)`` on one line, cut to about ``limit`` characters."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _is_number(value: object) -> bool:

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 
 from mjworm.core import gait as gaits
 from mjworm.core.gait import Gait
-from mjworm.core.params import ParameterError, TransitionParams
+from mjworm.core.params import TransitionParams
+from mjworm.errors import ParameterError
 
 
 @dataclass(frozen=True, kw_only=True)

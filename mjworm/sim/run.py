@@ -26,8 +26,10 @@ import numpy as np
 
 from mjworm.core.gait import Gait
 from mjworm.core.loop import STOP_INTERVAL, ClosedLoop, update_maxima_into
-from mjworm.core.params import ParameterError, Scenario, max_stable_dt, max_stable_gain
+from mjworm.core.params import Scenario, max_stable_dt, max_stable_gain
 from mjworm.engines.ode import OdePhysics
+from mjworm.errors import ParameterError, SimulationDiverged
+from mjworm.sim.files import atomic_write
 from mjworm.sim.scenario import to_dict
 
 BACKENDS = ("mujoco", "ode")
@@ -43,16 +45,6 @@ class Physics(Protocol):
     def step(self, actuator_force: np.ndarray, slope_rad: np.ndarray) -> np.ndarray:
         """Advance one step; return the spike forces (B, N) of that step."""
         ...
-
-
-class SimulationDiverged(RuntimeError):
-    """A quantity became NaN or infinite, or the physics engine warned; says when and what."""
-
-    def __init__(self, t: float, quantity: str, detail: str = "") -> None:
-        self.t = t
-        self.quantity = quantity
-        message = f"simulation diverged at t = {t:.6g} s: {quantity}"
-        super().__init__(message + (f" ({detail})" if detail else ""))
 
 
 def make_physics(scenario: Scenario, backend: str, x0: np.ndarray) -> Physics:
@@ -141,7 +133,7 @@ class Recorder:
         manifest = {"format": STREAM_FORMAT, "fields": fields,
                     "record_every": self.record_every, **self.metadata}
         text = json.dumps(manifest, indent=1, allow_nan=True)
-        _atomic_write(self.stream_dir / STREAM_MANIFEST, lambda f: f.write(text), mode="w")
+        atomic_write(self.stream_dir / STREAM_MANIFEST, lambda f: f.write(text), mode="w")
         for key, value in first.items():
             self._buffers[key] = np.zeros((self.chunk_samples, *value.shape), value.dtype)
             self._files[key] = open(self.stream_dir / f"{key}.bin", "wb")
@@ -584,38 +576,12 @@ def summarize(scenario: Scenario, backend: str, loop: ClosedLoop, physics: Physi
     }
 
 
-def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
-    """Write ``path`` through a temporary file in the same folder and a rename: readers see
-    the old file or the whole new one, never a part (and a crash leaves no partial file)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, mode) as handle:
-            write(handle)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-_UMASK = _umask()
-
-
 def write_outputs(result: RunResult, out_dir: str | os.PathLike) -> dict[str, Path]:
     """Write ``summary.json`` and ``trajectory.npz`` atomically into ``out_dir``."""
     out = Path(out_dir)
     summary_path = out / "summary.json"
     trajectory_path = out / "trajectory.npz"
-    _atomic_write(trajectory_path, lambda f: np.savez_compressed(f, **result.trajectory))
+    atomic_write(trajectory_path, lambda f: np.savez_compressed(f, **result.trajectory))
     text = json.dumps(result.summary, indent=2, allow_nan=True)
-    _atomic_write(summary_path, lambda f: f.write(text + "\n"), mode="w")
+    atomic_write(summary_path, lambda f: f.write(text + "\n"), mode="w")
     return {"summary": summary_path, "trajectory": trajectory_path}

@@ -34,7 +34,6 @@ from mjworm.core.params import (
     ControllerParams,
     GaitParams,
     IntegrationParams,
-    ParameterError,
     RampParams,
     Scenario,
     SlopeChange,
@@ -42,6 +41,7 @@ from mjworm.core.params import (
     TransitionParams,
     WormParams,
 )
+from mjworm.errors import ParameterError, ScenarioError
 
 #: The scenario's tables and the dataclass behind each.
 SECTIONS: dict[str, type] = {
@@ -58,10 +58,6 @@ NESTED: dict[str, dict[str, type]] = {
     "ramp.changes": {"at_mean_distance": float, "slope_deg": float},
     "transition.gait_table": {"a": int, "start": list, "direction": str},
 }
-
-
-class ScenarioError(ParameterError):
-    """A scenario file, key or override is bad; the message names it."""
 
 
 def tasks_dir() -> Path:

@@ -40,7 +40,8 @@ import numpy as np
 from mjworm.core import gait as gaits
 from mjworm.core.gait import Gait
 from mjworm.core.loop import ClosedLoop, start_frequency
-from mjworm.core.params import ParameterError, Scenario
+from mjworm.core.params import Scenario
+from mjworm.errors import ParameterError
 
 BASE_SCENARIO = "example1"
 #: The columns of ranking.csv, in order.
@@ -471,7 +472,7 @@ def _csv_cell(value: Any) -> Any:
 
 def write_ranking(ranking: Ranking, out_dir: str | Path) -> dict[str, Path]:
     """Write ``ranking.csv`` (per-point maxima reduced to their max) and ``ranking.json``."""
-    from mjworm.sim.run import _atomic_write
+    from mjworm.sim.files import atomic_write
 
     out = Path(out_dir)
     paths = {"csv": out / "ranking.csv", "json": out / "ranking.json"}
@@ -483,8 +484,8 @@ def write_ranking(ranking: Ranking, out_dir: str | Path) -> dict[str, Path]:
             writer.writerow({k: _csv_cell(row[k]) for k in CSV_COLUMNS})
 
     text = json.dumps(ranking_json(ranking), indent=1)
-    _atomic_write(paths["csv"], write_csv, mode="w")
-    _atomic_write(paths["json"], lambda f: f.write(text + "\n"), mode="w")
+    atomic_write(paths["csv"], write_csv, mode="w")
+    atomic_write(paths["json"], lambda f: f.write(text + "\n"), mode="w")
     return paths
 
 

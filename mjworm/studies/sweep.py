@@ -29,7 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from mjworm.core.params import Scenario
-from mjworm.sim.scenario import ScenarioError, load, parse_override, to_dict
+from mjworm.errors import ScenarioError
+from mjworm.sim.scenario import load, parse_override, to_dict
 
 EXECUTORS = ("local", "dask")
 RUNS_DIR = "runs"
@@ -148,10 +149,10 @@ def run_point(sc: Scenario, backend: str) -> dict[str, Any]:
 
 
 def _atomic_json(path: Path, data: Any) -> None:
-    from mjworm.sim.run import _atomic_write
+    from mjworm.sim.files import atomic_write
 
     text = json.dumps(data, indent=1, allow_nan=True)
-    _atomic_write(path, lambda f: f.write(text + "\n"), mode="w")
+    atomic_write(path, lambda f: f.write(text + "\n"), mode="w")
 
 
 def run_path(out: Path, point: SweepPoint) -> Path:
@@ -231,7 +232,7 @@ def table_rows(points: Sequence[SweepPoint], records: dict[str, dict[str, Any]]
 
 def write_table(rows: list[dict[str, Any]], out: Path) -> dict[str, Path]:
     """Write ``sweep.csv`` and, when pyarrow is importable, ``sweep.parquet``."""
-    from mjworm.sim.run import _atomic_write
+    from mjworm.sim.files import atomic_write
 
     paths = {"csv": out / TABLE_CSV}
     columns = list(rows[0]) if rows else []
@@ -241,7 +242,7 @@ def write_table(rows: list[dict[str, Any]], out: Path) -> dict[str, Path]:
         writer.writeheader()
         writer.writerows(rows)
 
-    _atomic_write(paths["csv"], write_csv, mode="w")
+    atomic_write(paths["csv"], write_csv, mode="w")
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -250,7 +251,7 @@ def write_table(rows: list[dict[str, Any]], out: Path) -> dict[str, Path]:
     arrays = {c: _arrow_column([row[c] for row in rows]) for c in columns}
     table = pa.table(arrays)
     paths["parquet"] = out / TABLE_PARQUET
-    _atomic_write(paths["parquet"], lambda f: pq.write_table(table, f))
+    atomic_write(paths["parquet"], lambda f: pq.write_table(table, f))
     return paths
 
 

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjworm.core.params import ParameterError, Scenario
+from mjworm.core.params import Scenario
+from mjworm.errors import ParameterError
 from mjworm.sim import run as runner
 
 

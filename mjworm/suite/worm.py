@@ -58,12 +58,12 @@ from dm_env import specs
 from mjworm.core import gait as gaits
 from mjworm.core.gait import Gait
 from mjworm.core.loop import ClosedLoop, scenario_gait
-from mjworm.core.params import ParameterError, Scenario, WormParams
+from mjworm.core.params import Scenario, WormParams
 from mjworm.core.transition import Decision, GaitTransition, IntervalLoads
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.physics import MujocoPhysics
+from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim import scenario as scenarios
-from mjworm.sim.run import SimulationDiverged
 
 SUITE = containers.TaggedTasks()
 

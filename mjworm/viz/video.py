@@ -46,7 +46,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mjworm.core.params import ParameterError, Scenario
+from mjworm.core.params import Scenario
+from mjworm.errors import ParameterError
 
 #: The built-in camera: level with the world, following the worm's centre from the side.
 SIDE_CAMERA = "side"
@@ -568,7 +569,7 @@ def write_video(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
     start = time.perf_counter()
     bar = None
     if progress:
-        from mjworm.cli import progress_bar
+        from mjworm.sim.progress import progress_bar
 
         bar = progress_bar(last - first, "video", "s")
     try:

@@ -51,7 +51,7 @@ from mjworm.core.loop import STOP_FAULT, physics_step
 from mjworm.core.params import Scenario
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.ode import spike_step_into
-from mjworm.sim.run import SimulationDiverged
+from mjworm.errors import SimulationDiverged
 
 
 def _native_functions() -> dict[str, object] | None:
