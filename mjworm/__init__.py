@@ -25,7 +25,9 @@ from mjworm.core.params import (
     TransitionParams,
     WormParams,
 )
-from mjworm.errors import ParameterError
+from mjworm.errors import ParameterError as ParameterError  # noqa: E402
+from mjworm.sim.run import simulate  # noqa: E402
+from mjworm.sim.scenario import load as load_scenario  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -41,4 +43,6 @@ __all__ = [
     "TransitionParams",
     "WormParams",
     "__version__",
+    "load_scenario",
+    "simulate",
 ]
