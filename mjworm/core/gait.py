@@ -330,6 +330,19 @@ class WaveSchedule:
                             self.moving, self.stroke, self.rest_length, length, rate)
 
 
+@njit(cache=True)
+def sinusoid_reference_into(t: float, frequency: np.ndarray, phase: np.ndarray,
+                            amplitude: float, rest_length: float, l_ref: np.ndarray,
+                            l_ref_rate: np.ndarray) -> None:
+    """Eq. 6 generalised: ``l0 + A sin(2 pi f t + phase_j)`` and its rate (B, N-1), in place."""
+    for b in range(l_ref.shape[0]):
+        omega = 2.0 * math.pi * frequency[b]
+        for j in range(l_ref.shape[1]):
+            angle = omega * t + phase[j]
+            l_ref[b, j] = rest_length + amplitude * math.sin(angle)
+            l_ref_rate[b, j] = amplitude * omega * math.cos(angle)
+
+
 class SinusoidReference:
     """The paper's arbitrary sinusoidal references (eq. 6), generalised to N mass points.
 
@@ -342,8 +355,9 @@ class SinusoidReference:
         self.n = n
         self.epsilon = float(epsilon)
         self.rest_length = float(rest_length)
+        self.amplitude = self.epsilon * self.rest_length
         self.frequency = np.full(batch, float(frequency))
-        self._phase = np.arange(n - 1) * (np.pi / 2)
+        self.phase = np.arange(n - 1) * (np.pi / 2)
 
     @property
     def batch(self) -> int:
@@ -356,11 +370,12 @@ class SinusoidReference:
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Reference link lengths and rates, (B, N-1) each."""
-        omega = 2.0 * np.pi * self.frequency[:, None]
-        angle = omega * t + self._phase[None, :]
-        amplitude = self.epsilon * self.rest_length
-        return self.rest_length + amplitude * np.sin(angle), amplitude * omega * np.cos(angle)
+        shape = (self.batch, self.n - 1)
+        length, rate = np.empty(shape), np.empty(shape)
+        self.reference_into(t, length, rate)
+        return length, rate
 
     def reference_into(self, t: float, length: np.ndarray, rate: np.ndarray) -> None:
         """:meth:`reference` written into given arrays (B, N-1)."""
-        length[:], rate[:] = self.reference(t)
+        sinusoid_reference_into(float(t), self.frequency, self.phase, self.amplitude,
+                                self.rest_length, length, rate)

@@ -1,17 +1,27 @@
-"""The closed loop on the controller side, shared by every backend and task.
+"""The closed loop: the one step pipeline (control, physics, observe) of every engine and task.
 
-:class:`ClosedLoop` holds the reference (gait schedule), the lambda-tracker, the gait
-transition, the interval loads it feeds back, the actuator saturation and the slope changes,
-for a batch of worms. A backend only integrates the mechanics: each step it asks
-:meth:`ClosedLoop.control` for the actuator forces at time t, steps its physics on the slope
-:attr:`ClosedLoop.slope_rad`, and reports the spike forces back through
-:meth:`ClosedLoop.observe`. This module imports no MuJoCo.
+One step is, for a batch of worms: end the reference intervals that are over (frequency
+control and gear shifting, in Python: :meth:`ClosedLoop.end_intervals`), the wave references
+and the adaptive controller (:func:`control_into`), one physics step of the engine
+(:func:`physics_step`, compiled for the engine's state type), then the interval loads and the
+run's maxima. :func:`closed_loop_run` runs that compiled over a stretch of steps and returns to
+Python at each event (:class:`StopReason`); :meth:`ClosedLoop.advance` handles the events a
+loop owns (interval ends, slope changes) and returns the others. The runner, the dm-control
+environment and the policies all step through here; a single step is a stretch of one.
+
+The compiled loop's state is grouped into typed bundles: :class:`Schedule` (the reference),
+:class:`Tracker` (the lambda-tracker), :class:`Signals` (the readings and forces of the last
+step), :class:`Loads` (the running interval's loads, eq. 11), :class:`Maxima` (the largest
+loads seen), :class:`Terrain` (slope and where it changes next) and :class:`Settings`. This
+module imports no MuJoCo.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from enum import IntEnum
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numba import njit
@@ -23,6 +33,7 @@ from mjworm.core.gait import (
     SinusoidReference,
     WaveSchedule,
     close_interval_into,
+    sinusoid_reference_into,
     wave_reference_into,
 )
 from mjworm.core.params import FREQUENCY_MAX, Scenario
@@ -30,106 +41,226 @@ from mjworm.core.transition import GaitTransition, IntervalLoads
 from mjworm.errors import ParameterError
 
 
-@njit(cache=True)
-def accumulate_loads_into(spike_force: np.ndarray, actuator_force: np.ndarray, dt: float,
-                          spike_peak: np.ndarray, actuator_peak: np.ndarray,
-                          actuator_integral: np.ndarray, interval_time: np.ndarray) -> None:
-    """Add one step to each worm's interval loads (eq. 11), in place."""
-    for b in range(spike_force.shape[0]):
-        for i in range(spike_force.shape[1]):
-            spike_peak[b] = max(spike_peak[b], spike_force[b, i])
-        for j in range(actuator_force.shape[1]):
-            actuator_peak[b, j] = max(actuator_peak[b, j], abs(actuator_force[b, j]))
-            actuator_integral[b, j] += actuator_force[b, j] * dt
-        interval_time[b] += dt
+class StopReason(IntEnum):
+    """Why :func:`closed_loop_run` (or :meth:`ClosedLoop.advance`) returned."""
+
+    END = 0  # the stretch is done
+    INTERVAL = 1  # before a step whose time ends an interval of some worm (with transitions)
+    SLOPE = 2  # after a step that carried some worm past its next slope change
+    RECORD = 3  # after a step that is a record sample
+    FAULT = 4  # after a step the engine reported as faulty
 
 
-@njit(cache=True)
-def update_maxima_into(spike_force: np.ndarray, actuator_force: np.ndarray, gain: np.ndarray,
-                       max_spike: np.ndarray, max_actuator: np.ndarray,
-                       gain_max: np.ndarray) -> None:
-    """The run's maxima over every step: spike force, |u| and k per worm, in place."""
-    for b in range(spike_force.shape[0]):
-        for i in range(spike_force.shape[1]):
-            max_spike[b] = max(max_spike[b], spike_force[b, i])
-        for j in range(actuator_force.shape[1]):
-            max_actuator[b] = max(max_actuator[b], abs(actuator_force[b, j]))
-        gain_max[b] = max(gain_max[b], gain[b])
+_END, _INTERVAL, _SLOPE, _RECORD, _FAULT = (int(r) for r in StopReason)
 
 
-#: Why :func:`closed_loop_run` returned.
-STOP_END, STOP_INTERVAL, STOP_SLOPE, STOP_RECORD, STOP_FAULT = 0, 1, 2, 3, 4
+class Schedule(NamedTuple):
+    """The reference of every worm: the rest-move wave's state, or the sinusoid of eq. 6."""
+
+    interval_start: np.ndarray  # s, start of each worm's running interval (B,)
+    frequency: np.ndarray  # Hz, (B,)
+    displacement: np.ndarray  # m, kinematic displacement at the interval's start (B, N)
+    moving: np.ndarray  # 1.0 where a point moves in the running interval (B, N)
+    interval: np.ndarray  # index p of the running interval in its period (B,) int
+    periods: np.ndarray  # periods completed (B,) int
+    moving_tables: np.ndarray  # 1.0 where a point moves, per interval (B, N, N)
+    stroke: float  # m, epsilon l0: a moving point's advance per interval (sinusoid amplitude)
+    rest_length: float  # m, l0
+    sinusoid: bool  # the sinusoidal reference (no intervals) instead of the wave
+    phase: np.ndarray  # rad, the sinusoid's phase of each link (N-1,)
+
+
+class Tracker(NamedTuple):
+    """The adaptive lambda-tracker of eq. 5 and the actuators' saturation."""
+
+    gain: np.ndarray  # N/m, k of each worm (B,)
+    entered: np.ndarray  # s, t_E: when ||e|| last entered the tube (B,)
+    inside: np.ndarray  # ||e|| < lambda at the last update (B,) bool
+    rate: np.ndarray  # N/(m s), k' of the last update (B,)
+    lam: float  # m, lambda
+    kappa: float  # s
+    gamma: float  # -
+    sigma: float  # 1/s
+    t_d: float  # s
+    saturation: float  # N, |u| is clipped to this (inf: no saturation)
+
+
+class Signals(NamedTuple):
+    """The readings of the last control update and the actuator forces applied."""
+
+    length: np.ndarray  # m, link lengths l (B, N-1)
+    length_ref: np.ndarray  # m, l_ref (B, N-1)
+    length_ref_rate: np.ndarray  # m/s, l_ref' (B, N-1)
+    error_norm: np.ndarray  # m, ||e|| (B,)
+    actuator_force: np.ndarray  # N, u (B, N-1): the controller's, or held by the caller
+
+
+class Loads(NamedTuple):
+    """The running interval's loads that eq. 10-11 feed back."""
+
+    spike_peak: np.ndarray  # N, largest F_Z on any point (B,)
+    actuator_peak: np.ndarray  # N, largest |u_j| (B, N-1)
+    actuator_integral: np.ndarray  # N s, integral of u_j (B, N-1)
+    interval_time: np.ndarray  # s, time integrated (B,)
+
+
+class Maxima(NamedTuple):
+    """The largest loads over the steps taken (reset them to start a new window)."""
+
+    spike_force: np.ndarray  # N, per point (B, N)
+    actuator_force: np.ndarray  # N, largest |u_j| per link (B, N-1)
+    gain: np.ndarray  # N/m, largest k after a step (B,)
+
+
+class Terrain(NamedTuple):
+    """The slope each worm is on and the mean advance at which it changes next."""
+
+    sin_slope: np.ndarray  # sin(alpha) of each worm (B,)
+    mean_start: np.ndarray  # m, mean position at t = 0 (B,)
+    next_change_at: np.ndarray  # m, mean advance of the next slope change (B,), inf: none
+
+
+class Settings(NamedTuple):
+    """How :func:`closed_loop_run` steps."""
+
+    dt: float  # s
+    record_every: int  # stop after every step that is a multiple of this (0: never)
+    track_loads: bool  # accumulate the interval loads and stop before interval ends
+    controlled: bool  # the controller sets u; else u is held as the caller set it
 
 
 def physics_step(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray,
                  spike_force: np.ndarray) -> bool:
-    """Advance a backend's physics one step inside :func:`closed_loop_run`; False on a fault.
+    """Advance an engine's physics one step, compiled; False on a fault.
 
-    A compiled generic function: each backend registers its implementation for the
-    ``NamedTuple`` type of its state with ``numba.extending.overload`` (see
-    :class:`mjworm.engines.ode.OdeState`). It advances x and v in place and writes the spike forces.
+    A generic function: each engine registers its implementation for the ``NamedTuple`` type
+    of its state with ``numba.extending.overload`` (see :class:`mjworm.engines.ode.OdeState`).
+    It advances x and v in place and writes the spike forces.
     """
     raise NotImplementedError("physics_step runs compiled, inside closed_loop_run")
 
 
+@njit(cache=True)
+def physics_step_once(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray,
+                      spike_force: np.ndarray) -> bool:
+    """:func:`physics_step` called from Python: one engine step outside the closed loop."""
+    return physics_step(state, actuator_force, sin_slope, spike_force)
+
+
+@njit(cache=True)
+def accumulate_loads_into(spike_force: np.ndarray, actuator_force: np.ndarray, dt: float,
+                          loads: Loads) -> None:
+    """Add one step to each worm's interval loads (eq. 11), in place."""
+    for b in range(spike_force.shape[0]):
+        for i in range(spike_force.shape[1]):
+            loads.spike_peak[b] = max(loads.spike_peak[b], spike_force[b, i])
+        for j in range(actuator_force.shape[1]):
+            loads.actuator_peak[b, j] = max(loads.actuator_peak[b, j],
+                                            abs(actuator_force[b, j]))
+            loads.actuator_integral[b, j] += actuator_force[b, j] * dt
+        loads.interval_time[b] += dt
+
+
+@njit(cache=True)
+def update_maxima_into(spike_force: np.ndarray, actuator_force: np.ndarray, gain: np.ndarray,
+                       maxima: Maxima) -> None:
+    """The largest spike force per point, |u| per link and k per worm, in place."""
+    for b in range(spike_force.shape[0]):
+        for i in range(spike_force.shape[1]):
+            maxima.spike_force[b, i] = max(maxima.spike_force[b, i], spike_force[b, i])
+        for j in range(actuator_force.shape[1]):
+            maxima.actuator_force[b, j] = max(maxima.actuator_force[b, j],
+                                              abs(actuator_force[b, j]))
+        maxima.gain[b] = max(maxima.gain[b], gain[b])
+
+
+@njit(cache=True)
+def readings_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
+                  tracker: Tracker, signals: Signals) -> None:
+    """The references, link lengths, error norms and actuator forces at time t, in place."""
+    if schedule.sinusoid:
+        sinusoid_reference_into(t, schedule.frequency, schedule.phase, schedule.stroke,
+                                schedule.rest_length, signals.length_ref,
+                                signals.length_ref_rate)
+    else:
+        wave_reference_into(t, schedule.interval_start, schedule.frequency,
+                            schedule.displacement, schedule.moving, schedule.stroke,
+                            schedule.rest_length, signals.length_ref, signals.length_ref_rate)
+    tracking_force_into(x, v, signals.length_ref, signals.length_ref_rate, tracker.gain,
+                        tracker.kappa, tracker.saturation, signals.length, signals.error_norm,
+                        signals.actuator_force)
+
+
+@njit(cache=True)
+def control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
+                 tracker: Tracker, signals: Signals, dt: float) -> None:
+    """The control half of a step: :func:`readings_into`, then k advanced by dt (eq. 5)."""
+    readings_into(t, x, v, schedule, tracker, signals)
+    gain_rate_into(t, signals.error_norm, tracker.gain, tracker.entered, tracker.inside,
+                   tracker.lam, tracker.gamma, tracker.sigma, tracker.t_d, tracker.rate)
+    for b in range(tracker.gain.shape[0]):
+        tracker.gain[b] += dt * tracker.rate[b]
+
+
 @njit(cache=True, nogil=True)
-def closed_loop_run(physics_state: tuple, step: int, stop: int, dt: float,
-                    record_every: int, x: np.ndarray, v: np.ndarray, spike_force: np.ndarray,
-                    sin_slope: np.ndarray, interval_start: np.ndarray, frequency: np.ndarray,
-                    displacement: np.ndarray, moving: np.ndarray, interval: np.ndarray,
-                    periods: np.ndarray, moving_tables: np.ndarray, stroke: float,
-                    rest_length: float, l_ref: np.ndarray, l_ref_rate: np.ndarray,
-                    length: np.ndarray, error_norm: np.ndarray, actuator_force: np.ndarray,
-                    gain: np.ndarray, entered: np.ndarray, inside: np.ndarray, lam: float,
-                    kappa: float, gamma: float, sigma: float, t_d: float, rate: np.ndarray,
-                    saturation: float, track_loads: bool, spike_peak: np.ndarray,
-                    actuator_peak: np.ndarray, actuator_integral: np.ndarray,
-                    interval_time: np.ndarray, mean_start: np.ndarray,
-                    next_change_at: np.ndarray, max_spike: np.ndarray,
-                    max_actuator: np.ndarray, gain_max: np.ndarray) -> tuple[int, int]:
+def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
+                    spike_force: np.ndarray, step: int, stop: int, settings: Settings,
+                    schedule: Schedule, tracker: Tracker, signals: Signals, loads: Loads,
+                    maxima: Maxima, terrain: Terrain) -> tuple[int, int]:
     """Steps ``step .. stop-1`` of the closed loop, compiled; returns (next step, reason).
 
-    Per step, as :meth:`ClosedLoop.control` + ``physics.step`` + :meth:`ClosedLoop.observe`:
-    the wave references, the control law, the gain adaptation, ``physics_step(physics_state,
-    u, sin_slope, spike_force)`` (compiled for the backend's state type), the interval loads
-    and the run's maxima. Without transitions (``track_loads`` False) it also ends the
-    intervals itself; with them it stops before a
-    step whose time ends an interval of some worm (STOP_INTERVAL), after a step that carries
-    some worm past its next slope change (STOP_SLOPE), after a step that is a record sample
-    (STOP_RECORD), after a faulty step (STOP_FAULT), or at ``stop`` (STOP_END).
+    ``x``, ``v`` and ``spike_force`` are the engine's (B, N) arrays that
+    ``physics_step(physics_state, ...)`` updates. Without interval loads to track the
+    intervals end here; with them it stops before a step whose time ends an interval of some
+    worm (:attr:`StopReason.INTERVAL`), so that the transition decides in Python.
     """
     n = x.shape[1]
     batch = x.shape[0]
+    dt = settings.dt
     while step < stop:
         t = step * dt
-        for b in range(batch):
-            while t >= interval_start[b] + 1.0 / (n * frequency[b]) - 1e-12:
-                if track_loads:
-                    return step, STOP_INTERVAL
-                close_interval_into(b, interval_start, frequency, displacement, moving,
-                                    interval, periods, moving_tables, stroke)
-        wave_reference_into(t, interval_start, frequency, displacement, moving, stroke,
-                            rest_length, l_ref, l_ref_rate)
-        tracking_force_into(x, v, l_ref, l_ref_rate, gain, kappa, saturation, length,
-                            error_norm, actuator_force)
-        gain_rate_into(t, error_norm, gain, entered, inside, lam, gamma, sigma, t_d, rate)
-        for b in range(batch):
-            gain[b] += dt * rate[b]
-        ok = physics_step(physics_state, actuator_force, sin_slope, spike_force)
-        if track_loads:
-            accumulate_loads_into(spike_force, actuator_force, dt, spike_peak, actuator_peak,
-                                  actuator_integral, interval_time)
-        update_maxima_into(spike_force, actuator_force, gain, max_spike, max_actuator,
-                           gain_max)
+        if settings.controlled:
+            if not schedule.sinusoid:
+                for b in range(batch):
+                    while t >= schedule.interval_start[b] + 1.0 / (n * schedule.frequency[b]) \
+                            - 1e-12:
+                        if settings.track_loads:
+                            return step, _INTERVAL
+                        close_interval_into(b, schedule.interval_start, schedule.frequency,
+                                            schedule.displacement, schedule.moving,
+                                            schedule.interval, schedule.periods,
+                                            schedule.moving_tables, schedule.stroke)
+            control_into(t, x, v, schedule, tracker, signals, dt)
+        ok = physics_step(physics_state, signals.actuator_force, terrain.sin_slope, spike_force)
+        if settings.track_loads:
+            accumulate_loads_into(spike_force, signals.actuator_force, dt, loads)
+        update_maxima_into(spike_force, signals.actuator_force, tracker.gain, maxima)
         step += 1
         if not ok:
-            return step, STOP_FAULT
+            return step, _FAULT
         for b in range(batch):
-            if x[b].mean() - mean_start[b] >= next_change_at[b]:
-                return step, STOP_SLOPE
-        if record_every > 0 and step % record_every == 0:
-            return step, STOP_RECORD
-    return step, STOP_END
+            if x[b].mean() - terrain.mean_start[b] >= terrain.next_change_at[b]:
+                return step, _SLOPE
+        if settings.record_every > 0 and step % settings.record_every == 0:
+            return step, _RECORD
+    return step, _END
+
+
+class Physics(Protocol):
+    """What an engine offers the closed loop: its state arrays and its compiled step."""
+
+    x: np.ndarray  # m, positions (B, N)
+    v: np.ndarray  # m/s, velocities (B, N)
+    spike_force: np.ndarray  # N, the spike forces of the last step (B, N)
+    state: tuple  # the NamedTuple that physics_step is compiled for
+
+    def set_slope(self, slope_rad: np.ndarray) -> None:
+        """Put each worm on its slope (rad, (B,)); a no-op where it is there already."""
+        ...
+
+    def raise_fault(self, t: float) -> None:
+        """Raise the error behind a faulty step at time ``t``."""
+        ...
 
 
 def scenario_gait(scenario: Scenario) -> Gait:
@@ -156,6 +287,8 @@ class ClosedLoop:
 
     ``gaits`` and ``frequencies`` give each worm its own starting gait and frequency (the
     ranking runs all gaits at once); by default there is one worm with the scenario's gait.
+    With :attr:`controlled` False the controller is off and the actuator forces
+    ``signals.actuator_force`` are held as the caller sets them.
     """
 
     def __init__(self, scenario: Scenario, gaits_: Sequence[Gait] | None = None,
@@ -177,16 +310,38 @@ class ClosedLoop:
         for f in frequencies:
             if not (math.isfinite(f) and f > 0):
                 raise ParameterError("gait.frequency", f, "must be a finite number > 0 Hz")
+        links = worm.links
         if wave:
             self.reference = WaveSchedule(gaits_, frequencies, epsilon=scenario.gait.epsilon,
                                           rest_length=worm.rest_length)
+            r = self.reference
+            self.schedule = Schedule(
+                interval_start=r.interval_start, frequency=r.frequency,
+                displacement=r.displacement, moving=r.moving, interval=r.interval,
+                periods=r.periods, moving_tables=r.moving_tables, stroke=r.stroke,
+                rest_length=r.rest_length, sinusoid=False, phase=np.zeros(links))
         else:
             self.reference = SinusoidReference(self.n, frequencies[0],
                                                epsilon=scenario.gait.epsilon,
                                                rest_length=worm.rest_length, batch=self.batch)
-        self.tracker = LambdaTracker(scenario.controller, self.batch)
+            r = self.reference
+            self.schedule = Schedule(
+                interval_start=np.zeros(self.batch), frequency=r.frequency,
+                displacement=np.zeros((self.batch, self.n)),
+                moving=np.zeros((self.batch, self.n)),
+                interval=np.zeros(self.batch, dtype=np.int64),
+                periods=np.zeros(self.batch, dtype=np.int64),
+                moving_tables=np.zeros((self.batch, self.n, self.n)), stroke=r.amplitude,
+                rest_length=r.rest_length, sinusoid=True, phase=r.phase)
+        self.lambda_tracker = LambdaTracker(scenario.controller, self.batch)
         tp = scenario.transition
         self.saturation = tp.actuator_saturation
+        cp = scenario.controller
+        lt = self.lambda_tracker
+        self.tracker = Tracker(gain=lt.gain, entered=lt.entered, inside=lt.inside,
+                               rate=np.zeros(self.batch), lam=cp.lam, kappa=cp.kappa,
+                               gamma=cp.gamma, sigma=cp.sigma, t_d=cp.t_d,
+                               saturation=self.saturation)
         self.transitions: list[GaitTransition] | None = None
         if tp.enabled:
             if not wave:
@@ -198,33 +353,41 @@ class ClosedLoop:
                 for g in gaits_
             ]
         self.load_measure = tp.load_measure
-        links = worm.links
-        self._spike_peak = np.zeros(self.batch)
-        self._actuator_peak = np.zeros((self.batch, links))
-        self._actuator_integral = np.zeros((self.batch, links))
-        self._interval_time = np.zeros(self.batch)
+        self.controlled = True
+        self.loads = Loads(spike_peak=np.zeros(self.batch),
+                           actuator_peak=np.zeros((self.batch, links)),
+                           actuator_integral=np.zeros((self.batch, links)),
+                           interval_time=np.zeros(self.batch))
         self.slope_deg = np.full(self.batch, float(scenario.ramp.slope_deg))
         self.slope_rad = np.radians(self.slope_deg)
         self._next_change = np.zeros(self.batch, dtype=int)
         self._change_at = np.array(
             [c.at_mean_distance for c in scenario.ramp.changes] + [math.inf])
-        self.mean_start = np.mean(self.initial_positions(), axis=1)  # m, mean x at t = 0
+        self.terrain = Terrain(sin_slope=np.sin(self.slope_rad),
+                               mean_start=np.mean(self.initial_positions(), axis=1),
+                               next_change_at=self._change_at[self._next_change])
+        self.mean_start = self.terrain.mean_start  # m, mean x at t = 0
         a0 = [g.a if g is not None else 0 for g in gaits_]
         self.gait_changes: list[list[dict]] = [
             [{"t": 0.0, "a": a0[b], "f": frequencies[b]}] for b in range(self.batch)
         ]
         self.slope_changes: list[list[dict]] = [[] for _ in range(self.batch)]
-        self.link_length = np.full((self.batch, links), worm.rest_length)
-        self.link_length_ref = self.link_length.copy()
-        self.link_length_ref_rate = np.zeros((self.batch, links))
-        self.error_norm = np.zeros(self.batch)
-        self.actuator_force = np.zeros((self.batch, links))
-        self.gain_rate_buffer = np.zeros(self.batch)
+        self.signals = Signals(length=np.full((self.batch, links), worm.rest_length),
+                               length_ref=np.full((self.batch, links), worm.rest_length),
+                               length_ref_rate=np.zeros((self.batch, links)),
+                               error_norm=np.zeros(self.batch),
+                               actuator_force=np.zeros((self.batch, links)))
 
     def initial_positions(self) -> np.ndarray:
         """m, x_i(0) = -i l0 for every worm, (B, N)."""
         x = -np.arange(self.n) * self.scenario.worm.rest_length
         return np.tile(x, (self.batch, 1))
+
+    def new_maxima(self) -> Maxima:
+        """Maxima to start a run or a window with: zero loads, the current gain."""
+        return Maxima(spike_force=np.zeros((self.batch, self.n)),
+                      actuator_force=np.zeros((self.batch, self.n - 1)),
+                      gain=self.gain.copy())
 
     @property
     def frequency(self) -> np.ndarray:
@@ -243,69 +406,91 @@ class ClosedLoop:
         """N/m, each worm's adaptive gain k, (B,)."""
         return self.tracker.gain
 
+    @property
+    def link_length(self) -> np.ndarray:
+        """m, the link lengths of the last reading (B, N-1)."""
+        return self.signals.length
+
+    @property
+    def link_length_ref(self) -> np.ndarray:
+        """m, the reference link lengths of the last reading (B, N-1)."""
+        return self.signals.length_ref
+
+    @property
+    def error_norm(self) -> np.ndarray:
+        """m, ||e|| of the last reading (B,)."""
+        return self.signals.error_norm
+
+    @property
+    def actuator_force(self) -> np.ndarray:
+        """N, the actuator forces u of the last step (B, N-1)."""
+        return self.signals.actuator_force
+
     def control(self, t: float, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """N, actuator forces u (B, N-1) at time ``t`` for positions and velocities (B, N).
 
-        Ends the intervals that are over (frequency control and shifting), computes the
-        references and the controller's force, saturates it, and advances the gain by dt.
+        The control half of a step, for a caller that steps the physics itself (a policy):
+        ends the intervals that are over, then :func:`control_into`.
         """
-        ended = self.reference.ended(t)
-        if ended.any():
-            for worm in np.flatnonzero(ended):
-                self._end_intervals(int(worm), t)
-        u = self.measure(t, x, v)
-        self.tracker.update(t, self.error_norm, self.dt, out=self.gain_rate_buffer)
-        return u
+        self.end_intervals(t)
+        control_into(float(t), np.asarray(x, dtype=float), np.asarray(v, dtype=float),
+                     self.schedule, self.tracker, self.signals, self.dt)
+        return self.signals.actuator_force
 
     def measure(self, t: float, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """N, the actuator forces at time ``t`` without advancing anything but the readings.
 
         Sets :attr:`link_length`, :attr:`link_length_ref`, :attr:`error_norm` and
-        :attr:`actuator_force`.
+        :attr:`actuator_force` (:func:`readings_into`).
         """
-        self.reference.reference_into(t, self.link_length_ref, self.link_length_ref_rate)
-        tracking_force_into(np.asarray(x, dtype=float), np.asarray(v, dtype=float),
-                            self.link_length_ref, self.link_length_ref_rate, self.tracker.gain,
-                            self.tracker.params.kappa, self.saturation, self.link_length,
-                            self.error_norm, self.actuator_force)
-        return self.actuator_force
+        readings_into(float(t), np.asarray(x, dtype=float), np.asarray(v, dtype=float),
+                      self.schedule, self.tracker, self.signals)
+        return self.signals.actuator_force
 
-    def run_compiled(self, physics_state: tuple, x: np.ndarray, v: np.ndarray,
-                     spike_force: np.ndarray, step: int, stop: int, record_every: int,
-                     stats) -> tuple[int, int]:
-        """Run steps ``step .. stop-1`` in one compiled call (:func:`closed_loop_run`).
+    def advance(self, physics: Physics, step: int, stop: int, maxima: Maxima, *,
+                record_every: int = 0) -> tuple[int, StopReason]:
+        """Run steps ``step .. stop-1`` on ``physics``; returns (next step, reason).
 
-        ``physics_state`` comes from the backend (see :func:`physics_step`); ``x``, ``v`` and
-        ``spike_force`` are its (B, N) arrays, and ``stats`` the runner's RunStats. Only the
-        rest-move wave runs compiled (:attr:`compiled`).
+        Interval ends and slope changes are handled here; it returns at ``stop``
+        (:attr:`StopReason.END`) or after a step that is a multiple of ``record_every``
+        (:attr:`StopReason.RECORD`). A faulty step raises the engine's error.
         """
-        schedule = self.reference
-        p = self.tracker.params
-        return closed_loop_run(
-            physics_state, step, stop, self.dt, record_every, x, v, spike_force,
-            np.sin(self.slope_rad), schedule.interval_start, schedule.frequency,
-            schedule.displacement, schedule.moving, schedule.interval, schedule.periods,
-            schedule.moving_tables, schedule.stroke, schedule.rest_length,
-            self.link_length_ref, self.link_length_ref_rate, self.link_length,
-            self.error_norm, self.actuator_force, self.tracker.gain, self.tracker.entered,
-            self.tracker.inside, p.lam, p.kappa, p.gamma, p.sigma, p.t_d,
-            self.gain_rate_buffer, self.saturation, self.transitions is not None,
-            *self.load_buffers(), self.mean_start, self.change_thresholds(),
-            stats.max_spike_force, stats.max_abs_actuator_force, stats.gain_max)
+        settings = Settings(dt=self.dt, record_every=int(record_every),
+                            track_loads=self.transitions is not None,
+                            controlled=self.controlled)
+        physics.set_slope(self.slope_rad)
+        while True:
+            step, reason = closed_loop_run(
+                physics.state, physics.x, physics.v, physics.spike_force, step, stop,
+                settings, self.schedule, self.tracker, self.signals, self.loads, maxima,
+                self.terrain)
+            if reason == _INTERVAL:
+                self.end_intervals(step * self.dt)
+            elif reason == _SLOPE:
+                if self.update_slope(step * self.dt, physics.x):
+                    physics.set_slope(self.slope_rad)
+                if record_every > 0 and step % record_every == 0:
+                    return step, StopReason.RECORD
+            elif reason == _FAULT:
+                physics.raise_fault(step * self.dt)
+                return step, StopReason.FAULT
+            else:
+                return step, StopReason(reason)
 
-    @property
-    def compiled(self) -> bool:
-        """Whether :meth:`run_compiled` applies (the rest-move wave reference)."""
-        return isinstance(self.reference, WaveSchedule)
+    def end_intervals(self, t: float) -> None:
+        """End every interval that is over at time ``t``: eq. 10 and the gear shifts."""
+        ended = self.reference.ended(t)
+        if ended.any():
+            for worm in np.flatnonzero(ended):
+                self._end_intervals(int(worm), t)
 
-    def load_buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def load_buffers(self) -> Loads:
         """The running interval loads: spike peak (B,), |u| peak, u integral (B, L), time."""
-        return (self._spike_peak, self._actuator_peak, self._actuator_integral,
-                self._interval_time)
+        return self.loads
 
     def change_thresholds(self) -> np.ndarray:
         """m, the mean-distance advance at which each worm's next slope change falls (B,)."""
-        return self._change_at[self._next_change]
+        return self.terrain.next_change_at
 
     def _end_intervals(self, worm: int, t: float) -> None:
         schedule = self.reference
@@ -326,35 +511,32 @@ class ClosedLoop:
 
     def interval_loads(self, worm: int = 0) -> IntervalLoads:
         """The loads of worm ``worm``'s running interval so far, as eq. 10 will read them."""
-        duration = self._interval_time[worm]
+        loads = self.loads
+        duration = loads.interval_time[worm]
         if self.load_measure == "mean":
-            mean = self._actuator_integral[worm] / duration if duration > 0 else 0.0
+            mean = loads.actuator_integral[worm] / duration if duration > 0 else 0.0
             actuator = float(np.max(mean))
         else:
-            actuator = float(np.max(self._actuator_peak[worm]))
-        return IntervalLoads(spike_force=float(self._spike_peak[worm]), actuator_force=actuator)
+            actuator = float(np.max(loads.actuator_peak[worm]))
+        return IntervalLoads(spike_force=float(loads.spike_peak[worm]),
+                             actuator_force=actuator)
 
     def _pop_loads(self, worm: int) -> IntervalLoads:
-        loads = self.interval_loads(worm)
-        self._spike_peak[worm] = 0.0
-        self._actuator_peak[worm] = 0.0
-        self._actuator_integral[worm] = 0.0
-        self._interval_time[worm] = 0.0
-        return loads
+        result = self.interval_loads(worm)
+        for buffer in self.loads:
+            buffer[worm] = 0.0
+        return result
 
     def observe(self, t: float, x: np.ndarray, spike_force: np.ndarray, u: np.ndarray) -> bool:
         """Take in one step's spike forces (B, N) and forces u; True if a slope changed.
 
-        ``t`` is the time at the end of the step and ``x`` the positions there.
+        The observe half of a step, for a caller that steps the physics itself. ``t`` is
+        the time at the end of the step and ``x`` the positions there.
         """
-        self.accumulate(spike_force, u)
-        return self.update_slope(t, x)
-
-    def accumulate(self, spike_force: np.ndarray, u: np.ndarray) -> None:
-        """Add one step's spike forces (B, N) and actuator forces to the interval loads."""
         if self.transitions is not None:
             accumulate_loads_into(np.asarray(spike_force, dtype=float),
-                                  np.asarray(u, dtype=float), self.dt, *self.load_buffers())
+                                  np.asarray(u, dtype=float), self.dt, self.loads)
+        return self.update_slope(t, x)
 
     def update_slope(self, t: float, x: np.ndarray) -> bool:
         """Apply the slope changes the worms' mean positions (B, N) have reached; True if any."""
@@ -375,4 +557,6 @@ class ClosedLoop:
                 index += 1
             self._next_change[worm] = index
         self.slope_rad = np.radians(self.slope_deg)
+        self.terrain.sin_slope[:] = np.sin(self.slope_rad)
+        self.terrain.next_change_at[:] = self._change_at[self._next_change]
         return True

@@ -8,9 +8,8 @@ ideal spikes (eq. 2) are solved exactly per mass (Moreau time stepping): with th
 velocity ``v_free = v + dt F / m``, ``v+ = max(v_free, 0)`` and ``F_Z = m (v+ - v_free) / dt``,
 which at ``v = 0`` is exactly eq. 3.
 
-:meth:`OdePhysics.advance` runs many steps of the whole closed loop in one compiled call
-(:func:`mjworm.core.loop.closed_loop_run` on an :class:`OdeState`), returning to Python at
-every event: an interval boundary, a slope change, a record sample.
+The compiled closed loop (:func:`mjworm.core.loop.closed_loop_run`) steps an
+:class:`OdeState` through :func:`mjworm.core.loop.physics_step`, registered here.
 """
 
 from __future__ import annotations
@@ -21,24 +20,10 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-from mjworm.core.loop import physics_step
+from mjworm.core.loop import physics_step, physics_step_once
 from mjworm.core.params import WormParams
-
-
-@njit(cache=True)
-def spike_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
-                    new_velocity: np.ndarray, spike_force: np.ndarray) -> None:
-    """Exact per-mass complementarity over one step, in place, for (B, N) arrays.
-
-    Writes the velocity after the step (``new_velocity``, which may be ``velocity``) and the
-    spike force F_Z >= 0 with ``v F_Z = 0`` (eq. 2-3). Allocates nothing.
-    """
-    for b in range(velocity.shape[0]):
-        for i in range(velocity.shape[1]):
-            free = velocity[b, i] + (dt / mass) * force[b, i]
-            new = max(free, 0.0)
-            spike_force[b, i] = (mass / dt) * (new - free)
-            new_velocity[b, i] = new
+from mjworm.core.spikes import spike_step_into
+from mjworm.errors import SimulationDiverged
 
 
 @njit(cache=True)
@@ -99,7 +84,11 @@ def _ode_physics_step(state, actuator_force, sin_slope, spike_force):
 
 
 class OdePhysics:
-    """The worm chain on the ramp, integrated with numpy; positions and velocities (B, N)."""
+    """The worm chain on the ramp, integrated with numpy; positions and velocities (B, N).
+
+    It is an engine of :class:`mjworm.core.loop.Physics`: :attr:`state` is what the compiled
+    loop steps, and :meth:`step` takes one step of the same kernel from Python.
+    """
 
     def __init__(self, worm: WormParams, *, dt: float, gravity: float, x0: np.ndarray) -> None:
         self.worm = worm
@@ -110,26 +99,19 @@ class OdePhysics:
             raise ValueError(f"x0 must have shape (batch, {worm.n}), got {self.x.shape}")
         self.v = np.zeros_like(self.x)
         self.spike_force = np.zeros_like(self.x)
-        self._force = np.zeros_like(self.x)
+        self.state = OdeState(x=self.x, v=self.v, force=np.zeros_like(self.x), mass=worm.mass,
+                              stiffness=worm.stiffness, damping=worm.damping,
+                              rest_length=worm.rest_length, gravity=self.gravity, dt=self.dt)
 
     def step(self, actuator_force: np.ndarray, slope_rad: np.ndarray) -> np.ndarray:
         """Advance one step under forces u (B, N-1) on slopes (B,); returns F_Z (B, N)."""
-        w = self.worm
-        ode_step_into(self.x, self.v, np.asarray(actuator_force, dtype=float),
-                      np.sin(np.asarray(slope_rad, dtype=float)), w.mass, w.stiffness,
-                      w.damping, w.rest_length, self.gravity, self.dt, self._force,
-                      self.spike_force)
+        physics_step_once(self.state, np.asarray(actuator_force, dtype=float),
+                          np.sin(np.asarray(slope_rad, dtype=float)), self.spike_force)
         return self.spike_force
 
-    def advance(self, loop, step: int, stop: int, record_every: int, stats) -> tuple[int, int]:
-        """Run the closed loop ``loop`` in one compiled call from ``step`` towards ``stop``.
+    def set_slope(self, slope_rad: np.ndarray) -> None:
+        """Nothing to do: the slope enters each step through sin(alpha)."""
 
-        Returns (next step, stop reason) as :func:`mjworm.core.loop.closed_loop_run`; ``stats``
-        is the runner's :class:`~mjworm.sim.run.RunStats`.
-        """
-        w = self.worm
-        state = OdeState(x=self.x, v=self.v, force=self._force, mass=w.mass,
-                         stiffness=w.stiffness, damping=w.damping, rest_length=w.rest_length,
-                         gravity=self.gravity, dt=self.dt)
-        return loop.run_compiled(state, self.x, self.v, self.spike_force, step, stop,
-                                 record_every, stats)
+    def raise_fault(self, t: float) -> None:
+        """The ODE step reports no faults; a non-finite state is caught by the run's guard."""
+        raise SimulationDiverged(t, "the ODE step reported a fault")

@@ -20,12 +20,12 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 from mjworm.core.gait import Gait
-from mjworm.core.loop import STOP_INTERVAL, ClosedLoop, update_maxima_into
+from mjworm.core.loop import ClosedLoop, Maxima, Physics
 from mjworm.core.params import Scenario, max_stable_dt, max_stable_gain
 from mjworm.engines.ode import OdePhysics
 from mjworm.errors import ParameterError, SimulationDiverged
@@ -34,17 +34,6 @@ from mjworm.sim.scenario import to_dict
 
 BACKENDS = ("mujoco", "ode")
 DEFAULT_BACKEND = "mujoco"
-
-
-class Physics(Protocol):
-    """What a backend offers the loop."""
-
-    x: np.ndarray  # m, positions (B, N)
-    v: np.ndarray  # m/s, velocities (B, N)
-
-    def step(self, actuator_force: np.ndarray, slope_rad: np.ndarray) -> np.ndarray:
-        """Advance one step; return the spike forces (B, N) of that step."""
-        ...
 
 
 def make_physics(scenario: Scenario, backend: str, x0: np.ndarray) -> Physics:
@@ -210,13 +199,26 @@ def read_stream(stream_dir: str | os.PathLike, worm: int | None = 0) -> dict[str
 
 @dataclass
 class RunStats:
-    """Running maxima over every integration step, per worm."""
+    """The largest loads over every integration step, per worm, and how far the run got."""
 
-    max_spike_force: np.ndarray
-    max_abs_actuator_force: np.ndarray
-    gain_max: np.ndarray
+    maxima: Maxima
     steps: int = 0
     t: float = 0.0
+
+    @property
+    def max_spike_force(self) -> np.ndarray:
+        """N, the largest spike force on any point, per worm (B,)."""
+        return self.maxima.spike_force.max(axis=1)
+
+    @property
+    def max_abs_actuator_force(self) -> np.ndarray:
+        """N, the largest |u| on any link, per worm (B,)."""
+        return self.maxima.actuator_force.max(axis=1)
+
+    @property
+    def gain_max(self) -> np.ndarray:
+        """N/m, the largest gain k, per worm (B,)."""
+        return self.maxima.gain
 
 
 @dataclass
@@ -238,13 +240,13 @@ StepHook = Callable[[float, Physics, ClosedLoop, np.ndarray, np.ndarray], None]
 def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
              recorder: Recorder | None = None, on_step: StepHook | None = None,
              progress: Callable[[float], None] | None = None) -> RunStats:
-    """Step ``physics`` under ``loop`` for the scenario's duration; returns the running maxima.
+    """Step ``physics`` under ``loop`` for the scenario's duration; returns the run's maxima.
 
-    A physics with an ``advance`` method (both backends) runs the steps between events in one
-    compiled call when the reference is the rest-move wave; the result is the same as stepping
-    one step at a time. An ``on_step`` hook is called after every step, in Python, except in
-    its idle span: a hook with a method ``idle_span() -> (t_first, t_last)`` declares that it
-    does nothing for steps ending strictly between those times, and those run compiled.
+    The steps run compiled (:meth:`ClosedLoop.advance`) between the events the runner needs:
+    a record sample, a progress report, and every step of an ``on_step`` hook, which is called
+    after each step in Python except in its idle span: a hook with a method
+    ``idle_span() -> (t_first, t_last)`` declares that it does nothing for steps ending
+    strictly between those times. The result does not depend on where the stretches end.
 
     Every ``record_dt`` (after recording the sample) it checks that the state, the forces and
     the gain are finite, and that the gain is below the stability limit of the explicit step
@@ -252,9 +254,7 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
     """
     dt = scenario.integration.dt
     steps = int(math.ceil(scenario.duration / dt - 1e-9))
-    stats = RunStats(max_spike_force=np.zeros(loop.batch),
-                     max_abs_actuator_force=np.zeros(loop.batch),
-                     gain_max=loop.gain.copy())
+    stats = RunStats(maxima=loop.new_maxima())
     check_every = (recorder.record_every if recorder is not None
                    else max(1, round(scenario.integration.record_dt / dt)))
     guard = DivergenceGuard(scenario)
@@ -262,58 +262,31 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
     if recorder is not None:
         loop.measure(0.0, physics.x, physics.v)
         recorder.sample(0.0, physics, loop, np.zeros_like(physics.x))
-
-    def after_steps(done: int, spike: np.ndarray) -> None:
-        t_done = done * dt
-        stats.steps = done
-        stats.t = t_done
-        loop.update_slope(t_done, physics.x)
-        if done % check_every == 0:
-            if recorder is not None:
-                loop.measure(t_done, physics.x, physics.v)
-                recorder.sample(t_done, physics, loop, spike)
-            guard.check(t_done, physics, loop, spike)
-        if progress is not None and done % progress_every == 0:
-            progress(t_done)
-
-    def single_step(step: int) -> np.ndarray:
-        u = loop.control(step * dt, physics.x, physics.v)
-        spike = physics.step(u, loop.slope_rad)
-        loop.accumulate(spike, u)
-        update_maxima_into(spike, u, loop.gain, stats.max_spike_force,
-                           stats.max_abs_actuator_force, stats.gain_max)
-        if on_step is not None:
-            on_step((step + 1) * dt, physics, loop, spike, u)
-        after_steps(step + 1, spike)
-        return spike
-
-    def compiled_steps(step: int, end: int) -> np.ndarray:
-        while step < end:
-            stop = end if progress is None else min(end, (step // progress_every + 1)
-                                                    * progress_every)
-            step, reason = advance(loop, step, stop, check_every, stats)
-            if reason == STOP_INTERVAL:
-                spike = single_step(step)
-                step += 1
-            else:
-                spike = physics.spike_force
-                after_steps(step, spike)
-        return spike
-
-    spike = np.zeros_like(physics.x)
-    advance = getattr(physics, "advance", None)
+    idle_first, idle_end = hook_idle_steps(on_step, dt, steps)
+    step = 0
     with np.errstate(all="ignore"):  # a divergence is detected and reported by the guard
-        if advance is None or not loop.compiled:
-            idle_first, idle_end = steps, steps
-        else:
-            idle_first, idle_end = hook_idle_steps(on_step, dt, steps)
-        for step in range(idle_first):
-            spike = single_step(step)
-        if idle_end > idle_first:
-            spike = compiled_steps(idle_first, idle_end)
-        for step in range(max(idle_first, idle_end), steps):
-            spike = single_step(step)
-        guard.check(stats.t, physics, loop, spike)
+        while step < steps:
+            hooked = on_step is not None and not idle_first <= step < idle_end
+            if hooked:
+                stop = step + 1
+            else:  # inside the idle span, which is every step when there is no hook
+                stop = idle_end
+                if progress is not None:
+                    stop = min(stop, (step // progress_every + 1) * progress_every)
+            step, _ = loop.advance(physics, step, stop, stats.maxima, record_every=check_every)
+            t = step * dt
+            stats.steps = step
+            stats.t = t
+            if hooked:
+                on_step(t, physics, loop, physics.spike_force, loop.actuator_force)
+            if step % check_every == 0:
+                if recorder is not None:
+                    loop.measure(t, physics.x, physics.v)
+                    recorder.sample(t, physics, loop, physics.spike_force)
+                guard.check(t, physics, loop, physics.spike_force)
+            if progress is not None and step % progress_every == 0:
+                progress(t)
+        guard.check(stats.t, physics, loop, physics.spike_force)
     return stats
 
 

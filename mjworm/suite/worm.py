@@ -57,7 +57,7 @@ from dm_env import specs
 
 from mjworm.core import gait as gaits
 from mjworm.core.gait import Gait
-from mjworm.core.loop import ClosedLoop, scenario_gait
+from mjworm.core.loop import ClosedLoop, Maxima, scenario_gait
 from mjworm.core.params import Scenario, WormParams
 from mjworm.core.transition import Decision, GaitTransition, IntervalLoads
 from mjworm.engines.mujoco import model as mjcf
@@ -253,8 +253,8 @@ class Physics(mujoco.Physics):
         self._steps = 0
         self._held_force = np.zeros((1, n - 1))
         self._force = np.zeros(n - 1)
-        self._peak_spike = np.zeros(n)
-        self._peak_force = np.zeros(n - 1)
+        self._peaks = Maxima(spike_force=np.zeros((1, n)), actuator_force=np.zeros((1, n - 1)),
+                             gain=np.zeros(1))
         self._mean_before = self.mean_position()
         self._mean_start = self._mean_before
         self.attach(loop, builtin_controller=False)
@@ -265,6 +265,7 @@ class Physics(mujoco.Physics):
             raise ValueError(f"the loop must hold one worm of N = {self.scenario.worm.n}")
         self.closed_loop = loop
         self.builtin_controller = bool(builtin_controller)
+        loop.controlled = self.builtin_controller
 
     def reset(self, keyframe_id=None) -> None:
         """Rebuild the model and data: initial state, starting slope, no history."""
@@ -285,26 +286,25 @@ class Physics(mujoco.Physics):
         self._held_force[0] = control
 
     def step(self, nstep: int = 1) -> None:
-        """Advance ``nstep`` physics steps of dt, spikes and slope changes at each one."""
-        backend, loop, dt = self._backend, self.closed_loop, self._dt
-        self._peak_spike[:] = 0.0
-        self._peak_force[:] = 0.0
+        """Advance ``nstep`` physics steps of dt as one compiled stretch of the closed loop.
+
+        Spikes, slope changes and (with the built-in controller) the controller and the
+        interval ends run at every step, as in the runner (:meth:`ClosedLoop.advance`).
+        """
+        loop = self.closed_loop
+        for peak in self._peaks:
+            peak.fill(0.0)
         self._mean_before = self.mean_position()
-        u = self._held_force
+        if not self.builtin_controller:
+            loop.signals.actuator_force[:] = self._held_force
         try:
-            for _ in range(nstep):
-                if self.builtin_controller:
-                    u = loop.control(self._steps * dt, backend.x, backend.v)
-                spike = backend.step(u, loop.slope_rad)
-                self._steps += 1
-                loop.observe(self._steps * dt, backend.x, spike, u)
-                np.maximum(self._peak_spike, spike[0], out=self._peak_spike)
-                np.maximum(self._peak_force, np.abs(u[0]), out=self._peak_force)
+            self._steps, _ = loop.advance(self._backend, self._steps, self._steps + nstep,
+                                          self._peaks)
         except SimulationDiverged as exc:
             raise control.PhysicsError(str(exc)) from exc
         finally:
-            self.data.time = self._steps * dt
-        self._force[:] = u[0]
+            self.data.time = self._steps * self._dt
+        self._force[:] = loop.signals.actuator_force[0]
         if self.legacy_step:
             mj.mj_step1(self.model.ptr, self.data.ptr)
 
@@ -361,7 +361,7 @@ class Physics(mujoco.Physics):
 
     def peak_spike_forces(self) -> np.ndarray:
         """N, each point's largest spike force during the last :meth:`step` call, (N,)."""
-        return self._peak_spike.copy()
+        return self._peaks.spike_force[0].copy()
 
     def actuator_forces(self) -> np.ndarray:
         """N, actuator forces u_j of the last physics step, (N-1,)."""
@@ -369,7 +369,7 @@ class Physics(mujoco.Physics):
 
     def peak_actuator_forces(self) -> np.ndarray:
         """N, each link's largest |u_j| during the last :meth:`step` call, (N-1,)."""
-        return self._peak_force.copy()
+        return self._peaks.actuator_force[0].copy()
 
     def slope(self) -> float:
         """rad, the slope the worm is on."""

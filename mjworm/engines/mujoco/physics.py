@@ -47,10 +47,10 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-from mjworm.core.loop import STOP_FAULT, physics_step
+from mjworm.core.loop import physics_step, physics_step_once
 from mjworm.core.params import Scenario
+from mjworm.core.spikes import spike_step_into
 from mjworm.engines.mujoco import model as mjcf
-from mjworm.engines.ode import spike_step_into
 from mjworm.errors import SimulationDiverged
 
 
@@ -152,10 +152,19 @@ def _mujoco_physics_step(state, actuator_force, sin_slope, spike_force):
 
 
 class MujocoPhysics:
-    """B independent worm chains in one MuJoCo model; positions and velocities (B, N)."""
+    """B independent worm chains in one MuJoCo model; positions and velocities (B, N).
+
+    It is an engine of :class:`mjworm.core.loop.Physics`: :attr:`state` holds MuJoCo's C
+    stepping functions and views of the model's arrays, which the compiled loop steps;
+    :meth:`step` takes one step of the same kernel from Python.
+    """
 
     def __init__(self, scenario: Scenario, *, x0: np.ndarray,
                  layout: mjcf.SceneLayout | None = None) -> None:
+        if NATIVE is None:
+            raise RuntimeError("MuJoCo's native library (libmujoco) was not found next to the "
+                               f"mujoco package in {os.path.dirname(mujoco.__file__)}; "
+                               "use the ODE backend")
         worm = scenario.worm
         x0 = np.array(x0, dtype=float)
         if x0.ndim != 2 or x0.shape[1] != worm.n:
@@ -173,23 +182,32 @@ class MujocoPhysics:
         self.x = d.qpos.reshape(shape)
         self.v = d.qvel.reshape(shape)
         self.x[:] = x0
-        self._ctrl = d.ctrl.reshape(self.batch, self.n - 1)
-        self._applied = d.qfrc_applied.reshape(shape)
-        self._smooth = d.qfrc_smooth.reshape(shape)
-        self._constraint = d.qfrc_constraint.reshape(shape)
-        self._lower_limit = m.jnt_range[:, 0].reshape(shape)
+        ctrl = d.ctrl.reshape(self.batch, self.n - 1)
+        lower_limit = m.jnt_range[:, 0].reshape(shape)
         if self.mode == "ratchet":
-            self._lower_limit[:] = x0
+            lower_limit[:] = x0
         self._warnings = d.warning.number
         self.spike_force = np.zeros(shape)
-        self._free_velocity = np.zeros(shape)
+        self._no_slope = np.zeros(self.batch)
+        if self.mode == "exact":
+            self.state = ExactState(
+                step1=NATIVE["mj_step1"], actuation=NATIVE["mj_fwdActuation"],
+                acceleration=NATIVE["mj_fwdAcceleration"], step2=NATIVE["mj_step2"],
+                model=m._address, data=d._address, ctrl=ctrl,
+                applied=d.qfrc_applied.reshape(shape), smooth=d.qfrc_smooth.reshape(shape),
+                v=self.v, mass=float(self.mass), dt=float(self.dt), warnings=self._warnings,
+                free_velocity=np.zeros(shape))
+        else:
+            self.state = RatchetState(
+                step=NATIVE["mj_step"], model=m._address, data=d._address, ctrl=ctrl,
+                constraint=d.qfrc_constraint.reshape(shape), x=self.x,
+                lower_limit=lower_limit, warnings=self._warnings)
         prefixes = [mjcf.prefix(self.batch, b) for b in range(self.batch)]
         self._ramp_ids = np.array([m.body(f"{p}ramp").id for p in prefixes])
         self._surface_height = float(m.body_pos[m.body(f"{prefixes[0]}segment_0").id][2])
         self.slope_rad = np.full(self.batch, math.radians(scenario.ramp.slope_deg))
-        self.time = 0.0
         mujoco.mj_forward(m, d)
-        self._raise_on_warning()
+        self._raise_on_warning(0.0)
 
     def _check_layout(self) -> None:
         m = self.model
@@ -198,64 +216,27 @@ class MujocoPhysics:
         if not np.all(m.jnt_type == mujoco.mjtJoint.mjJNT_SLIDE):
             raise RuntimeError("unexpected model layout: every joint must be a slide")
 
+    @property
+    def time(self) -> float:
+        """s, MuJoCo's simulation time."""
+        return float(self.data.time)
+
     def step(self, actuator_force: np.ndarray, slope_rad: np.ndarray) -> np.ndarray:
         """Advance one step under forces u (B, N-1) on slopes (B,); returns F_Z (B, N).
 
         The returned array is :attr:`spike_force`, overwritten by the next step.
         """
-        m, d = self.model, self.data
-        if (slope_rad != self.slope_rad).any():
-            self.set_slope(slope_rad)
-        self._ctrl[:] = actuator_force
-        if self.mode == "exact":
-            mujoco.mj_step1(m, d)
-            self._applied[:] = 0.0
-            mujoco.mj_fwdActuation(m, d)
-            mujoco.mj_fwdAcceleration(m, d)
-            spike_step_into(self.v, self._smooth, self.mass, self.dt, self._free_velocity,
-                            self.spike_force)
-            self._applied[:] = self.spike_force
-            mujoco.mj_step2(m, d)
-        else:
-            mujoco.mj_step(m, d)
-            self.spike_force[:] = self._constraint
-            np.maximum(self._lower_limit, self.x, out=self._lower_limit)
-        self.time += self.dt
-        if self._warnings.any():
-            self._raise_on_warning()
+        self.set_slope(slope_rad)
+        ok = physics_step_once(self.state, np.asarray(actuator_force, dtype=float),
+                               self._no_slope, self.spike_force)
+        if not ok:
+            self._raise_on_warning(self.time)
         return self.spike_force
 
-    def advance(self, loop, step: int, stop: int, record_every: int, stats) -> tuple[int, int]:
-        """Run the closed loop ``loop`` in one compiled call from ``step`` towards ``stop``.
-
-        The same steps as :meth:`step` under :meth:`mjworm.core.loop.ClosedLoop.control`, with
-        MuJoCo's C functions called from compiled code (:func:`mjworm.core.loop.closed_loop_run`).
-        Returns (next step, stop reason).
-        """
-        if NATIVE is None:
-            raise RuntimeError("MuJoCo's native library was not found: step one at a time")
-        m, d = self.model, self.data
-        if (loop.slope_rad != self.slope_rad).any():
-            self.set_slope(loop.slope_rad)
-        if self.mode == "exact":
-            state = ExactState(
-                step1=NATIVE["mj_step1"], actuation=NATIVE["mj_fwdActuation"],
-                acceleration=NATIVE["mj_fwdAcceleration"], step2=NATIVE["mj_step2"],
-                model=m._address, data=d._address, ctrl=self._ctrl, applied=self._applied,
-                smooth=self._smooth, v=self.v, mass=float(self.mass), dt=float(self.dt),
-                warnings=self._warnings, free_velocity=self._free_velocity)
-        else:
-            state = RatchetState(
-                step=NATIVE["mj_step"], model=m._address, data=d._address, ctrl=self._ctrl,
-                constraint=self._constraint, x=self.x, lower_limit=self._lower_limit,
-                warnings=self._warnings)
-        start = step
-        step, reason = loop.run_compiled(state, self.x, self.v, self.spike_force, step, stop,
-                                         record_every, stats)
-        self.time += (step - start) * self.dt
-        if reason == STOP_FAULT:
-            self._raise_on_warning()
-        return step, reason
+    def raise_fault(self, t: float) -> None:
+        """Raise MuJoCo's warnings of the last step as :class:`SimulationDiverged`."""
+        self._raise_on_warning(t)
+        raise SimulationDiverged(t, "MuJoCo step failed")
 
     def set_slope(self, slope_rad: np.ndarray) -> None:
         """Turn each worm's ramp to its slope (rad, (B,)) about the worm's mean position."""
@@ -273,10 +254,10 @@ class MujocoPhysics:
             m.body_pos[ramp] = pivot - rotation.reshape(3, 3) @ centre
             self.slope_rad[b] = slope[b]
 
-    def _raise_on_warning(self) -> None:
+    def _raise_on_warning(self, t: float) -> None:
         if not self._warnings.any():
             return
         info = self.data.warning.lastinfo
         found = [f"{mujoco.mjtWarning(i).name.removeprefix('mjWARN_')} x{self._warnings[i]}"
                  f" (info {info[i]})" for i in np.flatnonzero(self._warnings)]
-        raise SimulationDiverged(self.time, "MuJoCo warning", ", ".join(found))
+        raise SimulationDiverged(t, "MuJoCo warning", ", ".join(found))
