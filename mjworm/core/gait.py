@@ -207,6 +207,24 @@ def f_new(n: int, a_old: int, a_new: int, f_old: float) -> float:
     return (n - a_old) / (n - a_new) * f_old
 
 
+#: s, an interval counts as ended this long before its computed end (rounding of the sums).
+INTERVAL_TOLERANCE = 1e-12
+
+
+@njit(cache=True, inline="always")
+def interval_ended(t: float, interval_start: float, frequency: float, n: int) -> bool:
+    """Whether the interval that started at ``interval_start`` (of ``1/(n f)``) is over at t."""
+    return t >= interval_start + 1.0 / (n * frequency) - INTERVAL_TOLERANCE
+
+
+@njit(cache=True)
+def intervals_ended_into(t: float, interval_start: np.ndarray, frequency: np.ndarray, n: int,
+                         ended: np.ndarray) -> None:
+    """:func:`interval_ended` for every worm (B,), in place."""
+    for b in range(interval_start.shape[0]):
+        ended[b] = interval_ended(t, interval_start[b], frequency[b], n)
+
+
 @njit(cache=True)
 def close_interval_into(worm: int, interval_start: np.ndarray, frequency: np.ndarray,
                         displacement: np.ndarray, moving: np.ndarray, interval: np.ndarray,
@@ -283,7 +301,9 @@ class WaveSchedule:
 
     def ended(self, t: float) -> np.ndarray:
         """Which worms' current interval has ended by time ``t``, (B,) bool."""
-        return t >= self.interval_end() - 1e-12
+        ended = np.empty(self.batch, dtype=np.bool_)
+        intervals_ended_into(float(t), self.interval_start, self.frequency, self.n, ended)
+        return ended
 
     def close_interval(self, worm: int, frequency: float | None = None,
                        gait: Gait | None = None) -> bool:

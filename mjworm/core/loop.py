@@ -33,6 +33,7 @@ from mjworm.core.gait import (
     SinusoidReference,
     WaveSchedule,
     close_interval_into,
+    interval_ended,
     sinusoid_reference_into,
     wave_reference_into,
 )
@@ -147,6 +148,90 @@ def physics_step_once(state: tuple, actuator_force: np.ndarray, sin_slope: np.nd
     return physics_step(state, actuator_force, sin_slope, spike_force)
 
 
+@njit(cache=True, inline="always")
+def _block_sum(values: np.ndarray, start: int, count: int) -> float:
+    """numpy's pairwise summation of a block of at most 128 values, operation for operation."""
+    if count < 8:
+        total = 0.0
+        for i in range(start, start + count):
+            total += values[i]
+        return total
+    r0, r1, r2, r3 = values[start], values[start + 1], values[start + 2], values[start + 3]
+    r4, r5, r6, r7 = values[start + 4], values[start + 5], values[start + 6], values[start + 7]
+    i = 8
+    while i < count - count % 8:
+        k = start + i
+        r0 += values[k]
+        r1 += values[k + 1]
+        r2 += values[k + 2]
+        r3 += values[k + 3]
+        r4 += values[k + 4]
+        r5 += values[k + 5]
+        r6 += values[k + 6]
+        r7 += values[k + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < count:
+        total += values[start + i]
+        i += 1
+    return total
+
+
+@njit(cache=True, inline="always")
+def _half(count: int) -> int:
+    half = count // 2
+    return half - half % 8
+
+
+# numpy halves a sum of more than 128 values recursively; numba's cache does not keep
+# recursive functions, so the levels are spelled out: exact up to 1900 values (checked),
+# beyond the 1000 points a worm may have (params.MAX_POINTS).
+@njit(cache=True)
+def _sum_256(values: np.ndarray, start: int, count: int) -> float:
+    if count <= 128:
+        return _block_sum(values, start, count)
+    h = _half(count)
+    return _block_sum(values, start, h) + _block_sum(values, start + h, count - h)
+
+
+@njit(cache=True)
+def _sum_512(values: np.ndarray, start: int, count: int) -> float:
+    if count <= 128:
+        return _block_sum(values, start, count)
+    h = _half(count)
+    return _sum_256(values, start, h) + _sum_256(values, start + h, count - h)
+
+
+@njit(cache=True)
+def _sum_1024(values: np.ndarray, start: int, count: int) -> float:
+    if count <= 128:
+        return _block_sum(values, start, count)
+    h = _half(count)
+    return _sum_512(values, start, h) + _sum_512(values, start + h, count - h)
+
+
+@njit(cache=True)
+def _pairwise_sum(values: np.ndarray, start: int, count: int) -> float:
+    """numpy's pairwise summation of ``values[start:start+count]`` (exact for count <= 1900)."""
+    if count <= 128:
+        return _block_sum(values, start, count)
+    h = _half(count)
+    return _sum_1024(values, start, h) + _sum_1024(values, start + h, count - h)
+
+
+@njit(cache=True)
+def mean_of(values: np.ndarray) -> float:
+    """The mean of a 1-D array, bitwise as ``numpy.mean`` (pairwise summation)."""
+    return _pairwise_sum(values, 0, values.shape[0]) / values.shape[0]
+
+
+@njit(cache=True)
+def mean_advance_into(x: np.ndarray, mean_start: np.ndarray, advance: np.ndarray) -> None:
+    """m, each worm's mean-position advance since t = 0 (B,), in place: the slope trigger."""
+    for b in range(x.shape[0]):
+        advance[b] = mean_of(x[b]) - mean_start[b]
+
+
 @njit(cache=True)
 def accumulate_loads_into(spike_force: np.ndarray, actuator_force: np.ndarray, dt: float,
                           loads: Loads) -> None:
@@ -222,8 +307,8 @@ def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
         if settings.controlled:
             if not schedule.sinusoid:
                 for b in range(batch):
-                    while t >= schedule.interval_start[b] + 1.0 / (n * schedule.frequency[b]) \
-                            - 1e-12:
+                    while interval_ended(t, schedule.interval_start[b], schedule.frequency[b],
+                                         n):
                         if settings.track_loads:
                             return step, _INTERVAL
                         close_interval_into(b, schedule.interval_start, schedule.frequency,
@@ -239,7 +324,7 @@ def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
         if not ok:
             return step, _FAULT
         for b in range(batch):
-            if x[b].mean() - terrain.mean_start[b] >= terrain.next_change_at[b]:
+            if mean_of(x[b]) - terrain.mean_start[b] >= terrain.next_change_at[b]:
                 return step, _SLOPE
         if settings.record_every > 0 and step % settings.record_every == 0:
             return step, _RECORD
@@ -543,8 +628,9 @@ class ClosedLoop:
         changes = self.scenario.ramp.changes
         if not changes:
             return False
-        advance = x.mean(axis=1) - self.mean_start
-        due = advance >= self._change_at[self._next_change]
+        advance = np.empty(self.batch)
+        mean_advance_into(np.asarray(x, dtype=float), self.mean_start, advance)
+        due = advance >= self.terrain.next_change_at
         if not due.any():
             return False
         for worm in np.flatnonzero(due):
