@@ -1,11 +1,15 @@
 # The two commands a newcomer needs: `make example` (the paper's Example 3 with its plots and
 # a video) and `make test`. Both create the virtual environment .venv on first use.
+# For developers: `make test-fast` (the tests without the `slow` marker, under 2 minutes),
+# `make lint` (ruff and the import-linter contracts of pyproject.toml), `make docs` (the MkDocs
+# site in site/) and `make wheel-check` (build the wheel, install it into a fresh venv, run it).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
+DOCS_STAMP := $(VENV)/.docs-stamp
 
-.PHONY: setup test lint example bench models clean
+.PHONY: setup test test-fast lint docs wheel-check example bench models clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,11 +21,46 @@ setup: $(STAMP)
 
 lint: setup
 	$(BIN)/ruff check mjworm tests bench
+	$(BIN)/lint-imports
 
+# pytest exits with 5 when it collects no test: a failure here, with a message.
 test: setup lint
 	@$(BIN)/python -m pytest -q; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests: that is a failure" >&2; fi; \
 	exit $$rc
+
+test-fast: setup lint
+	@$(BIN)/python -m pytest -q -m "not slow"; rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test-fast: pytest collected no tests: that is a failure" >&2; fi; \
+	exit $$rc
+
+$(DOCS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[docs]"
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -d site
+
+# The wheel as a user gets it: built (from a fresh build/), installed without -e into a fresh
+# venv with its dependencies from the package index, and run from a folder outside the checkout
+# (no $$MJWORM_TASKS), each run writing into that folder, which is removed at the end.
+wheel-check: setup
+	@set -eu; start=$$(date +%s); tmp=$$(mktemp -d); trap 'rm -rf "$$tmp"' EXIT; \
+	rm -rf build; \
+	$(BIN)/python -m pip wheel --quiet --no-deps -w "$$tmp/dist" .; \
+	rm -rf build; \
+	wheel=$$(ls "$$tmp"/dist/mjworm-*.whl); echo "make wheel-check: built $$(basename $$wheel)"; \
+	$(PYTHON) -m venv "$$tmp/venv"; \
+	"$$tmp/venv/bin/python" -m pip install --quiet "$$wheel"; \
+	echo "make wheel-check: installed in $$(( $$(date +%s) - start )) s"; \
+	cd "$$tmp"; unset MJWORM_TASKS; \
+	"$$tmp/venv/bin/python" -c 'import mjworm, sys; sys.exit(None if "site-packages" in mjworm.__file__ else "mjworm not from the wheel: " + mjworm.__file__)'; \
+	"$$tmp/venv/bin/mjworm" run example1 --backend ode --set duration=1 --out "$$tmp/ode" --quiet; \
+	test -s "$$tmp/ode/summary.json"; \
+	"$$tmp/venv/bin/mjworm" run example1 --set duration=1 --out "$$tmp/mujoco" --quiet; \
+	test -s "$$tmp/mujoco/summary.json"; \
+	"$$tmp/venv/bin/python" -c 'from mjworm import suite; suite.load("worm", "example1")'; \
+	echo "make wheel-check: passed (mjworm run on ode and mujoco, suite.load) in $$(( $$(date +%s) - start )) s"
 
 example: setup
 	$(BIN)/mjworm run example3 --out runs/example3 --plots --video runs/example3/example3.mp4 --force
@@ -30,7 +69,7 @@ bench: setup
 	$(BIN)/mjworm bench
 
 models: setup
-	$(BIN)/python -m mjworm.engines.mujoco.model --write models
+	$(BIN)/mjworm models --write models
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache .ruff_cache
+	rm -rf $(VENV) runs site build dist .pytest_cache .ruff_cache .import_linter_cache

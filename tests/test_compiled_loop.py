@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mjworm.core.loop import ClosedLoop
+from mjworm.sim import recording, results, scenario
 from mjworm.sim import run as runner
-from mjworm.sim import scenario
 
 OVERRIDES = [
     "duration=12.0", "worm.n=5", "gait.a=2", "gait.start=[1,2]",
@@ -15,14 +16,15 @@ OVERRIDES = [
 ]
 
 
-def run(sc, backend: str, hook) -> tuple[dict, runner.RunStats, runner.ClosedLoop]:
-    loop = runner.ClosedLoop(sc)
+def run(sc, backend: str, hook) -> tuple[dict, results.RunStats, ClosedLoop]:
+    loop = ClosedLoop(sc)
     physics = runner.make_physics(sc, backend, loop.initial_positions())
-    recorder = runner.Recorder(round(sc.integration.record_dt / sc.integration.dt))
+    recorder = recording.Recorder(round(sc.integration.record_dt / sc.integration.dt))
     stats = runner.run_loop(sc, physics, loop, recorder=recorder, on_step=hook)
     return recorder.arrays(0), stats, loop
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("transition", [True, False])
 @pytest.mark.parametrize("backend, mode", [("ode", "exact"), ("mujoco", "exact"),
                                            ("mujoco", "ratchet")])
@@ -54,9 +56,9 @@ def test_compiled_batch_equals_stepping(backend: str) -> None:
     family = [g for a in range(1, 4) for g in gaits.all_gaits(4, a)]
     results = []
     for hook in (None, lambda *args: None):
-        loop = runner.ClosedLoop(sc, family)
+        loop = ClosedLoop(sc, family)
         physics = runner.make_physics(sc, backend, loop.initial_positions())
-        recorder = runner.Recorder(50)
+        recorder = recording.Recorder(50)
         stats = runner.run_loop(sc, physics, loop, recorder=recorder, on_step=hook)
         results.append((recorder.arrays(None), stats))
     (fused, fused_stats), (stepped, stepped_stats) = results

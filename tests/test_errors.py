@@ -14,6 +14,7 @@ import pytest
 
 from mjworm import cli
 from mjworm.core import params
+from mjworm.core.loop import ClosedLoop, StopReason
 from mjworm.engines.ode import OdePhysics
 from mjworm.sim import run as runner
 from mjworm.sim import scenario
@@ -218,16 +219,28 @@ def test_run_stops_when_the_gain_passes_the_bound(example1, tmp_path, monkeypatc
 # -- divergence: a NaN injected mid-run ------------------------------------------------------
 
 class FaultyPhysics(OdePhysics):
-    """The ODE physics, stepped one step at a time, whose gravity turns NaN at one step."""
+    """The ODE physics whose gravity turns NaN from one exact step on (see _faulty_advance)."""
 
-    advance = None  # no compiled stretches: the fault lands on an exact step
-    fault_step = 12_345
+    fault_step = 12_345  # the NaN enters in the step that ends at fault_step * dt
+    faulty = False
 
-    def step(self, actuator_force, slope_rad):
-        self.steps = getattr(self, "steps", 0) + 1
-        if self.steps == self.fault_step:
-            self.gravity = math.nan
-        return super().step(actuator_force, slope_rad)
+
+def _faulty_advance(original):
+    """ClosedLoop.advance that ends a stretch before the fault step and then sets the NaN.
+
+    The engine's state keeps its type (no new compiled signature in the package's cache).
+    """
+    def advance(self, physics, step, stop, maxima, *, record_every=0):
+        fault = FaultyPhysics.fault_step - 1
+        if isinstance(physics, FaultyPhysics) and not physics.faulty and step <= fault < stop:
+            step, reason = original(self, physics, step, fault, maxima,
+                                    record_every=record_every)
+            if reason != StopReason.END:
+                return step, reason
+            physics.state = physics.state._replace(gravity=math.nan)
+            physics.faulty = True
+        return original(self, physics, step, stop, maxima, record_every=record_every)
+    return advance
 
 
 def test_nan_mid_run_stops_with_time_and_quantity_and_keeps_the_trajectory(
@@ -236,6 +249,7 @@ def test_nan_mid_run_stops_with_time_and_quantity_and_keeps_the_trajectory(
         return FaultyPhysics(sc.worm, dt=sc.integration.dt, gravity=sc.ramp.gravity, x0=x0)
 
     monkeypatch.setattr(runner, "make_physics", make)
+    monkeypatch.setattr(ClosedLoop, "advance", _faulty_advance(ClosedLoop.advance))
     out = tmp_path / "out"
     code, err = run_cli(capsys, "run", "example1", "--backend", "ode", "--set", "duration=5",
                         "--out", str(out), "--quiet")

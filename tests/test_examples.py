@@ -11,18 +11,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mjworm.sim import results
 from mjworm.sim import run as runner
 from mjworm.sim.scenario import load
 
+pytestmark = pytest.mark.slow  # every example on both backends
 EXAMPLES = ("example2", "example3", "example4", "example5")
 
 
 @pytest.fixture(scope="session")
 def example_run():
     """``example_run(name, backend="ode")``: the example's RunResult, simulated once."""
-    cache: dict[tuple[str, str], runner.RunResult] = {}
+    cache: dict[tuple[str, str], results.RunResult] = {}
 
-    def get(name: str, backend: str = "ode") -> runner.RunResult:
+    def get(name: str, backend: str = "ode") -> results.RunResult:
         key = (name, backend)
         if key not in cache:
             if backend == "mujoco":
@@ -36,12 +38,12 @@ def example_run():
     return get
 
 
-def shifts(result: runner.RunResult) -> list[dict]:
+def shifts(result: results.RunResult) -> list[dict]:
     """The gait changes after the start: [{t, a, f}, ...]."""
     return result.summary["gait_changes"][1:]
 
 
-def a_at(result: runner.RunResult, t: float) -> int:
+def a_at(result: results.RunResult, t: float) -> int:
     """The gait in force at time t, from the gait changes."""
     a = result.summary["gait_changes"][0]["a"]
     for change in shifts(result):

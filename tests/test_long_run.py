@@ -15,9 +15,12 @@ import numpy as np
 import pytest
 
 from mjworm.core import gait
+from mjworm.core.loop import ClosedLoop
 from mjworm.core.params import GaitParams, Scenario, WormParams
+from mjworm.sim import recording
 from mjworm.sim import run as runner
 
+pytestmark = pytest.mark.slow  # 1000 s of Example 1
 #: m, the largest backward step of a mass between samples we accept. The exact spikes keep
 #: v >= 0 at every step, so x never decreases; this only allows rounding.
 BACKWARD_TOLERANCE = 1e-12
@@ -66,8 +69,8 @@ def test_gait_is_stationary_over_1000_s(long_run):
 
 def test_stream_on_disk_matches_the_trajectory(long_run):
     result, stream = long_run
-    on_disk = runner.read_stream(stream)
-    for key in runner.TRAJECTORY_FIELDS:
+    on_disk = recording.read_stream(stream)
+    for key in recording.TRAJECTORY_FIELDS:
         assert np.array_equal(on_disk[key], result.trajectory[key]), key
 
 
@@ -83,7 +86,7 @@ def _peak_memory(duration: float, tmp_path, record_dt: float) -> tuple[int, int]
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    row = sum(a[0].nbytes for a in runner.read_stream(tmp_path / f"s{duration:g}",
+    row = sum(a[0].nbytes for a in recording.read_stream(tmp_path / f"s{duration:g}",
                                                       worm=None).values())
     assert result.error is None
     return peak, row
@@ -95,7 +98,7 @@ def test_recording_memory_does_not_grow_with_duration(tmp_path):
     short, row = _peak_memory(5.0, tmp_path, record_dt=1e-3)
     long, _ = _peak_memory(20.0, tmp_path, record_dt=1e-3)
     held = row * (20_000 - 5_000)  # bytes an in-memory recorder would add
-    assert held > 10 * runner.CHUNK_SAMPLES * row
+    assert held > 10 * recording.CHUNK_SAMPLES * row
     assert long - short < 0.1 * held, (short, long, held)
 
 
@@ -103,15 +106,15 @@ def test_killed_stream_loses_at_most_the_last_chunk(tmp_path):
     """The stream files hold every complete chunk before the recorder is closed."""
     sc = Scenario(name="chunks", duration=3.0, worm=WormParams(n=4),
                   gait=GaitParams(a=1, start=(0,), direction="r", frequency="max"))
-    loop = runner.ClosedLoop(sc)
+    loop = ClosedLoop(sc)
     physics = runner.make_physics(sc, "ode", loop.initial_positions())
-    recorder = runner.Recorder(round(sc.integration.record_dt / sc.integration.dt),
+    recorder = recording.Recorder(round(sc.integration.record_dt / sc.integration.dt),
                                stream_dir=tmp_path, chunk_samples=64)
     runner.run_loop(sc, physics, loop, recorder=recorder)
     total = recorder.samples  # not flushed, not closed: as if the process died now
-    on_disk = runner.read_stream(tmp_path)
+    on_disk = recording.read_stream(tmp_path)
     assert total == 301
     assert len(on_disk["t"]) == 64 * math.floor(total / 64)
     assert np.allclose(on_disk["t"], np.arange(len(on_disk["t"])) * sc.integration.record_dt)
     recorder.close()
-    assert len(runner.read_stream(tmp_path)["t"]) == total
+    assert len(recording.read_stream(tmp_path)["t"]) == total

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from mjworm import cli
 from mjworm.core.params import (
     IntegrationParams,
     RampParams,
@@ -176,6 +177,20 @@ def test_models_files_load_and_match_the_spec(n: int) -> None:
 def test_write_scenes(tmp_path: Path) -> None:
     paths = model.write_scenes(tmp_path, sizes=(3,))
     assert paths == [tmp_path / "worm_n3.xml"]
-    assert model.main(["--write", str(tmp_path)]) == 0
+    assert cli.main(["models", "--write", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         f"worm_n{n}.xml" for n in model.SCENE_SIZES)
+
+
+def test_models_command_defaults_and_prints_one_scene(tmp_path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["models", "--n", "3"]) == 0
+    assert capsys.readouterr().out == model.scene_xml(3)
+    assert not (tmp_path / "models").exists()
+    assert cli.main(["models"]) == 0
+    assert sorted(p.name for p in (tmp_path / "models").iterdir()) == sorted(
+        f"worm_n{n}.xml" for n in model.SCENE_SIZES)
+    assert cli.main(["models", "--write", "one", "--n", "4"]) == 0
+    assert [p.name for p in (tmp_path / "one").iterdir()] == ["worm_n4.xml"]
+    assert cli.main(["models", "--n", "1"]) == 2
+    assert "worm.n = 1" in capsys.readouterr().err

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from mjworm import cli
-from mjworm.sim import run as runner
+from mjworm.sim import recording
 
 MJWORM = Path(sys.executable).with_name("mjworm")
 #: A short, valid run (N = 4 worm, 2 s).
@@ -72,7 +72,7 @@ def test_a_failing_write_leaves_the_previous_file_whole(tmp_path, monkeypatch):
     stream = out / cli.STREAM_NAME
     after = snapshot(out)
     assert after == before  # no temporary file left, old result intact
-    assert runner.read_stream(stream)["t"][-1] == pytest.approx(1.0)  # the samples are kept
+    assert recording.read_stream(stream)["t"][-1] == pytest.approx(1.0)  # the samples are kept
 
 
 def _start(out: Path) -> subprocess.Popen:
@@ -85,7 +85,7 @@ def _wait_for_samples(process: subprocess.Popen, stream: Path, samples: int) -> 
     limit = time.monotonic() + HANG_GUARD
     while time.monotonic() < limit and process.poll() is None:
         try:
-            if len(runner.read_stream(stream)["t"]) >= samples:
+            if len(recording.read_stream(stream)["t"]) >= samples:
                 return
         except (FileNotFoundError, ValueError, json.JSONDecodeError):
             pass
@@ -94,11 +94,12 @@ def _wait_for_samples(process: subprocess.Popen, stream: Path, samples: int) -> 
     raise AssertionError(f"no stream in {stream}: {process.communicate()}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupt_saves_what_was_computed(tmp_path, signum):
     out = tmp_path / "out"
     process = _start(out)
-    _wait_for_samples(process, out / cli.STREAM_NAME, 2 * runner.CHUNK_SAMPLES)
+    _wait_for_samples(process, out / cli.STREAM_NAME, 2 * recording.CHUNK_SAMPLES)
     process.send_signal(signum)
     _, err = process.communicate(timeout=HANG_GUARD)
     assert process.returncode == cli.EXIT_INTERRUPTED
@@ -107,13 +108,14 @@ def test_interrupt_saves_what_was_computed(tmp_path, signum):
     assert summary["interrupted"] is True
     trajectory = np.load(out / "trajectory.npz")
     t = trajectory["t"]
-    assert len(t) >= 2 * runner.CHUNK_SAMPLES
+    assert len(t) >= 2 * recording.CHUNK_SAMPLES
     assert np.allclose(np.diff(t), 0.05)
     assert summary["t_end"] >= t[-1]
     assert np.all(np.isfinite(trajectory["x"])) and trajectory["x"].shape == (len(t), 4)
     assert not (out / cli.STREAM_NAME).exists()
 
 
+@pytest.mark.slow
 def test_killed_process_keeps_previous_result_and_a_readable_stream(tmp_path):
     out = tmp_path / "out"
     assert cli.main(["run", "example1", *SHORT, "--out", str(out)]) == 0
@@ -121,18 +123,18 @@ def test_killed_process_keeps_previous_result_and_a_readable_stream(tmp_path):
     process = subprocess.Popen([str(MJWORM), "run", "example1", *ENDLESS, "--out", str(out),
                                 "--force"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     stream = out / cli.STREAM_NAME
-    _wait_for_samples(process, stream, 3 * runner.CHUNK_SAMPLES)
+    _wait_for_samples(process, stream, 3 * recording.CHUNK_SAMPLES)
     os.kill(process.pid, signal.SIGKILL)
     process.communicate(timeout=HANG_GUARD)
     assert process.returncode == -signal.SIGKILL
     assert snapshot(out) == before  # the previous result is untouched
-    partial = runner.read_stream(stream)
+    partial = recording.read_stream(stream)
     rows = len(partial["t"])
-    assert rows >= 3 * runner.CHUNK_SAMPLES
-    assert all(len(partial[k]) == rows for k in runner.TRAJECTORY_FIELDS)
+    assert rows >= 3 * recording.CHUNK_SAMPLES
+    assert all(len(partial[k]) == rows for k in recording.TRAJECTORY_FIELDS)
     assert np.allclose(partial["t"], np.arange(rows) * 0.05)
     assert np.all(np.diff(partial["x"], axis=0) >= -1e-12)
-    manifest = json.loads((stream / runner.STREAM_MANIFEST).read_text())
+    manifest = json.loads((stream / recording.STREAM_MANIFEST).read_text())
     assert manifest["scenario"]["duration"] == 1e6 and manifest["backend"] == "ode"
     # the partial stream counts as a result: a new run refuses to replace it without --force
     assert cli.main(["run", "example1", *SHORT, "--out", str(out)]) == 2

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
+from mjworm import cli
+from mjworm.sim import recording, results
 from mjworm.sim import run as runner
 from mjworm.sim.scenario import load
 from mjworm.viz import plots
@@ -48,9 +50,19 @@ def test_without_slope_changes_there_are_no_red_lines(short_run, tmp_path):
 
 
 def test_replot_from_saved_files(short_run, tmp_path):
-    runner.write_outputs(short_run, tmp_path / "run")
+    results.write_outputs(short_run, tmp_path / "run")
     paths = plots.plot_saved(tmp_path / "run", tmp_path / "figures")
     assert all(p.parent == tmp_path / "figures" and p.stat().st_size > 10_000 for p in paths)
+
+
+def test_plot_command_redraws_a_run(short_run, tmp_path, capsys):
+    results.write_outputs(short_run, tmp_path / "run")
+    assert cli.main(["plot", str(tmp_path / "run"), "--out", str(tmp_path / "figures")]) == 0
+    printed = capsys.readouterr().out.split()
+    assert printed == [str(tmp_path / "figures" / name) for name in plots.FIGURES]
+    assert cli.main(["plot", str(tmp_path / "missing")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mjworm: error: ") and "summary.json" in err
 
 
 def test_replot_names_a_missing_file(tmp_path):
@@ -59,6 +71,6 @@ def test_replot_names_a_missing_file(tmp_path):
 
 
 def test_a_run_without_samples_is_refused(short_run, tmp_path):
-    empty = {key: np.zeros((0,)) for key in runner.TRAJECTORY_FIELDS}
+    empty = {key: np.zeros((0,)) for key in recording.TRAJECTORY_FIELDS}
     with pytest.raises(ValueError, match="no samples"):
         plots.plot_arrays(empty, short_run.summary, short_run.scenario, tmp_path)

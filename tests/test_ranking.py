@@ -159,6 +159,7 @@ def test_rank_n4_against_table_1(rank_n4, capsys):
     assert sorted(comparison[3]["best"]) == sorted(["A0={3,0,1}, dir=r", "A0={2,3,0}, dir=l"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["ode", "mujoco"])
 def test_idle_span_runs_compiled_with_the_same_maxima(backend, monkeypatch):
     """Between the windows the ranking runs compiled; the maxima equal per-step stepping."""
@@ -174,6 +175,7 @@ def test_idle_span_runs_compiled_with_the_same_maxima(backend, monkeypatch):
                                        atol=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["ode", "mujoco"])
 def test_threads_do_not_change_the_loads(backend):
     """Shards in threads are the same worms as one batch: the maxima agree to rounding."""

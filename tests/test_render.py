@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 from mjworm import cli
 from mjworm.core.params import GaitParams, Scenario, WormParams
 from mjworm.errors import ParameterError
+from mjworm.sim import results
 from mjworm.sim import run as runner
 from mjworm.viz import video as render
 
@@ -223,7 +224,7 @@ def test_bad_camera_and_trajectory(clip_run) -> None:
 
 
 def test_saved_run_folder_renders(clip_run, tmp_path) -> None:
-    runner.write_outputs(clip_run, tmp_path)
+    results.write_outputs(clip_run, tmp_path)
     loaded = render.load_run(tmp_path)
     assert loaded.scenario == clip_run.scenario and loaded.backend == "ode"
     for key, value in clip_run.trajectory.items():
@@ -264,6 +265,37 @@ def test_cli_refuses_a_bad_camera_before_running(tmp_path, capsys) -> None:
     assert code == 2
     assert "camera = 'nope'" in capsys.readouterr().err
     assert not (out / "summary.json").exists()
+
+
+def test_cli_render_writes_stills_and_a_video(clip_run, tmp_path, capsys) -> None:
+    """``mjworm render RUN_DIR VIDEO --still T PNG`` (what was ``python -m ...video``)."""
+    results.write_outputs(clip_run, tmp_path / "run")
+    video, still = tmp_path / "clip.mp4", tmp_path / "still.png"
+    code = cli.main(["render", str(tmp_path / "run"), str(video), "--still", "1.0", str(still),
+                     "--width", "320", "--height", "180", "--fps", "10", "--speed", "1",
+                     "--start", "0.5", "--end", "1.5"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert str(still) in out and f"{video} (11 frames, 320x180 at 10 fps" in out
+    assert mediapy.read_image(still).shape == (180, 320, 3)
+    render.use_bundled_ffmpeg()
+    assert mediapy.read_video(video).shape == (11, 180, 320, 3)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["MISSING"], "summary.json"),
+    (["RUN", "--width", "15"], "video.width = 15"),
+    (["RUN", "--camera", "nope"], "camera = 'nope'"),
+    (["RUN", "--still", "soon", "x.png"], "'soon'"),
+])
+def test_cli_render_bad_input_is_one_line(clip_run, tmp_path, capsys, argv, needle) -> None:
+    results.write_outputs(clip_run, tmp_path / "run")
+    paths = {"RUN": str(tmp_path / "run"), "MISSING": str(tmp_path / "missing")}
+    code = cli.main(["render", *[paths.get(a, a) for a in argv]])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith("mjworm: error: ") and len(err.strip().splitlines()) == 1
+    assert needle in err
 
 
 def test_headless_without_mujoco_gl(tmp_path) -> None:

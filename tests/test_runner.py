@@ -9,10 +9,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mjworm import errors
 from mjworm.core import gait
 from mjworm.errors import ParameterError
+from mjworm.sim import batch, scenario
 from mjworm.sim import run as runner
-from mjworm.sim import scenario
 
 
 @settings(max_examples=300, deadline=None)
@@ -32,10 +33,10 @@ def test_hook_idle_steps_are_exactly_the_steps_inside_the_span(dt, steps, t_firs
 def test_run_batch_shards_cover_the_gaits_in_order():
     sc = scenario.load("example1", ["duration=0.5"])
     family = gait.all_gaits(10, 2)[:7]
-    shards = runner.run_batch(sc, "ode", family, threads=3)
+    shards = batch.run_batch(sc, "ode", family, threads=3)
     assert [len(s.gaits) for s in shards] == [2, 3, 2]
     assert [g for s in shards for g in s.gaits] == family
-    single = runner.run_batch(sc, "ode", family, threads=1)[0]
+    single = batch.run_batch(sc, "ode", family, threads=1)[0]
     gains = np.concatenate([s.loop.gain for s in shards])
     np.testing.assert_array_equal(gains, single.loop.gain)  # the worms are independent
     x = np.concatenate([s.physics.x for s in shards])
@@ -46,7 +47,7 @@ def test_run_batch_shards_cover_the_gaits_in_order():
 def test_run_batch_refuses_a_bad_thread_count(threads):
     sc = scenario.load("example1", ["duration=0.1"])
     with pytest.raises(ParameterError, match="threads"):
-        runner.run_batch(sc, "ode", gait.all_gaits(10, 1), threads=threads)
+        batch.run_batch(sc, "ode", gait.all_gaits(10, 1), threads=threads)
 
 
 def test_a_failing_shard_stops_the_batch_with_its_error():
@@ -65,7 +66,7 @@ def test_a_failing_shard_stops_the_batch_with_its_error():
                 physics.x[0, 0] = np.nan
         return hook
 
-    with pytest.raises(runner.SimulationDiverged, match="position x is nan"):
-        runner.run_batch(sc, "ode", family, threads=2, make_hook=make_hook)
+    with pytest.raises(errors.SimulationDiverged, match="position x is nan"):
+        batch.run_batch(sc, "ode", family, threads=2, make_hook=make_hook)
     assert len(reached) == 2
     assert 0.0 < reached[1] < sc.duration / 2  # cancelled at a progress report

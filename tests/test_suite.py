@@ -202,6 +202,7 @@ def test_bad_n_is_named():
 
 # -- robustness -----------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("domain,task", TASKS)
 @pytest.mark.parametrize("kind", ["random", "zero"])
 def test_thousand_steps_without_error(domain, task, kind):
@@ -345,6 +346,7 @@ def example2_short():
     return worm.task_scenario("example2", overrides=["duration=10"])
 
 
+@pytest.mark.slow
 def test_transition_policy_reproduces_the_runner(example2_short):
     env = suite.load("worm", "gait", task_kwargs={"scenario": "example2",
                                                   "overrides": ["duration=10"]},
@@ -388,6 +390,7 @@ def example1_policy_run():
     return sc, outcome, np.array(rewards)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["mujoco", "ode"])
 def test_paper_policy_reproduces_the_runner_on_example1(example1_policy_run, backend):
     sc, ours, _ = example1_policy_run
@@ -397,6 +400,7 @@ def test_paper_policy_reproduces_the_runner_on_example1(example1_policy_run, bac
     assert ours.max_actuator_force == pytest.approx(summary["max_abs_actuator_force"], rel=5e-3)
 
 
+@pytest.mark.slow
 def test_paper_policy_meets_the_papers_example1(example1_policy_run):
     _, ours, rewards = example1_policy_run
     assert ours.head_distance == pytest.approx(18.0, rel=0.02)

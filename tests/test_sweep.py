@@ -98,6 +98,7 @@ def test_dask_local_cluster_gives_the_same_table(local_sweep, tmp_path):
     assert _stable(result.rows) == _stable(local_sweep.rows)
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_resumes_with_identical_results(local_sweep, tmp_path):
     finished = []
 
@@ -125,6 +126,7 @@ def test_interrupted_sweep_resumes_with_identical_results(local_sweep, tmp_path)
     assert Path(again.paths["csv"]).read_text() == Path(result.paths["csv"]).read_text()
 
 
+@pytest.mark.slow
 def test_ctrl_c_on_the_command_line_keeps_finished_runs(tmp_path):
     """SIGINT to a real ``mjworm sweep`` (and its pool) midway; the rerun completes the table."""
     command = [sys.executable, "-m", "mjworm", "sweep", "example1", "--backend", "ode",

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from mjworm import cli
 from mjworm.core.params import (
     ControllerParams,
     GaitParams,
@@ -122,22 +123,21 @@ def test_diverged_run_fails_the_report() -> None:
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser()
-    validate.add_arguments(parser)
-    return parser.parse_args(argv)
+    return cli.build_parser().parse_args(["validate", *argv])
 
 
 def test_cli_arguments_and_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     path = tmp_path / "tiny.toml"
     path.write_text('name = "tiny"\nduration = 1.0\n[worm]\nn = 4\n', encoding="utf-8")
-    args = _parse([str(path), "--set", "ramp.slope_deg=40", "--set", "spikes.mode=ratchet"])
+    argv = [str(path), "--set", "ramp.slope_deg=40", "--set", "spikes.mode=ratchet"]
+    args = _parse(argv)
     assert args.scenario == str(path)
     assert args.overrides == ["ramp.slope_deg=40", "spikes.mode=ratchet"]
-    assert validate.main(args) == 0
+    assert cli.main(["validate", *argv]) == 0
     out = capsys.readouterr().out
     assert "spikes = ratchet" in out and "slope 40 deg" in out and "PASS" in out
     for quantity in validate.QUANTITIES:
         assert quantity in out
     assert "2 %" in out and "0.05 m" in out  # the tolerances are printed
-    assert validate.main(_parse([str(path), "--set", "worm.n=1"])) == 2
+    assert cli.main(["validate", str(path), "--set", "worm.n=1"]) == 2
     assert "worm.n" in capsys.readouterr().err

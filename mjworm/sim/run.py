@@ -1,35 +1,28 @@
-"""Running a scenario on a backend: the one stepping loop, recording, summary and output files.
+"""Running a scenario on an engine: the run's loop over compiled stretches, its guard, and
+:func:`simulate`, which returns the summary and trajectory of one worm.
 
-Every backend exposes the same small physics interface (``x``, ``v`` of shape (B, N) and
-``step(actuator_force, slope_rad) -> spike_force``); :func:`run_loop` drives it with a
-:class:`~mjworm.core.loop.ClosedLoop`. The ODE backend is always there; the MuJoCo backend is
-imported on demand.
+Every engine offers the :class:`mjworm.core.loop.Physics` interface; :func:`run_loop` drives it
+with a :class:`~mjworm.core.loop.ClosedLoop`. The ODE engine is always there; the MuJoCo
+engine is imported on demand (it needs the MuJoCo library).
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import shutil
-import tempfile
-import threading
 import time
-import weakref
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from mjworm.core.gait import Gait
-from mjworm.core.loop import ClosedLoop, Maxima, Physics
+from mjworm.core.loop import ClosedLoop, Physics
 from mjworm.core.params import Scenario, max_stable_dt, max_stable_gain
+from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.engines.ode import OdePhysics
-from mjworm.errors import ParameterError, SimulationDiverged
-from mjworm.sim.files import atomic_write
+from mjworm.errors import SimulationDiverged
+from mjworm.sim.recording import Recorder
+from mjworm.sim.results import RunResult, RunStats, summarize
 from mjworm.sim.scenario import to_dict
 
 BACKENDS = ("mujoco", "ode")
@@ -42,196 +35,8 @@ def make_physics(scenario: Scenario, backend: str, x0: np.ndarray) -> Physics:
         return OdePhysics(scenario.worm, dt=scenario.integration.dt,
                           gravity=scenario.ramp.gravity, x0=x0)
     if backend == "mujoco":
-        try:
-            from mjworm.engines.mujoco.physics import MujocoPhysics
-        except ImportError as exc:
-            raise NotImplementedError(
-                f"the MuJoCo backend is not available ({exc}); use --backend ode") from exc
         return MujocoPhysics(scenario, x0=x0)
     raise ValueError(f"backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
-
-
-#: The arrays of trajectory.npz, with their shapes per sample (N points, L = N-1 links).
-TRAJECTORY_FIELDS = ("t", "x", "v", "link_length", "link_length_ref", "error_norm", "gain",
-                     "actuator_force", "spike_force", "gait_a", "frequency", "slope_deg")
-
-
-#: Samples a Recorder holds in memory before it appends them to its stream files.
-CHUNK_SAMPLES = 100
-#: The file describing a stream folder (fields, dtypes, shapes, scenario).
-STREAM_MANIFEST = "stream.json"
-STREAM_FORMAT = "mjworm-stream/1"
-
-
-class Recorder:
-    """Samples the run every ``record_every`` steps and streams the samples to disk in chunks.
-
-    Each field of :data:`TRAJECTORY_FIELDS` goes to its own raw file ``<field>.bin`` in
-    ``stream_dir`` (rows appended in C order, described by ``stream.json``). Only
-    ``chunk_samples`` rows are held in memory, so memory stays bounded however long the run,
-    and a killed process loses at most the last chunk: :func:`read_stream` reads what is on
-    disk. Without ``stream_dir`` the files go to a temporary folder that :meth:`close`
-    removes (arrays already returned by :meth:`arrays` stay valid: they are mapped).
-    """
-
-    def __init__(self, record_every: int, *, stream_dir: str | os.PathLike | None = None,
-                 chunk_samples: int = CHUNK_SAMPLES, metadata: dict[str, Any] | None = None
-                 ) -> None:
-        self.record_every = max(1, int(record_every))
-        self.chunk_samples = max(1, int(chunk_samples))
-        self.metadata = dict(metadata or {})
-        temporary = stream_dir is None
-        if temporary:
-            self.stream_dir = Path(tempfile.mkdtemp(prefix="mjworm-stream-"))
-        else:
-            self.stream_dir = Path(stream_dir)
-            self.stream_dir.mkdir(parents=True, exist_ok=True)
-        self._buffers: dict[str, np.ndarray] = {}
-        self._files: dict[str, Any] = {}
-        self._on_disk = dict.fromkeys(TRAJECTORY_FIELDS, 0)
-        self._rows = (0, 0)  # (rows on disk before the buffers, rows in the buffers)
-        self._finalizer = weakref.finalize(self, _close_stream, self._files,
-                                           self.stream_dir if temporary else None)
-
-    @property
-    def samples(self) -> int:
-        """Number of samples recorded so far."""
-        return sum(self._rows)
-
-    def sample(self, t: float, physics: Physics, loop: ClosedLoop,
-               spike_force: np.ndarray) -> None:
-        """Record the state at time ``t`` (all worms of the batch)."""
-        values = {
-            "t": t, "x": physics.x, "v": physics.v, "link_length": loop.link_length,
-            "link_length_ref": loop.link_length_ref, "error_norm": loop.error_norm,
-            "gain": loop.gain, "actuator_force": loop.actuator_force,
-            "spike_force": spike_force, "gait_a": loop.gait_a, "frequency": loop.frequency,
-            "slope_deg": loop.slope_deg,
-        }
-        if not self._buffers:
-            self._open({k: np.asarray(v) for k, v in values.items()})
-        base, count = self._rows
-        for key, value in values.items():
-            self._buffers[key][count] = value
-        self._rows = (base, count + 1)
-        if count + 1 >= self.chunk_samples:
-            self.flush()
-
-    def _open(self, first: dict[str, np.ndarray]) -> None:
-        fields = {k: {"dtype": v.dtype.str, "shape": list(v.shape)} for k, v in first.items()}
-        manifest = {"format": STREAM_FORMAT, "fields": fields,
-                    "record_every": self.record_every, **self.metadata}
-        text = json.dumps(manifest, indent=1, allow_nan=True)
-        atomic_write(self.stream_dir / STREAM_MANIFEST, lambda f: f.write(text), mode="w")
-        for key, value in first.items():
-            self._buffers[key] = np.zeros((self.chunk_samples, *value.shape), value.dtype)
-            self._files[key] = open(self.stream_dir / f"{key}.bin", "wb")
-
-    def flush(self) -> None:
-        """Append the buffered samples to the stream files (safe to repeat after Ctrl-C)."""
-        base, count = self._rows
-        end = base + count
-        for key, handle in self._files.items():
-            done = self._on_disk[key]
-            if done < end:
-                rows = self._buffers[key][done - base:count]
-                handle.seek(done * rows[0].nbytes)
-                handle.write(rows.tobytes())
-                handle.flush()
-                self._on_disk[key] = end
-        self._rows = (end, 0)
-
-    def arrays(self, worm: int | None = 0) -> dict[str, np.ndarray]:
-        """The recorded arrays, time first; of one worm, or (T, B, ...) for ``worm=None``.
-
-        They are mapped from the stream files (copy-on-write), not held in memory.
-        """
-        self.flush()
-        if not self._buffers:
-            return {key: np.zeros((0,)) for key in TRAJECTORY_FIELDS}
-        shapes = {k: (b.dtype, b.shape[1:]) for k, b in self._buffers.items()}
-        return _map_stream(self.stream_dir, shapes, self._rows[0], worm)
-
-    def close(self) -> None:
-        """Flush, close the stream files, and remove the folder if it is a temporary one."""
-        if self._buffers:
-            self.flush()
-        self._finalizer()
-
-
-def _close_stream(files: dict[str, Any], temporary: Path | None) -> None:
-    for handle in files.values():
-        handle.close()
-    files.clear()
-    if temporary is not None:
-        shutil.rmtree(temporary, ignore_errors=True)
-
-
-def _map_stream(folder: Path, shapes: dict[str, tuple[np.dtype, tuple[int, ...]]], rows: int,
-                worm: int | None) -> dict[str, np.ndarray]:
-    out = {}
-    for key, (dtype, shape) in shapes.items():
-        if rows == 0:
-            array = np.zeros((0, *shape), dtype)
-        else:
-            array = np.asarray(np.memmap(folder / f"{key}.bin", dtype=dtype, mode="c",
-                                         shape=(rows, *shape)))
-        out[key] = array if key == "t" or worm is None else array[:, worm]
-    return out
-
-
-def read_stream(stream_dir: str | os.PathLike, worm: int | None = 0) -> dict[str, np.ndarray]:
-    """The samples a :class:`Recorder` streamed to ``stream_dir``, e.g. of a killed run.
-
-    Every field is cut to the number of complete samples that all fields have on disk.
-    Raises FileNotFoundError if the folder holds no stream.
-    """
-    folder = Path(stream_dir)
-    manifest = json.loads((folder / STREAM_MANIFEST).read_text(encoding="utf-8"))
-    if manifest.get("format") != STREAM_FORMAT:
-        raise ValueError(f"{folder}: not an {STREAM_FORMAT} stream")
-    shapes = {k: (np.dtype(f["dtype"]), tuple(f["shape"]))
-              for k, f in manifest["fields"].items()}
-    rows = min((folder / f"{k}.bin").stat().st_size // max(1, dtype.itemsize * math.prod(shape))
-               for k, (dtype, shape) in shapes.items())
-    return _map_stream(folder, shapes, rows, worm)
-
-
-@dataclass
-class RunStats:
-    """The largest loads over every integration step, per worm, and how far the run got."""
-
-    maxima: Maxima
-    steps: int = 0
-    t: float = 0.0
-
-    @property
-    def max_spike_force(self) -> np.ndarray:
-        """N, the largest spike force on any point, per worm (B,)."""
-        return self.maxima.spike_force.max(axis=1)
-
-    @property
-    def max_abs_actuator_force(self) -> np.ndarray:
-        """N, the largest |u| on any link, per worm (B,)."""
-        return self.maxima.actuator_force.max(axis=1)
-
-    @property
-    def gain_max(self) -> np.ndarray:
-        """N/m, the largest gain k, per worm (B,)."""
-        return self.maxima.gain
-
-
-@dataclass
-class RunResult:
-    """A finished (or interrupted, or diverged) run of one worm."""
-
-    scenario: Scenario
-    backend: str
-    summary: dict[str, Any]
-    trajectory: dict[str, np.ndarray]
-    error: str | None = None
-    interrupted: bool = False
-    loop: ClosedLoop | None = field(default=None, repr=False)
 
 
 StepHook = Callable[[float, Physics, ClosedLoop, np.ndarray, np.ndarray], None]
@@ -321,112 +126,6 @@ def _steps_ending_before(t: float, dt: float, steps: int, *, inclusive: bool) ->
     return count
 
 
-def available_threads() -> int:
-    """The CPU cores this process may use (its affinity mask where the OS has one)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
-@dataclass
-class BatchShard:
-    """One part of a batch (see :func:`run_batch`): its gaits, loop, physics, hook, maxima."""
-
-    gaits: list[Gait]
-    loop: ClosedLoop
-    physics: Physics
-    hook: StepHook | None = None
-    stats: RunStats | None = None  # set when the shard has run
-
-
-class _Cancelled(Exception):
-    """Raised inside a shard's thread when another shard failed or the user interrupted."""
-
-
-def batch_shards(scenario: Scenario, backend: str, gaits: Sequence[Gait], *,
-                 threads: int | None = None,
-                 make_hook: Callable[[ClosedLoop], StepHook] | None = None
-                 ) -> list[BatchShard]:
-    """Split a batch of worms (one gait each) into ``threads`` shards, in gait order.
-
-    Each shard is a batch of its own: one ClosedLoop and one physics (for MuJoCo one model
-    with a chain per worm). ``threads`` defaults to every core this process may use;
-    ``make_hook(loop)`` gives a shard its ``on_step`` hook.
-    """
-    gait_list = list(gaits)
-    if not gait_list:
-        raise ValueError("a batch needs at least one gait")
-    threads = available_threads() if threads is None else threads
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-        raise ParameterError("threads", threads, "must be an integer >= 1")
-    count = min(threads, len(gait_list))
-    bounds = [round(i * len(gait_list) / count) for i in range(count + 1)]
-    shards = []
-    for i in range(count):
-        part = gait_list[bounds[i]:bounds[i + 1]]
-        loop = ClosedLoop(scenario, part)
-        physics = make_physics(scenario, backend, loop.initial_positions())
-        hook = make_hook(loop) if make_hook is not None else None
-        shards.append(BatchShard(gaits=part, loop=loop, physics=physics, hook=hook))
-    return shards
-
-
-def run_shards(scenario: Scenario, shards: Sequence[BatchShard], *,
-               progress: Callable[[float], None] | None = None) -> list[BatchShard]:
-    """Run each shard's :func:`run_loop` in a thread of its own, side by side.
-
-    The compiled stretches release the GIL, so the shards use as many cores. The worms do
-    not interact, so the result is that of one batch of all of them. ``progress`` gets the
-    simulated time the slowest shard has reached. A shard's error (or Ctrl-C) stops the
-    others at their next progress report and is raised.
-    """
-    reached = [0.0] * len(shards)
-    lock = threading.Lock()
-    cancelled = threading.Event()
-
-    def run(index: int) -> BatchShard:
-        def report(t: float) -> None:
-            if cancelled.is_set():
-                raise _Cancelled
-            with lock:
-                reached[index] = t
-                if progress is not None:
-                    progress(min(reached))
-
-        shard = shards[index]
-        shard.stats = run_loop(scenario, shard.physics, shard.loop, on_step=shard.hook,
-                               progress=report)
-        return shard
-
-    if len(shards) == 1:
-        return [run(0)]
-    with ThreadPoolExecutor(len(shards), thread_name_prefix="mjworm-shard") as pool:
-        futures = [pool.submit(run, index) for index in range(len(shards))]
-        try:
-            wait(futures, return_when=FIRST_EXCEPTION)
-            for future in futures:
-                if future.done() and future.exception() is not None:
-                    cancelled.set()
-                    future.result()  # raises the shard's error
-            return [future.result() for future in futures]
-        except BaseException:
-            cancelled.set()  # the other shards stop at their next progress report
-            raise
-
-
-def run_batch(scenario: Scenario, backend: str, gaits: Sequence[Gait], *,
-              threads: int | None = None,
-              make_hook: Callable[[ClosedLoop], StepHook] | None = None,
-              progress: Callable[[float], None] | None = None) -> list[BatchShard]:
-    """Run many worms, one gait each, as ``threads`` shards side by side; returns the shards.
-
-    :func:`batch_shards` then :func:`run_shards`.
-    """
-    shards = batch_shards(scenario, backend, gaits, threads=threads, make_hook=make_hook)
-    return run_shards(scenario, shards, progress=progress)
-
-
 class DivergenceGuard:
     """The checks of :func:`run_loop` every ``record_dt``: finite quantities, and a gain the
     explicit step can take. :meth:`check` raises :class:`SimulationDiverged`."""
@@ -513,48 +212,3 @@ def simulate(scenario: Scenario, backend: str = "ode", *,
                      trajectory=trajectory, error=error, interrupted=interrupted, loop=loop)
 
 
-def summarize(scenario: Scenario, backend: str, loop: ClosedLoop, physics: Physics,
-              trajectory: dict[str, np.ndarray], stats: RunStats | None,
-              wall_time: float, worm: int = 0) -> dict[str, Any]:
-    """The summary.json fields of worm ``worm``."""
-    x0 = loop.initial_positions()[worm]
-    x = physics.x[worm]
-    if stats is None and trajectory.get("spike_force") is not None and len(trajectory["t"]):
-        max_spike = float(np.max(trajectory["spike_force"]))
-        max_u = float(np.max(np.abs(trajectory["actuator_force"])))
-        gain_max = float(np.max(trajectory["gain"]))
-        t_end = float(trajectory["t"][-1])
-    elif stats is not None:
-        max_spike = float(stats.max_spike_force[worm])
-        max_u = float(stats.max_abs_actuator_force[worm])
-        gain_max = float(stats.gain_max[worm])
-        t_end = stats.t
-    else:
-        max_spike = max_u = gain_max = float("nan")
-        t_end = 0.0
-    return {
-        "name": scenario.name,
-        "backend": backend,
-        "t_end": t_end,
-        "head_distance": float(x[0] - x0[0]),
-        "mean_distance": float(np.mean(x) - np.mean(x0)),
-        "max_spike_force": max_spike,
-        "max_abs_actuator_force": max_u,
-        "gain_final": float(loop.gain[worm]),
-        "gain_max": gain_max,
-        "gait_changes": loop.gait_changes[worm],
-        "slope_changes": loop.slope_changes[worm],
-        "wall_time_s": wall_time,
-        "scenario": to_dict(scenario),
-    }
-
-
-def write_outputs(result: RunResult, out_dir: str | os.PathLike) -> dict[str, Path]:
-    """Write ``summary.json`` and ``trajectory.npz`` atomically into ``out_dir``."""
-    out = Path(out_dir)
-    summary_path = out / "summary.json"
-    trajectory_path = out / "trajectory.npz"
-    atomic_write(trajectory_path, lambda f: np.savez_compressed(f, **result.trajectory))
-    text = json.dumps(result.summary, indent=2, allow_nan=True)
-    atomic_write(summary_path, lambda f: f.write(text + "\n"), mode="w")
-    return {"summary": summary_path, "trajectory": trajectory_path}

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import importlib.resources
 import math
 import os
 import re
@@ -30,6 +31,8 @@ import typing
 from pathlib import Path
 from typing import Any
 
+from mjworm.core import gait as gaits
+from mjworm.core.loop import scenario_gait, start_frequency
 from mjworm.core.params import (
     ControllerParams,
     GaitParams,
@@ -40,6 +43,8 @@ from mjworm.core.params import (
     SpikeParams,
     TransitionParams,
     WormParams,
+    expected_gain,
+    max_stable_dt,
 )
 from mjworm.errors import ParameterError, ScenarioError
 
@@ -60,12 +65,20 @@ NESTED: dict[str, dict[str, type]] = {
 }
 
 
+#: The package of the bundled scenario files: the repository's ``tasks/``, mapped into the
+#: package at build time (pyproject.toml), in an editable install and in a wheel alike.
+TASKS_PACKAGE = "mjworm.tasks"
+#: The environment variable naming another folder of scenario files.
+TASKS_ENV = "MJWORM_TASKS"
+
+
 def tasks_dir() -> Path:
     """The folder of the bundled scenario files (``$MJWORM_TASKS`` overrides it)."""
-    env = os.environ.get("MJWORM_TASKS")
+    env = os.environ.get(TASKS_ENV)
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[2] / "tasks"
+    # An installed package (wheel or editable) lies on disk, so its files are a real folder.
+    return Path(os.fspath(importlib.resources.files(TASKS_PACKAGE)))
 
 
 def list_tasks() -> list[str]:
@@ -333,8 +346,6 @@ def check(scenario: Scenario) -> None:
 
 
 def _check_gaits(scenario: Scenario) -> None:
-    from mjworm.core import gait as gaits
-    from mjworm.core.loop import scenario_gait, start_frequency
 
     if scenario.gait.reference != "wave":
         _check_frequency(scenario, start_frequency(scenario, None))
@@ -386,7 +397,6 @@ def _check_frequency(scenario: Scenario, frequency: float, what: str = "") -> No
 
 def _check_time_step(scenario: Scenario) -> None:
     """``dt`` must be stable at the gain the controller is expected to reach."""
-    from mjworm.core.params import expected_gain, max_stable_dt
 
     dt = scenario.integration.dt
     gain = expected_gain(scenario)

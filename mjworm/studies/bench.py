@@ -16,21 +16,24 @@ the same run. What is measured, on Example 1 (N = 10, dt = 2e-4 s) unless said o
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import platform
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 
+import mujoco
+import numba
 import numpy as np
 
 from mjworm.core import gait as gaits
+from mjworm.core import params
 from mjworm.core.params import Scenario
+from mjworm.engines.mujoco import model as mjcf
+from mjworm.sim import batch, scenario
 from mjworm.sim import run as runner
-from mjworm.sim import scenario
+from mjworm.studies.plain import plain_run
+from mjworm.viz import video as render
 
 
 @dataclass
@@ -59,10 +62,6 @@ def _scenario(duration: float, overrides: tuple[str, ...] = ()) -> Scenario:
 
 def raw_step_rate(sc: Scenario, steps: int, batch: int = 1) -> Callable[[], float]:
     """A timer of MuJoCo's own stepping of the scenario's model (zero controls)."""
-    import mujoco
-
-    from mjworm.engines.mujoco import model as mjcf
-
     m = mjcf.build_model(sc, batch)
     d = mujoco.MjData(m)
 
@@ -90,16 +89,16 @@ def batch_loop(sc: Scenario, backend: str, worms: int | None = None,
                threads: int = 1) -> Callable[[], float]:
     """A timer of the ranking batch: every gait of every a at f_max(a) in one simulation.
 
-    ``threads`` > 1 splits it into that many shards side by side (:func:`runner.run_batch`).
+    ``threads`` > 1 splits it into that many shards side by side (:func:`batch.run_batch`).
     """
     family = [g for a in range(1, sc.worm.n) for g in gaits.all_gaits(sc.worm.n, a)]
     if worms is not None:
         family = [family[i % len(family)] for i in range(worms)]
 
     def run() -> float:
-        shards = runner.batch_shards(sc, backend, family, threads=threads)
+        shards = batch.batch_shards(sc, backend, family, threads=threads)
         start = time.perf_counter()
-        runner.run_shards(sc, shards)
+        batch.run_shards(sc, shards)
         return time.perf_counter() - start
 
     return run
@@ -107,8 +106,6 @@ def batch_loop(sc: Scenario, backend: str, worms: int | None = None,
 
 def plain_loop(duration: float, n: int = 10) -> Callable[[], float]:
     """A timer of the plain per-step numpy implementation."""
-    from mjworm.studies.plain import plain_run
-
     def run() -> float:
         start = time.perf_counter()
         plain_run(duration=duration, n=n, a=1, start=1 % n)
@@ -119,8 +116,6 @@ def plain_loop(duration: float, n: int = 10) -> Callable[[], float]:
 
 def render_rate(frames: int = 30) -> tuple[Callable[[], float], int]:
     """A timer of rendering ``frames`` frames of an Example 1 trajectory (640x360)."""
-    from mjworm.viz import video as render
-
     sc = _scenario(frames / 30.0)
     result = runner.simulate(sc, "ode")
     options = render.VideoOptions(fps=30, speed=1.0)
@@ -147,7 +142,7 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
     base = _scenario(loop_duration)
     ratchet = _scenario(loop_duration, ('spikes.mode="ratchet"',))
     batch_sc = _scenario(batch_duration)
-    cores = runner.available_threads()
+    cores = batch.available_threads()
     items: list[tuple[Measurement, Callable[[], float]]] = [
         (Measurement("raw mj_step (exact model)", "steps", steps), raw_step_rate(base, steps)),
         (Measurement("raw mj_step (ratchet model)", "steps", steps),
@@ -236,8 +231,6 @@ def measure_scaling(quick: bool, repeats: int) -> dict:
     A long worm needs a smaller step (its gain grows with N, :func:`params.max_stable_dt`):
     each N runs at ``min(2e-4 s, half its stable step)``; the rates are per step.
     """
-    from mjworm.core import params
-
     duration = 1.0 if quick else 2.0
     by_n = {}
     for n in (4, 10, 30, 100):
@@ -254,7 +247,7 @@ def measure_scaling(quick: bool, repeats: int) -> dict:
         by_n[n] = {name: steps / min(timer() for _ in range(repeats))
                    for name, timer in timers.items()} | {"dt": dt}
     by_batch = {}
-    cores = runner.available_threads()
+    cores = batch.available_threads()
     dt = 2e-4
     batch_duration = 0.2 if quick else 0.5
     batch_steps = round(batch_duration / dt)
@@ -273,9 +266,6 @@ def measure_scaling(quick: bool, repeats: int) -> dict:
 
 def machine() -> dict:
     """What the numbers were measured on."""
-    import mujoco
-    import numba
-
     return {"platform": platform.platform(), "processor": platform.processor(),
             "cpus": os.cpu_count(), "python": platform.python_version(),
             "numpy": np.__version__, "numba": numba.__version__,
@@ -307,26 +297,3 @@ def format_results(results: dict) -> str:
         lines.append(f"  {name:<24}" + "".join(
             f"{row[name]:>12,.0f}" for row in by_batch.values()))
     return "\n".join(lines)
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``mjworm bench [--quick] [--repeats R] [--no-render] [--out FILE.json]``."""
-    parser.add_argument("--quick", action="store_true", help="shorter runs (about a minute)")
-    parser.add_argument("--repeats", type=int, default=3, help="rounds of measurements")
-    parser.add_argument("--no-render", action="store_true", help="skip the rendering benchmark")
-    parser.add_argument("--out", type=Path, default=None, help="also write the results as JSON")
-
-
-def main(args: argparse.Namespace) -> int:
-    """Run the benchmarks and print the tables."""
-    from mjworm.cli import UsageError
-
-    if args.repeats < 1:
-        raise UsageError(f"--repeats = {args.repeats}: must be >= 1")
-    results = measure(quick=args.quick, repeats=args.repeats, with_render=not args.no_render,
-                      report=lambda text: print(text, flush=True))
-    print(format_results(results))
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(results, indent=2, default=str) + "\n")
-    return 0

@@ -24,11 +24,9 @@ is pure numpy.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -42,6 +40,8 @@ from mjworm.core.gait import Gait
 from mjworm.core.loop import ClosedLoop, start_frequency
 from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError
+from mjworm.sim import batch, scenario
+from mjworm.sim.files import atomic_write
 
 BASE_SCENARIO = "example1"
 #: The columns of ranking.csv, in order.
@@ -210,8 +210,6 @@ class WindowedLoads:
 def ranking_scenario(n: int, overrides: Sequence[str] = (),
                      base: str = BASE_SCENARIO) -> Scenario:
     """The base scenario (Example 1 by default) for N mass points, with ``--set`` overrides."""
-    from mjworm.sim import scenario
-
     for assignment in overrides:
         key = assignment.split("=", 1)[0].strip()
         if key == "worm.n":
@@ -268,11 +266,9 @@ def simulate_loads(sc: Scenario, gait_list: Sequence[Gait], backend: str = "ode"
     at the GIL there (measured: 15.5 s against 13.5 s for N = 10). Each gait runs at the
     scenario's frequency, ``f_max(a)`` for ``frequency = "max"``.
     """
-    from mjworm.sim import run as runner
-
     check_ranking_scenario(sc)
     if threads is None:
-        threads = 1 if backend == "ode" else runner.available_threads()
+        threads = 1 if backend == "ode" else batch.available_threads()
     gait_list = list(gait_list)
     frequency = np.array([start_frequency(sc, g) for g in gait_list])
     periods = 1.0 / frequency
@@ -290,7 +286,7 @@ def simulate_loads(sc: Scenario, gait_list: Sequence[Gait], backend: str = "ode"
         return WindowedLoads(1.0 / loop.frequency, t_end, sc.worm.n, params)
 
     start = time.perf_counter()
-    shards = runner.run_batch(sc, backend, gait_list, threads=threads, make_hook=make_hook,
+    shards = batch.run_batch(sc, backend, gait_list, threads=threads, make_hook=make_hook,
                               progress=progress)
 
     def joined(window: str) -> WindowMaxima:
@@ -448,8 +444,6 @@ def format_ranking(ranking: Ranking) -> str:
 
 def ranking_json(ranking: Ranking) -> dict[str, Any]:
     """The whole ranking as a JSON-ready dict: metadata, the paper comparison, the rows."""
-    from mjworm.sim.scenario import to_dict
-
     matched, compared = ranking.matches()
     return {
         "n": ranking.n, "backend": ranking.backend, "t_end": ranking.t_end,
@@ -457,7 +451,7 @@ def ranking_json(ranking: Ranking) -> dict[str, Any]:
         "params": {f: getattr(ranking.params, f) for f in RankingParams.__dataclass_fields__},
         "paper_matches": matched, "paper_compared": compared,
         "comparison": ranking.paper_comparison(),
-        "scenario": to_dict(ranking.scenario), "rows": ranking.rows,
+        "scenario": scenario.to_dict(ranking.scenario), "rows": ranking.rows,
     }
 
 
@@ -472,8 +466,6 @@ def _csv_cell(value: Any) -> Any:
 
 def write_ranking(ranking: Ranking, out_dir: str | Path) -> dict[str, Path]:
     """Write ``ranking.csv`` (per-point maxima reduced to their max) and ``ranking.json``."""
-    from mjworm.sim.files import atomic_write
-
     out = Path(out_dir)
     paths = {"csv": out / "ranking.csv", "json": out / "ranking.json"}
 
@@ -487,83 +479,3 @@ def write_ranking(ranking: Ranking, out_dir: str | Path) -> dict[str, Path]:
     atomic_write(paths["csv"], write_csv, mode="w")
     atomic_write(paths["json"], lambda f: f.write(text + "\n"), mode="w")
     return paths
-
-
-def _parse_list(text: str, kind: type, option: str) -> list:
-    try:
-        return [kind(part) for part in text.split(",") if part.strip()]
-    except ValueError:
-        raise ParameterError(option, text, f"must be a comma-separated list of {kind.__name__}"
-                             ) from None
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``mjworm rank``."""
-    from mjworm.cli import add_backend_argument
-
-    parser.add_argument("--n", type=int, required=True, help="number of mass points N")
-    parser.add_argument("--scenario", default=BASE_SCENARIO,
-                        help=f"base scenario (default: {BASE_SCENARIO}, Table 4, 30 deg, 40 s)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="KEY=VALUE", help="override a scenario key (repeatable)")
-    add_backend_argument(parser, default="ode")
-    parser.add_argument("--a", default=None, metavar="A1,A2,...",
-                        help="rank only these numbers of resting points (default: 1..N-1)")
-    parser.add_argument("--weights", default="1,4,4", metavar="W1,W2,W3",
-                        help="w1 (gain), w2 (spikes), w3 (actuators) of eq. 9 (default 1,4,4)")
-    parser.add_argument("--transient-periods", type=float, default=1.0, metavar="P",
-                        help="transient window: the first P periods (default 1)")
-    parser.add_argument("--stationary-periods", type=float, default=1.0, metavar="P",
-                        help="stationary window: the last P periods of the run (default 1)")
-    parser.add_argument("--actuator-load", choices=ACTUATOR_LOADS, default="abs",
-                        help="u_j,max of eq. 8 from |u_j| (default; mirror pairs tie), or the "
-                             "signed largest tension or compression")
-    parser.add_argument("--threads", type=int, default=None, metavar="K",
-                        help="split the batch over K threads, one shard each (default: "
-                             "every core for mujoco, 1 for ode)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="output folder for ranking.csv and ranking.json "
-                             "(default: runs/rank_n<N>)")
-    parser.add_argument("--force", action="store_true", help="replace an existing ranking")
-    parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
-
-
-def main(args: argparse.Namespace) -> int:
-    """``mjworm rank``: simulate, rank, print the best gaits, write CSV and JSON."""
-    from mjworm.cli import UsageError, check_output, progress_bar
-
-    weights = _parse_list(args.weights, float, "--weights")
-    if len(weights) != 3:
-        raise ParameterError("--weights", args.weights, "must be three numbers w1,w2,w3")
-    params = RankingParams(weight_gain=weights[0], weight_spike=weights[1],
-                           weight_actuator=weights[2],
-                           transient_periods=args.transient_periods,
-                           stationary_periods=args.stationary_periods,
-                           actuator_load=args.actuator_load)
-    sc = ranking_scenario(args.n, args.overrides, args.scenario)
-    a_values = _parse_list(args.a, int, "--a") if args.a else None
-    gait_list = gaits_to_rank(args.n, a_values)
-    out = args.out if args.out is not None else Path("runs") / f"rank_n{args.n}"
-    check_output(out, ("ranking.csv", "ranking.json"), args.force)
-    label = f"rank N={args.n}: {len(gait_list)} gaits [{args.backend}]"
-    try:
-        with progress_bar(sc.duration, label) as bar:
-            def advance(t: float) -> None:
-                bar.update(t - bar.n)
-
-            ranking = rank(sc, a_values, args.backend, params,
-                           progress=None if args.quiet else advance, threads=args.threads)
-    except NotImplementedError as exc:
-        raise UsageError(f"--backend {args.backend}: {exc}") from None
-    paths = write_ranking(ranking, out)
-    if not args.quiet:
-        print(format_ranking(ranking))
-        for name, path in paths.items():
-            print(f"  {name:<5} {path}")
-    return 0
-
-
-if __name__ == "__main__":
-    from mjworm.cli import main as cli_main
-
-    sys.exit(cli_main(["rank", *sys.argv[1:]]))

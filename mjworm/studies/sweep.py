@@ -15,21 +15,26 @@ but ``wall_time_s``.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import csv
 import hashlib
 import itertools
 import json
+import multiprocessing
 import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from mjworm.core.params import Scenario
 from mjworm.errors import ScenarioError
+from mjworm.sim import run as runner
+from mjworm.sim.files import atomic_write
 from mjworm.sim.scenario import load, parse_override, to_dict
 
 EXECUTORS = ("local", "dask")
@@ -140,8 +145,6 @@ class RunInterrupted(Exception):
 
 def run_point(sc: Scenario, backend: str) -> dict[str, Any]:
     """Simulate one grid point without a trajectory; its summary.json fields."""
-    from mjworm.sim import run as runner
-
     result = runner.simulate(sc, backend, record=False)
     if result.interrupted:
         raise RunInterrupted(f"{sc.name}: interrupted at t = {result.summary['t_end']:.3f} s")
@@ -149,8 +152,6 @@ def run_point(sc: Scenario, backend: str) -> dict[str, Any]:
 
 
 def _atomic_json(path: Path, data: Any) -> None:
-    from mjworm.sim.files import atomic_write
-
     text = json.dumps(data, indent=1, allow_nan=True)
     atomic_write(path, lambda f: f.write(text + "\n"), mode="w")
 
@@ -232,8 +233,6 @@ def table_rows(points: Sequence[SweepPoint], records: dict[str, dict[str, Any]]
 
 def write_table(rows: list[dict[str, Any]], out: Path) -> dict[str, Path]:
     """Write ``sweep.csv`` and, when pyarrow is importable, ``sweep.parquet``."""
-    from mjworm.sim.files import atomic_write
-
     paths = {"csv": out / TABLE_CSV}
     columns = list(rows[0]) if rows else []
 
@@ -338,21 +337,12 @@ def run_sweep(scenario: str | os.PathLike, grid: Sequence[str | GridAxis], out: 
 
 
 def _check_backend(backend: str) -> None:
-    from mjworm.sim.run import BACKENDS
-
-    if backend not in BACKENDS:
-        raise ScenarioError("--backend", backend, f"must be one of {', '.join(BACKENDS)}")
-    if backend == "mujoco":
-        try:
-            import mjworm.engines.mujoco.physics  # noqa: F401
-        except ImportError as exc:
-            raise ScenarioError("--backend", backend,
-                                f"the MuJoCo backend is not available ({exc})") from None
+    if backend not in runner.BACKENDS:
+        raise ScenarioError("--backend", backend,
+                            f"must be one of {', '.join(runner.BACKENDS)}")
 
 
 def _progress(total: int, done: int, enabled: bool) -> Any:
-    from tqdm import tqdm
-
     return tqdm(total=total, initial=done, desc="sweep", unit="run", leave=False,
                 disable=None if enabled else True, file=sys.stderr)
 
@@ -360,9 +350,6 @@ def _progress(total: int, done: int, enabled: bool) -> Any:
 def _run_local(points: Sequence[SweepPoint], backend: str, workers: int | None
                ) -> Iterator[tuple[SweepPoint, dict[str, Any]]]:
     """Yield (point, summary) as runs finish on a process pool over all cores."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     workers = workers or os.cpu_count() or 1
     pool = ProcessPoolExecutor(max_workers=min(workers, len(points)),
                                mp_context=multiprocessing.get_context("spawn"))
@@ -406,7 +393,7 @@ def dask_client(scheduler: Any = None) -> tuple[Any, Callable[[], None]]:
 def _run_dask(points: Sequence[SweepPoint], backend: str, scheduler: Any
               ) -> Iterator[tuple[SweepPoint, dict[str, Any]]]:
     """Yield (point, summary) as runs finish on a dask.distributed cluster."""
-    from dask.distributed import as_completed
+    from dask.distributed import as_completed as completed
 
     client, close = dask_client(scheduler)
     futures = {}
@@ -415,69 +402,8 @@ def _run_dask(points: Sequence[SweepPoint], backend: str, scheduler: Any
             future = client.submit(run_point, p.scenario, backend, pure=False,
                                    key=f"mjworm-sweep-{p.run_id}")
             futures[future.key] = (future, p)
-        for future in as_completed([f for f, _ in futures.values()]):
+        for future in completed([f for f, _ in futures.values()]):
             yield futures[future.key][1], _result(future.result)
     finally:
         client.cancel([f for f, _ in futures.values()])
         close()
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``mjworm sweep``."""
-    from mjworm.cli import add_backend_argument, add_scenario_arguments
-
-    add_scenario_arguments(parser)
-    parser.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
-                        help="a swept key and its values in TOML syntax (repeatable: the "
-                             "cartesian product is run)")
-    parser.add_argument("--executor", choices=EXECUTORS, default="local",
-                        help="local: a process pool over all cores (default); dask: a "
-                             "dask.distributed cluster")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="dask scheduler address, e.g. tcp://host:8786 (default: start a "
-                             "LocalCluster)")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="local pool size (default: all cores)")
-    add_backend_argument(parser)
-    parser.add_argument("--out", type=Path, default=None,
-                        help="output folder (default: runs/sweep_<scenario name>); an "
-                             "interrupted sweep resumes there")
-    parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
-
-
-def main(args: argparse.Namespace) -> int:
-    """``mjworm sweep``: run or resume the sweep, write the table, print where it is."""
-    from mjworm.cli import EXIT_INTERRUPTED, UsageError
-
-    if not args.grid:
-        raise UsageError("sweep: give at least one --grid KEY=V1,V2,...")
-    if args.scheduler is not None and args.executor != "dask":
-        raise UsageError(f"--scheduler {args.scheduler}: needs --executor dask")
-    if args.out is None:
-        name = load(args.scenario, args.overrides).name
-        args.out = Path("runs") / f"sweep_{name}"
-    try:
-        result = run_sweep(args.scenario, args.grid, args.out, base_overrides=args.overrides,
-                           backend=args.backend, executor=args.executor,
-                           scheduler=args.scheduler, workers=args.workers,
-                           progress=not args.quiet)
-    except ImportError as exc:
-        raise UsageError(str(exc)) from None
-    except KeyboardInterrupt:
-        done = len(list((args.out / RUNS_DIR).glob("*.json")))
-        print(f"mjworm: sweep interrupted; {done} finished run(s) are kept in {args.out}; "
-              "run the same command again to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    if not args.quiet:
-        errors = sum(1 for row in result.rows if row.get("error"))
-        print(f"sweep: {len(result.points)} runs ({result.ran} run now, {result.resumed} "
-              f"from an earlier sweep){f', {errors} diverged' if errors else ''}")
-        for name, path in result.paths.items():
-            print(f"  {name:<8} {path}")
-    return 0
-
-
-if __name__ == "__main__":
-    from mjworm.cli import main as cli_main
-
-    sys.exit(cli_main(["sweep", *sys.argv[1:]]))

@@ -11,15 +11,12 @@ prints the table and exits with 1 when any deviation exceeds its tolerance.
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from dataclasses import dataclass
 
 import numpy as np
 
 from mjworm.core.params import Scenario
-from mjworm.errors import ParameterError
 from mjworm.sim import run as runner
 
 
@@ -169,32 +166,3 @@ def format_report(report: Report) -> str:
     lines.extend(f"error: {e}" for e in report.errors)
     lines.append("PASS" if report.ok else "FAIL")
     return "\n".join(lines)
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The ``mjworm validate`` arguments: SCENARIO and ``--set KEY=VALUE``."""
-    parser.add_argument("scenario", help="scenario file, or the name of one in tasks/")
-    parser.add_argument("--set", action="append", dest="overrides", default=[],
-                        metavar="KEY=VALUE",
-                        help="override a scenario key, e.g. --set spikes.mode=ratchet")
-
-
-def main(args: argparse.Namespace) -> int:
-    """Run the comparison, print the table; 0 if it passes, 1 if not, 2 on a bad scenario."""
-    from mjworm.sim.scenario import load
-
-    try:
-        scenario = load(args.scenario, args.overrides or [])
-    except ParameterError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    report = compare(scenario)
-    print(format_report(report))
-    return 0 if report.ok else 1
-
-
-if __name__ == "__main__":
-    _parser = argparse.ArgumentParser(prog="python -m mjworm.studies.validate", description=__doc__
-                                      .split("\n\n")[0])
-    add_arguments(_parser)
-    raise SystemExit(main(_parser.parse_args()))

@@ -2,7 +2,7 @@
 
 :func:`plot_run` draws a :class:`~mjworm.sim.run.RunResult`; :func:`plot_saved` re-draws a
 finished run from its ``summary.json`` and ``trajectory.npz``
-(``python -m mjworm.viz.plots RUN_DIR``). Every figure marks the slope changes with vertical red
+(``mjworm plot RUN_DIR``). Every figure marks the slope changes with vertical red
 lines. The figures, one file each:
 
 - ``gait_frequency.png``: gait a(t) and frequency f(t), with f_max(a(t)) of eq. 12 (Figs. 7a, 9a);
@@ -18,7 +18,6 @@ taken over every integration step.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -27,12 +26,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from mjworm.core import gait as gaits
 from mjworm.core.params import Scenario
+from mjworm.sim.scenario import from_dict
 
 #: The files :func:`plot_run` writes, in order.
 FIGURES = ("gait_frequency.png", "gain_error.png", "positions.png", "velocities.png",
@@ -50,8 +51,6 @@ def plot_run(result: Any, out_dir: str | os.PathLike) -> list[Path]:
 def plot_saved(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None
                ) -> list[Path]:
     """Re-draw a run from ``run_dir/summary.json`` and ``trajectory.npz`` (into ``run_dir``)."""
-    from mjworm.sim.scenario import from_dict
-
     run = Path(run_dir)
     summary_path, trajectory_path = run / "summary.json", run / "trajectory.npz"
     for path in (summary_path, trajectory_path):
@@ -113,8 +112,6 @@ def _lines(axes: Axes, t: np.ndarray, values: np.ndarray, symbol: str, first: in
 
 
 def _colors(count: int) -> list:
-    from matplotlib import colormaps
-
     cmap = colormaps["viridis"]
     return [cmap(k / max(count - 1, 1) * 0.9) for k in range(count)]
 
@@ -205,36 +202,3 @@ def _actuator_forces(axes: Axes, t, trajectory, summary, scenario) -> None:
     axes.set_ylabel("actuator force u_j [N]")
     axes.set_title("actuator forces, max |u| "
                    f"{summary.get('max_abs_actuator_force', float('nan')):.1f} N")
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``RUN_DIR [--out DIR]``: re-draw a finished run."""
-    parser.add_argument("run_dir", type=Path, help="folder with summary.json and trajectory.npz")
-    parser.add_argument("--out", type=Path, default=None, help="figure folder (default: RUN_DIR)")
-
-
-def main(args: argparse.Namespace) -> int:
-    """Re-draw the figures of a finished run and print their paths."""
-    from mjworm.cli import UsageError
-
-    try:
-        paths = plot_saved(args.run_dir, args.out)
-    except FileNotFoundError as exc:
-        raise UsageError(str(exc)) from None
-    for path in paths:
-        print(path)
-    return 0
-
-
-if __name__ == "__main__":
-    import sys
-
-    from mjworm.cli import UsageError
-
-    cli = argparse.ArgumentParser(prog="python -m mjworm.viz.plots", description=main.__doc__)
-    add_arguments(cli)
-    try:
-        raise SystemExit(main(cli.parse_args()))
-    except UsageError as exc:
-        print(f"mjworm.viz.plots: error: {exc}", file=sys.stderr)
-        raise SystemExit(2) from None

@@ -27,27 +27,33 @@ play faster than real time (``speed``, chosen so that the video lasts at most a 
 given). Frames stream into ffmpeg (from imageio-ffmpeg), so memory does not grow with the
 length of the run.
 
-``python -m mjworm.viz.video RUN_DIR VIDEO.mp4`` renders a saved run folder; ``--still T PNG``
-saves the frame at time T.
+``mjworm render RUN_DIR VIDEO.mp4`` renders a saved run folder; ``--still T PNG`` saves the
+frame at time T.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
-import sys
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import imageio_ffmpeg
+import mediapy
 import mujoco
 import numpy as np
+from PIL import Image, ImageDraw, ImageFont
 
 from mjworm.core.params import Scenario
+from mjworm.engines.mujoco import model as mjcf
+from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.errors import ParameterError
+from mjworm.sim.progress import progress_bar
+from mjworm.sim.results import RunResult
+from mjworm.sim.scenario import from_dict
 
 #: The built-in camera: level with the world, following the worm's centre from the side.
 SIDE_CAMERA = "side"
@@ -129,9 +135,6 @@ class VideoStats:
 
 def use_bundled_ffmpeg() -> str:
     """Point mediapy at imageio-ffmpeg's ffmpeg binary (no system ffmpeg needed); its path."""
-    import imageio_ffmpeg
-    import mediapy
-
     exe = imageio_ffmpeg.get_ffmpeg_exe()
     mediapy.set_ffmpeg(exe)
     return exe
@@ -188,7 +191,7 @@ def check_trajectory(scenario: Scenario, trajectory: Mapping[str, np.ndarray]) -
 
 def is_software_gl(renderer: mujoco.Renderer) -> bool:
     """True when the renderer's OpenGL is a software one (llvmpipe, softpipe, SwiftShader)."""
-    try:
+    try:  # imported here: PyOpenGL fixes its platform at import, after MuJoCo's GL set it
         from OpenGL import GL
 
         renderer._gl_context.make_current()
@@ -201,8 +204,6 @@ def is_software_gl(renderer: mujoco.Renderer) -> bool:
 
 def camera_names(scenario: Scenario) -> list[str]:
     """The cameras a video can use: ``"side"`` and those of the scenario's model."""
-    from mjworm.engines.mujoco import model as mjcf
-
     m = mjcf.build_model(scenario)
     return [SIDE_CAMERA, *(m.camera(i).name for i in range(m.ncam))]
 
@@ -228,7 +229,7 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Rend
     try:
         return mujoco.Renderer(model, height, width)
     except Exception as exc:  # noqa: BLE001 -- MuJoCo raises FatalError or GL errors
-        from mujoco.rendering.classic import gl_context
+        from mujoco.rendering.classic import gl_context  # loads a GL backend: only here
 
         now = os.environ.get("MUJOCO_GL", "")
         seen = getattr(gl_context, "_MUJOCO_GL", now)
@@ -249,8 +250,6 @@ class TrajectoryRenderer:
 
     def __init__(self, scenario: Scenario, trajectory: Mapping[str, np.ndarray],
                  options: VideoOptions | None = None, *, label: str = "") -> None:
-        from mjworm.engines.mujoco.physics import MujocoPhysics
-
         check_trajectory(scenario, trajectory)
         self.scenario = scenario
         self.options = options = options or VideoOptions()
@@ -439,8 +438,6 @@ class _Overlay:
                     "gain": 88888.0}
 
     def __init__(self, width: int, height: int, label: str) -> None:
-        from PIL import Image, ImageDraw, ImageFont
-
         self.size = max(10, round(height / 24))
         self.pad = max(4, self.size // 2)
         self.line = self.size + 4
@@ -459,8 +456,6 @@ class _Overlay:
         return max(self._measure.textlength(line, font=self.font) for line in lines)
 
     def _panel(self, width: float, lines: int, alpha: int):
-        from PIL import Image, ImageDraw
-
         w = min(self.width, int(math.ceil(width)) + 2 * self.pad)
         h = min(self.height, lines * self.line + 2 * self.pad)
         panel = Image.new("RGBA", (w, h), (0, 0, 0, alpha))
@@ -479,8 +474,6 @@ class _Overlay:
 
     def draw(self, image: np.ndarray, state: Mapping) -> np.ndarray:
         """The frame with the overlay (the input array is modified)."""
-        from PIL import ImageDraw
-
         panel = self.panel.copy()
         draw = ImageDraw.Draw(panel)
         for k, line in enumerate(overlay_text(state).split("\n"), start=1):
@@ -553,8 +546,6 @@ def write_video(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
                 path: str | Path, options: VideoOptions | None = None, *, label: str = "",
                 progress: bool = True) -> VideoStats:
     """Render the trajectory into a video file (H.264 .mp4, or what ffmpeg makes of the name)."""
-    import mediapy
-
     options = options or VideoOptions()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -569,8 +560,6 @@ def write_video(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
     start = time.perf_counter()
     bar = None
     if progress:
-        from mjworm.sim.progress import progress_bar
-
         bar = progress_bar(last - first, "video", "s")
     try:
         with mediapy.VideoWriter(path, shape=(options.height, options.width), fps=options.fps,
@@ -602,8 +591,6 @@ def save_frame(scenario: Scenario, trajectory: Mapping[str, np.ndarray], t: floa
                path: str | Path, options: VideoOptions | None = None, *,
                label: str = "") -> Path:
     """Save the frame at simulated time t as a PNG; returns its path."""
-    from PIL import Image
-
     with TrajectoryRenderer(scenario, trajectory, options, label=label) as renderer:
         image = renderer.frame(float(t))
     path = Path(path)
@@ -614,9 +601,6 @@ def save_frame(scenario: Scenario, trajectory: Mapping[str, np.ndarray], t: floa
 
 def load_run(folder: str | Path):
     """A :class:`~mjworm.sim.run.RunResult` from a run folder (summary.json, trajectory.npz)."""
-    from mjworm.sim.run import RunResult
-    from mjworm.sim.scenario import from_dict
-
     folder = Path(folder)
     for name in ("summary.json", "trajectory.npz"):
         if not (folder / name).is_file():
@@ -627,43 +611,3 @@ def load_run(folder: str | Path):
     return RunResult(scenario=from_dict(summary["scenario"]), backend=summary["backend"],
                      summary=summary, trajectory=trajectory, error=summary.get("error"),
                      interrupted=bool(summary.get("interrupted", False)))
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m mjworm.viz.video RUN_DIR [VIDEO] [--still T PNG] [options]``."""
-    parser = argparse.ArgumentParser(prog="python -m mjworm.viz.video",
-                                     description="Render a saved run folder to a video.")
-    parser.add_argument("run_dir", type=Path, help="folder with summary.json, trajectory.npz")
-    parser.add_argument("video", type=Path, nargs="?", help="video file to write (.mp4)")
-    parser.add_argument("--still", nargs=2, metavar=("T", "PNG"), action="append", default=[],
-                        help="also save the frame at time T (s) as PNG (repeatable)")
-    parser.add_argument("--fps", type=int, default=30)
-    parser.add_argument("--width", type=int, default=640)
-    parser.add_argument("--height", type=int, default=360)
-    parser.add_argument("--camera", default=None)
-    parser.add_argument("--speed", type=float, default=None,
-                        help="simulated seconds per video second (default: automatic)")
-    parser.add_argument("--start", type=float, default=0.0)
-    parser.add_argument("--end", type=float, default=None)
-    args = parser.parse_args(argv)
-    try:
-        result = load_run(args.run_dir)
-        options = VideoOptions(fps=args.fps, width=args.width, height=args.height,
-                               camera=args.camera, speed=args.speed, start=args.start,
-                               end=args.end)
-        label = f"{result.scenario.name} [{result.backend}]"
-        for t, png in args.still:
-            print(save_frame(result.scenario, result.trajectory, float(t), png, options,
-                             label=label))
-        if args.video is not None:
-            stats = write_video(result.scenario, result.trajectory, args.video, options,
-                                label=label)
-            print(f"{args.video} ({stats})")
-    except (ParameterError, FileNotFoundError, ValueError) as exc:
-        print(f"mjworm.viz.video: error: {exc}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -25,17 +25,13 @@ Names: ``ramp``, ``segment_i``, ``slide_i``, ``anchor_i`` (tendon sites), ``link
 and ``chase`` (from behind and above), and the world camera ``overview``. In a batch of B > 1
 worms each chain's names carry the prefix ``w{b}/`` and the chains stand side by side in y.
 
-``python -m mjworm.engines.mujoco.model --write models/`` writes the scene files
-``models/worm_n{N}.xml``
-(N = 3, 4, 7, 10; Table 4 defaults, ratchet spikes so that the viewer holds the worm on the
-ramp).
+``mjworm models`` writes the scene files ``models/worm_n{N}.xml`` (N = 3, 4, 7, 10;
+Table 4 defaults, ratchet spikes so that the viewer holds the worm on the ramp).
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -236,25 +232,3 @@ def write_scenes(directory: str | Path, sizes: tuple[int, ...] = SCENE_SIZES) ->
         path.write_text(scene_xml(n), encoding="utf-8")
         paths.append(path)
     return paths
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m mjworm.engines.mujoco.model --write DIR`` writes the scenes."""
-    parser = argparse.ArgumentParser(prog="python -m mjworm.engines.mujoco.model",
-                                     description=__doc__.split("\n\n")[0])
-    parser.add_argument("--write", metavar="DIR", help="write models/worm_n{N}.xml into DIR")
-    parser.add_argument("--n", type=int, help="print the scene of N mass points")
-    args = parser.parse_args(argv)
-    if args.write:
-        for path in write_scenes(args.write):
-            print(path)
-    elif args.n:
-        sys.stdout.write(scene_xml(args.n))
-    else:
-        parser.print_help()
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

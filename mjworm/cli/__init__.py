@@ -1,0 +1,58 @@
+"""The ``mjworm`` command line: one subcommand per module of this package.
+
+Each module in :data:`COMMANDS` has ``NAME``, ``HELP``, ``add_arguments(parser)`` and
+``main(args) -> int``; the options several share are declared once in
+:mod:`mjworm.cli.options`. Bad input exits with code 2 and a one-line message that names the
+key and the value; no traceback.
+
+Exit codes: 0 done; 1 (:data:`EXIT_FAILED`) the run failed (it diverged, or its results could
+not be written; what was computed is saved); 2 (:data:`EXIT_BAD_INPUT`) bad input (scenario,
+``--set``, options, an existing result without ``--force``); 130 (:data:`EXIT_INTERRUPTED`)
+interrupted (Ctrl-C or SIGTERM; what was computed is saved).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from mjworm.cli import bench, models, plot, rank, render, run, sweep, validate
+from mjworm.cli.options import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, check_output
+from mjworm.cli.run import RESULT_FILES, STREAM_NAME, format_summary
+from mjworm.errors import ParameterError, UsageError
+
+#: Every subcommand, in the order of ``mjworm --help``.
+COMMANDS = (run, validate, rank, sweep, plot, render, models, bench)
+
+__all__ = ["COMMANDS", "EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_INTERRUPTED", "RESULT_FILES",
+           "STREAM_NAME", "build_parser", "check_output", "format_summary", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="mjworm", description="Worm-like crawling robots on MuJoCo (Kraeml & Behn).")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for command in COMMANDS:
+        subparser = sub.add_parser(command.NAME, help=command.HELP, description=command.HELP)
+        command.add_arguments(subparser)
+        subparser.set_defaults(handler=command.main)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``mjworm`` console script."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse has printed its message (or the help)
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    try:
+        return int(args.handler(args) or 0)
+    except (ParameterError, UsageError) as exc:
+        print(f"mjworm: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("mjworm: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED

@@ -1,0 +1,47 @@
+"""``mjworm render``: a saved run folder to a video, or frames of it to PNG files."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from mjworm.cli.options import add_video
+from mjworm.errors import UsageError
+from mjworm.viz import video
+
+NAME = "render"
+HELP = "render a finished run to a video (or stills)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``RUN_DIR [VIDEO] [--still T PNG] [--start S] [--end S]`` and the video options."""
+    parser.add_argument("run_dir", type=Path, help="folder with summary.json, trajectory.npz")
+    parser.add_argument("video", type=Path, nargs="?", help="video file to write (.mp4)")
+    parser.add_argument("--still", nargs=2, metavar=("T", "PNG"), action="append", default=[],
+                        help="also save the frame at time T (s) as PNG (repeatable)")
+    add_video(parser)
+    parser.add_argument("--start", type=float, default=0.0,
+                        help="first simulated time shown, s (default 0)")
+    parser.add_argument("--end", type=float, default=None,
+                        help="last simulated time shown, s (default: the end of the run)")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Render the run folder: the stills, then the video; print what was written."""
+    try:
+        result = video.load_run(args.run_dir)
+        options = video.VideoOptions(fps=args.fps, width=args.width, height=args.height,
+                                     camera=args.camera, speed=args.speed, start=args.start,
+                                     end=args.end)
+        video.check_options(result.scenario, options)
+        label = f"{result.scenario.name} [{result.backend}]"
+        for t, png in args.still:
+            print(video.save_frame(result.scenario, result.trajectory, float(t), png, options,
+                                   label=label))
+        if args.video is not None:
+            stats = video.write_video(result.scenario, result.trajectory, args.video, options,
+                                      label=label)
+            print(f"{args.video} ({stats})")
+    except (FileNotFoundError, ValueError) as exc:  # a missing file, a bad option or time
+        raise UsageError(str(exc)) from None
+    return 0

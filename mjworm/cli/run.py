@@ -1,0 +1,148 @@
+"""``mjworm run``: simulate a scenario, write summary.json and trajectory.npz."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+import signal
+import sys
+import tempfile
+from pathlib import Path
+
+from mjworm.cli.options import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    add_backend,
+    add_out,
+    add_quiet,
+    add_scenario,
+    add_video,
+    check_output,
+)
+from mjworm.errors import UsageError
+from mjworm.sim import results, scenario
+from mjworm.sim import run as runner
+from mjworm.sim.progress import progress_bar
+from mjworm.viz import plots
+from mjworm.viz import video as render
+
+NAME = "run"
+HELP = "simulate a scenario and write summary.json, trajectory.npz"
+
+#: The files of a result in an output folder; the stream folder exists only while a run is
+#: going, or after it was killed (read it with :func:`mjworm.sim.run.read_stream`).
+RESULT_FILES = ("summary.json", "trajectory.npz")
+STREAM_NAME = "trajectory.stream"
+
+_SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+=,-]*")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``mjworm run``."""
+    add_scenario(parser)
+    add_backend(parser)
+    add_out(parser, "output folder (default: runs/<scenario name>)",
+            force="replace an existing result")
+    parser.add_argument("--plots", action="store_true", help="write PNG figures like the paper's")
+    parser.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
+                        help="render the run to a video")
+    add_video(parser)
+    add_quiet(parser)
+
+
+def _prepare_output(out: Path, force: bool) -> Path:
+    """Check and create the output folder; returns the (fresh) stream folder in it."""
+    check_output(out, (*RESULT_FILES, STREAM_NAME), force)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=out, prefix=".mjworm-probe-")
+        probe.close()
+    except OSError as exc:
+        raise UsageError(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
+    stream = out / STREAM_NAME
+    if stream.exists():  # only with --force: the stream of an earlier, killed run
+        shutil.rmtree(stream)
+    return stream
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: the run stops and saves what it computed."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise _Terminated
+
+
+def main(args: argparse.Namespace) -> int:
+    """Simulate, write the outputs, print a short summary."""
+    sc = scenario.load(args.scenario, args.overrides)
+    if args.out is None and not _SAFE_NAME.fullmatch(sc.name):
+        raise UsageError(f"name = {sc.name!r}: not usable as a folder name under runs/; "
+                         "give --out DIR")
+    out = args.out if args.out is not None else Path("runs") / sc.name
+    for flag in ("fps", "width", "height"):
+        if getattr(args, flag) <= 0:
+            raise UsageError(f"--{flag} = {getattr(args, flag)}: must be > 0")
+    if args.video is not None:
+        check_output(args.video.parent, (args.video.name,), args.force)
+        render.check_options(sc, render.VideoOptions(fps=args.fps, width=args.width,
+                                                     height=args.height, camera=args.camera,
+                                                     speed=args.speed))
+    stream = _prepare_output(out, args.force)
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        with progress_bar(sc.duration, f"{sc.name} [{args.backend}]") as bar:
+            def advance(t: float) -> None:
+                bar.update(t - bar.n)
+
+            result = runner.simulate(sc, args.backend, stream_dir=stream,
+                                     progress=None if args.quiet else advance)
+        try:
+            paths = results.write_outputs(result, out)
+        except OSError as exc:
+            print(f"mjworm: error: writing the results to {out} failed ({exc}); the samples "
+                  f"computed are in {stream}", file=sys.stderr)
+            return EXIT_FAILED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    shutil.rmtree(stream, ignore_errors=True)
+    if not args.quiet:
+        print(format_summary(result.summary, paths))
+    if result.error:
+        print(f"mjworm: error: {result.error}; what was computed is saved in {out}",
+              file=sys.stderr)
+        return EXIT_FAILED
+    if result.interrupted:
+        print(f"mjworm: interrupted at t = {result.summary['t_end']:.3f} s; "
+              f"what was computed is saved in {out}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if args.plots:
+        for path in plots.plot_run(result, out):
+            if not args.quiet:
+                print(f"  plot        {path}")
+    if args.video is not None:
+        stats = render.render_run(result, args.video, fps=args.fps, width=args.width,
+                                  height=args.height, camera=args.camera,
+                                  speed=args.speed, progress=not args.quiet)
+        if not args.quiet:
+            print(f"  video       {args.video} ({stats})")
+    return 0
+
+
+def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
+    """A few lines for a person."""
+    shifts = len(summary["gait_changes"]) - 1
+    lines = [
+        f"{summary['name']} [{summary['backend']}]: {summary['t_end']:.1f} s simulated "
+        f"in {summary['wall_time_s']:.1f} s",
+        f"  head distance          {summary['head_distance']:9.3f} m",
+        f"  mean distance          {summary['mean_distance']:9.3f} m",
+        f"  max spike force        {summary['max_spike_force']:9.3f} N",
+        f"  max |actuator force|   {summary['max_abs_actuator_force']:9.3f} N",
+        f"  gain final / max       {summary['gain_final']:9.1f} / {summary['gain_max']:.1f} N/m",
+        f"  gait shifts            {shifts:9d}",
+    ]
+    for name, path in (paths or {}).items():
+        lines.append(f"  {name:<11} {path}")
+    return "\n".join(lines)

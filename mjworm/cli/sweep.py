@@ -1,0 +1,65 @@
+"""``mjworm sweep``: a scenario over the cartesian product of ``--grid`` overrides."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mjworm.cli.options import EXIT_INTERRUPTED, add_backend, add_out, add_quiet, add_scenario
+from mjworm.errors import UsageError
+from mjworm.sim import scenario
+from mjworm.studies import sweep
+
+NAME = "sweep"
+HELP = "run a scenario over a grid of overrides"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``mjworm sweep``."""
+    add_scenario(parser)
+    parser.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
+                        help="a swept key and its values in TOML syntax (repeatable: the "
+                             "cartesian product is run)")
+    parser.add_argument("--executor", choices=sweep.EXECUTORS, default="local",
+                        help="local: a process pool over all cores (default); dask: a "
+                             "dask.distributed cluster")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="dask scheduler address, e.g. tcp://host:8786 (default: start a "
+                             "LocalCluster)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="local pool size (default: all cores)")
+    add_backend(parser)
+    add_out(parser, "output folder (default: runs/sweep_<scenario name>); an interrupted "
+                    "sweep resumes there")
+    add_quiet(parser)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run or resume the sweep, write the table, print where it is."""
+    if not args.grid:
+        raise UsageError("sweep: give at least one --grid KEY=V1,V2,...")
+    if args.scheduler is not None and args.executor != "dask":
+        raise UsageError(f"--scheduler {args.scheduler}: needs --executor dask")
+    out = args.out
+    if out is None:
+        out = Path("runs") / f"sweep_{scenario.load(args.scenario, args.overrides).name}"
+    try:
+        result = sweep.run_sweep(args.scenario, args.grid, out, base_overrides=args.overrides,
+                                 backend=args.backend, executor=args.executor,
+                                 scheduler=args.scheduler, workers=args.workers,
+                                 progress=not args.quiet)
+    except ImportError as exc:
+        raise UsageError(str(exc)) from None
+    except KeyboardInterrupt:
+        done = len(list((out / sweep.RUNS_DIR).glob("*.json")))
+        print(f"mjworm: sweep interrupted; {done} finished run(s) are kept in {out}; "
+              "run the same command again to resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if not args.quiet:
+        errors = sum(1 for row in result.rows if row.get("error"))
+        print(f"sweep: {len(result.points)} runs ({result.ran} run now, {result.resumed} "
+              f"from an earlier sweep){f', {errors} diverged' if errors else ''}")
+        for name, path in result.paths.items():
+            print(f"  {name:<8} {path}")
+    return 0

@@ -1,0 +1,162 @@
+"""Recording a run: samples streamed to disk in chunks, and reading a stream back."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import weakref
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mjworm.core.loop import ClosedLoop, Physics
+from mjworm.sim.files import atomic_write
+
+#: The arrays of trajectory.npz, with their shapes per sample (N points, L = N-1 links).
+TRAJECTORY_FIELDS = ("t", "x", "v", "link_length", "link_length_ref", "error_norm", "gain",
+                     "actuator_force", "spike_force", "gait_a", "frequency", "slope_deg")
+
+
+#: Samples a Recorder holds in memory before it appends them to its stream files.
+CHUNK_SAMPLES = 100
+#: The file describing a stream folder (fields, dtypes, shapes, scenario).
+STREAM_MANIFEST = "stream.json"
+STREAM_FORMAT = "mjworm-stream/1"
+
+
+class Recorder:
+    """Samples the run every ``record_every`` steps and streams the samples to disk in chunks.
+
+    Each field of :data:`TRAJECTORY_FIELDS` goes to its own raw file ``<field>.bin`` in
+    ``stream_dir`` (rows appended in C order, described by ``stream.json``). Only
+    ``chunk_samples`` rows are held in memory, so memory stays bounded however long the run,
+    and a killed process loses at most the last chunk: :func:`read_stream` reads what is on
+    disk. Without ``stream_dir`` the files go to a temporary folder that :meth:`close`
+    removes (arrays already returned by :meth:`arrays` stay valid: they are mapped).
+    """
+
+    def __init__(self, record_every: int, *, stream_dir: str | os.PathLike | None = None,
+                 chunk_samples: int = CHUNK_SAMPLES, metadata: dict[str, Any] | None = None
+                 ) -> None:
+        self.record_every = max(1, int(record_every))
+        self.chunk_samples = max(1, int(chunk_samples))
+        self.metadata = dict(metadata or {})
+        temporary = stream_dir is None
+        if temporary:
+            self.stream_dir = Path(tempfile.mkdtemp(prefix="mjworm-stream-"))
+        else:
+            self.stream_dir = Path(stream_dir)
+            self.stream_dir.mkdir(parents=True, exist_ok=True)
+        self._buffers: dict[str, np.ndarray] = {}
+        self._files: dict[str, Any] = {}
+        self._on_disk = dict.fromkeys(TRAJECTORY_FIELDS, 0)
+        self._rows = (0, 0)  # (rows on disk before the buffers, rows in the buffers)
+        self._finalizer = weakref.finalize(self, _close_stream, self._files,
+                                           self.stream_dir if temporary else None)
+
+    @property
+    def samples(self) -> int:
+        """Number of samples recorded so far."""
+        return sum(self._rows)
+
+    def sample(self, t: float, physics: Physics, loop: ClosedLoop,
+               spike_force: np.ndarray) -> None:
+        """Record the state at time ``t`` (all worms of the batch)."""
+        values = {
+            "t": t, "x": physics.x, "v": physics.v, "link_length": loop.link_length,
+            "link_length_ref": loop.link_length_ref, "error_norm": loop.error_norm,
+            "gain": loop.gain, "actuator_force": loop.actuator_force,
+            "spike_force": spike_force, "gait_a": loop.gait_a, "frequency": loop.frequency,
+            "slope_deg": loop.slope_deg,
+        }
+        if not self._buffers:
+            self._open({k: np.asarray(v) for k, v in values.items()})
+        base, count = self._rows
+        for key, value in values.items():
+            self._buffers[key][count] = value
+        self._rows = (base, count + 1)
+        if count + 1 >= self.chunk_samples:
+            self.flush()
+
+    def _open(self, first: dict[str, np.ndarray]) -> None:
+        fields = {k: {"dtype": v.dtype.str, "shape": list(v.shape)} for k, v in first.items()}
+        manifest = {"format": STREAM_FORMAT, "fields": fields,
+                    "record_every": self.record_every, **self.metadata}
+        text = json.dumps(manifest, indent=1, allow_nan=True)
+        atomic_write(self.stream_dir / STREAM_MANIFEST, lambda f: f.write(text), mode="w")
+        for key, value in first.items():
+            self._buffers[key] = np.zeros((self.chunk_samples, *value.shape), value.dtype)
+            self._files[key] = open(self.stream_dir / f"{key}.bin", "wb")
+
+    def flush(self) -> None:
+        """Append the buffered samples to the stream files (safe to repeat after Ctrl-C)."""
+        base, count = self._rows
+        end = base + count
+        for key, handle in self._files.items():
+            done = self._on_disk[key]
+            if done < end:
+                rows = self._buffers[key][done - base:count]
+                handle.seek(done * rows[0].nbytes)
+                handle.write(rows.tobytes())
+                handle.flush()
+                self._on_disk[key] = end
+        self._rows = (end, 0)
+
+    def arrays(self, worm: int | None = 0) -> dict[str, np.ndarray]:
+        """The recorded arrays, time first; of one worm, or (T, B, ...) for ``worm=None``.
+
+        They are mapped from the stream files (copy-on-write), not held in memory.
+        """
+        self.flush()
+        if not self._buffers:
+            return {key: np.zeros((0,)) for key in TRAJECTORY_FIELDS}
+        shapes = {k: (b.dtype, b.shape[1:]) for k, b in self._buffers.items()}
+        return _map_stream(self.stream_dir, shapes, self._rows[0], worm)
+
+    def close(self) -> None:
+        """Flush, close the stream files, and remove the folder if it is a temporary one."""
+        if self._buffers:
+            self.flush()
+        self._finalizer()
+
+
+def _close_stream(files: dict[str, Any], temporary: Path | None) -> None:
+    for handle in files.values():
+        handle.close()
+    files.clear()
+    if temporary is not None:
+        shutil.rmtree(temporary, ignore_errors=True)
+
+
+def _map_stream(folder: Path, shapes: dict[str, tuple[np.dtype, tuple[int, ...]]], rows: int,
+                worm: int | None) -> dict[str, np.ndarray]:
+    out = {}
+    for key, (dtype, shape) in shapes.items():
+        if rows == 0:
+            array = np.zeros((0, *shape), dtype)
+        else:
+            array = np.asarray(np.memmap(folder / f"{key}.bin", dtype=dtype, mode="c",
+                                         shape=(rows, *shape)))
+        out[key] = array if key == "t" or worm is None else array[:, worm]
+    return out
+
+
+def read_stream(stream_dir: str | os.PathLike, worm: int | None = 0) -> dict[str, np.ndarray]:
+    """The samples a :class:`Recorder` streamed to ``stream_dir``, e.g. of a killed run.
+
+    Every field is cut to the number of complete samples that all fields have on disk.
+    Raises FileNotFoundError if the folder holds no stream.
+    """
+    folder = Path(stream_dir)
+    manifest = json.loads((folder / STREAM_MANIFEST).read_text(encoding="utf-8"))
+    if manifest.get("format") != STREAM_FORMAT:
+        raise ValueError(f"{folder}: not an {STREAM_FORMAT} stream")
+    shapes = {k: (np.dtype(f["dtype"]), tuple(f["shape"]))
+              for k, f in manifest["fields"].items()}
+    rows = min((folder / f"{k}.bin").stat().st_size // max(1, dtype.itemsize * math.prod(shape))
+               for k, (dtype, shape) in shapes.items())
+    return _map_stream(folder, shapes, rows, worm)
