@@ -249,7 +249,30 @@ def close_interval_into(worm: int, interval_start: np.ndarray, frequency: np.nda
     return period_end
 
 
-class WaveSchedule:
+class LinkReference:
+    """What the reference of a batch of worms offers: the link lengths and rates at time t."""
+
+    n: int
+    frequency: np.ndarray  # Hz, (B,)
+
+    @property
+    def batch(self) -> int:
+        """Number of worms."""
+        return self.frequency.shape[0]
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Reference link lengths l_ref and their rates l_ref', (B, N-1) each."""
+        shape = (self.batch, self.n - 1)
+        length, rate = np.empty(shape), np.empty(shape)
+        self.reference_into(t, length, rate)
+        return length, rate
+
+    def reference_into(self, t: float, length: np.ndarray, rate: np.ndarray) -> None:
+        """:meth:`reference` written into given arrays (B, N-1)."""
+        raise NotImplementedError
+
+
+class WaveSchedule(LinkReference):
     """Kinematic rest-move references for a batch of worms, each with its own gait and f.
 
     The schedule holds, per worm, the current interval's start time, the frequency, the
@@ -279,11 +302,6 @@ class WaveSchedule:
         self.displacement = np.zeros((batch, n))  # at the start of the current interval
         self.periods = np.zeros(batch, dtype=np.int64)
         self.moving = self.moving_tables[:, 0, :].copy()  # 1.0 where a point moves now
-
-    @property
-    def batch(self) -> int:
-        """Number of worms."""
-        return self.frequency.shape[0]
 
     @property
     def a(self) -> np.ndarray:
@@ -337,13 +355,6 @@ class WaveSchedule:
                              self.moving, self.stroke, position, velocity)
         return position, velocity
 
-    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Reference link lengths l_ref and their rates l_ref', (B, N-1) each."""
-        shape = (self.batch, self.n - 1)
-        length, rate = np.empty(shape), np.empty(shape)
-        self.reference_into(t, length, rate)
-        return length, rate
-
     def reference_into(self, t: float, length: np.ndarray, rate: np.ndarray) -> None:
         """:meth:`reference` written into given arrays (B, N-1)."""
         wave_reference_into(float(t), self.interval_start, self.frequency, self.displacement,
@@ -363,7 +374,7 @@ def sinusoid_reference_into(t: float, frequency: np.ndarray, phase: np.ndarray,
             l_ref_rate[b, j] = amplitude * omega * math.cos(angle)
 
 
-class SinusoidReference:
+class SinusoidReference(LinkReference):
     """The paper's arbitrary sinusoidal references (eq. 6), generalised to N mass points.
 
     Link j follows ``l0 (1 + epsilon sin(2 pi f t + (j-1) pi/2))``; for N = 3 and epsilon = 1/4
@@ -379,21 +390,9 @@ class SinusoidReference:
         self.frequency = np.full(batch, float(frequency))
         self.phase = np.arange(n - 1) * (np.pi / 2)
 
-    @property
-    def batch(self) -> int:
-        """Number of worms."""
-        return self.frequency.shape[0]
-
     def ended(self, t: float) -> np.ndarray:
         """No intervals: always all False."""
         return np.zeros(self.batch, dtype=bool)
-
-    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Reference link lengths and rates, (B, N-1) each."""
-        shape = (self.batch, self.n - 1)
-        length, rate = np.empty(shape), np.empty(shape)
-        self.reference_into(t, length, rate)
-        return length, rate
 
     def reference_into(self, t: float, length: np.ndarray, rate: np.ndarray) -> None:
         """:meth:`reference` written into given arrays (B, N-1)."""
