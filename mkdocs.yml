@@ -32,9 +32,12 @@ nav:
   - Reproducing the paper: paper.md
   - Gait transition: transition.md
   - Gait ranking: ranking.md
+  - Coulomb friction: friction.md
   - Parameter sweeps: sweeps.md
   - dm-control suite: suite.md
+  - Learning environments: learning.md
   - Videos: video.md
+  - Live viewer: viewer.md
   - Speed: speed.md
   - Errors and long runs: errors.md
   - Command line: cli.md

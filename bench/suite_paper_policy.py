@@ -23,7 +23,8 @@ from mjworm.suite import worm
 
 def run_environment(name: str, overrides: list[str]) -> tuple[dict, float]:
     """Summary-like numbers of env + PaperPolicy, and the wall time in s."""
-    env = suite.load("worm", name, task_kwargs={"overrides": overrides},
+    env = suite.load("worm", name, task_kwargs={"overrides": overrides,
+                                                "physical_actions": True, "exact_start": True},
                      environment_kwargs={"n_sub_steps": 1})
     policy = suite.PaperPolicy(env.task.scenario)
     start = time.perf_counter()

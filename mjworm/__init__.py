@@ -14,6 +14,7 @@ if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY") \
     # dm_control are imported, since both read it then.
     _os.environ["MUJOCO_GL"] = "egl"
 
+from mjworm._gymnasium import register_envs as _register_gymnasium_envs  # noqa: E402
 from mjworm.core.params import (
     ControllerParams,
     GaitParams,
@@ -28,6 +29,8 @@ from mjworm.core.params import (
 from mjworm.errors import ParameterError as ParameterError  # noqa: E402
 from mjworm.sim.run import simulate  # noqa: E402
 from mjworm.sim.scenario import load as load_scenario  # noqa: E402
+
+_register_gymnasium_envs()  # mjworm/WormGait-v0, ...: gymnasium.make builds them lazily
 
 __version__ = "0.1.0"
 

@@ -14,6 +14,15 @@ def short_repr(value: object, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+#: The characters at which ``str.splitlines`` breaks a line, each with its escape.
+_LINE_BREAKS = str.maketrans({c: repr(c)[1:-1] for c in "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"})
+
+
+def one_line(text: str) -> str:
+    """``text`` with every line break escaped, so that a message stays one line."""
+    return str(text).translate(_LINE_BREAKS)
+
+
 class ParameterError(ValueError):
     """A parameter has a bad value; the message names the field and the value."""
 

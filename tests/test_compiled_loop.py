@@ -12,7 +12,7 @@ from mjworm.sim import run as runner
 OVERRIDES = [
     "duration=12.0", "worm.n=5", "gait.a=2", "gait.start=[1,2]",
     "transition.actuator_limit=0.9", "ramp.changes=[{at_mean_distance=2.0,slope_deg=45.0}]",
-    "integration.dt=4e-4", "integration.record_dt=0.02",
+    'integration.scheme="explicit"', "integration.dt=4e-4", "integration.record_dt=0.02",
 ]
 
 

@@ -69,8 +69,8 @@ BAD_OVERRIDES = [
     ("ramp.slope_deg=120.5", "ramp.slope_deg", "120.5", "(-90, 90)"),
     ("integration.dt=0", "integration.dt", "0", "> 0"),
     ("integration.dt=-2e-4", "integration.dt", "-0.0002", "> 0"),
-    ("integration.dt=1e-3", "integration.dt", "0.001", "too large for a stable run"),
-    ("integration.dt=0.01", "integration.dt", "0.01", "too large for a stable run"),
+    ("integration.scheme=explicit", "integration.dt", "0.001", "too large for a stable run"),
+    ("integration.scheme=trapezoid", "integration.scheme", "'trapezoid'", "'implicit'"),
     ("duration=0", "duration", "0", "> 0"),
     ("duration=-40", "duration", "-40", "> 0"),
     ("worm.n=99999999999999999999999", "worm.n", "99999999999999999999999", "<= 1000"),
@@ -187,12 +187,21 @@ def test_stability_bound_is_where_the_step_turns_unstable(n, gain):
 
 def test_example1_bound_matches_design_numerics(example1):
     """DESIGN §1: a damper k kappa of 700-800 N s/m; the explicit step must be below ~6.6e-4 s
-    at the measured k = 766 N/m, and the default 2e-4 s is well inside."""
+    at the measured k = 766 N/m (the paper's runs took 2e-4 s); Example 1's implicit step,
+    1e-3 s, is far inside the implicit bound."""
     limit = params.max_stable_dt(example1.worm, example1.controller, 766.0)
     assert 6.0e-4 < limit < 7.0e-4
+    assert 2e-4 < limit
     assert params.expected_gain(example1) < 766.0  # conservative: never above the real gain
-    assert example1.integration.dt < params.max_stable_dt(example1.worm, example1.controller,
-                                                          params.expected_gain(example1))
+    assert example1.integration.scheme == "implicit"
+    assert 10 * example1.integration.dt < params.max_stable_dt(
+        example1.worm, example1.controller, params.expected_gain(example1), "implicit")
+
+
+def test_a_too_large_implicit_step_is_refused():
+    """Above the springs' limit 2 / w the implicit step is refused too, naming the value."""
+    with pytest.raises(params.ParameterError, match="integration.dt = 0.05: too large"):
+        scenario.load("example1", ["integration.dt=0.05", "integration.record_dt=0.05"])
 
 
 def test_run_stops_when_the_gain_passes_the_bound(example1, tmp_path, monkeypatch):
@@ -201,11 +210,12 @@ def test_run_stops_when_the_gain_passes_the_bound(example1, tmp_path, monkeypatc
     from dataclasses import replace
 
     sc = replace(example1, duration=40.0,
-                 integration=replace(example1.integration, dt=7e-4, record_dt=0.014))
+                 integration=replace(example1.integration, dt=7e-4, record_dt=0.014,
+                                     scheme="explicit"))
     scenario.check(sc)
     guarded = runner.simulate(sc, "ode")
     assert guarded.error and "gain k" in guarded.error and "stability limit" in guarded.error
-    limit = params.max_stable_gain(sc.worm, sc.controller, sc.integration.dt)
+    limit = params.max_stable_gain(sc.worm, sc.controller, sc.integration.dt, "explicit")
     assert guarded.trajectory["gain"][-1] > limit >= guarded.trajectory["gain"][-2]
     assert np.all(np.isfinite(guarded.trajectory["x"]))
     monkeypatch.setattr(params, "max_stable_gain", lambda *args: math.inf)
@@ -252,6 +262,7 @@ def test_nan_mid_run_stops_with_time_and_quantity_and_keeps_the_trajectory(
     monkeypatch.setattr(ClosedLoop, "advance", _faulty_advance(ClosedLoop.advance))
     out = tmp_path / "out"
     code, err = run_cli(capsys, "run", "example1", "--backend", "ode", "--set", "duration=5",
+                        "--set", "integration.scheme=explicit", "--set", "integration.dt=2e-4",
                         "--out", str(out), "--quiet")
     assert code == 1
     dt, record_dt = 2e-4, 0.01
@@ -267,4 +278,12 @@ def test_nan_mid_run_stops_with_time_and_quantity_and_keeps_the_trajectory(
     finite = np.all(np.isfinite(trajectory["x"]), axis=1)
     assert finite[:-1].all() and not finite[-1]  # every sample up to the fault is kept
     assert len(t) == math.floor(t_reported / record_dt + 1e-9) + 1
-    assert summary["t_end"] == pytest.approx(t_reported)
+    # the summary describes one instant, the last finite sample (the error says when it broke)
+    assert summary["t_end"] == pytest.approx(t[-2]) and t[-2] < t_fault
+    x = trajectory["x"]
+    assert summary["head_distance"] == pytest.approx(x[-2, 0] - x[0, 0], abs=1e-12)
+    assert summary["gain_final"] == pytest.approx(trajectory["gain"][-2])
+    assert summary["gain_max"] >= np.max(trajectory["gain"][:-1])
+    assert summary["max_spike_force"] >= np.max(trajectory["spike_force"][:-1])
+    assert np.isfinite([summary[k] for k in ("max_spike_force", "max_abs_actuator_force",
+                                              "gain_max", "mean_distance")]).all()

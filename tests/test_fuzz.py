@@ -143,3 +143,147 @@ def test_gait_construction_raises_only_parameter_errors(n, a, start, direction) 
     assert 1 <= gait.a < gait.n and gait.direction in ("l", "r")
     assert sorted(gait.start) == sorted({(gait.start[0] + i) % gait.n for i in range(gait.a)})
     assert gait.rest_table().sum(axis=1).tolist() == [gait.a] * gait.n
+
+
+# -- the command line: any option values give a one-line error (exit 2) or reach the work --
+
+class _ReachedTheWork(Exception):
+    """Raised in place of a simulation: the options passed every check."""
+
+
+def _cli_outcome(argv: list[str]) -> tuple[int | None, str]:
+    """(exit code, stderr) of ``mjworm ARGV``; code None when the work would have started."""
+    import contextlib
+    import io
+
+    from mjworm import cli
+
+    err = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            code = cli.main(argv)
+    except _ReachedTheWork:
+        return None, err.getvalue()
+    return code, err.getvalue()
+
+
+option_values = st.one_of(
+    st.text(max_size=12), st.sampled_from(["", " ", "0", "-1", "nan", "inf", "1e400", "1e-9",
+                                           "3", "x.mp4", "x.txt", "/", "a,b", ",", "0,0,0"]),
+    st.integers(min_value=-5, max_value=10**6).map(str), st.floats().map(repr))
+run_options = st.lists(st.tuples(st.sampled_from(
+    ["--fps", "--width", "--height", "--speed", "--camera", "--video", "--out", "--backend",
+     "--set"]), option_values), max_size=4)
+rank_options = st.lists(st.tuples(st.sampled_from(
+    ["--n", "--a", "--weights", "--transient-periods", "--stationary-periods", "--threads",
+     "--out", "--backend", "--set"]), option_values), max_size=4)
+
+
+@settings(max_examples=150, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(command=st.sampled_from(["run", "rank"]), data=st.data())
+def test_cli_options_give_one_line_errors(command, data, tmp_path, monkeypatch) -> None:
+    from mjworm.sim import run as runner
+    from mjworm.studies import ranking
+
+    def reached(*args, **kwargs):
+        raise _ReachedTheWork
+
+    monkeypatch.setattr(runner, "simulate", reached)
+    monkeypatch.setattr(ranking, "rank", reached)
+    monkeypatch.chdir(tmp_path)
+    pairs = data.draw(run_options if command == "run" else rank_options)
+    argv = [command] + (["example1", "--quiet"] if command == "run" else ["--quiet"])
+    if command == "rank" and not any(flag == "--n" for flag, _ in pairs):
+        argv += ["--n", "4"]
+    for flag, value in pairs:
+        argv += [flag, value]
+    code, err = _cli_outcome(argv)
+    if code is None:
+        return
+    assert code == 2, (argv, err)
+    assert "Traceback" not in err and len(err.strip().splitlines()) >= 1
+    if not err.startswith("usage:"):  # argparse prints its usage, then one line
+        assert len(err.strip().splitlines()) == 1, (argv, err)
+
+
+# -- the files a run reads back: summary.json, trajectory.npz, stream folders ---------------
+
+def _finished_run(folder):
+    from mjworm.sim import results
+    from mjworm.sim import run as runner
+
+    sc = scenario.load("example1", ["worm.n=4", "gait.start=[0]", "duration=0.2",
+                                    "integration.record_dt=0.02"])
+    result = runner.simulate(sc, "ode", stream_dir=folder / "trajectory.stream")
+    results.write_outputs(result, folder)
+    return folder
+
+
+_RUN_CACHE: dict[str, bytes] = {}
+
+
+def _run_bytes(tmp_path_factory) -> dict[str, bytes]:
+    if not _RUN_CACHE:
+        folder = _finished_run(tmp_path_factory.mktemp("fuzzrun"))
+        _RUN_CACHE.update({p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()})
+        stream = folder / "trajectory.stream"
+        if stream.is_dir():
+            _RUN_CACHE.update({f"stream/{p.name}": p.read_bytes() for p in stream.iterdir()})
+    return _RUN_CACHE
+
+
+def _mutate(data: bytes, draw) -> bytes:
+    kind = draw(st.sampled_from(["truncate", "flip", "replace", "append"]))
+    if kind == "truncate":
+        return data[:draw(st.integers(min_value=0, max_value=len(data)))]
+    if kind == "flip" and data:
+        i = draw(st.integers(min_value=0, max_value=len(data) - 1))
+        return data[:i] + bytes([data[i] ^ draw(st.integers(1, 255))]) + data[i + 1:]
+    if kind == "replace":
+        return draw(st.binary(max_size=200))
+    return data + draw(st.binary(max_size=50))
+
+
+@settings(max_examples=150, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_a_corrupt_run_folder_gives_one_line_errors(data, tmp_path_factory) -> None:
+    from mjworm.errors import UsageError
+    from mjworm.sim import results
+
+    files = _run_bytes(tmp_path_factory)
+    folder = tmp_path_factory.mktemp("corrupt")
+    name = data.draw(st.sampled_from(["summary.json", "trajectory.npz"]))
+    for file in ("summary.json", "trajectory.npz"):
+        content = files[file]
+        (folder / file).write_bytes(_mutate(content, data.draw) if file == name else content)
+    try:
+        summary, trajectory, sc = results.read_run(folder)
+    except UsageError as exc:
+        assert "\n" not in str(exc) and str(folder) in str(exc)
+        return
+    # what is accepted is whole: one worm of the scenario's N, every field per sample
+    assert results.trajectory_problem(trajectory, sc.worm.n) == ""
+
+
+@settings(max_examples=100, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_a_corrupt_stream_folder_raises_only_clear_errors(data, tmp_path_factory) -> None:
+    from mjworm.sim import recording
+
+    files = {k[len("stream/"):]: v for k, v in _run_bytes(tmp_path_factory).items()
+             if k.startswith("stream/")}
+    assert files, "the run's stream folder is kept when stream_dir is given"
+    folder = tmp_path_factory.mktemp("badstream")
+    name = data.draw(st.sampled_from(sorted(files)))
+    for file, content in files.items():
+        (folder / file).write_bytes(_mutate(content, data.draw) if file == name else content)
+    try:
+        arrays = recording.read_stream(folder)
+    except (FileNotFoundError, ValueError) as exc:
+        assert "\n" not in str(exc)
+        return
+    rows = len(arrays["t"])
+    assert all(len(arrays[k]) == rows for k in arrays)

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from mjworm.core.loop import ClosedLoop, StopReason, mean_of
 from mjworm.engines.ode import OdePhysics
+from mjworm.errors import ParameterError
 from mjworm.sim import scenario
 
 
@@ -60,3 +62,36 @@ def test_held_force_is_applied_without_the_controller() -> None:
     loop.advance(physics, 0, 1000, loop.new_maxima())
     assert np.all(loop.actuator_force == 5.0)
     assert np.array_equal(loop.gain, k0)
+
+
+def test_a_live_slope_change_equals_the_scheduled_one() -> None:
+    """set_slope_deg (a viewer's slider) at a step does what a scheduled change there does.
+
+    The scheduled change is put at the mean advance the worm has at that step, so it fires
+    right after it; both runs then agree bitwise, and record the same change.
+    """
+    s, end = 3000, 8000
+    live, live_physics = _loop_and_physics(["transition.enabled=true"])
+    maxima = live.new_maxima()
+    live.advance(live_physics, 0, s, maxima)
+    advance = float(np.mean(live_physics.x) - np.mean(live.initial_positions()))
+    assert advance > 0
+    assert live.set_slope_deg(0, 45.0, s * live.dt, live_physics.x)
+    assert not live.set_slope_deg(0, 45.0, s * live.dt, live_physics.x)  # no change
+    live_physics.set_slope(live.slope_rad)
+    assert live.terrain.sin_slope[0] == np.sin(np.radians(45.0))
+    live.advance(live_physics, s, end, maxima)
+
+    change = f"ramp.changes=[{{at_mean_distance={advance!r},slope_deg=45}}]"
+    scheduled, scheduled_physics = _loop_and_physics(["transition.enabled=true", change])
+    scheduled.advance(scheduled_physics, 0, end, scheduled.new_maxima())
+    assert scheduled.slope_changes[0][0]["t"] == s * scheduled.dt  # it fired at step s
+    assert live.slope_changes == scheduled.slope_changes
+    assert np.array_equal(live_physics.x, scheduled_physics.x)
+    assert live.gait_changes == scheduled.gait_changes
+
+
+def test_a_live_slope_outside_the_range_is_refused() -> None:
+    loop, physics = _loop_and_physics([])
+    with pytest.raises(ParameterError, match="ramp.slope_deg"):
+        loop.set_slope_deg(0, 90.0, 0.0, physics.x)

@@ -30,6 +30,7 @@ NAMED = {
 
 
 def scenario(n: int = 10, **kwargs) -> Scenario:
+    kwargs.setdefault("integration", IntegrationParams(scheme="explicit", dt=2e-4))
     return Scenario(worm=WormParams(n=n), **kwargs)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
@@ -25,6 +26,8 @@ MODES = ("exact", "ratchet")
 
 
 def scenario(mode: str = "exact", n: int = 10, **kwargs) -> Scenario:
+    """The engines' own tests step the explicit scheme (the ratchet has no other)."""
+    kwargs.setdefault("integration", IntegrationParams(scheme="explicit", dt=2e-4))
     return Scenario(worm=WormParams(n=n), spikes=SpikeParams(mode=mode), **kwargs)
 
 
@@ -122,8 +125,8 @@ def test_ratchet_limit_is_the_running_maximum(mode: str) -> None:
 def test_static_hold(mode: str, slope_deg: float) -> None:
     """Without actuation every spike carries m g sin(alpha) and nothing moves."""
     n, mass = 7, 1.3
-    sc = Scenario(worm=WormParams(n=n, mass=mass), spikes=SpikeParams(mode=mode),
-                  ramp=RampParams(slope_deg=slope_deg))
+    sc = scenario(mode, n=n, ramp=RampParams(slope_deg=slope_deg))
+    sc = dataclasses.replace(sc, worm=WormParams(n=n, mass=mass))
     p = MujocoPhysics(sc, x0=start(n))
     weight = mass * sc.ramp.gravity * math.sin(math.radians(slope_deg))
     for _ in range(2500):
@@ -245,7 +248,7 @@ def test_batch_equals_single_worms() -> None:
 def test_runs_are_bitwise_repeatable(mode: str) -> None:
     sc = Scenario(duration=1.0, spikes=SpikeParams(mode=mode),
                   gait=GaitParams(a=2, start=(2, 3)),
-                  integration=IntegrationParams(dt=2e-4, record_dt=0.01))
+                  integration=IntegrationParams(dt=2e-4, record_dt=0.01, scheme="explicit"))
     first = runner.simulate(sc, "mujoco")
     second = runner.simulate(sc, "mujoco")
     assert first.error is None and second.error is None

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from mjworm import cli
+from mjworm.cli.options import LOCK_NAME
 from mjworm.sim import recording
 
 MJWORM = Path(sys.executable).with_name("mjworm")
@@ -28,7 +29,9 @@ HANG_GUARD = 300.0
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:
-    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+    """The files of a result folder (not the lock file of a run that writes there)."""
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())
+            if p.is_file() and p.name != LOCK_NAME}
 
 
 def test_existing_result_is_not_replaced_without_force(tmp_path, capsys):
@@ -109,8 +112,10 @@ def test_interrupt_saves_what_was_computed(tmp_path, signum):
     trajectory = np.load(out / "trajectory.npz")
     t = trajectory["t"]
     assert len(t) >= 2 * recording.CHUNK_SAMPLES
-    assert np.allclose(np.diff(t), 0.05)
-    assert summary["t_end"] >= t[-1]
+    steps = np.diff(t)  # every record_dt, and the state where the run stopped
+    assert np.allclose(steps[:-1], 0.05) and 0 < steps[-1] <= 0.05 + 1e-9
+    assert summary["t_end"] == t[-1]
+    assert summary["head_distance"] == trajectory["x"][-1, 0] - trajectory["x"][0, 0]
     assert np.all(np.isfinite(trajectory["x"])) and trajectory["x"].shape == (len(t), 4)
     assert not (out / cli.STREAM_NAME).exists()
 

@@ -17,7 +17,8 @@ from mjworm.studies.plain import plain_run
      {"n": 7, "a": 3, "start": 2, "direction": "l", "damping": 2.0}),
 ])
 def test_library_matches_the_plain_implementation(overrides, plain) -> None:
-    sc = scenario.load("example1", ["duration=8.0", *overrides])
+    sc = scenario.load("example1", ["duration=8.0", 'integration.scheme="explicit"',
+                                    "integration.dt=2e-4", *overrides])
     library = runner.simulate(sc, "ode", record=False).summary
     reference = plain_run(duration=8.0, **plain)
     for key, value in reference.items():

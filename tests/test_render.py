@@ -22,7 +22,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mjworm import cli
-from mjworm.core.params import GaitParams, Scenario, WormParams
+from mjworm.core.params import GaitParams, IntegrationParams, Scenario, WormParams
 from mjworm.errors import ParameterError
 from mjworm.sim import results
 from mjworm.sim import run as runner
@@ -34,9 +34,10 @@ FPS = 30
 
 @pytest.fixture(scope="module")
 def clip_run():
-    """Example 1 (built in code) for 2 s on the ODE backend."""
+    """Example 1 (built in code) for 2 s on the ODE backend, stepped as the paper did."""
     sc = Scenario(name="example1", duration=CLIP, worm=WormParams(n=10),
-                  gait=GaitParams(a=1, start=(1,), direction="r", frequency="max"))
+                  gait=GaitParams(a=1, start=(1,), direction="r", frequency="max"),
+                  integration=IntegrationParams(scheme="explicit", dt=2e-4))
     return runner.simulate(sc, "ode")
 
 
@@ -283,14 +284,16 @@ def test_cli_render_writes_stills_and_a_video(clip_run, tmp_path, capsys) -> Non
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["MISSING"], "summary.json"),
-    (["RUN", "--width", "15"], "video.width = 15"),
-    (["RUN", "--camera", "nope"], "camera = 'nope'"),
+    (["MISSING", "VIDEO"], "summary.json"),
+    (["RUN", "VIDEO", "--width", "15"], "video.width = 15"),
+    (["RUN", "VIDEO", "--camera", "nope"], "camera = 'nope'"),
     (["RUN", "--still", "soon", "x.png"], "'soon'"),
+    (["RUN"], "nothing to do"),
 ])
 def test_cli_render_bad_input_is_one_line(clip_run, tmp_path, capsys, argv, needle) -> None:
     results.write_outputs(clip_run, tmp_path / "run")
-    paths = {"RUN": str(tmp_path / "run"), "MISSING": str(tmp_path / "missing")}
+    paths = {"RUN": str(tmp_path / "run"), "MISSING": str(tmp_path / "missing"),
+             "VIDEO": str(tmp_path / "v.mp4")}
     code = cli.main(["render", *[paths.get(a, a) for a in argv]])
     err = capsys.readouterr().err
     assert code == 2

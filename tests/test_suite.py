@@ -146,8 +146,9 @@ def test_actions_stay_within_action_spec(domain, task):
             assert spec.minimum[1] <= loop.frequency[0] <= spec.maximum[1]
         else:
             applied = physics.actuator_forces()
-            assert np.all(spec.minimum <= applied) and np.all(applied <= spec.maximum)
-            np.testing.assert_array_equal(applied, np.clip(action, spec.minimum, spec.maximum))
+            bound = env.task.physical_action_spec().maximum
+            assert np.all(-bound <= applied) and np.all(applied <= bound)
+            np.testing.assert_array_equal(applied, bound * np.clip(action, -1.0, 1.0))
     with pytest.raises(ValueError, match="shape"):
         env.step(np.zeros(spec.shape[0] + 1))
     with pytest.raises(ValueError, match="finite"):
@@ -159,18 +160,59 @@ def test_environment_is_deterministic(domain, task):
     envs = [suite.load(domain, task, task_kwargs={"random": 7}) for _ in range(2)]
     actions = random_actions(envs[0].action_spec(), 40, seed=3)
     first, second = (rollout(env, actions) for env in envs)
-    again = rollout(envs[0], actions)
-    for other in (second, again):
-        for obs_a, obs_b in zip(first[0], other[0], strict=True):
-            for name in obs_a:
-                np.testing.assert_array_equal(obs_a[name], obs_b[name], err_msg=name)
-        assert first[1] == other[1]
+    for obs_a, obs_b in zip(first[0], second[0], strict=True):
+        for name in obs_a:
+            np.testing.assert_array_equal(obs_a[name], obs_b[name], err_msg=name)
+    assert first[1] == second[1]
+    again = rollout(envs[0], actions)  # the next episode starts elsewhere
+    assert not np.array_equal(again[0][0]["positions"], first[0][0]["positions"])
+
+
+@pytest.mark.parametrize("domain,task", TASKS)
+def test_exact_start_is_the_papers_start_every_episode(domain, task):
+    env = suite.load(domain, task, task_kwargs={"exact_start": True, "random": 3})
+    sc = env.task.scenario
+    for _ in range(2):
+        obs = env.reset().observation
+        np.testing.assert_array_equal(obs["positions"],
+                                      -sc.worm.rest_length * np.arange(sc.worm.n))
+        assert env.physics.slope_deg() == sc.ramp.slope_deg
+        env.step(random_actions(env.action_spec(), 1, seed=1)[0])
+
+
+@pytest.mark.parametrize("domain,task", TASKS)
+def test_random_start_stays_within_its_bounds(domain, task):
+    env = suite.load(domain, task, task_kwargs={"random": 5})
+    sc, task_ = env.task.scenario, env.task
+    nominal = -sc.worm.rest_length * np.arange(sc.worm.n)
+    for _ in range(3):
+        obs = env.reset().observation
+        offset = obs["positions"] - nominal
+        assert np.all(np.abs(offset) <= task_.start_noise * sc.worm.rest_length)
+        assert np.any(offset != 0.0)
+        tilt = env.physics.slope_deg() - sc.ramp.slope_deg
+        assert abs(tilt) <= (task_.slope_noise_deg if sc.ramp.changes else 0.0)
+        assert ("slope" in obs) == bool(sc.ramp.changes)
+
+
+@pytest.mark.parametrize("domain,task", TASKS)
+def test_normalised_actions_map_onto_the_physical_bounds(domain, task):
+    env = suite.load(domain, task)
+    spec, physical = env.action_spec(), env.task.physical_action_spec()
+    assert np.all(spec.minimum == -1.0) and np.all(spec.maximum == 1.0)
+    np.testing.assert_array_equal(env.task.to_physical(spec.minimum), physical.minimum)
+    np.testing.assert_array_equal(env.task.to_physical(spec.maximum), physical.maximum)
+    middle = env.task.to_physical(np.zeros(spec.shape))
+    np.testing.assert_allclose(middle, (physical.minimum + physical.maximum) / 2, rtol=1e-15)
+    raw = suite.load(domain, task, task_kwargs={"physical_actions": True})
+    assert raw.action_spec() == physical
 
 
 @pytest.mark.parametrize("domain,task", TASKS)
 def test_flat_observation(domain, task):
-    flat = suite.load(domain, task, environment_kwargs={"flat_observation": True})
-    nested = suite.load(domain, task)
+    flat = suite.load(domain, task, task_kwargs={"random": 4},
+                      environment_kwargs={"flat_observation": True})
+    nested = suite.load(domain, task, task_kwargs={"random": 4})
     spec = flat.observation_spec()
     assert list(spec) == [control.FLAT_OBSERVATION_KEY]
     actions = random_actions(flat.action_spec(), 10, seed=4)
@@ -224,7 +266,7 @@ def test_thousand_steps_without_error(domain, task, kind):
 
 def test_spikes_hold_the_unactuated_worm_at_every_physics_step():
     """With u = 0 on 30 deg, each point rests and its spike carries m g sin(alpha)."""
-    env = suite.load("worm", "example1")
+    env = suite.load("worm", "example1", task_kwargs={"exact_start": True})
     sc = env.task.scenario
     step = env.reset()
     x0 = step.observation["positions"]
@@ -237,7 +279,9 @@ def test_spikes_hold_the_unactuated_worm_at_every_physics_step():
 
 
 def test_held_forces_over_substeps_match_the_ode_backend():
-    env = suite.load("worm", "example3", environment_kwargs={"n_sub_steps": 25})
+    env = suite.load("worm", "example3", task_kwargs={"physical_actions": True,
+                                                      "exact_start": True},
+                     environment_kwargs={"n_sub_steps": 25})
     sc = env.task.scenario
     actions = random_actions(env.action_spec(), 80, seed=6) * 0.4
     env.reset()
@@ -255,7 +299,8 @@ def test_held_forces_over_substeps_match_the_ode_backend():
 def test_slope_changes_when_the_mean_advance_passes_the_thresholds():
     changes = "ramp.changes=[{at_mean_distance=1.0, slope_deg=60.0}, " \
               "{at_mean_distance=2.0, slope_deg=45.0}]"
-    env = suite.load("worm", "example3", task_kwargs={"overrides": [changes]})
+    env = suite.load("worm", "example3",
+                     task_kwargs={"overrides": [changes], "exact_start": True})
     step = env.reset()
     mean0 = float(np.mean(step.observation["positions"]))
     seen = set()
@@ -273,7 +318,8 @@ def test_slope_changes_when_the_mean_advance_passes_the_thresholds():
 
 def test_reset_restores_the_starting_slope_and_state():
     changes = "ramp.changes=[{at_mean_distance=0.5, slope_deg=60.0}]"
-    env = suite.load("worm", "example3", task_kwargs={"overrides": [changes]})
+    env = suite.load("worm", "example3",
+                     task_kwargs={"overrides": [changes], "exact_start": True})
     first = env.reset().observation
     for action in random_actions(env.action_spec(), 200, seed=9):
         env.step(action)
@@ -303,7 +349,7 @@ def test_reward_lies_in_unit_interval(speed, spike, force):
 
 
 def test_reward_is_computed_from_the_step():
-    env = suite.load("worm", "example1")
+    env = suite.load("worm", "example1", task_kwargs={"physical_actions": True})
     sc = env.task.scenario
     v_ref = (sc.worm.n - 1) * sc.gait.epsilon * sc.worm.rest_length * math.sqrt(
         sc.ramp.gravity * 0.5 / (2 * math.pi * sc.gait.epsilon * sc.worm.n * (sc.worm.n - 1)))
@@ -324,7 +370,8 @@ def test_reward_is_computed_from_the_step():
 # -- the gait task --------------------------------------------------------------------------
 
 def test_gait_task_applies_the_requested_gait_and_frequency():
-    env = suite.load("worm", "gait")
+    env = suite.load("worm", "gait", task_kwargs={"physical_actions": True,
+                                                  "exact_start": True})
     sc = env.task.scenario
     env.reset()
     for _ in range(400):
@@ -349,7 +396,9 @@ def example2_short():
 @pytest.mark.slow
 def test_transition_policy_reproduces_the_runner(example2_short):
     env = suite.load("worm", "gait", task_kwargs={"scenario": "example2",
-                                                  "overrides": ["duration=10"]},
+                                                  "overrides": ["duration=10"],
+                                                  "physical_actions": True,
+                                                  "exact_start": True},
                      environment_kwargs={"n_sub_steps": 1})
     policy = suite.TransitionPolicy(example2_short)
     step = env.reset()
@@ -372,7 +421,9 @@ Outcome = collections.namedtuple("Outcome", "head_distance max_spike_force max_a
 
 @pytest.fixture(scope="module")
 def example1_policy_run():
-    env = suite.load("worm", "example1", environment_kwargs={"n_sub_steps": 1})
+    env = suite.load("worm", "example1", task_kwargs={"physical_actions": True,
+                                                      "exact_start": True},
+                     environment_kwargs={"n_sub_steps": 1})
     sc = env.task.scenario
     assert env.control_timestep() == sc.integration.dt
     policy = suite.PaperPolicy(sc)
@@ -408,6 +459,23 @@ def test_paper_policy_meets_the_papers_example1(example1_policy_run):
     assert ours.max_actuator_force == pytest.approx(90.3, rel=0.01)
     assert np.all((0.0 <= rewards) & (rewards <= 1.0))
     assert rewards.mean() > 0.3
+
+
+def test_paper_policy_with_the_exact_start_reproduces_the_runner_bitwise():
+    """1 s of Example 1 at the scenario's dt: the same positions to the last bit."""
+    env = suite.load("worm", "example1", task_kwargs={"physical_actions": True,
+                                                      "exact_start": True, "random": 1,
+                                                      "overrides": ["duration=1"]},
+                     environment_kwargs={"n_sub_steps": 1})
+    sc = env.task.scenario
+    policy = suite.PaperPolicy(sc)
+    step = env.reset()
+    while not step.last():
+        step = env.step(policy(step))
+    reference = runner.simulate(sc, "mujoco", record=True).trajectory
+    assert reference["t"][-1] == env.physics.time() == 1.0
+    np.testing.assert_array_equal(env.physics.positions(), reference["x"][-1])
+    np.testing.assert_array_equal(env.physics.velocities(), reference["v"][-1])
 
 
 def test_physics_copy_is_refused_clearly():

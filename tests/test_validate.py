@@ -23,6 +23,8 @@ from mjworm.core.params import (
 from mjworm.studies import validate
 
 EXAMPLE_1 = Scenario(name="example1")  # Table 4 defaults: N=10, A0={1}, r, f_max, 30 deg, 40 s
+#: The ratchet is MuJoCo's own constraint, outside the implicit step: it steps explicitly.
+EXPLICIT = IntegrationParams(scheme="explicit", dt=2e-4)
 
 CONFIGURATIONS = {
     # N = 7, two resting points, smaller stroke, a slope change from 20 to 45 deg mid-run
@@ -35,7 +37,8 @@ CONFIGURATIONS = {
     "n4_steep_ratchet": Scenario(
         name="n4_steep_ratchet", duration=5.0, worm=WormParams(n=4),
         gait=GaitParams(a=1, start=(1,), direction="l", epsilon=0.5),
-        ramp=RampParams(slope_deg=45.0), spikes=SpikeParams(mode="ratchet")),
+        ramp=RampParams(slope_deg=45.0), spikes=SpikeParams(mode="ratchet"),
+        integration=EXPLICIT),
     # N = 10, a = 3 with frequency control and shifting, coarser step
     "n10_transition": Scenario(
         name="n10_transition", duration=8.0,
@@ -60,7 +63,13 @@ def test_validate_passes(name: str) -> None:
     assert ode["head_distance"] > 0.05  # the worm crawled: the comparison means something
     if name == "n7_slope_change":
         assert [c["slope_deg"] for c in report.summaries["mujoco"]["slope_changes"]] == [45.0]
-        assert report.summaries["mujoco"]["slope_changes"] == ode["slope_changes"]
+        # the same step; the mean distance there agrees to rounding (the implicit step reaches
+        # MuJoCo through a correction force, not operation for operation)
+        for mujoco_change, ode_change in zip(report.summaries["mujoco"]["slope_changes"],
+                                             ode["slope_changes"], strict=True):
+            assert mujoco_change["t"] == ode_change["t"]
+            assert mujoco_change["mean_distance"] == pytest.approx(ode_change["mean_distance"],
+                                                                   abs=1e-12)
     if name == "n10_transition":
         assert report.summaries["mujoco"]["gait_changes"] == ode["gait_changes"]
 
@@ -82,7 +91,8 @@ def test_example_1_exact() -> None:
 
 
 def test_example_1_ratchet_first_10_s() -> None:
-    sc = dataclasses.replace(EXAMPLE_1, duration=10.0, spikes=SpikeParams(mode="ratchet"))
+    sc = dataclasses.replace(EXAMPLE_1, duration=10.0, spikes=SpikeParams(mode="ratchet"),
+                             integration=EXPLICIT)
     report = validate.compare(sc)
     assert report.mode == "ratchet"
     assert report.ok, validate.format_report(report)
@@ -100,7 +110,7 @@ def test_tolerances_per_mode() -> None:
 
 
 SHORT = Scenario(name="short", duration=1.0, worm=WormParams(n=4),
-                 spikes=SpikeParams(mode="ratchet"))
+                 spikes=SpikeParams(mode="ratchet"), integration=EXPLICIT)
 
 
 def test_report_fails_beyond_tolerance() -> None:
@@ -115,7 +125,7 @@ def test_report_fails_beyond_tolerance() -> None:
 
 def test_diverged_run_fails_the_report() -> None:
     sc = Scenario(name="coarse", duration=20.0, worm=WormParams(n=4),
-                  integration=IntegrationParams(dt=0.05, record_dt=0.05))
+                  integration=IntegrationParams(dt=0.05, record_dt=0.05, scheme="explicit"))
     report = validate.compare(sc)
     assert not report.ok
     assert report.errors
@@ -129,10 +139,12 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 def test_cli_arguments_and_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     path = tmp_path / "tiny.toml"
     path.write_text('name = "tiny"\nduration = 1.0\n[worm]\nn = 4\n', encoding="utf-8")
-    argv = [str(path), "--set", "ramp.slope_deg=40", "--set", "spikes.mode=ratchet"]
+    argv = [str(path), "--set", "ramp.slope_deg=40", "--set", "spikes.mode=ratchet",
+            "--set", "integration.scheme=explicit", "--set", "integration.dt=2e-4"]
     args = _parse(argv)
     assert args.scenario == str(path)
-    assert args.overrides == ["ramp.slope_deg=40", "spikes.mode=ratchet"]
+    assert args.overrides == ["ramp.slope_deg=40", "spikes.mode=ratchet",
+                              "integration.scheme=explicit", "integration.dt=2e-4"]
     assert cli.main(["validate", *argv]) == 0
     out = capsys.readouterr().out
     assert "spikes = ratchet" in out and "slope 40 deg" in out and "PASS" in out

@@ -17,13 +17,19 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from mjworm.cli import bench, models, plot, rank, render, run, sweep, validate
-from mjworm.cli.options import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, check_output
+from mjworm.cli import bench, models, plot, rank, render, run, sweep, train, validate, view
+from mjworm.cli.options import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    check_output,
+    print_error,
+)
 from mjworm.cli.run import RESULT_FILES, STREAM_NAME, format_summary
 from mjworm.errors import ParameterError, UsageError
 
 #: Every subcommand, in the order of ``mjworm --help``.
-COMMANDS = (run, validate, rank, sweep, plot, render, models, bench)
+COMMANDS = (run, validate, rank, sweep, plot, render, view, models, bench, train)
 
 __all__ = ["COMMANDS", "EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_INTERRUPTED", "RESULT_FILES",
            "STREAM_NAME", "build_parser", "check_output", "format_summary", "main"]
@@ -51,7 +57,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.handler(args) or 0)
     except (ParameterError, UsageError) as exc:
-        print(f"mjworm: error: {exc}", file=sys.stderr)
+        print_error(f"{exc}")
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("mjworm: interrupted", file=sys.stderr)

@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 
-from mjworm.cli.options import add_out
+from mjworm.cli.options import add_out, check_writable_file
 from mjworm.errors import UsageError
+from mjworm.sim.files import atomic_write
 from mjworm.studies import bench
+from mjworm.suite import speed
 
 NAME = "bench"
 HELP = "measure speed against raw mj_step and a plain loop"
@@ -18,6 +20,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="shorter runs (about a minute)")
     parser.add_argument("--repeats", type=int, default=3, help="rounds of measurements")
     parser.add_argument("--no-render", action="store_true", help="skip the rendering benchmark")
+    parser.add_argument("--environments", action="store_true",
+                        help="only the learning environments against the runner (minutes)")
     add_out(parser, "also write the results as JSON", metavar="FILE.json")
 
 
@@ -25,11 +29,19 @@ def main(args: argparse.Namespace) -> int:
     """Run the benchmarks and print the tables."""
     if args.repeats < 1:
         raise UsageError(f"--repeats = {args.repeats}: must be >= 1")
-    results = bench.measure(quick=args.quick, repeats=args.repeats,
-                            with_render=not args.no_render,
-                            report=lambda text: print(text, flush=True))
-    print(bench.format_results(results))
+    if args.out is not None:  # before the benchmarks run, not after
+        check_writable_file(args.out, "--out", suffixes=(".json",))
+    def report(text: str) -> None:
+        print(text, flush=True)
+
+    results = {"machine": bench.machine()} if args.environments else bench.measure(
+        quick=args.quick, repeats=args.repeats, with_render=not args.no_render, report=report)
+    results["environments"] = speed.measure_environments(quick=args.quick,
+                                                         repeats=args.repeats, report=report)
+    if not args.environments:
+        print(bench.format_results(results))
+    print(speed.format_environments(results["environments"]))
     if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(results, indent=2, default=str) + "\n")
+        text = json.dumps(results, indent=2, default=str) + "\n"
+        atomic_write(args.out, lambda f: f.write(text), mode="w")
     return 0

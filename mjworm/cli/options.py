@@ -3,11 +3,22 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+import contextlib
+import sys
+import tempfile
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-from mjworm.errors import UsageError
+import filelock
+
+from mjworm.errors import UsageError, one_line
 from mjworm.sim.run import BACKENDS, DEFAULT_BACKEND
+
+
+def print_error(message: object) -> None:
+    """``mjworm: error: MESSAGE`` on stderr, always one line."""
+    print(f"mjworm: error: {one_line(str(message))}", file=sys.stderr)
+
 
 #: Exit codes: the run failed (it diverged, or its results could not be written).
 EXIT_FAILED = 1
@@ -37,10 +48,18 @@ def add_backend(parser: argparse.ArgumentParser, default: str = DEFAULT_BACKEND)
                         help=f"physics backend (default: {default})")
 
 
+def path_argument(text: str) -> Path:
+    """An argparse type: a path, not empty (``--out ''`` would mean the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r}: must not be empty")
+    return Path(text)
+
+
 def add_out(parser: argparse.ArgumentParser, help_text: str, *,
             force: str | None = None, metavar: str | None = None) -> None:
     """``--out PATH`` and, when ``force`` (its help) is given, ``--force``."""
-    parser.add_argument("--out", type=Path, default=None, metavar=metavar, help=help_text)
+    parser.add_argument("--out", type=path_argument, default=None, metavar=metavar,
+                        help=help_text)
     if force is not None:
         parser.add_argument("--force", action="store_true", help=force)
 
@@ -54,6 +73,61 @@ def check_output(out: Path, names: Sequence[str], force: bool) -> None:
         verb = "exists" if len(existing) == 1 else "exist"
         raise UsageError(f"--out {out}: {', '.join(existing)} {verb} already; "
                          "use --force to replace it, or another --out")
+
+
+def check_writable_folder(folder: Path, flag: str = "--out") -> None:
+    """Create ``folder`` if needed and check that files can be written there (before any
+    work is done); a UsageError naming ``flag`` if not."""
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"{flag} {folder}: is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=folder, prefix=".mjworm-probe-")
+        probe.close()
+    except OSError as exc:
+        raise UsageError(f"{flag} {folder}: cannot write there ({exc.strerror or exc})"
+                         ) from None
+
+
+def check_writable_file(path: Path, flag: str, *, force: bool | None = None,
+                        suffixes: Sequence[str] = ()) -> None:
+    """Check before any work that ``path`` can be written: not a folder, its folder
+    writable, one of ``suffixes`` (if given), and, unless ``force`` is None, not an
+    existing file without ``force``."""
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise UsageError(f"{flag} {path}: must end in {', '.join(suffixes)}")
+    if path.is_dir():
+        raise UsageError(f"{flag} {path}: is a folder, not a file")
+    if force is False and path.exists():
+        raise UsageError(f"{flag} {path}: exists already; use --force to replace it")
+    check_writable_folder(path.parent, flag)
+
+
+#: The lock file of an output folder in use (:func:`lock_folder`).
+LOCK_NAME = ".mjworm.lock"
+
+
+@contextlib.contextmanager
+def lock_folder(folder: Path, flag: str = "--out") -> Iterator[None]:
+    """Hold ``folder`` for this process: a second mjworm writing there is refused at once
+    with a UsageError (a lock file, :data:`LOCK_NAME`, held through filelock)."""
+    created = not folder.exists()
+    check_writable_folder(folder, flag)
+    lock = filelock.FileLock(folder / LOCK_NAME, timeout=0)
+    try:
+        lock.acquire()
+    except filelock.Timeout:
+        raise UsageError(f"{flag} {folder}: another mjworm run is writing there (it holds "
+                         f"{folder / LOCK_NAME}); wait for it, or use another {flag}") from None
+    try:
+        yield
+    finally:
+        if created and [p.name for p in folder.iterdir()] == [LOCK_NAME]:
+            (folder / LOCK_NAME).unlink()  # nothing was written: leave no empty folder
+            lock.release()
+            folder.rmdir()
+        else:
+            lock.release()
 
 
 def add_threads(parser: argparse.ArgumentParser, help_text: str) -> None:

@@ -6,28 +6,37 @@ import argparse
 from pathlib import Path
 
 from mjworm.cli.options import (
+    EXIT_FAILED,
     add_backend,
     add_out,
     add_overrides,
     add_quiet,
     add_threads,
     check_output,
+    lock_folder,
+    print_error,
 )
-from mjworm.errors import ParameterError, UsageError
+from mjworm.core.params import Scenario
+from mjworm.errors import ParameterError, SimulationDiverged, UsageError
 from mjworm.sim.progress import progress_bar
 from mjworm.studies import ranking
 
 NAME = "rank"
 HELP = "rank every gait by the weighting function (eq. 8-9)"
+#: The files a ranking writes into its folder.
+RANKING_FILES = ("ranking.csv", "ranking.json")
 
 
 def parse_list(text: str, kind: type, option: str) -> list:
     """``"1,4,4"`` as a list of ``kind``; a ParameterError naming ``option`` if not."""
     try:
-        return [kind(part) for part in text.split(",") if part.strip()]
+        values = [kind(part) for part in text.split(",") if part.strip()]
     except ValueError:
         raise ParameterError(option, text, f"must be a comma-separated list of {kind.__name__}"
                              ) from None
+    if not values:
+        raise ParameterError(option, text, f"must list at least one {kind.__name__}")
+    return values
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -67,10 +76,17 @@ def main(args: argparse.Namespace) -> int:
                                    stationary_periods=args.stationary_periods,
                                    actuator_load=args.actuator_load)
     sc = ranking.ranking_scenario(args.n, args.overrides, args.scenario)
-    a_values = parse_list(args.a, int, "--a") if args.a else None
+    a_values = parse_list(args.a, int, "--a") if args.a is not None else None
     gait_list = ranking.gaits_to_rank(args.n, a_values)
     out = args.out if args.out is not None else Path("runs") / f"rank_n{args.n}"
-    check_output(out, ("ranking.csv", "ranking.json"), args.force)
+    check_output(out, RANKING_FILES, args.force)
+    with lock_folder(out):  # also checks before the runs that out can be written
+        check_output(out, RANKING_FILES, args.force)
+        return _rank(args, sc, params, a_values, gait_list, out)
+
+
+def _rank(args: argparse.Namespace, sc: Scenario, params: ranking.RankingParams,
+          a_values: list[int] | None, gait_list: list, out: Path) -> int:
     label = f"rank N={args.n}: {len(gait_list)} gaits [{args.backend}]"
     try:
         with progress_bar(sc.duration, label) as bar:
@@ -82,7 +98,15 @@ def main(args: argparse.Namespace) -> int:
                                   threads=args.threads)
     except NotImplementedError as exc:
         raise UsageError(f"--backend {args.backend}: {exc}") from None
-    paths = ranking.write_ranking(result, out)
+    except SimulationDiverged as exc:
+        print_error(f"a ranking run diverged: {exc}; nothing was written "
+                    "(a smaller integration.dt may help)")
+        return EXIT_FAILED
+    try:
+        paths = ranking.write_ranking(result, out)
+    except OSError as exc:
+        print_error(f"writing the ranking to {out} failed ({exc.strerror or exc})")
+        return EXIT_FAILED
     if not args.quiet:
         print(ranking.format_ranking(result))
         for name, path in paths.items():

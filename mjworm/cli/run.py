@@ -7,7 +7,6 @@ import re
 import shutil
 import signal
 import sys
-import tempfile
 from pathlib import Path
 
 from mjworm.cli.options import (
@@ -19,6 +18,10 @@ from mjworm.cli.options import (
     add_scenario,
     add_video,
     check_output,
+    check_writable_file,
+    lock_folder,
+    path_argument,
+    print_error,
 )
 from mjworm.errors import UsageError
 from mjworm.sim import results, scenario
@@ -45,21 +48,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_out(parser, "output folder (default: runs/<scenario name>)",
             force="replace an existing result")
     parser.add_argument("--plots", action="store_true", help="write PNG figures like the paper's")
-    parser.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
-                        help="render the run to a video")
+    parser.add_argument("--video", type=path_argument, default=None, metavar="FILE.mp4",
+                        help="render the run to a video (.mp4, .mkv, .mov, .avi or .gif)")
     add_video(parser)
     add_quiet(parser)
 
 
+#: Where a forced run that did not complete leaves its partial result, beside the old one.
+PARTIAL_NAME = "partial"
+
+
 def _prepare_output(out: Path, force: bool) -> Path:
-    """Check and create the output folder; returns the (fresh) stream folder in it."""
+    """Check the (locked) output folder; returns the fresh stream folder in it."""
     check_output(out, (*RESULT_FILES, STREAM_NAME), force)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = tempfile.NamedTemporaryFile(dir=out, prefix=".mjworm-probe-")
-        probe.close()
-    except OSError as exc:
-        raise UsageError(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
     stream = out / STREAM_NAME
     if stream.exists():  # only with --force: the stream of an earlier, killed run
         shutil.rmtree(stream)
@@ -84,12 +85,21 @@ def main(args: argparse.Namespace) -> int:
     for flag in ("fps", "width", "height"):
         if getattr(args, flag) <= 0:
             raise UsageError(f"--{flag} = {getattr(args, flag)}: must be > 0")
-    if args.video is not None:
-        check_output(args.video.parent, (args.video.name,), args.force)
-        render.check_options(sc, render.VideoOptions(fps=args.fps, width=args.width,
-                                                     height=args.height, camera=args.camera,
-                                                     speed=args.speed))
+    if args.video is not None:  # every output is checked before the first step
+        options = render.VideoOptions(fps=args.fps, width=args.width, height=args.height,
+                                      camera=args.camera, speed=args.speed)
+        render.check_options(sc, options)
+        check_writable_file(args.video, "--video", force=args.force,
+                            suffixes=render.VIDEO_SUFFIXES)
+        render.check_renderer(sc, options)
+    with lock_folder(out):  # a second run into this folder is refused here
+        return _run_locked(args, sc, out)
+
+
+def _run_locked(args: argparse.Namespace, sc: scenario.Scenario, out: Path) -> int:
+    """The run into the output folder this process holds."""
     stream = _prepare_output(out, args.force)
+    previous_result = any((out / name).exists() for name in RESULT_FILES)
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         with progress_bar(sc.duration, f"{sc.name} [{args.backend}]") as bar:
@@ -98,24 +108,28 @@ def main(args: argparse.Namespace) -> int:
 
             result = runner.simulate(sc, args.backend, stream_dir=stream,
                                      progress=None if args.quiet else advance)
+        complete = not (result.error or result.interrupted)
+        # --force replaces a complete result only by a complete one
+        target = out if complete or not previous_result else out / PARTIAL_NAME
         try:
-            paths = results.write_outputs(result, out)
+            paths = results.write_outputs(result, target)
         except OSError as exc:
-            print(f"mjworm: error: writing the results to {out} failed ({exc}); the samples "
-                  f"computed are in {stream}", file=sys.stderr)
+            print_error(f"writing the results to {target} failed "
+                        f"({exc.strerror or exc}); the samples computed are in {stream}")
             return EXIT_FAILED
     finally:
         signal.signal(signal.SIGTERM, previous)
     shutil.rmtree(stream, ignore_errors=True)
     if not args.quiet:
         print(format_summary(result.summary, paths))
+    saved = (f"what was computed is saved in {target}" if target == out else
+             f"the previous result in {out} is kept; what was computed is saved in {target}")
     if result.error:
-        print(f"mjworm: error: {result.error}; what was computed is saved in {out}",
-              file=sys.stderr)
+        print_error(f"{result.error}; {saved}")
         return EXIT_FAILED
     if result.interrupted:
-        print(f"mjworm: interrupted at t = {result.summary['t_end']:.3f} s; "
-              f"what was computed is saved in {out}", file=sys.stderr)
+        print(f"mjworm: interrupted at t = {result.summary['t_end']:.3f} s; {saved}",
+              file=sys.stderr)
         return EXIT_INTERRUPTED
     if args.plots:
         for path in plots.plot_run(result, out):

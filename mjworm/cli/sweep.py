@@ -6,7 +6,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from mjworm.cli.options import EXIT_INTERRUPTED, add_backend, add_out, add_quiet, add_scenario
+from mjworm.cli.options import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    add_backend,
+    add_out,
+    add_quiet,
+    add_scenario,
+    lock_folder,
+    print_error,
+)
 from mjworm.errors import UsageError
 from mjworm.sim import scenario
 from mjworm.studies import sweep
@@ -44,6 +53,12 @@ def main(args: argparse.Namespace) -> int:
     out = args.out
     if out is None:
         out = Path("runs") / f"sweep_{scenario.load(args.scenario, args.overrides).name}"
+    with lock_folder(out):  # checked before the first run: writable, and not in use
+        return _sweep(args, out)
+
+
+def _sweep(args: argparse.Namespace, out: Path) -> int:
+    """The sweep into the output folder this process holds."""
     try:
         result = sweep.run_sweep(args.scenario, args.grid, out, base_overrides=args.overrides,
                                  backend=args.backend, executor=args.executor,
@@ -56,10 +71,15 @@ def main(args: argparse.Namespace) -> int:
         print(f"mjworm: sweep interrupted; {done} finished run(s) are kept in {out}; "
               "run the same command again to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
+    failed = [row for row in result.rows if row.get("error")]
     if not args.quiet:
-        errors = sum(1 for row in result.rows if row.get("error"))
         print(f"sweep: {len(result.points)} runs ({result.ran} run now, {result.resumed} "
-              f"from an earlier sweep){f', {errors} diverged' if errors else ''}")
+              f"from an earlier sweep){f', {len(failed)} diverged' if failed else ''}")
         for name, path in result.paths.items():
             print(f"  {name:<8} {path}")
+    if failed:
+        print_error(f"{len(failed)} of {len(result.rows)} sweep runs diverged "
+                    f"(the first, run {failed[0]['run']}: {failed[0]['error']}); their rows in "
+                    f"{result.paths['csv']} hold what was computed")
+        return EXIT_FAILED
     return 0

@@ -1,56 +1,67 @@
-"""The implicit step's linear algebra: the chain's damping taken at the end of the step, with
-the spikes solved exactly inside it.
+"""The implicit step's linear algebra: the chain's link damping taken inside the step, with
+the ground (spikes or Coulomb friction) solved exactly in the same solve.
 
 Over a step ``dt`` the velocity terms of the link forces (the dampers ``d`` and the controller's
-``k kappa``, together ``beta_j``, N s/m per link) are taken at the end of the step
-(backward Euler, as MuJoCo's ``implicitfast`` integrator does), everything else at its start:
+``du/dl' = k kappa``, together ``beta_j``, N s/m per link) are taken at the velocity
+``v + theta (v+ - v)`` with ``theta`` = :data:`mjworm.core.params.IMPLICIT_THETA` = 1/2 (the
+trapezoidal rule), everything else at the start of the step:
 
-    (m I + dt D^T diag(beta) D) v+ = (m I + dt D^T diag(beta) D) v + dt (f + F_Z)
+    (m I + theta dt D^T diag(beta) D) v+ = (m I + theta dt D^T diag(beta) D) v + dt (f + R)
 
-with ``f`` all forces on the masses but the ground at the start of the step and ``D`` the
-chain's difference operator, ``(D v)_j = v_j - v_{j+1}``. The matrix ``K`` is tridiagonal,
-symmetric and an M-matrix. The ideal spikes make this a linear complementarity problem,
-``v+ >= 0``, ``F_Z >= 0``, ``v+ F_Z = 0``, which couples the masses through ``K``; for an
-M-matrix it is solved exactly by Chandrasekaran's algorithm: hold every mass, release each
-held mass whose spike would have to pull (F_Z < 0), solve for the released ones with the others
-held, and repeat until no held mass pulls; the released set only grows, so it ends within N
-solves (usually two or three). With ``beta = 0`` the matrix is
-diagonal and this is the explicit kernel :func:`mjworm.core.spikes.spike_step_into`.
+with ``f`` all forces on the masses but the ground's at the start of the step, ``R`` the
+ground's force and ``D`` the chain's difference operator, ``(D v)_j = v_j - v_{j+1}``. The
+matrix ``K`` is tridiagonal, symmetric and an M-matrix. The ground law makes this a
+complementarity problem that couples the masses through ``K``; for the ideal spikes
+(``v+ >= 0``, ``R >= 0``, ``v+ R = 0``) it is solved exactly by Chandrasekaran's algorithm:
+hold every mass, release each held mass whose spike would have to pull (R < 0), solve for the
+released ones with the others held, and repeat until no held mass pulls; the released set only
+grows, so it ends within N solves (usually two or three). Coulomb friction adds sliders with
+their kinetic forces (:func:`implicit_ground_step_into`). With ``beta = 0`` the matrix is
+diagonal and this is the explicit per-mass law of :mod:`mjworm.core.ground`.
+
+Measured on Example 1 (N = 10) against the explicit scheme at dt = 2.5e-5 s: at dt = 1e-3 s
+the end of the step (theta = 1) is 3.6 % off in the peak |u| and moves Example 4's gear shifts
+by 3 s; the trapezoidal rule is within 0.01 % and 0.08 s (see docs/timestep.md).
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
+
+from mjworm.core.ground import SPIKES, GroundLaw
+from mjworm.core.params import IMPLICIT_THETA as THETA
 
 
 @njit(cache=True)
 def _solve_held_into(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray,
-                     rhs: np.ndarray, held: np.ndarray, scratch: np.ndarray,
+                     rhs: np.ndarray, state: np.ndarray, scratch: np.ndarray,
                      out: np.ndarray) -> None:
-    """Solve the tridiagonal system with the held unknowns fixed at 0 (Thomas algorithm).
+    """Solve the tridiagonal system with the resting unknowns (``state == 0``) held at 0.
 
-    ``lower[i]`` couples row i to i-1 and ``upper[i]`` to i+1 (lower[0], upper[-1] unused).
+    Thomas algorithm; ``lower[i]`` couples row i to i-1 and ``upper[i]`` to i+1.
     """
     n = diag.shape[0]
     previous_upper = 0.0
     previous_out = 0.0
     for i in range(n):
-        if held[i]:
+        if state[i] == 0:
             scratch[i] = 0.0
             out[i] = 0.0
             previous_upper = 0.0
             previous_out = 0.0
             continue
-        below = lower[i] if i > 0 and not held[i - 1] else 0.0
+        below = lower[i] if i > 0 and state[i - 1] != 0 else 0.0
         pivot = diag[i] - below * previous_upper
-        above = upper[i] if i < n - 1 and not held[i + 1] else 0.0
+        above = upper[i] if i < n - 1 and state[i + 1] != 0 else 0.0
         scratch[i] = above / pivot
         out[i] = (rhs[i] - below * previous_out) / pivot
         previous_upper = scratch[i]
         previous_out = out[i]
     for i in range(n - 2, -1, -1):
-        if not held[i]:
+        if state[i] != 0:
             out[i] -= scratch[i] * out[i + 1]
 
 
@@ -65,52 +76,189 @@ def _row_times(lower: np.ndarray, upper: np.ndarray, values: np.ndarray, i: int)
     return total
 
 
-@njit(cache=True)
-def implicit_spike_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
-                             link_damping: np.ndarray, new_velocity: np.ndarray,
-                             spike_force: np.ndarray, work: np.ndarray,
-                             held: np.ndarray) -> None:
-    """One implicit step of the chains' velocities with exact spikes, in place, (B, N) arrays.
+_REST, _FORWARD, _BACKWARD = 0, 1, 2
 
-    ``force`` holds all forces but the spikes at the start of the step, ``link_damping`` the
-    velocity gain ``beta_j`` of every link (B, N-1). Writes the velocity after the step
-    (``new_velocity``, which may be ``velocity``) and the spike forces. ``work`` is a (6, N)
-    buffer and ``held`` an (N,) boolean buffer.
+
+@njit(cache=True)
+def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
+                              link_damping: np.ndarray, cos_slope: np.ndarray, law: GroundLaw,
+                              new_velocity: np.ndarray, ground_force: np.ndarray,
+                              work: np.ndarray, state: np.ndarray) -> None:
+    """One implicit step of the chains' velocities with the ground solved exactly, in place.
+
+    (B, N) arrays: ``force`` holds all forces but the ground's at the start of the step,
+    ``link_damping`` the velocity gain ``beta_j`` of every link (B, N-1), ``cos_slope`` (B,)
+    the normal force's slope. Writes the velocity after the step (``new_velocity``, which may
+    be ``velocity``) and the ground forces (positive forward). ``work`` is a (7, N) buffer and
+    ``state`` an (N,) int buffer.
+
+    Each mass rests (``v+ = 0``, its ground force whatever holds it, within the static limits
+    ``[-mu_sf N, mu_sb N]``), slides forward (``v+ > 0``, ``-mu_f N``) or backward
+    (``v+ < 0``, ``+mu_b N``); the spikes are ``mu_f = mu_sf = 0``, ``mu_b = inf``. Starting
+    with every mass at rest it releases each resting mass whose holding force exceeds its
+    static limit, solves for the sliders with their kinetic forces, puts back to rest each
+    slider whose velocity would turn (no chattering), and repeats until nothing changes. For
+    the spikes this is Chandrasekaran's algorithm, exact for the M-matrix. With ``beta = 0``
+    it is the per-mass law of :mod:`mjworm.core.ground`.
     """
     n = velocity.shape[1]
-    lower, diag, upper, rhs, scratch, solution = (work[0], work[1], work[2], work[3], work[4],
-                                                  work[5])
+    lower, diag, upper, rhs, scratch, solution, shifted = (work[0], work[1], work[2], work[3],
+                                                           work[4], work[5], work[6])
+    if law.model == SPIKES:
+        mu_forward, mu_backward, static_forward, static_backward = 0.0, np.inf, 0.0, np.inf
+    else:
+        mu_forward, mu_backward = law.mu_forward, law.mu_backward
+        static_forward, static_backward = law.mu_static_forward, law.mu_static_backward
     for b in range(velocity.shape[0]):
+        normal = mass * law.gravity * cos_slope[b]
         for i in range(n):
             diag[i] = mass
             lower[i] = 0.0
             upper[i] = 0.0
         for j in range(n - 1):
-            coupling = dt * link_damping[b, j]
+            coupling = THETA * dt * link_damping[b, j]
             diag[j] += coupling
             diag[j + 1] += coupling
             upper[j] = -coupling
             lower[j + 1] = -coupling
         for i in range(n):
-            kv = diag[i] * velocity[b, i]
-            if i > 0:
-                kv += lower[i] * velocity[b, i - 1]
-            if i < n - 1:
-                kv += upper[i] * velocity[b, i + 1]
-            rhs[i] = kv + dt * force[b, i]
-            held[i] = True
-        while True:
-            _solve_held_into(lower, diag, upper, rhs, held, scratch, solution)
-            released = False
+            rhs[i] = diag[i] * velocity[b, i] + _row_times(lower, upper, velocity[b], i) \
+                + dt * force[b, i]
+            state[i] = _REST
+        for _ in range(4 * n + 4):
             for i in range(n):
-                if held[i]:
-                    spike_force[b, i] = (_row_times(lower, upper, solution, i) - rhs[i]) / dt
-                    if spike_force[b, i] < 0.0:
-                        held[i] = False
-                        released = True
+                if state[i] == _FORWARD:
+                    shifted[i] = rhs[i] - dt * (mu_forward * normal)
+                elif state[i] == _BACKWARD:
+                    shifted[i] = rhs[i] + dt * (mu_backward * normal)
                 else:
-                    spike_force[b, i] = 0.0
-            if not released:
+                    shifted[i] = rhs[i]
+            _solve_held_into(lower, diag, upper, shifted, state, scratch, solution)
+            changed = False
+            for i in range(n):
+                if state[i] == _REST:
+                    hold = (_row_times(lower, upper, solution, i) - rhs[i]) / dt
+                    if hold < -(static_forward * normal):
+                        state[i] = _FORWARD
+                        changed = True
+                    elif hold > static_backward * normal:
+                        state[i] = _BACKWARD
+                        changed = True
+                    else:
+                        ground_force[b, i] = hold
+                elif state[i] == _FORWARD:
+                    if solution[i] < 0.0:
+                        state[i] = _REST
+                        changed = True
+                    else:
+                        ground_force[b, i] = 0.0 - mu_forward * normal
+                elif solution[i] > 0.0:
+                    state[i] = _REST
+                    changed = True
+                else:
+                    ground_force[b, i] = mu_backward * normal
+            if not changed:
                 break
         for i in range(n):
-            new_velocity[b, i] = max(solution[i], 0.0)  # a released mass moves forward
+            if state[i] == _REST:
+                new_velocity[b, i] = 0.0
+            elif state[i] == _FORWARD:
+                new_velocity[b, i] = max(solution[i], 0.0)
+            else:
+                new_velocity[b, i] = min(solution[i], 0.0)
+
+
+class ImplicitWork(NamedTuple):
+    """The implicit step's buffers for a batch of B chains of N masses."""
+
+    link_beta: np.ndarray  # N s/m, velocity gain of every link, d + du/dl' (B, N-1)
+    link_gain: np.ndarray  # N s/m, the controller's du/dl' as the step uses it (B, N-1)
+    start_force: np.ndarray  # N, the actuator forces at the start of the step (B, N-1)
+    velocity_before: np.ndarray  # m/s, the velocities at the start of the step (B, N)
+    matrix: np.ndarray  # the tridiagonal system and its solve (7, N)
+    modes: np.ndarray  # rest / forward / backward of each mass (N,) int
+
+
+def implicit_work(batch: int, n: int) -> ImplicitWork:
+    """Fresh :class:`ImplicitWork` buffers."""
+    return ImplicitWork(link_beta=np.zeros((batch, n - 1)), link_gain=np.zeros((batch, n - 1)),
+                        start_force=np.zeros((batch, n - 1)),
+                        velocity_before=np.zeros((batch, n)), matrix=np.zeros((7, n)),
+                        modes=np.zeros(n, dtype=np.int64))
+
+
+@njit(cache=True)
+def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: float,
+                                dt: float, damping: float, link_damping: np.ndarray,
+                                saturation: float, cos_slope: np.ndarray, law: GroundLaw,
+                                actuator_force: np.ndarray, ground_force: np.ndarray,
+                                work: ImplicitWork) -> None:
+    """The implicit step of both engines: new velocities (in place) and the applied forces.
+
+    ``force`` holds every force but the ground's at the start of the step (it is changed
+    where an actuator saturates), ``damping`` the links' passive damping d and
+    ``link_damping`` the controller's ``du/dl'`` (B, N-1). The link velocity gains
+    ``d + du/dl'`` are taken at the end of the step (:func:`implicit_ground_step_into`).
+    An actuator whose end-of-step force ``u + (du/dl') (l'+ - l')`` would pass
+    ``saturation`` is held at the limit instead (its ``du/dl'`` is then 0) and the step is
+    solved again. Afterwards ``work.start_force`` holds the actuator forces of the start of
+    the step as used, and ``actuator_force`` the forces the actuators applied.
+    """
+    n = velocity.shape[1]
+    before = work.velocity_before
+    for b in range(velocity.shape[0]):
+        for i in range(n):
+            before[b, i] = velocity[b, i]
+        for j in range(n - 1):
+            work.link_gain[b, j] = link_damping[b, j]
+            work.start_force[b, j] = actuator_force[b, j]
+    for _ in range(n):
+        for b in range(velocity.shape[0]):
+            for i in range(n):
+                velocity[b, i] = before[b, i]
+            for j in range(n - 1):
+                work.link_beta[b, j] = damping + work.link_gain[b, j]
+        implicit_ground_step_into(velocity, force, mass, dt, work.link_beta, cos_slope, law,
+                                  velocity, ground_force, work.matrix, work.modes)
+        saturated = False
+        for b in range(velocity.shape[0]):
+            for j in range(n - 1):
+                gain = work.link_gain[b, j]
+                if gain == 0.0:
+                    continue
+                change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
+                applied = work.start_force[b, j] + THETA * gain * change
+                if abs(applied) > saturation:
+                    limit = saturation if applied > 0.0 else -saturation
+                    tension = limit - work.start_force[b, j]
+                    force[b, j + 1] += tension
+                    force[b, j] -= tension
+                    work.start_force[b, j] = limit
+                    work.link_gain[b, j] = 0.0
+                    saturated = True
+        if not saturated:
+            break
+    for b in range(velocity.shape[0]):
+        for j in range(n - 1):
+            change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
+            actuator_force[b, j] = work.start_force[b, j] + THETA * work.link_gain[b, j] * change
+
+
+@njit(cache=True)
+def damping_correction_into(work: ImplicitWork, velocity: np.ndarray,
+                            correction: np.ndarray) -> None:
+    """N, the forces that turn the start-of-step damping into the end-of-step one (B, N).
+
+    ``-D^T diag(beta) D (v+ - v)``: added to the start-of-step forces, an explicit velocity
+    update lands on the implicit step's velocities (how MuJoCo's Euler step is made to
+    integrate the implicit scheme).
+    """
+    before = work.velocity_before
+    for b in range(velocity.shape[0]):
+        for i in range(velocity.shape[1]):
+            correction[b, i] = 0.0
+        for j in range(velocity.shape[1] - 1):
+            change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
+            tension = THETA * work.link_beta[b, j] * change
+            correction[b, j + 1] += tension
+            correction[b, j] -= tension

@@ -54,6 +54,9 @@ class StopReason(IntEnum):
 
 _END, _INTERVAL, _SLOPE, _RECORD, _FAULT = (int(r) for r in StopReason)
 
+#: Fields of the bundles that all worms share (not one row per worm): kept by reset_worm.
+_SHARED_FIELDS = frozenset({"phase"})
+
 
 class Schedule(NamedTuple):
     """The reference of every worm: the rest-move wave's state, or the sinusoid of eq. 6."""
@@ -94,6 +97,7 @@ class Signals(NamedTuple):
     length_ref_rate: np.ndarray  # m/s, l_ref' (B, N-1)
     error_norm: np.ndarray  # m, ||e|| (B,)
     actuator_force: np.ndarray  # N, u (B, N-1): the controller's, or held by the caller
+    link_damping: np.ndarray  # N s/m, du_j/dl_j' (B, N-1): k kappa, 0 saturated or held
 
 
 class Loads(NamedTuple):
@@ -117,8 +121,16 @@ class Terrain(NamedTuple):
     """The slope each worm is on and the mean advance at which it changes next."""
 
     sin_slope: np.ndarray  # sin(alpha) of each worm (B,)
+    cos_slope: np.ndarray  # cos(alpha) of each worm (B,): the ground's normal force m g cos
     mean_start: np.ndarray  # m, mean position at t = 0 (B,)
     next_change_at: np.ndarray  # m, mean advance of the next slope change (B,), inf: none
+
+
+class Slip(NamedTuple):
+    """How far each mass has slid back: the drop below the running maximum of its position."""
+
+    peak_position: np.ndarray  # m, max over the steps so far of x_i (B, N)
+    backward_slip: np.ndarray  # m, max over the steps so far of peak_position - x_i (B, N)
 
 
 class Settings(NamedTuple):
@@ -130,22 +142,28 @@ class Settings(NamedTuple):
     controlled: bool  # the controller sets u; else u is held as the caller set it
 
 
-def physics_step(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray,
-                 spike_force: np.ndarray) -> bool:
+def physics_step(state: tuple, actuator_force: np.ndarray, link_damping: np.ndarray,
+                 sin_slope: np.ndarray, cos_slope: np.ndarray, spike_force: np.ndarray) -> bool:
     """Advance an engine's physics one step, compiled; False on a fault.
+
+    ``link_damping`` is the controller's velocity gain per link (``du/dl'``), which the
+    implicit scheme takes at the end of the step; that scheme then writes the actuator forces
+    it applied (at the end-of-step velocities) back into ``actuator_force``.
 
     A generic function: each engine registers its implementation for the ``NamedTuple`` type
     of its state with ``numba.extending.overload`` (see :class:`mjworm.engines.ode.OdeState`).
-    It advances x and v in place and writes the spike forces.
+    It advances x and v in place and writes the ground forces (the spike forces, or the
+    friction of :mod:`mjworm.core.ground`; positive pushes forward).
     """
     raise NotImplementedError("physics_step runs compiled, inside closed_loop_run")
 
 
 @njit(cache=True)
-def physics_step_once(state: tuple, actuator_force: np.ndarray, sin_slope: np.ndarray,
+def physics_step_once(state: tuple, actuator_force: np.ndarray, link_damping: np.ndarray,
+                      sin_slope: np.ndarray, cos_slope: np.ndarray,
                       spike_force: np.ndarray) -> bool:
     """:func:`physics_step` called from Python: one engine step outside the closed loop."""
-    return physics_step(state, actuator_force, sin_slope, spike_force)
+    return physics_step(state, actuator_force, link_damping, sin_slope, cos_slope, spike_force)
 
 
 @njit(cache=True, inline="always")
@@ -260,6 +278,16 @@ def update_maxima_into(spike_force: np.ndarray, actuator_force: np.ndarray, gain
 
 
 @njit(cache=True)
+def update_slip_into(x: np.ndarray, slip: Slip) -> None:
+    """The running maximum of each position and the largest drop below it, in place."""
+    for b in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            peak = max(slip.peak_position[b, i], x[b, i])
+            slip.peak_position[b, i] = peak
+            slip.backward_slip[b, i] = max(slip.backward_slip[b, i], peak - x[b, i])
+
+
+@njit(cache=True)
 def readings_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
                   tracker: Tracker, signals: Signals) -> None:
     """The references, link lengths, error norms and actuator forces at time t, in place."""
@@ -284,6 +312,10 @@ def control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
     gain_rate_into(t, signals.error_norm, tracker.gain, tracker.entered, tracker.inside,
                    tracker.lam, tracker.gamma, tracker.sigma, tracker.t_d, tracker.rate)
     for b in range(tracker.gain.shape[0]):
+        velocity_gain = tracker.gain[b] * tracker.kappa  # before k advances: u used this k
+        for j in range(signals.actuator_force.shape[1]):
+            unsaturated = abs(signals.actuator_force[b, j]) < tracker.saturation
+            signals.link_damping[b, j] = velocity_gain if unsaturated else 0.0
         tracker.gain[b] += dt * tracker.rate[b]
 
 
@@ -291,7 +323,7 @@ def control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
 def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
                     spike_force: np.ndarray, step: int, stop: int, settings: Settings,
                     schedule: Schedule, tracker: Tracker, signals: Signals, loads: Loads,
-                    maxima: Maxima, terrain: Terrain) -> tuple[int, int]:
+                    maxima: Maxima, terrain: Terrain, slip: Slip) -> tuple[int, int]:
     """Steps ``step .. stop-1`` of the closed loop, compiled; returns (next step, reason).
 
     ``x``, ``v`` and ``spike_force`` are the engine's (B, N) arrays that
@@ -316,10 +348,12 @@ def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
                                             schedule.interval, schedule.periods,
                                             schedule.moving_tables, schedule.stroke)
             control_into(t, x, v, schedule, tracker, signals, dt)
-        ok = physics_step(physics_state, signals.actuator_force, terrain.sin_slope, spike_force)
+        ok = physics_step(physics_state, signals.actuator_force, signals.link_damping,
+                          terrain.sin_slope, terrain.cos_slope, spike_force)
         if settings.track_loads:
             accumulate_loads_into(spike_force, signals.actuator_force, dt, loads)
         update_maxima_into(spike_force, signals.actuator_force, tracker.gain, maxima)
+        update_slip_into(x, slip)
         step += 1
         if not ok:
             return step, _FAULT
@@ -329,6 +363,73 @@ def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
         if settings.record_every > 0 and step % settings.record_every == 0:
             return step, _RECORD
     return step, _END
+
+
+def _actuator_load(peak: np.ndarray, integral: np.ndarray, duration: np.ndarray,
+                   measure: str) -> np.ndarray:
+    """N, u_act of eq. 11 from an interval's |u| peaks and u integrals over the links (last
+    axis) and its duration: the largest mean force ("mean", 0 before any step) or peak."""
+    if measure == "mean":
+        duration = np.asarray(duration)
+        spread = np.where(duration > 0, duration, 1.0)[..., None]
+        return np.where(duration > 0, np.max(integral / spread, axis=-1), 0.0)
+    return np.max(peak, axis=-1)
+
+
+class CompiledCall:
+    """A compiled function called again and again with the same state objects, without numba's
+    dispatch on every call.
+
+    numba's dispatcher types every field of every bundle on each call (about 40 us, where the
+    50 steps of a control step take about 300 us). The first call goes through the dispatcher
+    and keeps the compiled entry point for the argument types; later calls use it while each
+    argument that holds arrays is the very same object (so its types cannot have changed) and
+    every other argument has the same Python types as then. Anything else goes through the
+    dispatcher again.
+    """
+
+    def __init__(self, function) -> None:
+        self.function = function
+        self._entry = None
+        self._key: tuple = ()
+
+    @staticmethod
+    def _key_of(args: tuple) -> tuple:
+        """Per argument: the object itself (if it holds arrays), else its Python type(s)."""
+        key = []
+        for a in args:
+            if isinstance(a, np.ndarray) or (isinstance(a, tuple) and any(
+                    isinstance(f, np.ndarray | tuple) for f in a)):
+                key.append((True, a))
+            elif isinstance(a, tuple):
+                key.append((False, (type(a), *(type(f) for f in a))))
+            else:
+                key.append((False, type(a)))
+        return tuple(key)
+
+    def _matches(self, args: tuple) -> bool:
+        if self._entry is None or len(args) != len(self._key):
+            return False
+        for a, (same_object, k) in zip(args, self._key, strict=True):
+            if same_object:
+                if a is not k:
+                    return False
+            elif isinstance(k, tuple):
+                if (type(a), *(type(f) for f in a)) != k:
+                    return False
+            elif type(a) is not k:
+                return False
+        return True
+
+    def __call__(self, *args):
+        if self._matches(args):
+            return self._entry(*args)
+        result = self.function(*args)
+        types_ = tuple(self.function.typeof_pyval(a) for a in args)
+        compiled = self.function.overloads.get(types_)
+        self._entry = None if compiled is None else compiled.entry_point
+        self._key = self._key_of(args)
+        return result
 
 
 class Physics(Protocol):
@@ -392,6 +493,7 @@ class ClosedLoop:
             else:
                 frequencies = [start_frequency(scenario, None)] * self.batch
         frequencies = [float(f) for f in frequencies]
+        self._starts = (list(gaits_), frequencies)  # each worm's start, for reset_worm
         for f in frequencies:
             if not (math.isfinite(f) and f > 0):
                 raise ParameterError("gait.frequency", f, "must be a finite number > 0 Hz")
@@ -438,7 +540,7 @@ class ClosedLoop:
                 for g in gaits_
             ]
         self.load_measure = tp.load_measure
-        self.controlled = True
+        self.controlled = scenario.controller.enabled
         self.loads = Loads(spike_peak=np.zeros(self.batch),
                            actuator_peak=np.zeros((self.batch, links)),
                            actuator_integral=np.zeros((self.batch, links)),
@@ -449,9 +551,12 @@ class ClosedLoop:
         self._change_at = np.array(
             [c.at_mean_distance for c in scenario.ramp.changes] + [math.inf])
         self.terrain = Terrain(sin_slope=np.sin(self.slope_rad),
+                               cos_slope=np.cos(self.slope_rad),
                                mean_start=np.mean(self.initial_positions(), axis=1),
                                next_change_at=self._change_at[self._next_change])
         self.mean_start = self.terrain.mean_start  # m, mean x at t = 0
+        self.slip = Slip(peak_position=self.initial_positions(),
+                         backward_slip=np.zeros((self.batch, self.n)))
         a0 = [g.a if g is not None else 0 for g in gaits_]
         self.gait_changes: list[list[dict]] = [
             [{"t": 0.0, "a": a0[b], "f": frequencies[b]}] for b in range(self.batch)
@@ -461,12 +566,56 @@ class ClosedLoop:
                                length_ref=np.full((self.batch, links), worm.rest_length),
                                length_ref_rate=np.zeros((self.batch, links)),
                                error_norm=np.zeros(self.batch),
-                               actuator_force=np.zeros((self.batch, links)))
+                               actuator_force=np.zeros((self.batch, links)),
+                               link_damping=np.zeros((self.batch, links)))
 
     def initial_positions(self) -> np.ndarray:
         """m, x_i(0) = -i l0 for every worm, (B, N)."""
         x = -np.arange(self.n) * self.scenario.worm.rest_length
         return np.tile(x, (self.batch, 1))
+
+    def reset_worm(self, worm: int, x0: np.ndarray | None = None, t: float = 0.0,
+                   slope_deg: float | None = None) -> None:
+        """Start worm ``worm`` over at time ``t``, the other worms untouched.
+
+        Its reference (its starting gait and frequency), gain, loads, signals, transition and
+        slope become those of a new loop's worm; ``x0`` (N,) is where it starts (default
+        ``-i l0``, which sets where its slope changes fall) and ``slope_deg`` the slope it
+        starts on (default the scenario's). At ``t = 0`` it then steps bitwise as the same
+        worm in a loop of its own; at a later ``t`` its interval and ``t_E`` count from ``t``.
+        The caller resets the engine's row too (``reset_worm`` of the engines).
+        """
+        if not 0 <= worm < self.batch:
+            raise IndexError(f"worm = {worm!r}: the loop holds worms 0..{self.batch - 1}")
+        gaits_, frequencies = self._starts
+        fresh = ClosedLoop(self.scenario, [gaits_[worm]], [frequencies[worm]])
+        start = fresh.initial_positions() if x0 is None else \
+            np.asarray(x0, dtype=float).reshape(1, self.n)
+        for name, bundle in vars(fresh).items():
+            if not (isinstance(bundle, tuple) and hasattr(bundle, "_fields")):
+                continue
+            mine = getattr(self, name)
+            for field in bundle._fields:
+                value = getattr(bundle, field)
+                if isinstance(value, np.ndarray) and field not in _SHARED_FIELDS:
+                    getattr(mine, field)[worm] = value[0]
+        if isinstance(self.reference, WaveSchedule):
+            self.reference.gaits[worm] = fresh.reference.gaits[0]
+        self.schedule.interval_start[worm] += t
+        self.tracker.entered[worm] += t
+        self.terrain.mean_start[worm] = np.mean(start, axis=1)[0]
+        if hasattr(fresh, "slip"):
+            self.slip.peak_position[worm] = start[0]
+        if self.transitions is not None:
+            self.transitions[worm] = fresh.transitions[0]
+        self._next_change[worm] = 0
+        self.gait_changes[worm] = [dict(c, t=c["t"] + t) for c in fresh.gait_changes[0]]
+        self.slope_changes[worm] = []
+        self.slope_deg[worm] = fresh.slope_deg[0] if slope_deg is None else float(slope_deg)
+        self.slope_rad = np.radians(self.slope_deg)
+        self.terrain.sin_slope[:] = np.sin(self.slope_rad)
+        if hasattr(self.terrain, "cos_slope"):
+            self.terrain.cos_slope[:] = np.cos(self.slope_rad)
 
     def new_maxima(self) -> Maxima:
         """Maxima to start a run or a window with: zero loads, the current gain."""
@@ -526,10 +675,16 @@ class ClosedLoop:
         """N, the actuator forces at time ``t`` without advancing anything but the readings.
 
         Sets :attr:`link_length`, :attr:`link_length_ref`, :attr:`error_norm` and
-        :attr:`actuator_force` (:func:`readings_into`).
+        :attr:`actuator_force` (:func:`readings_into`); with :attr:`controlled` False the
+        actuator forces stay as the caller holds them, and under the implicit scheme as the
+        last step applied them (at its end-of-step velocities).
         """
+        keep = not self.controlled or self.scenario.integration.scheme == "implicit"
+        held = self.signals.actuator_force.copy() if keep else None
         readings_into(float(t), np.asarray(x, dtype=float), np.asarray(v, dtype=float),
                       self.schedule, self.tracker, self.signals)
+        if held is not None:
+            self.signals.actuator_force[:] = held
         return self.signals.actuator_force
 
     def advance(self, physics: Physics, step: int, stop: int, maxima: Maxima, *,
@@ -544,11 +699,15 @@ class ClosedLoop:
                             track_loads=self.transitions is not None,
                             controlled=self.controlled)
         physics.set_slope(self.slope_rad)
+        run = self.__dict__.get("_run")
+        if run is None:
+            run = self._run = CompiledCall(closed_loop_run)
+        step, stop = int(step), int(stop)
         while True:
-            step, reason = closed_loop_run(
+            step, reason = run(
                 physics.state, physics.x, physics.v, physics.spike_force, step, stop,
                 settings, self.schedule, self.tracker, self.signals, self.loads, maxima,
-                self.terrain)
+                self.terrain, self.slip)
             if reason == _INTERVAL:
                 self.end_intervals(step * self.dt)
             elif reason == _SLOPE:
@@ -597,14 +756,17 @@ class ClosedLoop:
     def interval_loads(self, worm: int = 0) -> IntervalLoads:
         """The loads of worm ``worm``'s running interval so far, as eq. 10 will read them."""
         loads = self.loads
-        duration = loads.interval_time[worm]
-        if self.load_measure == "mean":
-            mean = loads.actuator_integral[worm] / duration if duration > 0 else 0.0
-            actuator = float(np.max(mean))
-        else:
-            actuator = float(np.max(loads.actuator_peak[worm]))
+        actuator = _actuator_load(loads.actuator_peak[worm], loads.actuator_integral[worm],
+                                  loads.interval_time[worm], self.load_measure)
         return IntervalLoads(spike_force=float(loads.spike_peak[worm]),
-                             actuator_force=actuator)
+                             actuator_force=float(actuator))
+
+    def interval_load_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """N, F_Z,act and u_act of every worm's running interval so far, (B,) each: what
+        :meth:`interval_loads` gives, for all worms at once."""
+        loads = self.loads
+        return loads.spike_peak.copy(), _actuator_load(
+            loads.actuator_peak, loads.actuator_integral, loads.interval_time, self.load_measure)
 
     def _pop_loads(self, worm: int) -> IntervalLoads:
         result = self.interval_loads(worm)
@@ -644,5 +806,29 @@ class ClosedLoop:
             self._next_change[worm] = index
         self.slope_rad = np.radians(self.slope_deg)
         self.terrain.sin_slope[:] = np.sin(self.slope_rad)
+        self.terrain.cos_slope[:] = np.cos(self.slope_rad)
         self.terrain.next_change_at[:] = self._change_at[self._next_change]
+        return True
+
+    def set_slope_deg(self, worm: int, slope_deg: float, t: float, x: np.ndarray) -> bool:
+        """Put worm ``worm`` on ``slope_deg`` now (time ``t``, positions ``x`` (B, N)).
+
+        A change from outside the scenario (a viewer's slider), recorded in
+        :attr:`slope_changes` like a scheduled one; the scheduled changes still follow. The
+        caller turns the engine's ramp (``physics.set_slope(loop.slope_rad)``). True if the
+        slope changed.
+        """
+        slope_deg = float(slope_deg)
+        if not (math.isfinite(slope_deg) and -90.0 < slope_deg < 90.0):
+            raise ParameterError("ramp.slope_deg", slope_deg, "must lie in (-90, 90) degrees")
+        if slope_deg == self.slope_deg[worm]:
+            return False
+        advance = np.empty(self.batch)
+        mean_advance_into(np.asarray(x, dtype=float), self.mean_start, advance)
+        self.slope_deg[worm] = slope_deg
+        self.slope_changes[worm].append(
+            {"t": float(t), "slope_deg": slope_deg, "mean_distance": float(advance[worm])})
+        self.slope_rad = np.radians(self.slope_deg)
+        self.terrain.sin_slope[:] = np.sin(self.slope_rad)
+        self.terrain.cos_slope[:] = np.cos(self.slope_rad)
         return True

@@ -94,8 +94,11 @@ class ControllerParams:
     gamma: float = 500.0  # gain adaptation rate (N/m per s per m^2, as printed)
     sigma: float = 0.2  # 1/s, decay rate of k inside the tube
     k0: float = 10.0  # N/m, initial gain k(0)
+    enabled: bool = True  # false: u = 0 throughout (a passive worm, to test the ground alone)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise ParameterError("controller.enabled", self.enabled, "must be true or false")
         for name in ("lam", "t_d"):
             _check_nonnegative("controller", name, getattr(self, name))
         for name in ("kappa", "gamma", "sigma", "k0"):
@@ -246,6 +249,10 @@ class TransitionParams:
             except ParameterError as exc:
                 raise ParameterError(f"{where}.{exc.key.rsplit('.', 1)[-1]}", exc.value,
                                      exc.reason) from None
+            earlier = [k for k, (a_k, _, _) in enumerate(table) if a_k == a]
+            if earlier:
+                raise ParameterError(f"{where}.a", a, f"repeats transition.gait_table"
+                                     f"[{earlier[0]}]: give one gait per a")
             table.append((a, start, direction))
         object.__setattr__(self, "gait_table", tuple(table))
         for name in ("weight_spike", "weight_actuator", "gain_spike", "gain_actuator"):
@@ -295,20 +302,134 @@ class SpikeParams:
             raise ParameterError("spikes.mode", self.mode, 'must be "exact" or "ratchet"')
 
 
-@dataclass(frozen=True, kw_only=True)
-class IntegrationParams:
-    """Time stepping and recording."""
+GroundModel = Literal["spikes", "coulomb"]
+GroundSolver = Literal["exact", "contact"]
 
-    dt: float = 2e-4  # s, physics step; the controller's velocity term is explicit
-    record_dt: float = 0.01  # s, sampling interval of trajectory.npz
+
+def _check_coefficient(name: str, value: object, infinite: bool) -> float:
+    key = f"ground.{name}"
+    if not _is_number(value):
+        raise ParameterError(key, value, "must be a number")
+    number = float(value)
+    if math.isnan(number):
+        raise ParameterError(key, value, "must be a number, not NaN")
+    if number < 0:
+        raise ParameterError(key, value, "must be >= 0")
+    if math.isinf(number) and not infinite:
+        raise ParameterError(key, value, "must be finite (only the backward coefficients may "
+                                         "be inf)")
+    return number
+
+
+@dataclass(frozen=True, kw_only=True)
+class GroundParams:
+    """The ground under every mass: ideal spikes (eq. 2-3) or anisotropic Coulomb friction.
+
+    ``model = "coulomb"``: kinetic friction ``mu_forward`` opposes motion uphill (v > 0),
+    ``mu_backward`` motion downhill, with normal force ``m g cos(alpha)``; a mass at rest stays
+    while the force holding it is within ``mu_static_forward`` / ``mu_static_backward`` times
+    that normal force (default: the kinetic ones). ``mu_backward = inf`` forbids backward
+    motion; ``mu_forward = 0, mu_backward = inf`` are the spikes (:mod:`mjworm.core.ground`).
+    ``solver = "contact"`` lets MuJoCo's own contacts make the friction (symmetric only); the
+    ODE backend always solves the exact law.
+    """
+
+    model: GroundModel = "spikes"  # "spikes" (the paper) or "coulomb"
+    mu_forward: float = 0.0  # -, kinetic coefficient for motion uphill/forward
+    mu_backward: float = math.inf  # -, kinetic coefficient for motion downhill/back
+    mu_static_forward: float | None = None  # -, static limit pushed forward (None: kinetic)
+    mu_static_backward: float | None = None  # -, static limit pushed back (None: kinetic)
+    solver: GroundSolver = "exact"  # MuJoCo: "exact" law via qfrc_applied, or "contact"
 
     def __post_init__(self) -> None:
+        if self.model not in ("spikes", "coulomb"):
+            raise ParameterError("ground.model", self.model, 'must be "spikes" or "coulomb"')
+        if self.solver not in ("exact", "contact"):
+            raise ParameterError("ground.solver", self.solver, 'must be "exact" or "contact"')
+        forward = _check_coefficient("mu_forward", self.mu_forward, False)
+        backward = _check_coefficient("mu_backward", self.mu_backward, True)
+        for name, kinetic, infinite in (("mu_static_forward", forward, False),
+                                        ("mu_static_backward", backward, True)):
+            value = getattr(self, name)
+            if value is not None and _check_coefficient(name, value, infinite) < kinetic:
+                raise ParameterError(f"ground.{name}", value,
+                                     f"must be >= the kinetic coefficient {kinetic:g}")
+        if self.model == "spikes":
+            if self.solver != "exact":
+                raise ParameterError("ground.solver", self.solver,
+                                     'is for ground.model = "coulomb"; the spikes in MuJoCo are '
+                                     "set by spikes.mode")
+            default = GroundParams.__dataclass_fields__
+            for name in ("mu_forward", "mu_backward", "mu_static_forward",
+                         "mu_static_backward"):
+                if getattr(self, name) != default[name].default:
+                    raise ParameterError(f"ground.{name}", getattr(self, name),
+                                         'is used only with ground.model = "coulomb"')
+        if self.solver == "contact" and (forward != backward
+                                         or self.static_forward != forward
+                                         or self.static_backward != backward):
+            raise ParameterError(
+                "ground.solver", self.solver,
+                "MuJoCo's friction cone is symmetric along an axis, with one coefficient for "
+                "sliding and sticking: it needs mu_forward == mu_backward (and static == "
+                f"kinetic), got mu_forward = {forward:g}, mu_backward = {backward:g}")
+        if self.solver == "contact" and math.isinf(backward):
+            raise ParameterError("ground.mu_backward", self.mu_backward,
+                                 'must be finite with ground.solver = "contact"')
+
+    @property
+    def static_forward(self) -> float:
+        """-, the static coefficient pushed forward (the kinetic one if not given)."""
+        return self.mu_forward if self.mu_static_forward is None else self.mu_static_forward
+
+    @property
+    def static_backward(self) -> float:
+        """-, the static coefficient pushed backward (the kinetic one if not given)."""
+        return self.mu_backward if self.mu_static_backward is None else self.mu_static_backward
+
+
+IntegrationScheme = Literal["explicit", "implicit"]
+#: The time-stepping schemes: all link forces from the start of the step (semi-implicit
+#: Euler), or their velocity terms (dampers and the controller's k kappa) implicit.
+SCHEMES = ("explicit", "implicit")
+#: Where in the step the implicit scheme takes the link forces' velocity terms: at
+#: ``v + theta (v+ - v)``; 1/2 is the trapezoidal rule (second order; at dt = 1e-3 s it keeps
+#: the Examples' gait timelines, which the end of the step, theta = 1, does not).
+IMPLICIT_THETA = 0.5
+
+
+@dataclass(frozen=True, kw_only=True)
+class IntegrationParams:
+    """Time stepping and recording.
+
+    ``scheme = "explicit"`` takes every force from the start of the step; ``"implicit"`` takes
+    the link forces' velocity terms (dampers ``d`` and the controller's ``k kappa``) at the
+    velocity ``v + theta (v+ - v)`` (:data:`IMPLICIT_THETA` = 1/2, the trapezoidal rule),
+    with the ground solved exactly inside the step (:mod:`mjworm.core.implicit`); it is
+    stable and accurate at far larger steps.
+    """
+
+    dt: float = 1e-3  # s, physics step (the explicit scheme needs about 2e-4 s)
+    record_dt: float = 0.01  # s, sampling interval of trajectory.npz
+    scheme: IntegrationScheme = "implicit"  # "implicit" or "explicit" link damping
+
+    def __post_init__(self) -> None:
+        if self.scheme not in SCHEMES:
+            raise ParameterError("integration.scheme", self.scheme,
+                                 'must be "explicit" or "implicit"')
         _check_positive("integration", "dt", self.dt)
         _check_positive("integration", "record_dt", self.record_dt)
         if self.record_dt < self.dt:
             raise ParameterError(
                 "integration.record_dt", self.record_dt, f"must be >= dt = {self.dt}"
             )
+        ratio = self.record_dt / self.dt  # samples fall on steps: never round it silently
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            below, above = math.floor(ratio) * self.dt, math.ceil(ratio) * self.dt
+            raise ParameterError(
+                "integration.record_dt", self.record_dt,
+                f"must be a multiple of integration.dt = {self.dt:g} s, "
+                f"e.g. {below:.6g} or {above:.6g}")
 
 
 def chain_eigenvalue_max(n: int) -> float:
@@ -316,31 +437,54 @@ def chain_eigenvalue_max(n: int) -> float:
     return 4.0 * math.sin(math.pi * (n - 1) / (2 * n)) ** 2
 
 
-def max_stable_dt(worm: WormParams, controller: ControllerParams, gain: float) -> float:
-    """s, the largest step of the explicit scheme that is stable at controller gain ``gain``.
+def max_stable_dt(worm: WormParams, controller: ControllerParams, gain: float,
+                  scheme: str = "explicit") -> float:
+    """s, the largest step of ``scheme`` that is stable at controller gain ``gain``.
 
     Linearised, ``u = k (e + kappa e')`` makes every link a spring ``c + k`` and a damper
     ``d + k kappa``. A mode of the chain then has ``w^2 = lam_i (c + k) / m`` and damping rate
     ``b = lam_i (d + k kappa) / m``, with ``lam_i`` an eigenvalue of the chain's Laplacian,
     at most :func:`chain_eigenvalue_max` (masses held by their spikes only lower it: Cauchy
-    interlacing). Both backends take the forces, and the controller's ``u``, from the state
-    at the start of a step and update v, then x (semi-implicit Euler). One step maps (x, v)
-    by ``[[1 - h^2 w^2, h (1 - h b)], [-h w^2, 1 - h b]]``, whose eigenvalues lie inside the
-    unit circle if and only if ``h b + h^2 w^2 / 2 < 2``, i.e.
-    ``h < 4 / (b + sqrt(b^2 + 4 w^2))`` for the top mode. In Example 1 the damper
-    ``k kappa`` is 700-800 N s/m on 1 kg masses: at k = 766 N/m this gives 6.6e-4 s
-    (measured: dt = 6.5e-4 s runs, 7e-4 s diverges). It assumes the actuators are not
-    saturated (saturation only makes the step more stable).
+    interlacing).
+
+    Explicit: both backends take the forces, and the controller's ``u``, from the state at the
+    start of a step and update v, then x (semi-implicit Euler). One step maps (x, v) by
+    ``[[1 - h^2 w^2, h (1 - h b)], [-h w^2, 1 - h b]]``, whose eigenvalues lie inside the unit
+    circle if and only if ``h b + h^2 w^2 / 2 < 2``, i.e. ``h < 4 / (b + sqrt(b^2 + 4 w^2))``
+    for the top mode. In Example 1 the damper ``k kappa`` is 700-800 N s/m on 1 kg masses: at
+    k = 766 N/m this gives 6.6e-4 s (measured: dt = 6.5e-4 s runs, 7e-4 s diverges).
+
+    Implicit: the damping is taken at ``v + theta (v+ - v)``, so
+    ``(1 + theta h b) v+ = (1 - (1 - theta) h b) v - h w^2 x``. With
+    ``s = 1 / (1 + theta h b)`` the map has determinant ``s (1 - (1 - theta) h b)`` and trace
+    ``1 - s h^2 w^2 + s (1 - (1 - theta) h b)``; by Jury's test it is stable if and only if
+    ``h^2 w^2 < 4 + 2 (2 theta - 1) h b``, i.e. ``h < ((2 theta - 1) b + sqrt((2 theta - 1)^2
+    b^2 + 4 w^2)) / w^2``: for the trapezoidal rule ``h < 2 / w``, the springs' own limit
+    (0.036 s in Example 1: the accuracy, not the stability, sets its step). Saturated
+    actuators only make either step more stable.
     """
     top = chain_eigenvalue_max(worm.n) / worm.mass
     rate = top * (worm.damping + gain * controller.kappa)
     omega2 = top * (worm.stiffness + gain)
+    if scheme == "implicit":
+        lead = (2.0 * IMPLICIT_THETA - 1.0) * rate
+        return (lead + math.sqrt(lead * lead + 4.0 * omega2)) / omega2
     return 4.0 / (rate + math.sqrt(rate * rate + 4.0 * omega2))
 
 
-def max_stable_gain(worm: WormParams, controller: ControllerParams, dt: float) -> float:
-    """N/m, the largest gain k at which the step ``dt`` is stable (inverse of max_stable_dt)."""
+def max_stable_gain(worm: WormParams, controller: ControllerParams, dt: float,
+                    scheme: str = "explicit") -> float:
+    """N/m, the largest gain k at which the step ``dt`` is stable (inverse of max_stable_dt).
+
+    Both conditions are linear in k. The implicit one is ``h^2 lam (c + k) / m < 4 +
+    2 (2 theta - 1) h lam (d + k kappa) / m``; where it holds for every k the result is inf.
+    """
     top = chain_eigenvalue_max(worm.n) / worm.mass
+    if scheme == "implicit":
+        weight = 2.0 * (2.0 * IMPLICIT_THETA - 1.0) * dt * top
+        slope = dt * dt * top - weight * controller.kappa  # per N/m of gain
+        budget = 4.0 + weight * worm.damping - dt * dt * top * worm.stiffness
+        return math.inf if slope <= 0.0 else budget / slope
     # h b + h^2 w^2 / 2 < 2 is linear in k
     budget = 2.0 / (dt * top) - worm.damping - dt * worm.stiffness / 2.0
     return budget / (controller.kappa + dt / 2.0)
@@ -382,6 +526,7 @@ class Scenario:
     ramp: RampParams = field(default_factory=RampParams)
     transition: TransitionParams = field(default_factory=TransitionParams)
     spikes: SpikeParams = field(default_factory=SpikeParams)
+    ground: GroundParams = field(default_factory=GroundParams)
     integration: IntegrationParams = field(default_factory=IntegrationParams)
 
     def __post_init__(self) -> None:
@@ -390,3 +535,14 @@ class Scenario:
         if not isinstance(self.description, str):
             raise ParameterError("description", self.description, "must be a string")
         _check_positive("", "duration", self.duration)
+        if self.integration.scheme == "implicit":
+            # the implicit step solves the ground itself: MuJoCo's own constraints are outside
+            fix = 'set integration.scheme = "explicit" and integration.dt = 2e-4 with it'
+            if self.spikes.mode != "exact":
+                raise ParameterError("spikes.mode", self.spikes.mode,
+                                     "is MuJoCo's own constraint, outside the implicit "
+                                     f'integration.scheme; {fix}')
+            if self.ground.solver != "exact":
+                raise ParameterError("ground.solver", self.ground.solver,
+                                     "is MuJoCo's own contact, outside the implicit "
+                                     f'integration.scheme; {fix}')

@@ -55,6 +55,7 @@ class Recorder:
         self._files: dict[str, Any] = {}
         self._on_disk = dict.fromkeys(TRAJECTORY_FIELDS, 0)
         self._rows = (0, 0)  # (rows on disk before the buffers, rows in the buffers)
+        self.failed: OSError | None = None  # the write error that stopped the stream, if any
         self._finalizer = weakref.finalize(self, _close_stream, self._files,
                                            self.stream_dir if temporary else None)
 
@@ -73,6 +74,8 @@ class Recorder:
             "spike_force": spike_force, "gait_a": loop.gait_a, "frequency": loop.frequency,
             "slope_deg": loop.slope_deg,
         }
+        if self.failed is not None:
+            return
         if not self._buffers:
             self._open({k: np.asarray(v) for k, v in values.items()})
         base, count = self._rows
@@ -96,30 +99,43 @@ class Recorder:
         """Append the buffered samples to the stream files (safe to repeat after Ctrl-C)."""
         base, count = self._rows
         end = base + count
-        for key, handle in self._files.items():
-            done = self._on_disk[key]
-            if done < end:
-                rows = self._buffers[key][done - base:count]
-                handle.seek(done * rows[0].nbytes)
-                handle.write(rows.tobytes())
-                handle.flush()
-                self._on_disk[key] = end
+        if self.failed is not None:  # e.g. the disk is full: keep what is whole on disk
+            return
+        try:
+            for key, handle in self._files.items():
+                done = self._on_disk[key]
+                if done < end:
+                    rows = self._buffers[key][done - base:count]
+                    handle.seek(done * rows[0].nbytes)
+                    handle.write(rows.tobytes())
+                    handle.flush()
+                    self._on_disk[key] = end
+        except OSError as exc:
+            self.failed = exc
+            raise
         self._rows = (end, 0)
+
+    @property
+    def complete_rows(self) -> int:
+        """Samples whole on disk in every field."""
+        return min(self._on_disk.values()) if self._files else 0
 
     def arrays(self, worm: int | None = 0) -> dict[str, np.ndarray]:
         """The recorded arrays, time first; of one worm, or (T, B, ...) for ``worm=None``.
 
         They are mapped from the stream files (copy-on-write), not held in memory.
         """
-        self.flush()
+        if self.failed is None:
+            self.flush()
         if not self._buffers:
             return {key: np.zeros((0,)) for key in TRAJECTORY_FIELDS}
         shapes = {k: (b.dtype, b.shape[1:]) for k, b in self._buffers.items()}
-        return _map_stream(self.stream_dir, shapes, self._rows[0], worm)
+        rows = self._rows[0] if self.failed is None else self.complete_rows
+        return _map_stream(self.stream_dir, shapes, rows, worm)
 
     def close(self) -> None:
         """Flush, close the stream files, and remove the folder if it is a temporary one."""
-        if self._buffers:
+        if self._buffers and self.failed is None:
             self.flush()
         self._finalizer()
 
@@ -152,11 +168,22 @@ def read_stream(stream_dir: str | os.PathLike, worm: int | None = 0) -> dict[str
     Raises FileNotFoundError if the folder holds no stream.
     """
     folder = Path(stream_dir)
-    manifest = json.loads((folder / STREAM_MANIFEST).read_text(encoding="utf-8"))
-    if manifest.get("format") != STREAM_FORMAT:
+    try:
+        manifest = json.loads((folder / STREAM_MANIFEST).read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{folder / STREAM_MANIFEST}: not readable ({exc})") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != STREAM_FORMAT:
         raise ValueError(f"{folder}: not an {STREAM_FORMAT} stream")
-    shapes = {k: (np.dtype(f["dtype"]), tuple(f["shape"]))
-              for k, f in manifest["fields"].items()}
+    try:
+        shapes = {k: (np.dtype(f["dtype"]), tuple(int(n) for n in f["shape"]))
+                  for k, f in manifest["fields"].items()}
+        if set(shapes) != set(TRAJECTORY_FIELDS) or any(
+                d.hasobject or d.itemsize == 0 or min(s, default=1) < 0
+                for d, s in shapes.values()):
+            raise ValueError("unexpected fields")
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise ValueError(f"{folder / STREAM_MANIFEST}: a malformed field list "
+                         f"({' '.join(str(exc).split())})") from None
     rows = min((folder / f"{k}.bin").stat().st_size // max(1, dtype.itemsize * math.prod(shape))
                for k, (dtype, shape) in shapes.items())
     return _map_stream(folder, shapes, rows, worm)

@@ -12,17 +12,43 @@ import numpy as np
 
 from mjworm.core.loop import ClosedLoop, Maxima, Physics
 from mjworm.core.params import Scenario
-from mjworm.sim.files import atomic_write
-from mjworm.sim.scenario import to_dict
+from mjworm.errors import ParameterError, UsageError
+from mjworm.sim.files import atomic_write_all
+from mjworm.sim.recording import TRAJECTORY_FIELDS
+from mjworm.sim.scenario import from_dict, to_dict
+
+
+@dataclass
+class Instant:
+    """Every worm's state at one instant, and the maxima over the steps up to it."""
+
+    t: float  # s
+    steps: int
+    x: np.ndarray  # m, positions (B, N)
+    gain: np.ndarray  # N/m, k (B,)
+    maxima: Maxima
+
+    @classmethod
+    def capture(cls, t: float, steps: int, x: np.ndarray, gain: np.ndarray,
+                maxima: Maxima) -> Instant:
+        """A copy of the state given (it stays as it is while the run goes on)."""
+        return cls(t=t, steps=steps, x=np.array(x, dtype=float), gain=np.array(gain, dtype=float),
+                   maxima=Maxima(*(np.array(m, dtype=float) for m in maxima)))
 
 
 @dataclass
 class RunStats:
-    """The largest loads over every integration step, per worm, and how far the run got."""
+    """The largest loads over every integration step, per worm, and how far the run got.
+
+    ``steps``, ``t`` and ``maxima`` always describe one instant, also when the run was
+    interrupted; ``last_finite`` is the last instant the divergence guard found all finite
+    (a diverged run's summary describes that one).
+    """
 
     maxima: Maxima
     steps: int = 0
     t: float = 0.0
+    last_finite: Instant | None = None
 
     @property
     def max_spike_force(self) -> np.ndarray:
@@ -55,46 +81,118 @@ class RunResult:
 
 def summarize(scenario: Scenario, backend: str, loop: ClosedLoop, physics: Physics,
               trajectory: dict[str, np.ndarray], stats: RunStats | None,
-              wall_time: float, worm: int = 0) -> dict[str, Any]:
-    """The summary.json fields of worm ``worm``."""
+              wall_time: float, worm: int = 0, *, diverged: bool = False) -> dict[str, Any]:
+    """The summary.json fields of worm ``worm``, every one of them at one instant.
+
+    That instant is where the run stopped (its end, or where it was interrupted), or for a
+    ``diverged`` run the last one the guard found finite; the maxima cover every step up to
+    it, and the gait and slope changes those up to it.
+    """
     x0 = loop.initial_positions()[worm]
-    x = physics.x[worm]
-    if stats is None and trajectory.get("spike_force") is not None and len(trajectory["t"]):
-        max_spike = float(np.max(trajectory["spike_force"]))
-        max_u = float(np.max(np.abs(trajectory["actuator_force"])))
-        gain_max = float(np.max(trajectory["gain"]))
-        t_end = float(trajectory["t"][-1])
-    elif stats is not None:
-        max_spike = float(stats.max_spike_force[worm])
-        max_u = float(stats.max_abs_actuator_force[worm])
-        gain_max = float(stats.gain_max[worm])
-        t_end = stats.t
+    if stats is None:  # stopped before its first step
+        at = Instant(t=0.0, steps=0, x=loop.initial_positions(), gain=loop.gain,
+                     maxima=loop.new_maxima())
+    elif diverged and stats.last_finite is not None:
+        at = stats.last_finite
     else:
-        max_spike = max_u = gain_max = float("nan")
-        t_end = 0.0
+        at = Instant(t=stats.t, steps=stats.steps, x=physics.x, gain=loop.gain,
+                     maxima=stats.maxima)
+    x = at.x[worm]
+    until = at.t + 0.5 * scenario.integration.dt  # the changes made up to that instant
     return {
         "name": scenario.name,
         "backend": backend,
-        "t_end": t_end,
+        "t_end": float(at.t),
         "head_distance": float(x[0] - x0[0]),
         "mean_distance": float(np.mean(x) - np.mean(x0)),
-        "max_spike_force": max_spike,
-        "max_abs_actuator_force": max_u,
-        "gain_final": float(loop.gain[worm]),
-        "gain_max": gain_max,
-        "gait_changes": loop.gait_changes[worm],
-        "slope_changes": loop.slope_changes[worm],
+        "max_spike_force": float(np.max(at.maxima.spike_force[worm])),
+        "max_abs_actuator_force": float(np.max(at.maxima.actuator_force[worm])),
+        # m, the largest drop of any mass below its running maximum position (loop.slip)
+        "max_backward_slip": float(np.max(loop.slip.backward_slip[worm])),
+        "gain_final": float(at.gain[worm]),
+        "gain_max": float(at.maxima.gain[worm]),
+        "gait_changes": [c for c in loop.gait_changes[worm] if c["t"] <= until],
+        "slope_changes": [c for c in loop.slope_changes[worm] if c["t"] <= until],
         "wall_time_s": wall_time,
         "scenario": to_dict(scenario),
     }
 
 
 def write_outputs(result: RunResult, out_dir: str | os.PathLike) -> dict[str, Path]:
-    """Write ``summary.json`` and ``trajectory.npz`` atomically into ``out_dir``."""
+    """Write ``summary.json`` and ``trajectory.npz`` into ``out_dir``: both are written
+    beside the old ones and renamed into place only when both are whole."""
     out = Path(out_dir)
     summary_path = out / "summary.json"
     trajectory_path = out / "trajectory.npz"
-    atomic_write(trajectory_path, lambda f: np.savez_compressed(f, **result.trajectory))
     text = json.dumps(result.summary, indent=2, allow_nan=True)
-    atomic_write(summary_path, lambda f: f.write(text + "\n"), mode="w")
+    atomic_write_all([
+        (trajectory_path, lambda f: np.savez_compressed(f, **result.trajectory), "wb"),
+        (summary_path, lambda f: f.write(text + "\n"), "w")])
     return {"summary": summary_path, "trajectory": trajectory_path}
+
+
+#: The summary.json fields a run folder must have to be read back.
+SUMMARY_FIELDS = ("name", "backend", "t_end", "scenario")
+
+
+def read_run(folder: str | os.PathLike) -> tuple[dict[str, Any], dict[str, np.ndarray],
+                                                 Scenario]:
+    """``(summary, trajectory, scenario)`` of a run folder, each checked.
+
+    Raises FileNotFoundError for a missing file, and UsageError (one line naming the file)
+    for a corrupt or truncated one, or a trajectory whose arrays disagree in length or with
+    the N of the summary's scenario (a summary and a trajectory of different runs).
+    """
+    run = Path(folder)
+    summary_path, trajectory_path = run / "summary.json", run / "trajectory.npz"
+    for path in (summary_path, trajectory_path):
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no such file; is {run} the --out of a run?")
+    try:
+        summary = json.loads(summary_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise UsageError(f"{summary_path}: not a readable summary ({_one_line(exc)})") from None
+    if not isinstance(summary, dict) or any(k not in summary for k in SUMMARY_FIELDS):
+        raise UsageError(f"{summary_path}: not a run summary (needs the fields "
+                         f"{', '.join(SUMMARY_FIELDS)})")
+    try:
+        scenario = from_dict(summary["scenario"])
+    except ParameterError as exc:
+        raise UsageError(f"{summary_path}: its scenario is not valid ({exc})") from None
+    try:
+        with np.load(trajectory_path, allow_pickle=False) as data:
+            trajectory = {key: np.asarray(data[key]) for key in data.files}
+    except Exception as exc:  # noqa: BLE001 -- a corrupt archive raises zlib, zip, numpy errors
+        raise UsageError(f"{trajectory_path}: not a readable trajectory ({_one_line(exc)})"
+                         ) from None
+    problem = trajectory_problem(trajectory, scenario.worm.n)
+    if problem:
+        raise UsageError(f"{trajectory_path}: {problem}")
+    return summary, trajectory, scenario
+
+
+def trajectory_problem(trajectory: dict[str, np.ndarray], n: int) -> str:
+    """What is wrong with a trajectory of one worm of ``n`` points ('' if nothing)."""
+    missing = [k for k in TRAJECTORY_FIELDS if k not in trajectory]
+    if missing:
+        return f"lacks the arrays {', '.join(missing)}"
+    t = np.asarray(trajectory["t"])
+    if t.ndim != 1 or not np.issubdtype(t.dtype, np.number):
+        return f"t has shape {t.shape} and type {t.dtype}: needs one number per sample"
+    if len(t) == 0:
+        return "holds no samples"
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        return "t is not finite and increasing"
+    shapes = {"x": (n,), "v": (n,), "spike_force": (n,), "link_length": (n - 1,),
+              "link_length_ref": (n - 1,), "actuator_force": (n - 1,)}
+    for key in TRAJECTORY_FIELDS:
+        value = np.asarray(trajectory[key])
+        expected = (len(t), *shapes.get(key, ()))
+        if value.shape != expected or not np.issubdtype(value.dtype, np.number):
+            return (f"{key} has shape {value.shape} and type {value.dtype}, expected "
+                    f"{expected} numbers (one worm of N = {n}, {len(t)} samples)")
+    return ""
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__

@@ -10,8 +10,11 @@ from __future__ import annotations
 
 import math
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -22,8 +25,8 @@ from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.engines.ode import OdePhysics
 from mjworm.errors import SimulationDiverged
 from mjworm.sim.recording import Recorder
-from mjworm.sim.results import RunResult, RunStats, summarize
-from mjworm.sim.scenario import to_dict
+from mjworm.sim.results import Instant, RunResult, RunStats, summarize
+from mjworm.sim.scenario import step_count, to_dict
 
 BACKENDS = ("mujoco", "ode")
 DEFAULT_BACKEND = "mujoco"
@@ -33,7 +36,9 @@ def make_physics(scenario: Scenario, backend: str, x0: np.ndarray) -> Physics:
     """The physics of ``backend`` ("ode" or "mujoco") for the worms starting at x0 (B, N)."""
     if backend == "ode":
         return OdePhysics(scenario.worm, dt=scenario.integration.dt,
-                          gravity=scenario.ramp.gravity, x0=x0)
+                          gravity=scenario.ramp.gravity, x0=x0, ground=scenario.ground,
+                          scheme=scenario.integration.scheme,
+                          saturation=scenario.transition.actuator_saturation)
     if backend == "mujoco":
         return MujocoPhysics(scenario, x0=x0)
     raise ValueError(f"backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
@@ -42,9 +47,48 @@ def make_physics(scenario: Scenario, backend: str, x0: np.ndarray) -> Physics:
 StepHook = Callable[[float, Physics, ClosedLoop, np.ndarray, np.ndarray], None]
 
 
+class _DeferredSignals:
+    """Ctrl-C and SIGTERM held back while the loop steps, delivered where the state is whole.
+
+    In the main thread, the Python handlers of SIGINT and SIGTERM are replaced by one that
+    notes the signal; :func:`run_loop` stops at the end of the running stretch, records the
+    state there, and :meth:`deliver` calls the original handler (which raises
+    KeyboardInterrupt). Elsewhere (a worker thread) nothing changes.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.pending: list[int] = []
+        self.previous: dict[int, Callable[..., Any]] = {}
+
+    def __enter__(self) -> _DeferredSignals:
+        if threading.current_thread() is threading.main_thread():
+            for signum in self.SIGNALS:
+                handler = signal.getsignal(signum)
+                if callable(handler):
+                    self.previous[signum] = handler
+                    signal.signal(signum, self._note)
+        return self
+
+    def _note(self, signum: int, frame: object) -> None:
+        self.pending.append(signum)
+
+    def deliver(self) -> None:
+        """Call the original handler of each signal that arrived."""
+        while self.pending:
+            signum = self.pending.pop(0)
+            self.previous[signum](signum, None)
+
+    def __exit__(self, *exc_info: object) -> None:
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+
+
 def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
              recorder: Recorder | None = None, on_step: StepHook | None = None,
-             progress: Callable[[float], None] | None = None) -> RunStats:
+             progress: Callable[[float], None] | None = None,
+             stats: RunStats | None = None) -> RunStats:
     """Step ``physics`` under ``loop`` for the scenario's duration; returns the run's maxima.
 
     The steps run compiled (:meth:`ClosedLoop.advance`) between the events the runner needs:
@@ -56,21 +100,29 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
     Every ``record_dt`` (after recording the sample) it checks that the state, the forces and
     the gain are finite, and that the gain is below the stability limit of the explicit step
     (:func:`mjworm.core.params.max_stable_gain`); else it raises :class:`SimulationDiverged`.
+    The final state is always recorded, also when record_dt does not divide the duration.
+    Ctrl-C or SIGTERM stops the run at the end of a stretch: the state there is recorded and
+    checked, then KeyboardInterrupt is raised. ``stats`` (filled in place, so that a caller
+    has it after an exception) always describes the state the physics is in.
     """
     dt = scenario.integration.dt
-    steps = int(math.ceil(scenario.duration / dt - 1e-9))
-    stats = RunStats(maxima=loop.new_maxima())
+    steps = step_count(scenario)
+    stats = stats if stats is not None else RunStats(maxima=loop.new_maxima())
     check_every = (recorder.record_every if recorder is not None
                    else max(1, round(scenario.integration.record_dt / dt)))
     guard = DivergenceGuard(scenario)
     progress_every = max(1, steps // 200)
+    stats.last_finite = Instant.capture(stats.t, stats.steps, physics.x, loop.gain,
+                                        stats.maxima)
     if recorder is not None:
         loop.measure(0.0, physics.x, physics.v)
         recorder.sample(0.0, physics, loop, np.zeros_like(physics.x))
     idle_first, idle_end = hook_idle_steps(on_step, dt, steps)
     step = 0
-    with np.errstate(all="ignore"):  # a divergence is detected and reported by the guard
-        while step < steps:
+    sampled = 0  # the step of the last sample and check
+    # a divergence is detected and reported by the guard
+    with _DeferredSignals() as signals, np.errstate(all="ignore"):
+        while step < steps and not signals.pending:
             hooked = on_step is not None and not idle_first <= step < idle_end
             if hooked:
                 stop = step + 1
@@ -85,13 +137,19 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
             if hooked:
                 on_step(t, physics, loop, physics.spike_force, loop.actuator_force)
             if step % check_every == 0:
+                sampled = step
                 if recorder is not None:
                     loop.measure(t, physics.x, physics.v)
                     recorder.sample(t, physics, loop, physics.spike_force)
-                guard.check(t, physics, loop, physics.spike_force)
+                guard.check(t, physics, loop, physics.spike_force, stats)
             if progress is not None and step % progress_every == 0:
                 progress(t)
-        guard.check(stats.t, physics, loop, physics.spike_force)
+        if sampled != step:  # the final state, between two record times
+            if recorder is not None:
+                loop.measure(stats.t, physics.x, physics.v)
+                recorder.sample(stats.t, physics, loop, physics.spike_force)
+        guard.check(stats.t, physics, loop, physics.spike_force, stats)
+        signals.deliver()
     return stats
 
 
@@ -128,15 +186,19 @@ def _steps_ending_before(t: float, dt: float, steps: int, *, inclusive: bool) ->
 
 class DivergenceGuard:
     """The checks of :func:`run_loop` every ``record_dt``: finite quantities, and a gain the
-    explicit step can take. :meth:`check` raises :class:`SimulationDiverged`."""
+    scheme's step can take. :meth:`check` raises :class:`SimulationDiverged`."""
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.dt = scenario.integration.dt
-        self.gain_limit = max_stable_gain(scenario.worm, scenario.controller, self.dt)
+        self.scheme = scenario.integration.scheme
+        self.gain_limit = max_stable_gain(scenario.worm, scenario.controller, self.dt,
+                                          self.scheme)
         self.t_ok = 0.0
 
-    def check(self, t: float, physics: Physics, loop: ClosedLoop, spike: np.ndarray) -> None:
+    def check(self, t: float, physics: Physics, loop: ClosedLoop, spike: np.ndarray,
+              stats: RunStats | None = None) -> None:
+        """Raise SimulationDiverged, or note the instant as finite (in ``stats.last_finite``)."""
         quantities = (("position x", "mass", physics.x), ("velocity v", "mass", physics.v),
                       ("actuator force u", "link", loop.actuator_force),
                       ("gain k", "", loop.gain), ("spike force F_Z", "mass", spike))
@@ -153,13 +215,16 @@ class DivergenceGuard:
         gain = float(loop.gain[worm])
         if gain > self.gain_limit:
             sc = self.scenario
-            suggestion = max_stable_dt(sc.worm, sc.controller, 2.0 * gain)
+            suggestion = max_stable_dt(sc.worm, sc.controller, 2.0 * gain, self.scheme)
             where = f" of worm {worm}" if loop.batch > 1 else ""
             raise SimulationDiverged(
                 t, f"gain k = {gain:.1f} N/m{where} is above {self.gain_limit:.1f} N/m, the "
-                f"stability limit of the explicit step dt = {self.dt:g} s",
+                f"stability limit of the {self.scheme} step dt = {self.dt:g} s",
                 f"see mjworm.core.params.max_stable_dt; use integration.dt <= {suggestion:.2g} s")
         self.t_ok = t
+        if stats is not None:
+            stats.last_finite = Instant.capture(t, stats.steps, physics.x, loop.gain,
+                                                stats.maxima)
 
 
 def _where(index: tuple[int, ...], part: str, batch: int) -> str:
@@ -190,20 +255,27 @@ def simulate(scenario: Scenario, backend: str = "ode", *,
                             metadata={"backend": backend, "scenario": to_dict(scenario)})
     start = time.perf_counter()
     error = None
-    interrupted = False
-    stats = None
+    interrupted = diverged = False
+    stats = RunStats(maxima=loop.new_maxima())
     try:
-        stats = run_loop(scenario, physics, loop, recorder=recorder, progress=progress)
+        run_loop(scenario, physics, loop, recorder=recorder, progress=progress, stats=stats)
     except SimulationDiverged as exc:
         error = str(exc)
+        diverged = True
     except KeyboardInterrupt:
         interrupted = True
+    except OSError as exc:  # the trajectory stream cannot be written (e.g. a full disk)
+        if recorder is None:
+            raise
+        error = (f"writing the trajectory to {recorder.stream_dir} failed at t = {stats.t:.6g} s "
+                 f"({exc.strerror or exc}); the run stopped there")
     wall = time.perf_counter() - start
     trajectory = {}
     if recorder is not None:
         trajectory = recorder.arrays(0)
         recorder.close()
-    summary = summarize(scenario, backend, loop, physics, trajectory, stats, wall)
+    summary = summarize(scenario, backend, loop, physics, trajectory, stats, wall,
+                        diverged=diverged)
     if error:
         summary["error"] = error
     if interrupted:

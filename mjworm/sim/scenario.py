@@ -11,6 +11,8 @@ Schema (every key optional; defaults are the paper's Table 4)::
                   gain_actuator, spike_force_max, actuator_force_max, safety_factor,
                   actuator_limit, load_measure, frequency_floor
     [spikes]      mode ("exact" | "ratchet")
+    [ground]      model ("spikes" | "coulomb"), mu_forward, mu_backward, mu_static_forward,
+                  mu_static_backward (inf allowed for the backward ones), solver
     [integration] dt, record_dt            # s
 
 Every error is a :class:`ScenarioError` (a :class:`~mjworm.core.params.ParameterError`) whose
@@ -21,10 +23,12 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import errno
 import importlib.resources
 import math
 import os
 import re
+import stat
 import tomllib
 import types
 import typing
@@ -36,6 +40,7 @@ from mjworm.core.loop import scenario_gait, start_frequency
 from mjworm.core.params import (
     ControllerParams,
     GaitParams,
+    GroundParams,
     IntegrationParams,
     RampParams,
     Scenario,
@@ -56,8 +61,11 @@ SECTIONS: dict[str, type] = {
     "ramp": RampParams,
     "transition": TransitionParams,
     "spikes": SpikeParams,
+    "ground": GroundParams,
     "integration": IntegrationParams,
 }
+#: Keys whose value may be inf (TOML ``inf``): no backward motion.
+INFINITE_KEYS = ("ground.mu_backward", "ground.mu_static_backward")
 TOP_LEVEL = ("name", "description", "duration")
 NESTED: dict[str, dict[str, type]] = {
     "ramp.changes": {"at_mean_distance": float, "slope_deg": float},
@@ -86,19 +94,49 @@ def list_tasks() -> list[str]:
     return sorted(p.stem for p in tasks_dir().glob("*.toml"))
 
 
+def is_bare_name(name_or_path: str | os.PathLike) -> bool:
+    """True for a name like ``example1``: no folder separator and no suffix."""
+    text = os.fspath(name_or_path)
+    separators = [os.sep] + ([os.altsep] if os.altsep else [])
+    return (bool(text) and text not in (".", "..") and not any(c in text for c in separators)
+            and Path(text).suffix == "")
+
+
 def resolve(name_or_path: str | os.PathLike) -> Path:
-    """The scenario file for a path, or for the name of a file in ``tasks/``."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    candidate = tasks_dir() / f"{path.name}.toml"
-    if path.suffix == "" and candidate.is_file():
-        return candidate
-    known = list_tasks()
-    hint = difflib.get_close_matches(str(name_or_path), known, n=1)
-    suggestion = f"; did you mean {hint[0]!r}?" if hint else f"; known: {', '.join(known)}"
-    raise ScenarioError("scenario", str(name_or_path),
-                        f"no such file, nor a scenario in {tasks_dir()}{suggestion}")
+    """The scenario file for a path, or for the bare name of a file in ``tasks/``.
+
+    Only a bare name (:func:`is_bare_name`) is looked up in ``tasks/``; anything else is a
+    path and must be a file.
+    """
+    text = os.fspath(name_or_path)
+    if is_bare_name(text):
+        candidate = tasks_dir() / f"{text}.toml"
+        if candidate.is_file():
+            return candidate
+        known = list_tasks()
+        hint = difflib.get_close_matches(text, known, n=1)
+        suggestion = f"did you mean {hint[0]!r}?" if hint else f"known: {', '.join(known)}"
+        raise ScenarioError("scenario", text,
+                            f"no scenario of that name in {tasks_dir()} ({suggestion}); a "
+                            f"file needs its path, e.g. ./{text}.toml")
+    path = Path(text)
+    try:
+        info = path.stat()
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            reason = "is a loop of symbolic links"
+        elif exc.errno in (errno.ENOENT, errno.ENOTDIR):
+            toml = path.with_name(path.name + ".toml")
+            reason = "no such file" + (f"; did you mean {str(toml)!r}?" if toml.is_file()
+                                       else "")
+        else:
+            reason = f"cannot be read ({exc.strerror or exc})"
+        raise ScenarioError("scenario", text, reason) from None
+    if stat.S_ISDIR(info.st_mode):
+        raise ScenarioError("scenario", text, "is a folder, not a scenario file")
+    if not stat.S_ISREG(info.st_mode):
+        raise ScenarioError("scenario", text, "is not a regular file")
+    return path
 
 
 def parse_toml(text: str, source: str = "<string>") -> dict[str, Any]:
@@ -106,6 +144,7 @@ def parse_toml(text: str, source: str = "<string>") -> dict[str, Any]:
 
     The error's key is ``source:LINE`` and its value the offending line.
     """
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark, as some editors write
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -210,6 +249,8 @@ def _check_type(key: str, value: Any, hint: Any) -> Any:
             try:
                 return _check_type(key, value, option)
             except ScenarioError as exc:
+                if _is_of(value, option):  # the right kind, a bad value: say only why
+                    raise
                 errors.append(exc.reason)
         raise ScenarioError(key, value, " or ".join(dict.fromkeys(errors)))
     if hint is type(None):
@@ -231,7 +272,7 @@ def _check_type(key: str, value: Any, hint: Any) -> Any:
             number = float(value)
         except OverflowError:
             raise ScenarioError(key, value, "is too large") from None
-        if not math.isfinite(number):
+        if not math.isfinite(number) and key not in INFINITE_KEYS:
             raise ScenarioError(key, value, "must be finite")
         return number
     if hint is str:
@@ -249,6 +290,17 @@ def _check_type(key: str, value: Any, hint: Any) -> Any:
             return tuple(_check_type(f"{key}[{i}]", v, item) for i, v in enumerate(value))
         return tuple(value)
     return value
+
+
+def _is_of(value: Any, hint: Any) -> bool:
+    """Whether ``value`` is of the plain kind of ``hint`` (a number for float, and so on)."""
+    if typing.get_origin(hint) is typing.Literal:
+        return any(type(value) is type(choice) for choice in typing.get_args(hint))
+    if hint is float:
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if hint in (int, str, bool):
+        return type(value) is hint
+    return False
 
 
 def _section(section: str, table: Any) -> Any:
@@ -328,6 +380,22 @@ def from_dict(raw: dict[str, Any]) -> Scenario:
     return scenario
 
 
+#: The most steps a run may take: beyond 2**53 the step counter and ``t = step * dt`` are no
+#: longer exact (and no one means a run that long).
+MAX_STEPS = 2**53
+
+
+def step_count(scenario: Scenario) -> int:
+    """The number of steps of the scenario's run; a ParameterError if it is absurdly many."""
+    dt = scenario.integration.dt
+    count = scenario.duration / dt
+    if not count < MAX_STEPS:
+        raise ParameterError("duration", scenario.duration,
+                             f"is {count:.3g} steps of integration.dt = {dt:g} s, more than "
+                             f"2^53 = {MAX_STEPS:.3g}, the most a run counts exactly")
+    return int(math.ceil(count - 1e-9))
+
+
 def check(scenario: Scenario) -> None:
     """Cross-field checks of a scenario; raises ScenarioError naming the key and value.
 
@@ -336,6 +404,8 @@ def check(scenario: Scenario) -> None:
     (:func:`mjworm.core.params.max_stable_dt` at :func:`mjworm.core.params.expected_gain`).
     """
     try:
+        step_count(scenario)
+        _check_ground(scenario)
         _check_gaits(scenario)
         _check_time_step(scenario)
     except ParameterError as exc:
@@ -343,6 +413,17 @@ def check(scenario: Scenario) -> None:
     except ArithmeticError as exc:  # extreme but finite values, e.g. 1e-300 * 1e-300
         raise ScenarioError("gait.frequency", scenario.gait.frequency,
                             f"cannot be computed from these parameters ({exc})") from None
+
+
+def _check_ground(scenario: Scenario) -> None:
+    """The ground against the MuJoCo spike mode, and a passive worm against the transition."""
+    if scenario.ground.model == "coulomb" and scenario.spikes.mode == "ratchet":
+        raise ParameterError("spikes.mode", scenario.spikes.mode,
+                             'the ratchet realises the ideal spikes only; with ground.model = '
+                             '"coulomb" use spikes.mode = "exact"')
+    if not scenario.controller.enabled and scenario.transition.enabled:
+        raise ParameterError("transition.enabled", True,
+                             "needs the controller: controller.enabled is false")
 
 
 def _check_gaits(scenario: Scenario) -> None:
@@ -378,6 +459,31 @@ def _check_gaits(scenario: Scenario) -> None:
         f_top = gaits.f_max(n, fastest, scenario.gait.epsilon, scenario.worm.rest_length,
                             math.radians(slope), ramp.gravity)
         _check_frequency(scenario, f_top, f"f_max(a = {fastest}) at {slope:g} deg")
+    _check_frequency_floor(scenario)
+
+
+def _check_frequency_floor(scenario: Scenario) -> None:
+    """The transition's floor must lie below every f_max(a) it may clip to, and its interval
+    T/N must last at least one step."""
+    tp = scenario.transition
+    n = scenario.worm.n
+    floor = tp.frequency_floor
+    dt = scenario.integration.dt
+    if 1.0 / (floor * n) < dt:
+        raise ParameterError("transition.frequency_floor", floor,
+                             f"an interval T/N = {1.0 / (floor * n):.3g} s at the floor is "
+                             f"shorter than integration.dt = {dt:g} s")
+    ramp = scenario.ramp
+    slopes = [s for s in [ramp.slope_deg] + [c.slope_deg for c in ramp.changes] if s > 0]
+    if not slopes:
+        return
+    slowest = max(tp.gaits) if tp.gaits else n - 1
+    f_low = gaits.f_max(n, slowest, scenario.gait.epsilon, scenario.worm.rest_length,
+                        math.radians(min(slopes)), ramp.gravity)
+    if floor >= f_low:
+        raise ParameterError("transition.frequency_floor", floor,
+                             f"must be below f_max(a = {slowest}) = {f_low:.4g} Hz at "
+                             f"{min(slopes):g} deg, the slowest gait's top frequency")
 
 
 def _check_frequency(scenario: Scenario, frequency: float, what: str = "") -> None:
@@ -399,13 +505,24 @@ def _check_time_step(scenario: Scenario) -> None:
     """``dt`` must be stable at the gain the controller is expected to reach."""
 
     dt = scenario.integration.dt
+    scheme = scenario.integration.scheme
     gain = expected_gain(scenario)
-    limit = max_stable_dt(scenario.worm, scenario.controller, gain)
+    limit = max_stable_dt(scenario.worm, scenario.controller, gain, scheme)
+    if dt >= limit and limit < 1e-6 * dt:  # no step anyone would take: blame the worm
+        worm = scenario.worm
+        bound = f"{limit:.3g} s" if limit > 0 else "a bound that underflows to 0 s"
+        raise ParameterError(
+            "worm.mass", worm.mass,
+            f"too small against worm.stiffness = {worm.stiffness:g} N/m and worm.damping = "
+            f"{worm.damping:g} N s/m (and the expected gain k = {gain:.3g} N/m): a stable "
+            f"{scheme} step would need dt < {bound} (see mjworm.core.params.max_stable_dt)")
     if dt >= limit:
         raise ParameterError(
             "integration.dt", dt,
-            f"too large for a stable run: the explicit step needs dt < {limit:.3g} s at the "
-            f"expected gain k = {gain:.0f} N/m (see mjworm.core.params.max_stable_dt)")
+            f"too large for a stable run: the {scheme} step needs dt < {limit:.3g} s at the "
+            f"expected gain k = {gain:.0f} N/m (see mjworm.core.params.max_stable_dt"
+            + ('; integration.scheme = "implicit" takes far larger steps)'
+               if scheme == "explicit" else ")"))
 
 
 def load(name_or_path: str | os.PathLike, overrides: list[str] | tuple[str, ...] = ()

@@ -2,14 +2,18 @@
 
 The machine is shared and noisy, so every quantity is measured several times, interleaved
 with the others (round-robin), and the best of each is kept; a ratio compares two numbers of
-the same run. What is measured, on Example 1 (N = 10, dt = 2e-4 s) unless said otherwise:
+the same run. The per-step rates run Example 1 (N = 10) with the explicit scheme at
+dt = 2e-4 s, the step of the paper's runs, so that raw ``mj_step`` steps the same model;
+the end-to-end runs take each scenario's own (implicit, 1e-3 s) step. What is measured:
 
 - ``raw mj_step``: MuJoCo stepping the same model in C (``mj_step(m, d, nstep)``), no Python
   between steps: the limit.
 - the single-worm closed loop of mjworm on MuJoCo, exact and ratchet spikes, and on the ODE;
 - the batch rate in worm-steps/s: ranking N = 10, all 180 gaits in one simulation;
 - the plain implementation (:mod:`mjworm.studies.plain`), a per-step numpy loop at the same step;
-- Example 1 end to end (40 s, with recording) against the plain implementation;
+- Example 1 end to end (40 s, with recording) against the plain implementation at its
+  converged step 2e-4 s, and the implicit scheme against the explicit one: Example 1 and
+  Example 3 end to end, and the ranking of N = 10 (``--quick`` leaves these out);
 - rendering in frames per second;
 - how the closed loop's cost grows with N, and the batch rate with the number of worms.
 """
@@ -32,6 +36,7 @@ from mjworm.core.params import Scenario
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.sim import batch, scenario
 from mjworm.sim import run as runner
+from mjworm.studies import ranking
 from mjworm.studies.plain import plain_run
 from mjworm.viz import video as render
 
@@ -56,8 +61,23 @@ class Measurement:
         return self.work / self.best
 
 
-def _scenario(duration: float, overrides: tuple[str, ...] = ()) -> Scenario:
-    return scenario.load("example1", [f"duration={duration}", *overrides])
+#: The per-step benchmarks' step: the explicit scheme at the paper's 2e-4 s.
+EXPLICIT = ('integration.scheme="explicit"', "integration.dt=2e-4")
+
+
+def _scenario(duration: float, overrides: tuple[str, ...] = EXPLICIT,
+              name: str = "example1") -> Scenario:
+    return scenario.load(name, [f"duration={duration}", *overrides])
+
+
+def ranking_run(backend: str, overrides: tuple[str, ...] = ()) -> Callable[[], float]:
+    """A timer of ``mjworm rank --n 10`` (every gait of every a) on ``backend``."""
+    def run() -> float:
+        start = time.perf_counter()
+        ranking.rank(ranking.ranking_scenario(10, overrides), backend=backend)
+        return time.perf_counter() - start
+
+    return run
 
 
 def raw_step_rate(sc: Scenario, steps: int, batch: int = 1) -> Callable[[], float]:
@@ -140,7 +160,8 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
     steps = round(loop_duration / dt)
     batch_steps = round(batch_duration / dt)
     base = _scenario(loop_duration)
-    ratchet = _scenario(loop_duration, ('spikes.mode="ratchet"',))
+    ratchet = _scenario(loop_duration, (*EXPLICIT, 'spikes.mode="ratchet"'))
+    implicit = _scenario(loop_duration, ("integration.dt=2e-4",))
     batch_sc = _scenario(batch_duration)
     cores = batch.available_threads()
     items: list[tuple[Measurement, Callable[[], float]]] = [
@@ -151,6 +172,9 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
         (Measurement("closed loop, MuJoCo ratchet", "steps", steps),
          closed_loop(ratchet, "mujoco")),
         (Measurement("closed loop, ODE", "steps", steps), closed_loop(base, "ode")),
+        (Measurement("closed loop, MuJoCo implicit", "steps", steps),
+         closed_loop(implicit, "mujoco")),
+        (Measurement("closed loop, ODE implicit", "steps", steps), closed_loop(implicit, "ode")),
         (Measurement("plain numpy loop", "steps", steps), plain_loop(loop_duration)),
         (Measurement("raw mj_step, 180 chains in one model", "worm-steps", 180 * batch_steps),
          raw_step_rate(batch_sc, batch_steps, 180)),
@@ -164,12 +188,32 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
                      180 * batch_steps), batch_loop(batch_sc, "ode", threads=cores)),
     ]
     if not quick:
-        full = _scenario(40.0)
+        full = _scenario(40.0, ())
+        full_explicit = _scenario(40.0)
+        example3 = scenario.load("example3")
+        example3_explicit = scenario.load("example3", list(EXPLICIT))
         items += [
             (Measurement("Example 1 end to end, ODE", "runs", 1), closed_loop(full, "ode", True)),
             (Measurement("Example 1 end to end, MuJoCo", "runs", 1),
              closed_loop(full, "mujoco", True)),
             (Measurement("Example 1 end to end, plain", "runs", 1), plain_loop(40.0)),
+            (Measurement("Example 1 end to end, ODE explicit", "runs", 1),
+             closed_loop(full_explicit, "ode", True)),
+            (Measurement("Example 1 end to end, MuJoCo explicit", "runs", 1),
+             closed_loop(full_explicit, "mujoco", True)),
+            (Measurement("Example 3 end to end, ODE", "runs", 1),
+             closed_loop(example3, "ode", True)),
+            (Measurement("Example 3 end to end, MuJoCo", "runs", 1),
+             closed_loop(example3, "mujoco", True)),
+            (Measurement("Example 3 end to end, ODE explicit", "runs", 1),
+             closed_loop(example3_explicit, "ode", True)),
+            (Measurement("Example 3 end to end, MuJoCo explicit", "runs", 1),
+             closed_loop(example3_explicit, "mujoco", True)),
+            (Measurement("ranking N = 10, ODE", "runs", 1), ranking_run("ode")),
+            (Measurement("ranking N = 10, MuJoCo", "runs", 1), ranking_run("mujoco")),
+            (Measurement("ranking N = 10, ODE explicit", "runs", 1), ranking_run("ode", EXPLICIT)),
+            (Measurement("ranking N = 10, MuJoCo explicit", "runs", 1),
+             ranking_run("mujoco", EXPLICIT)),
         ]
     if with_render:
         timer, frames = render_rate(15 if quick else 60)
@@ -213,6 +257,10 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
             "Example 1 end to end, ODE", "Example 1 end to end, plain")
         ratios["Example 1 end to end: MuJoCo vs plain"] = ratio(
             "Example 1 end to end, MuJoCo", "Example 1 end to end, plain")
+        for what in ("Example 1 end to end", "Example 3 end to end", "ranking N = 10"):
+            for engine in ("ODE", "MuJoCo"):
+                ratios[f"{what}, {engine}: implicit vs explicit"] = ratio(
+                    f"{what}, {engine}", f"{what}, {engine} explicit")
     if with_render:
         ratios["simulated s per rendering s at 30 fps (ODE loop)"] = (
             rates["rendering 640x360"].rate / 30.0)
@@ -234,10 +282,10 @@ def measure_scaling(quick: bool, repeats: int) -> dict:
     duration = 1.0 if quick else 2.0
     by_n = {}
     for n in (4, 10, 30, 100):
-        sc = _scenario(duration, (f"worm.n={n}", "integration.dt=1e-6"))
+        sc = _scenario(duration, (*EXPLICIT, f"worm.n={n}", "integration.dt=1e-6"))
         stable = params.max_stable_dt(sc.worm, sc.controller, params.expected_gain(sc))
         dt = min(2e-4, 0.5 * stable)
-        sc = _scenario(duration, (f"worm.n={n}", f"integration.dt={dt!r}",
+        sc = _scenario(duration, (*EXPLICIT, f"worm.n={n}", f"integration.dt={dt!r}",
                                   f"integration.record_dt={dt * 50!r}"))
         steps = round(duration / dt)
         timers = {"raw mj_step": raw_step_rate(sc, steps),

@@ -81,6 +81,10 @@ class RankingParams:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
                 raise ParameterError(f"ranking.{name}", value, "must be a finite number >= 0")
+        weights = (self.weight_gain, self.weight_spike, self.weight_actuator)
+        if not any(weights):
+            raise ParameterError("ranking.weights", list(weights),
+                                 "must not all be 0: every W of eq. 8 would be 0")
         for name in ("transient_periods", "stationary_periods"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -125,7 +129,8 @@ def tie_ranks(values: np.ndarray, groups: np.ndarray, rtol: float = 1e-8
     """Competition ranks (1 = smallest) within equal ``groups``, and a tie-class id per entry.
 
     Sorted neighbours within ``rtol`` (relative to the larger magnitude) fall into one class;
-    every member of a class gets the rank of the class's first member (1, 1, 3, ...).
+    every member of a class gets the rank of the class's first member (1, 1, 3, ...). A value
+    that is not a finite number is not ranked: rank 0, a class of its own.
     """
     values = np.asarray(values, dtype=float)
     groups = np.asarray(groups)
@@ -134,6 +139,10 @@ def tie_ranks(values: np.ndarray, groups: np.ndarray, rtol: float = 1e-8
     next_class = 0
     for group in np.unique(groups):
         members = np.flatnonzero(groups == group)
+        for index in members[~np.isfinite(values[members])]:
+            tie_class[index] = next_class
+            next_class += 1
+        members = members[np.isfinite(values[members])]
         order = members[np.argsort(values[members], kind="stable")]
         current_rank = 1
         for position, index in enumerate(order):
@@ -338,7 +347,8 @@ class Ranking:
             paper = gaits.paper_gait(self.n, a)
             best = self.best(a)
             entry: dict[str, Any] = {"a": a, "best": [r["label"] for r in best],
-                                     "W_tot": best[0]["W_tot"], "paper": None,
+                                     "W_tot": best[0]["W_tot"] if best else math.nan,
+                                     "paper": None,
                                      "match": None, "paper_rank": None}
             if paper is not None:
                 paper_row = self.row(paper)
@@ -420,7 +430,7 @@ def format_ranking(ranking: Ranking) -> str:
     comparison = ranking.paper_comparison()
     has_paper = any(c["paper"] is not None for c in comparison)
     best_text = {c["a"]: " = ".join(c["best"]) + (" (tie)" if len(c["best"]) > 1 else "")
-                 for c in comparison}
+                 if c["best"] else "none (W_tot not finite)" for c in comparison}
     width = max([len("best (min W_tot)"), *map(len, best_text.values())])
     paper_width = max([len("paper (Tables 1-3)")]
                       + [len(c["paper"]) for c in comparison if c["paper"] is not None])
@@ -432,7 +442,8 @@ def format_ranking(ranking: Ranking) -> str:
         line = f"{c['a']:>3}  {best_text[c['a']]:<{width}} {c['W_tot']:8.4f}"
         if c["paper"] is not None:
             verdict = "match" if c["match"] else "differs"
-            line += (f"  {c['paper']:<{paper_width}} {verdict:<7} {c['paper_rank']} of "
+            place = c["paper_rank"] if c["paper_rank"] else "unranked"
+            line += (f"  {c['paper']:<{paper_width}} {verdict:<7} {place} of "
                      f"{2 * ranking.n} (W_tot {c['paper_W_tot']:.4f})")
         lines.append(line)
     if has_paper:

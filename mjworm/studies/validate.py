@@ -47,11 +47,30 @@ def _tolerances(relative: float, dx: float) -> dict[str, Tolerance]:
     return table
 
 
-#: Tolerances per spike mode: 0.5 % and 1 cm for "exact", 2 % and 5 cm for "ratchet".
+def _contact_tolerances() -> dict[str, Tolerance]:
+    table = _tolerances(0.02, 0.02)
+    # MuJoCo's sliding contacts hop (docs/friction.md): the peak ground force is an impact,
+    # and the controller's peak |u| answers the jolt (u has the velocity term k kappa e')
+    table["max_spike_force"] = Tolerance(absolute=math.inf)
+    table["max_abs_actuator_force"] = Tolerance(absolute=math.inf)
+    return table
+
+
+#: Tolerances per spike mode: 0.5 % and 1 cm for "exact", 2 % and 5 cm for "ratchet"; for
+#: MuJoCo's own contact friction ("contact") 2 % and 2 cm, and the peak forces not compared.
 TOLERANCES: dict[str, dict[str, Tolerance]] = {
     "exact": _tolerances(0.005, 0.01),
     "ratchet": _tolerances(0.02, 0.05),
+    "contact": _contact_tolerances(),
 }
+
+
+def scenario_mode(scenario: Scenario) -> str:
+    """The key of :data:`TOLERANCES` for a scenario: "contact", or its spike mode."""
+    ground = scenario.ground
+    if ground.model == "coulomb" and ground.solver == "contact":
+        return "contact"
+    return scenario.spikes.mode
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -111,7 +130,7 @@ def max_trajectory_deviation(x_ode: np.ndarray, x_mujoco: np.ndarray) -> float:
 def compare(scenario: Scenario,
             tolerances: dict[str, Tolerance] | None = None) -> Report:
     """Run ``scenario`` on both backends and compare; tolerances default by spike mode."""
-    mode = scenario.spikes.mode
+    mode = scenario_mode(scenario)
     tolerances = tolerances or TOLERANCES[mode]
     results = {backend: runner.simulate(scenario, backend) for backend in ("ode", "mujoco")}
     errors = []
@@ -138,6 +157,8 @@ def compare(scenario: Scenario,
 
 def _tolerance_text(row: Row) -> str:
     t = row.tolerance
+    if math.isinf(t.absolute) or math.isinf(t.relative):
+        return "not compared"
     if t.relative and t.absolute > _FLOOR:
         return f"{100 * t.relative:g} % + {t.absolute:g} {row.unit}"
     if t.relative:
@@ -150,7 +171,9 @@ def format_report(report: Report) -> str:
     sc = report.scenario
     lines = [
         f"validate {sc.name}: N = {sc.worm.n}, slope {sc.ramp.slope_deg:g} deg, "
-        f"{sc.duration:g} s, dt = {sc.integration.dt:g} s, spikes = {report.mode}",
+        f"{sc.duration:g} s, dt = {sc.integration.dt:g} s, spikes = {report.mode}"
+        + (f", ground = {sc.ground.model} (mu {sc.ground.mu_forward:g} / "
+           f"{sc.ground.mu_backward:g})" if sc.ground.model != "spikes" else ""),
         f"{'quantity':<28}{'ode':>14}{'mujoco':>14}{'deviation':>12}{'rel':>10}"
         f"{'tolerance':>16}  ok",
     ]

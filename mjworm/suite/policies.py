@@ -14,6 +14,8 @@ Both are callables ``policy(time_step) -> action``; reset happens on a FIRST tim
 
 from __future__ import annotations
 
+import math
+
 import dm_env
 import numpy as np
 
@@ -56,6 +58,7 @@ class TransitionPolicy:
     def reset(self) -> None:
         """Start over in the scenario's starting gait."""
         sc = self.scenario
+        self.start_slope = math.radians(sc.ramp.slope_deg)  # rad, where no slope is observed
         self.transition = GaitTransition(sc.transition, start=scenario_gait(sc),
                                          epsilon=sc.gait.epsilon,
                                          rest_length=sc.worm.rest_length,
@@ -71,6 +74,7 @@ class TransitionPolicy:
             spike, actuator = obs["interval_loads"]
             loads = IntervalLoads(spike_force=float(spike), actuator_force=float(actuator))
             period_end = int(obs["interval"]) == self.scenario.worm.n - 1
-            decision = self.transition.decide(frequency, loads, float(obs["slope"]), period_end)
+            slope = float(obs["slope"]) if "slope" in obs else self.start_slope
+            decision = self.transition.decide(frequency, loads, slope, period_end)
             frequency = decision.frequency
         return np.array([float(self.transition.gait.a), frequency])

@@ -22,6 +22,14 @@ Tasks:
   gait tables). The paper's transition algorithm is the baseline policy
   (:class:`mjworm.suite.policies.TransitionPolicy`). Based on Example 3 by default.
 
+Actions are normalised to [-1, 1] and map linearly onto the physical bounds above
+(``physical_actions=True``: the action in physical units; ``Crawl.physical_action_spec``). An
+episode starts at a random state drawn from the task's random state: each point moved by up
+to ``start_noise * l0`` and, where the ramp's slope changes, the first slope tilted by up to
+``slope_noise_deg``; ``exact_start=True`` keeps the paper's start. ``slope`` is observed only
+where the ramp's slope changes. dm_control's own ``suite_test.py`` passes on these tasks
+(``tests/test_dm_control_suite.py``).
+
 Every physics step (``integration.dt``) applies the exact spikes of the MuJoCo backend
 (:class:`mjworm.engines.mujoco.physics.MujocoPhysics`), and the ramp tilts when the worm's mean
 position passes the scenario's slope-change distances (:meth:`ClosedLoop.observe`).
@@ -57,13 +65,14 @@ from dm_env import specs
 
 from mjworm.core import gait as gaits
 from mjworm.core.gait import Gait
-from mjworm.core.loop import ClosedLoop, Maxima, scenario_gait
+from mjworm.core.loop import ClosedLoop, scenario_gait
 from mjworm.core.params import Scenario, WormParams
 from mjworm.core.transition import Decision, GaitTransition, IntervalLoads
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim import scenario as scenarios
+from mjworm.suite.worms import Worms
 
 SUITE = containers.TaggedTasks()
 
@@ -71,6 +80,8 @@ CONTROL_TIMESTEP = 0.01  # s, default agent step of the force-level tasks
 GAIT_CONTROL_TIMESTEP = 0.02  # s, default agent step of the gait task
 FORCE_BOUND = 2.0  # hard actuator bound in units of u_max where the scenario has no saturation
 PENALTY_MARGIN = 0.5  # relative excess over a limit at which the reward reaches 0
+START_NOISE = 0.01  # of l0: a random start moves each point by up to this (uniform)
+SLOPE_NOISE_DEG = 1.0  # deg: a random start tilts a changing ramp's first slope by up to this
 
 
 def get_model(scenario: Scenario) -> mj.MjModel:
@@ -78,18 +89,31 @@ def get_model(scenario: Scenario) -> mj.MjModel:
     return mjcf.build_model(scenario)
 
 
-def task_scenario(name: str, n: int | None = None,
-                  overrides: Sequence[str] = ()) -> Scenario:
+def task_scenario(name: str, n: int | None = None, overrides: Sequence[str] = (), *,
+                  slope_deg: float | None = None) -> Scenario:
     """The scenario ``name`` from ``tasks/`` with ``--set``-style overrides and N mass points.
+
+    ``slope_deg`` (the task keyword) sets the starting slope, as ``ramp.slope_deg=...``.
 
     With an ``n`` other than the file's, the starting gait becomes the paper's (or the
     default) gait of ``a' = min(a, n-1)`` resting points, the allowed gaits drop those with
     ``a >= n``, and a gait table is dropped.
     """
-    raw = scenarios.apply_overrides(scenarios.load_raw(name), list(overrides))
+    raw = scenarios.apply_overrides(scenarios.load_raw(name),
+                                    list(task_scenario_overrides(overrides)))
     if n is not None:
         raw = _resized(raw, n)
+    if slope_deg is not None:
+        raw = {**raw, "ramp": {**raw.get("ramp", {}), "slope_deg": slope_deg}}
     return scenarios.from_dict(raw)
+
+
+def task_scenario_overrides(overrides: Sequence[str]) -> tuple[str, ...]:
+    """``overrides`` checked: a list of ``"KEY=VALUE"`` strings (not one string)."""
+    if isinstance(overrides, str | bytes) or not all(isinstance(o, str) for o in overrides):
+        raise ParameterError("overrides", overrides,
+                             'must be a list of "KEY=VALUE" strings, e.g. ["worm.n=4"]')
+    return tuple(overrides)
 
 
 def _resized(raw: dict[str, Any], n: int) -> dict[str, Any]:
@@ -156,15 +180,44 @@ def _make_environment(task: base.Task, physics: Physics, time_limit: float | Non
         kwargs.setdefault("control_timestep", control_timestep)
     if time_limit is None:
         time_limit = task.scenario.duration
+    _check_environment_inputs(time_limit, kwargs)
     env = Environment(physics, task, time_limit=time_limit, **kwargs)
     task.control_substeps = round(env.control_timestep() / physics.timestep())
     return env
 
 
+def _check_environment_inputs(time_limit: Any, kwargs: dict[str, Any]) -> None:
+    """``time_limit`` > 0 (inf: none), ``n_sub_steps`` an integer >= 1, ``control_timestep``
+    a finite number > 0; a ParameterError naming the bad one."""
+    def number(value: Any) -> bool:
+        return isinstance(value, int | float | np.integer | np.floating) \
+            and not isinstance(value, bool)
+
+    if not (number(time_limit) and time_limit > 0):  # also refuses NaN
+        raise ParameterError("time_limit", time_limit, "must be a number > 0 s (inf: none)")
+    steps = kwargs.get("n_sub_steps")
+    if steps is not None and not (isinstance(steps, int | np.integer)
+                                  and not isinstance(steps, bool) and steps >= 1):
+        raise ParameterError("environment_kwargs.n_sub_steps", steps,
+                             "must be an integer >= 1")
+    timestep = kwargs.get("control_timestep")
+    if timestep is not None and not (number(timestep) and 0 < timestep < math.inf):
+        raise ParameterError("environment_kwargs.control_timestep", timestep,
+                             "must be a finite number > 0 s")
+
+
+#: The force-level tasks step explicitly at 2e-4 s, as the paper's runs did: the agent's force
+#: comes with no velocity gain that the implicit scheme could take inside the step, and an
+#: agent that acts like the paper's PD law would make a 1e-3 s step unstable. ``overrides``
+#: come after these, so a task can still choose another step.
+FORCE_TASK_INTEGRATION = ('integration.scheme="explicit"', "integration.dt=2e-4")
+
+
 def _make_force_task(name: str, n: int | None, time_limit: float | None, random: Any,
                      overrides: Sequence[str], environment_kwargs: dict | None,
                      **task_kwargs: Any) -> Environment:
-    scenario = task_scenario(name, n, overrides)
+    overrides = (*FORCE_TASK_INTEGRATION, *task_scenario_overrides(overrides))
+    scenario = task_scenario(name, n, overrides, slope_deg=task_kwargs.pop("slope_deg", None))
     physics = Physics.from_scenario(scenario)
     task = Crawl(scenario, random=random, **task_kwargs)
     return _make_environment(task, physics, time_limit, CONTROL_TIMESTEP, environment_kwargs)
@@ -214,17 +267,21 @@ def example5(n=None, time_limit=None, random=None, overrides=(), environment_kwa
 def gait(n=None, scenario="example3", time_limit=None, random=None, overrides=(),
          environment_kwargs=None, **task_kwargs):
     """Gait-level task: the agent picks (a, f); the adaptive controller tracks the gait."""
-    sc = task_scenario(scenario, n, overrides)
+    sc = task_scenario(scenario, n, overrides, slope_deg=task_kwargs.pop("slope_deg", None))
     physics = Physics.from_scenario(sc)
     task = GaitSelection(sc, random=random, **task_kwargs)
     return _make_environment(task, physics, time_limit, GAIT_CONTROL_TIMESTEP,
                              environment_kwargs)
 
 
-def _slope_tracker(scenario: Scenario) -> ClosedLoop:
-    """A closed loop used only for its slope changes (no transition)."""
+def _slope_tracker(scenario: Scenario, batch: int = 1) -> ClosedLoop:
+    """A closed loop of ``batch`` worms used only for its slope changes (no transition)."""
     tp = dataclasses.replace(scenario.transition, enabled=False)
-    return ClosedLoop(dataclasses.replace(scenario, transition=tp))
+    scenario = dataclasses.replace(scenario, transition=tp)
+    if batch == 1:
+        return ClosedLoop(scenario)
+    start = scenario_gait(scenario) if scenario.gait.reference == "wave" else None
+    return ClosedLoop(scenario, [start] * batch)
 
 
 class Physics(mujoco.Physics):
@@ -249,23 +306,29 @@ class Physics(mujoco.Physics):
         self.scenario = scenario
         self._backend = backend
         self._dt = scenario.integration.dt
-        n = scenario.worm.n
-        self._steps = 0
-        self._held_force = np.zeros((1, n - 1))
-        self._force = np.zeros(n - 1)
-        self._peaks = Maxima(spike_force=np.zeros((1, n)), actuator_force=np.zeros((1, n - 1)),
-                             gain=np.zeros(1))
-        self._mean_before = self.mean_position()
-        self._mean_start = self._mean_before
-        self.attach(loop, builtin_controller=False)
+        self.worms = Worms(backend, loop)
+
+    @property
+    def closed_loop(self) -> ClosedLoop:
+        """The loop the physics steps with (the task's, after :meth:`attach`)."""
+        return self.worms.loop
+
+    @property
+    def builtin_controller(self) -> bool:
+        """Whether the loop's controller sets the forces (the gait task)."""
+        return self.worms.builtin_controller
 
     def attach(self, loop: ClosedLoop, builtin_controller: bool) -> None:
         """Use ``loop`` for slope changes and, if ``builtin_controller``, for the forces."""
         if loop.batch != 1 or loop.n != self.scenario.worm.n:
             raise ValueError(f"the loop must hold one worm of N = {self.scenario.worm.n}")
-        self.closed_loop = loop
-        self.builtin_controller = bool(builtin_controller)
-        loop.controlled = self.builtin_controller
+        self.worms.attach(loop, builtin_controller)
+
+    def start_at(self, x0: np.ndarray, slope_deg: float | None = None) -> None:
+        """Put the worm at rest at positions x0 (N,) in m on ``slope_deg`` (the episode's start)."""
+        self.worms.reset_worm(0, x0, slope_deg)
+        self._mean_start = self.mean_position()
+        self.data.time = 0.0
 
     def reset(self, keyframe_id=None) -> None:
         """Rebuild the model and data: initial state, starting slope, no history."""
@@ -283,7 +346,7 @@ class Physics(mujoco.Physics):
 
     def set_control(self, control) -> None:
         """Hold actuator forces u (N-1,) in N for the next steps (without the built-in loop)."""
-        self._held_force[0] = control
+        self.worms.held_force[0] = control
 
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics steps of dt as one compiled stretch of the closed loop.
@@ -291,30 +354,22 @@ class Physics(mujoco.Physics):
         Spikes, slope changes and (with the built-in controller) the controller and the
         interval ends run at every step, as in the runner (:meth:`ClosedLoop.advance`).
         """
-        loop = self.closed_loop
-        for peak in self._peaks:
-            peak.fill(0.0)
-        self._mean_before = self.mean_position()
-        if not self.builtin_controller:
-            loop.signals.actuator_force[:] = self._held_force
         try:
-            self._steps, _ = loop.advance(self._backend, self._steps, self._steps + nstep,
-                                          self._peaks)
+            self.worms.step(nstep)
         except SimulationDiverged as exc:
             raise control.PhysicsError(str(exc)) from exc
         finally:
-            self.data.time = self._steps * self._dt
-        self._force[:] = loop.signals.actuator_force[0]
+            self.data.time = self.time()
         if self.legacy_step:
             mj.mj_step1(self.model.ptr, self.data.ptr)
 
     def time(self) -> float:
         """s, elapsed time: physics steps times dt (exact, as in the runner)."""
-        return self._steps * self._dt
+        return int(self.worms.steps[0]) * self._dt
 
     def steps(self) -> int:
         """Physics steps taken since the reset."""
-        return self._steps
+        return int(self.worms.steps[0])
 
     def positions(self) -> np.ndarray:
         """m, positions x_i along the ramp (uphill positive), head first, (N,)."""
@@ -344,16 +399,15 @@ class Physics(mujoco.Physics):
 
     def mean_position(self) -> float:
         """m, mean position of the mass points (the centre of mass for equal masses)."""
-        x = self._backend.x[0]
-        return float(x.sum()) / x.shape[0]
+        return float(self.worms.mean_positions()[0])
 
     def distance(self) -> float:
         """m, advance of the mean position since the start."""
-        return self.mean_position() - self._mean_start
+        return self.mean_position() - float(self.closed_loop.mean_start[0])
 
     def progress(self) -> float:
         """m, advance of the mean position during the last :meth:`step` call."""
-        return self.mean_position() - self._mean_before
+        return self.mean_position() - float(self.worms.mean_before[0])
 
     def spike_forces(self) -> np.ndarray:
         """N, spike forces F_Z,i >= 0 of the last physics step, (N,)."""
@@ -361,15 +415,15 @@ class Physics(mujoco.Physics):
 
     def peak_spike_forces(self) -> np.ndarray:
         """N, each point's largest spike force during the last :meth:`step` call, (N,)."""
-        return self._peaks.spike_force[0].copy()
+        return self.worms.peaks.spike_force[0].copy()
 
     def actuator_forces(self) -> np.ndarray:
         """N, actuator forces u_j of the last physics step, (N-1,)."""
-        return self._force.copy()
+        return self.worms.force[0].copy()
 
     def peak_actuator_forces(self) -> np.ndarray:
         """N, each link's largest |u_j| during the last :meth:`step` call, (N-1,)."""
-        return self._peaks.actuator_force[0].copy()
+        return self.worms.peaks.actuator_force[0].copy()
 
     def slope(self) -> float:
         """rad, the slope the worm is on."""
@@ -380,26 +434,32 @@ class Physics(mujoco.Physics):
         return float(self.closed_loop.slope_deg[0])
 
 
-def crawl_reward(speed: float, spike_force: float, actuator_force: float, *,
-                 reference_speed: float, spike_force_max: float, actuator_force_max: float,
-                 margin: float = PENALTY_MARGIN) -> float:
+def crawl_reward(speed, spike_force, actuator_force, *, reference_speed: float,
+                 spike_force_max: float, actuator_force_max: float,
+                 margin: float = PENALTY_MARGIN):
     """The reward in [0, 1]: ``progress * g(F_Z / F_Z,max) * g(|u| / u_max)``.
 
     ``progress = clip(speed / reference_speed, 0, 1)`` and ``g(rho) = clip(1 - (rho - 1) /
-    margin, 0, 1)``, so g is 1 up to the limit and 0 at ``(1 + margin)`` times it.
+    margin, 0, 1)``, so g is 1 up to the limit and 0 at ``(1 + margin)`` times it. Numbers or
+    arrays (one reward per worm).
     """
-    progress = min(max(speed / reference_speed, 0.0), 1.0)
-    spike = min(max(1.0 - (spike_force / spike_force_max - 1.0) / margin, 0.0), 1.0)
-    actuator = min(max(1.0 - (actuator_force / actuator_force_max - 1.0) / margin, 0.0), 1.0)
+    def unit(value):  # clipped to [0, 1] (np.clip is several times slower on small arrays)
+        return np.minimum(np.maximum(value, 0.0), 1.0)
+
+    progress = unit(np.divide(speed, reference_speed))
+    spike = unit(1.0 - (np.divide(spike_force, spike_force_max) - 1.0) / margin)
+    actuator = unit(1.0 - (np.divide(actuator_force, actuator_force_max) - 1.0) / margin)
     return progress * spike * actuator
 
 
 def _checked_action(action: Any, spec: specs.BoundedArray) -> np.ndarray:
     """The action as a float array of the spec's shape; a bad one raises naming it."""
     try:
+        if np.iscomplexobj(action) or np.asarray(action).dtype.kind not in "biuf":
+            raise TypeError
         value = np.asarray(action, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"action = {action!r}: must be an array of numbers") from None
+        raise ValueError(f"action = {action!r}: must be an array of real numbers") from None
     if value.shape != spec.shape:
         raise ValueError(f"action = {action!r}: must have shape {spec.shape} ({spec.name})")
     if not np.all(np.isfinite(value)):
@@ -412,11 +472,25 @@ def _array(shape: tuple[int, ...], name: str) -> specs.Array:
 
 
 class Crawl(base.Task):
-    """Crawl uphill: the action is the actuator forces; reward as in the module docstring."""
+    """Crawl uphill: the action is the actuator forces; reward as in the module docstring.
+
+    Actions lie in [-1, 1] (:meth:`action_spec`), mapped linearly onto the physical bounds of
+    :meth:`physical_action_spec` (N); with ``physical_actions=True`` the action is in physical
+    units. Each episode starts from :meth:`initial_state`: the paper's start with each point
+    moved by up to ``start_noise * l0`` (uniform, from the task's random state) and, where the
+    ramp's slope changes, the starting slope tilted by up to ``slope_noise_deg``;
+    ``exact_start=True`` keeps the paper's start exactly.
+
+    The methods on :class:`~mjworm.suite.worms.Worms` (:meth:`start_worm`,
+    :meth:`apply_actions`, :meth:`observe`, :meth:`rewards`) work on a batch of worms, one row
+    each; the dm-control methods are those for the one worm of the :class:`Physics`.
+    """
 
     def __init__(self, scenario: Scenario, random=None, *, force_bound: float = FORCE_BOUND,
                  reference_speed: float | None = None,
-                 penalty_margin: float = PENALTY_MARGIN) -> None:
+                 penalty_margin: float = PENALTY_MARGIN, physical_actions: bool = False,
+                 exact_start: bool = False, start_noise: float = START_NOISE,
+                 slope_noise_deg: float = SLOPE_NOISE_DEG) -> None:
         super().__init__(random=random)
         self.scenario = scenario
         self.n = scenario.worm.n
@@ -427,28 +501,124 @@ class Crawl(base.Task):
             raise ParameterError("reference_speed", reference_speed, "must be a number > 0 m/s")
         if not (isinstance(penalty_margin, int | float) and penalty_margin > 0):
             raise ParameterError("penalty_margin", penalty_margin, "must be a number > 0")
+        for name, value in (("physical_actions", physical_actions),
+                            ("exact_start", exact_start)):
+            if not isinstance(value, bool):
+                raise ParameterError(name, value, "must be True or False")
+        if not (isinstance(start_noise, int | float) and 0 <= start_noise < 0.5):
+            raise ParameterError("start_noise", start_noise,
+                                 "must be a number in [0, 0.5) (a fraction of l0)")
+        if not (isinstance(slope_noise_deg, int | float) and 0 <= slope_noise_deg <= 10):
+            raise ParameterError("slope_noise_deg", slope_noise_deg,
+                                 "must be a number in [0, 10] degrees")
         self.reference_speed = float(reference_speed)
         self.penalty_margin = float(penalty_margin)
+        self.physical_actions = physical_actions
+        self.exact_start = exact_start
+        self.start_noise = float(start_noise)
+        self.slope_noise_deg = float(slope_noise_deg)
+        #: Whether ``slope`` is observed: only where the ramp's slope changes.
+        self.observes_slope = bool(scenario.ramp.changes)
         self.control_substeps = 1
         self._action_spec: specs.BoundedArray | None = None
+        self._physical_spec: specs.BoundedArray | None = None
+        self._action_map: tuple[np.ndarray, ...] | None = None  # bounds, centre, half-range
 
     #: Whether the physics steps the task's closed loop for the forces (the gait task).
     builtin_controller = False
 
+    # -- one worm or a batch: the task's logic ------------------------------------------------
+
+    def make_loop(self, batch: int = 1) -> ClosedLoop:
+        """The closed loop the worms step with (here only for the slope changes)."""
+        return _slope_tracker(self.scenario, batch)
+
+    def initial_state(self, random: np.random.RandomState) -> tuple[np.ndarray, float]:
+        """m and deg: an episode's start positions x0 (N,) and starting slope, drawn from
+        ``random`` (the paper's ``x_i = -i l0`` and slope with ``exact_start``)."""
+        worm = self.scenario.worm
+        x0 = -np.arange(self.n) * worm.rest_length
+        slope = float(self.scenario.ramp.slope_deg)
+        if self.exact_start:
+            return x0, slope
+        x0 = x0 + random.uniform(-self.start_noise, self.start_noise, self.n) * worm.rest_length
+        if self.observes_slope:
+            slope += random.uniform(-self.slope_noise_deg, self.slope_noise_deg)
+        return x0, slope
+
+    def start_worm(self, worms: Worms, worm: int, random: np.random.RandomState) -> None:
+        """Start worm ``worm`` of ``worms`` over from :meth:`initial_state`."""
+        x0, slope = self.initial_state(random)
+        worms.reset_worm(worm, x0, slope)
+
+    def to_physical(self, action: np.ndarray) -> np.ndarray:
+        """The actions (..., A), clipped to the action spec, in physical units.
+
+        Normalised actions map linearly from [-1, 1] onto :meth:`physical_action_spec`.
+        """
+        if self._action_map is None:
+            spec, physical = self.action_spec(), self.physical_action_spec()
+            low, high = physical.minimum, physical.maximum
+            self._action_map = (spec.minimum, spec.maximum, (high + low) / 2, (high - low) / 2)
+        low, high, centre, half = self._action_map
+        clipped = np.minimum(np.maximum(action, low), high)
+        return clipped if self.physical_actions else centre + half * clipped
+
+    def apply_actions(self, actions: np.ndarray, worms: Worms) -> None:
+        """Hold each worm's actuator forces (B, N-1), clipped to the bound, over the step."""
+        worms.held_force[:] = self.to_physical(actions)
+
+    def observe(self, worms: Worms) -> collections.OrderedDict:
+        """The observations of every worm, each (B, ...): see :meth:`get_observation`."""
+        engine = worms.engine
+        x, v = engine.x, engine.v
+        obs = collections.OrderedDict()
+        obs["time"] = worms.time()
+        obs["positions"] = x.copy()
+        obs["velocities"] = v.copy()
+        obs["link_lengths"] = x[:, :-1] - x[:, 1:]
+        obs["link_velocities"] = v[:, :-1] - v[:, 1:]
+        obs["head_velocity"] = v[:, 0].copy()
+        obs["spike_forces"] = worms.peaks.spike_force.copy()
+        obs["actuator_forces"] = worms.force.copy()
+        if self.observes_slope:
+            obs["slope"] = np.array(worms.loop.slope_rad, dtype=float)
+        return obs
+
+    def rewards(self, worms: Worms) -> np.ndarray:
+        """Each worm's reward of the last control step (B,), in [0, 1]."""
+        tp = self.scenario.transition
+        speed = (worms.mean_positions() - worms.mean_before) / (self.control_substeps
+                                                                 * worms.dt)
+        return crawl_reward(speed, worms.peaks.spike_force.max(axis=1),
+                            worms.peaks.actuator_force.max(axis=1),
+                            reference_speed=self.reference_speed,
+                            spike_force_max=tp.spike_force_max,
+                            actuator_force_max=tp.actuator_force_max,
+                            margin=self.penalty_margin)
+
+    # -- dm-control's Task: one worm ----------------------------------------------------------
+
     def initialize_episode(self, physics: Physics) -> None:
-        """The paper's initial state x_i = -i l0, v = 0 on the starting slope (no randomness)."""
+        """A new loop, and the worm at :meth:`initial_state` (random unless ``exact_start``)."""
         physics.attach(self.make_loop(), builtin_controller=self.builtin_controller)
+        self.start_worm(physics.worms, 0, self.random)
         super().initialize_episode(physics)
 
-    def make_loop(self) -> ClosedLoop:
-        """The closed loop the physics steps with (here only for the slope changes)."""
-        return _slope_tracker(self.scenario)
-
     def action_spec(self, physics: Physics | None = None) -> specs.BoundedArray:
-        """The action's spec (built once)."""
+        """The action's spec (built once): [-1, 1], or physical with ``physical_actions``."""
         if self._action_spec is None:
-            self._action_spec = self._make_action_spec()
+            physical = self.physical_action_spec()
+            self._action_spec = physical if self.physical_actions else specs.BoundedArray(
+                physical.shape, np.float64, -np.ones(physical.shape), np.ones(physical.shape),
+                name=f"{physical.name}_normalized")
         return self._action_spec
+
+    def physical_action_spec(self) -> specs.BoundedArray:
+        """The action in physical units and its bounds (built once)."""
+        if self._physical_spec is None:
+            self._physical_spec = self._make_action_spec()
+        return self._physical_spec
 
     def _make_action_spec(self) -> specs.BoundedArray:
         """Actuator forces u_j in N, within the hard actuator bound."""
@@ -457,9 +627,9 @@ class Crawl(base.Task):
                                   name="actuator_forces")
 
     def before_step(self, action, physics: Physics) -> None:
-        """Hold the action, clipped to the actuator bound, over the control step."""
+        """Apply the action (checked, clipped to the spec) over the control step."""
         action = _checked_action(action, self.action_spec(physics))
-        physics.set_control(np.clip(action, -self.force_bound, self.force_bound))
+        self.apply_actions(action[None, :], physics.worms)
 
     def after_step(self, physics: Physics) -> None:
         """Nothing: the worm model has no reward-coloured materials."""
@@ -469,7 +639,9 @@ class Crawl(base.Task):
         n = self.n
         shapes = {"time": (), "positions": (n,), "velocities": (n,), "link_lengths": (n - 1,),
                   "link_velocities": (n - 1,), "head_velocity": (), "spike_forces": (n,),
-                  "actuator_forces": (n - 1,), "slope": ()}
+                  "actuator_forces": (n - 1,)}
+        if self.observes_slope:
+            shapes["slope"] = ()
         shapes.update(self._extra_shapes())
         return collections.OrderedDict((k, _array(s, k)) for k, s in shapes.items())
 
@@ -480,30 +652,19 @@ class Crawl(base.Task):
         """Time, state, link lengths and rates, loads of the last control step and slope.
 
         ``spike_forces`` is each point's peak over the control step; ``actuator_forces`` the
-        forces of its last physics step.
+        forces of its last physics step; ``slope`` (rad) only where the ramp's slope changes.
         """
-        obs = collections.OrderedDict()
-        obs["time"] = np.array(physics.time())
-        obs["positions"] = physics.positions()
-        obs["velocities"] = physics.velocities()
-        obs["link_lengths"] = physics.link_lengths()
-        obs["link_velocities"] = physics.link_velocities()
-        obs["head_velocity"] = np.array(physics.head_velocity())
-        obs["spike_forces"] = physics.peak_spike_forces()
-        obs["actuator_forces"] = physics.actuator_forces()
-        obs["slope"] = np.array(physics.slope())
-        return obs
+        return collections.OrderedDict(
+            (name, value[0, ...]) for name, value in self.observe(physics.worms).items())
 
     def get_reward(self, physics: Physics) -> float:
         """Uphill progress times the spike and actuator penalties, in [0, 1]."""
-        tp = self.scenario.transition
-        speed = physics.progress() / (self.control_substeps * physics.timestep())
-        return crawl_reward(speed, float(physics.peak_spike_forces().max()),
-                            float(physics.peak_actuator_forces().max()),
-                            reference_speed=self.reference_speed,
-                            spike_force_max=tp.spike_force_max,
-                            actuator_force_max=tp.actuator_force_max,
-                            margin=self.penalty_margin)
+        return float(self.rewards(physics.worms)[0])
+
+
+def nearest_allowed(allowed: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """The allowed gait nearest to each requested a (the first of a tie), (B,) ints."""
+    return allowed[np.argmin(np.abs(allowed[None, :] - np.asarray(a)[:, None]), axis=1)]
 
 
 class Gearbox:
@@ -526,7 +687,7 @@ class Gearbox:
 
     def request(self, a: float, frequency: float) -> None:
         """The agent's latest choice: a (rounded to the nearest allowed gait) and f in Hz."""
-        self.requested_a = int(self.allowed[np.argmin(np.abs(self.allowed - a))])
+        self.requested_a = int(nearest_allowed(self.allowed, np.array([a]))[0])
         self.requested_frequency = float(frequency)
 
     def decide(self, frequency: float, loads: IntervalLoads, slope_rad: float,
@@ -550,7 +711,7 @@ class GaitSelection(Crawl):
 
     def __init__(self, scenario: Scenario, random=None, *, frequency_max: float | None = None,
                  reference_speed: float | None = None,
-                 penalty_margin: float = PENALTY_MARGIN) -> None:
+                 penalty_margin: float = PENALTY_MARGIN, **start_kwargs: Any) -> None:
         if scenario.gait.reference != "wave":
             raise ParameterError("gait.reference", scenario.gait.reference,
                                  'the gait task needs the rest-move wave ("wave")')
@@ -558,8 +719,9 @@ class GaitSelection(Crawl):
             tp = dataclasses.replace(scenario.transition, enabled=True)
             scenario = dataclasses.replace(scenario, transition=tp)
         super().__init__(scenario, random=random, reference_speed=reference_speed,
-                         penalty_margin=penalty_margin)
+                         penalty_margin=penalty_margin, **start_kwargs)
         self.gearbox = Gearbox(scenario)
+        self.gearboxes = [self.gearbox]
         self.allowed = tuple(int(a) for a in self.gearbox.allowed)
         self.frequency_max = self._frequency_bound(frequency_max)
 
@@ -576,13 +738,24 @@ class GaitSelection(Crawl):
                                  "no uphill slope, so no f_max: give frequency_max in Hz")
         return max(self.gearbox.box.f_max(a, s) for a in self.allowed for s in uphill)
 
-    def make_loop(self) -> ClosedLoop:
-        """The scenario's closed loop, with the agent's gearbox in place of the transition."""
-        loop = ClosedLoop(self.scenario)
-        self.gearbox = Gearbox(self.scenario)
-        loop.transitions = [self.gearbox]
-        self.gearbox.request(self.gearbox.gait.a, float(loop.frequency[0]))
+    def make_loop(self, batch: int = 1) -> ClosedLoop:
+        """The scenario's closed loop, with an agent's gearbox per worm for the transition."""
+        loop = ClosedLoop(self.scenario, [scenario_gait(self.scenario)] * batch)
+        self.gearboxes = [Gearbox(self.scenario) for _ in range(batch)]
+        loop.transitions = list(self.gearboxes)
+        for worm, box in enumerate(self.gearboxes):
+            box.request(box.gait.a, float(loop.frequency[worm]))
+        self.gearbox = self.gearboxes[0]
         return loop
+
+    def start_worm(self, worms: Worms, worm: int, random: np.random.RandomState) -> None:
+        """Start worm ``worm`` over, with a new gearbox in its starting gait."""
+        super().start_worm(worms, worm, random)
+        box = Gearbox(self.scenario)
+        worms.loop.transitions[worm] = box
+        self.gearboxes[worm] = box
+        box.request(box.gait.a, float(worms.loop.frequency[worm]))
+        self.gearbox = self.gearboxes[0]
 
     def _make_action_spec(self) -> specs.BoundedArray:
         """``(a, f)``: resting points a (rounded to an allowed gait) and frequency f in Hz."""
@@ -591,17 +764,18 @@ class GaitSelection(Crawl):
                                   np.array([max(self.allowed), self.frequency_max]),
                                   name="gait_a_and_frequency")
 
-    def before_step(self, action, physics: Physics) -> None:
-        """Latch (a, f), clipped to the action spec, for the next interval boundaries."""
-        spec = self.action_spec(physics)
-        a, f = np.clip(_checked_action(action, spec), spec.minimum, spec.maximum)
-        self.gearbox.request(a, f)
+    def apply_actions(self, actions: np.ndarray, worms: Worms) -> None:
+        """Latch each worm's (a, f) (B, 2), in physical units, for its next interval ends."""
+        physical = self.to_physical(actions)
+        gaits_ = nearest_allowed(self.gearbox.allowed, physical[:, 0]).tolist()
+        for box, a, f in zip(self.gearboxes, gaits_, physical[:, 1].tolist(), strict=True):
+            box.requested_a, box.requested_frequency = a, f
 
     def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
         return {"gait": (), "frequency": (), "interval": (), "interval_ends": (),
                 "interval_loads": (2,), "gain": (), "error_norm": ()}
 
-    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+    def observe(self, worms: Worms) -> collections.OrderedDict:
         """The force task's observations, plus the gait, frequency and interval state.
 
         ``interval`` is the index p of the running interval within the period (0..N-1),
@@ -609,16 +783,16 @@ class GaitSelection(Crawl):
         this step applies there), ``interval_loads`` holds F_Z,act and u_act of eq. 10-11
         over the running interval so far.
         """
-        obs = super().get_observation(physics)
-        loop = physics.closed_loop
+        obs = super().observe(worms)
+        loop = worms.loop
         schedule = loop.reference
-        last = (physics.steps() + self.control_substeps - 1) * physics.timestep()
-        loads = loop.interval_loads(0)
-        obs["gait"] = np.array(float(loop.gait_a[0]))
-        obs["frequency"] = np.array(float(loop.frequency[0]))
-        obs["interval"] = np.array(float(schedule.interval[0]))
-        obs["interval_ends"] = np.array(float(schedule.ended(last)[0]))
-        obs["interval_loads"] = np.array([loads.spike_force, loads.actuator_force])
-        obs["gain"] = np.array(float(loop.gain[0]))
-        obs["error_norm"] = np.array(float(loop.error_norm[0]))
+        last = (worms.clock + self.control_substeps - 1) * worms.dt
+        spike_load, actuator_load = loop.interval_load_arrays()
+        obs["gait"] = loop.gait_a.astype(float)
+        obs["frequency"] = np.array(loop.frequency, dtype=float)
+        obs["interval"] = schedule.interval.astype(float)
+        obs["interval_ends"] = schedule.ended(last).astype(float)
+        obs["interval_loads"] = np.stack([spike_load, actuator_load], axis=1)
+        obs["gain"] = np.array(loop.gain, dtype=float)
+        obs["error_norm"] = np.array(loop.error_norm, dtype=float)
         return obs

@@ -18,7 +18,6 @@ taken over every integration step.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Sequence
@@ -33,7 +32,7 @@ from matplotlib.figure import Figure
 
 from mjworm.core import gait as gaits
 from mjworm.core.params import Scenario
-from mjworm.sim.scenario import from_dict
+from mjworm.sim.results import read_run
 
 #: The files :func:`plot_run` writes, in order.
 FIGURES = ("gait_frequency.png", "gain_error.png", "positions.png", "velocities.png",
@@ -52,14 +51,7 @@ def plot_saved(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = N
                ) -> list[Path]:
     """Re-draw a run from ``run_dir/summary.json`` and ``trajectory.npz`` (into ``run_dir``)."""
     run = Path(run_dir)
-    summary_path, trajectory_path = run / "summary.json", run / "trajectory.npz"
-    for path in (summary_path, trajectory_path):
-        if not path.is_file():
-            raise FileNotFoundError(f"{path}: no such file; is {run} the --out of a run?")
-    summary = json.loads(summary_path.read_text(encoding="utf-8"))
-    with np.load(trajectory_path) as data:
-        trajectory = {key: data[key] for key in data.files}
-    scenario = from_dict(summary["scenario"])
+    summary, trajectory, scenario = read_run(run)  # each file checked (UsageError if bad)
     return plot_arrays(trajectory, summary, scenario, run if out_dir is None else out_dir)
 
 

@@ -12,7 +12,8 @@ ODE and MuJoCo runs therefore look the same.
 What the picture shows:
 
 - segments green when **resting** on their spike (spike force > 0 or v ~ 0, with a spike drawn
-  into the ramp), orange when **moving**;
+  into the ramp), orange when **moving**, purple when **sliding back** (on a friction ground,
+  ``[ground] model = "coulomb"``: a velocity below ``-1 mm/s``);
 - links coloured by strain ``l/l0``: blue compressed, grey at rest length, red stretched (full
   colour at ``l/l0 = 1 -+ epsilon``), and thicker when compressed;
 - the ramp at the current slope: the default camera ``"side"`` is level with the world and
@@ -33,7 +34,7 @@ frame at time T.
 
 from __future__ import annotations
 
-import json
+import copy
 import math
 import os
 import time
@@ -52,8 +53,7 @@ from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.errors import ParameterError
 from mjworm.sim.progress import progress_bar
-from mjworm.sim.results import RunResult
-from mjworm.sim.scenario import from_dict
+from mjworm.sim.results import RunResult, read_run
 
 #: The built-in camera: level with the world, following the worm's centre from the side.
 SIDE_CAMERA = "side"
@@ -62,6 +62,7 @@ AUTO_SPEED_MAX_VIDEO = 60.0
 
 RESTING_RGBA = (0.20, 0.72, 0.33, 1.0)  # segment held by its spike
 MOVING_RGBA = (0.98, 0.60, 0.12, 1.0)  # segment sliding uphill
+SLIDING_BACK_RGBA = (0.62, 0.25, 0.85, 1.0)  # segment sliding back (friction ground)
 COMPRESSED_RGBA = (0.15, 0.35, 0.95, 1.0)  # link at l/l0 = 1 - epsilon or shorter
 NEUTRAL_RGBA = (0.80, 0.80, 0.80, 1.0)  # link at rest length
 STRETCHED_RGBA = (0.92, 0.12, 0.12, 1.0)  # link at l/l0 = 1 + epsilon or longer
@@ -153,9 +154,27 @@ def auto_speed(duration: float, max_video: float = AUTO_SPEED_MAX_VIDEO) -> floa
     return 10.0 * decade
 
 
+#: The file names a video can have: H.264 in one of these containers, or an animated GIF.
+VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi", ".gif")
+#: The most frames a video may have (over 4.6 hours at 30 fps): more is a mistake.
+MAX_FRAMES = 500_000
+
+
+def frame_count(t_first: float, t_last: float, fps: int, speed: float) -> int:
+    """Frames from ``t_first`` every ``speed/fps`` s up to ``t_last``; a ParameterError
+    (naming the count) beyond :data:`MAX_FRAMES`."""
+    count = int(math.floor((t_last - t_first) * fps / speed + 1e-9)) + 1
+    if count > MAX_FRAMES:
+        raise ParameterError("video.speed", speed,
+                             f"makes {count:.3g} frames of {t_last - t_first:g} s simulated "
+                             f"at {fps} fps, more than {MAX_FRAMES}: raise --speed or lower "
+                             "--fps")
+    return count
+
+
 def frame_times(t_first: float, t_last: float, fps: int, speed: float) -> np.ndarray:
     """Simulated time of every frame: from ``t_first`` every ``speed/fps`` s up to ``t_last``."""
-    count = int(math.floor((t_last - t_first) * fps / speed + 1e-9)) + 1
+    count = frame_count(t_first, t_last, fps, speed)
     return t_first + np.arange(count) * (speed / fps)
 
 
@@ -169,7 +188,13 @@ def strain_rgba(stretch: np.ndarray, epsilon: float) -> np.ndarray:
 
 def resting(spike_force: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Which segments rest on their spike: a spike force, or (almost) no velocity."""
-    return (np.asarray(spike_force) > RESTING_SPIKE_FORCE) | (np.asarray(v) < RESTING_VELOCITY)
+    held = (np.asarray(spike_force) > RESTING_SPIKE_FORCE) | (np.asarray(v) < RESTING_VELOCITY)
+    return held & ~sliding_back(v)
+
+
+def sliding_back(v: np.ndarray) -> np.ndarray:
+    """Which segments slide backward (down the ramp) faster than ``RESTING_VELOCITY``."""
+    return np.asarray(v) < -RESTING_VELOCITY
 
 
 def check_trajectory(scenario: Scenario, trajectory: Mapping[str, np.ndarray]) -> None:
@@ -208,12 +233,20 @@ def camera_names(scenario: Scenario) -> list[str]:
     return [SIDE_CAMERA, *(m.camera(i).name for i in range(m.ncam))]
 
 
-def check_options(scenario: Scenario, options: VideoOptions) -> None:
-    """Raise ParameterError for a camera the scenario's model lacks (before a long run)."""
+def check_options(scenario: Scenario, options: VideoOptions,
+                  duration: float | None = None) -> None:
+    """Raise ParameterError for a camera the scenario's model lacks, or a video of more than
+    :data:`MAX_FRAMES` frames over ``duration`` s (default: the scenario's); before a long run."""
     if options.camera is not None:
         names = camera_names(scenario)
         if options.camera not in names:
             raise ParameterError("camera", options.camera, f"must be one of {', '.join(names)}")
+    first = options.start
+    last = scenario.duration if duration is None else duration
+    last = last if options.end is None else min(last, options.end)
+    if last >= first:
+        speed = options.speed if options.speed is not None else auto_speed(last - first)
+        frame_count(first, last, options.fps, speed)
 
 
 def sky_gradient(height: int, width: int) -> np.ndarray:
@@ -224,11 +257,42 @@ def sky_gradient(height: int, width: int) -> np.ndarray:
     return np.ascontiguousarray(np.broadcast_to(rows, (height, width, 3)))
 
 
+#: px, the size of the renderer that tells whether OpenGL works at all.
+PROBE_SIZE = 64
+
+
+def _gl_works(model: mujoco.MjModel) -> bool:
+    """Whether a small renderer can be made (then a failure was the size, not GL)."""
+    small = copy.copy(model)
+    small.vis.global_.offwidth = small.vis.global_.offheight = PROBE_SIZE
+    try:
+        mujoco.Renderer(small, PROBE_SIZE, PROBE_SIZE).close()
+    except Exception:  # noqa: BLE001 -- any failure means: no working GL context
+        return False
+    return True
+
+
+def check_renderer(scenario: Scenario, options: VideoOptions) -> None:
+    """Make and close a renderer of the video's size (before a long run): a ParameterError
+    for a framebuffer too large, a RuntimeError when OpenGL is not available."""
+    m = mjcf.build_model(scenario)
+    m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), options.width)
+    m.vis.global_.offheight = max(int(m.vis.global_.offheight), options.height)
+    make_renderer(m, options.height, options.width).close()
+
+
 def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
     """A :class:`mujoco.Renderer`, or a RuntimeError that says how to get OpenGL headless."""
     try:
         return mujoco.Renderer(model, height, width)
     except Exception as exc:  # noqa: BLE001 -- MuJoCo raises FatalError or GL errors
+        if _gl_works(model):
+            size = (f"{max(width, int(model.vis.global_.offwidth))}x"
+                    f"{max(height, int(model.vis.global_.offheight))}")
+            raise ParameterError("video.width", size,
+                                 "is too large a framebuffer for this OpenGL context "
+                                 f"({' '.join(str(exc).split())}); use a smaller "
+                                 "--width/--height") from None
         from mujoco.rendering.classic import gl_context  # loads a GL backend: only here
 
         now = os.environ.get("MUJOCO_GL", "")
@@ -241,7 +305,68 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Rend
                            f"({exc})") from exc
 
 
-class TrajectoryRenderer:
+class TrajectoryPose:
+    """Poses the MuJoCo model of one worm at any time of its recorded trajectory (no GL).
+
+    :meth:`pose` sets ``physics.model`` / ``physics.data`` to the state at a time, the ramp
+    turned as it was then; :class:`TrajectoryRenderer` renders that, the live viewer
+    (:mod:`mjworm.viz.viewer`) streams it.
+    """
+
+    def __init__(self, scenario: Scenario, trajectory: Mapping[str, np.ndarray]) -> None:
+        check_trajectory(scenario, trajectory)
+        self.scenario = scenario
+        self.trajectory = {k: np.asarray(v) for k, v in trajectory.items()}
+        tr = self.trajectory
+        self.t = tr["t"]
+        self.physics = MujocoPhysics(scenario, x0=tr["x"][:1])
+        self.model, self.data = self.physics.model, self.physics.data
+        m = self.model
+        n = scenario.worm.n
+        self._segment_bodies = np.array([m.body(f"segment_{i}").id for i in range(n)])
+        self._ramp = m.body("ramp").id
+        self._initial_ramp = (m.body_pos[self._ramp].copy(), m.body_quat[self._ramp].copy(),
+                              self.physics.slope_rad.copy())
+        changes = np.flatnonzero(np.diff(tr["slope_deg"]) != 0) + 1
+        self._slope_changes = [int(i) for i in changes]
+        self._applied_changes = 0
+
+    def state(self, t: float) -> dict[str, np.ndarray | float | int]:
+        """The recorded state at time t: x interpolated, the rest from the latest sample."""
+        tr, times = self.trajectory, self.t
+        i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 1))
+        x = tr["x"][i]
+        if i + 1 < len(times) and t > times[i]:
+            w = (t - times[i]) / (times[i + 1] - times[i])
+            x = (1 - w) * x + w * tr["x"][i + 1]
+        return {"index": i, "t": float(t), "x": x, "v": tr["v"][i],
+                "spike_force": tr["spike_force"][i], "slope_deg": float(tr["slope_deg"][i]),
+                "gait_a": int(tr["gait_a"][i]), "frequency": float(tr["frequency"][i]),
+                "gain": float(tr["gain"][i])}
+
+    def pose(self, t: float) -> dict:
+        """Set the model to the state at time t (``mj_forward`` included); returns the state."""
+        state = self.state(t)
+        self._turn_ramp(state["index"])
+        self.physics.x[0] = state["x"]
+        mujoco.mj_forward(self.model, self.data)
+        return state
+
+    def _turn_ramp(self, index: int) -> None:
+        """Apply the recorded slope changes up to sample ``index``, each where it happened."""
+        tr, changes, m, physics = self.trajectory, self._slope_changes, self.model, self.physics
+        if self._applied_changes and changes[self._applied_changes - 1] > index:
+            m.body_pos[self._ramp], m.body_quat[self._ramp], physics.slope_rad[:] = \
+                self._initial_ramp
+            self._applied_changes = 0
+        while self._applied_changes < len(changes) and changes[self._applied_changes] <= index:
+            c = changes[self._applied_changes]
+            physics.x[0] = tr["x"][c]
+            physics.set_slope(np.array([math.radians(float(tr["slope_deg"][c]))]))
+            self._applied_changes += 1
+
+
+class TrajectoryRenderer(TrajectoryPose):
     """Replays one worm's trajectory through the MuJoCo model and renders frames.
 
     Use as a context manager, or call :meth:`close`. :meth:`frame` gives the RGB image
@@ -250,22 +375,12 @@ class TrajectoryRenderer:
 
     def __init__(self, scenario: Scenario, trajectory: Mapping[str, np.ndarray],
                  options: VideoOptions | None = None, *, label: str = "") -> None:
-        check_trajectory(scenario, trajectory)
-        self.scenario = scenario
+        super().__init__(scenario, trajectory)
         self.options = options = options or VideoOptions()
         self.label = label or scenario.name
-        self.trajectory = {k: np.asarray(v) for k, v in trajectory.items()}
-        tr = self.trajectory
-        self.t = tr["t"]
-        self.physics = MujocoPhysics(scenario, x0=tr["x"][:1])
-        self.model, self.data = self.physics.model, self.physics.data
         m = self.model
         n = scenario.worm.n
         self._segment_geoms = np.array([m.geom(f"body_{i}").id for i in range(n)])
-        self._segment_bodies = np.array([m.body(f"segment_{i}").id for i in range(n)])
-        self._ramp = m.body("ramp").id
-        self._initial_ramp = (m.body_pos[self._ramp].copy(), m.body_quat[self._ramp].copy(),
-                              self.physics.slope_rad.copy())
         self._links = np.array([m.tendon(f"link_{j}").id for j in range(1, n)])
         self.radius = float(m.geom_size[self._segment_geoms[0], 0])
         m.geom_matid[self._segment_geoms] = -1
@@ -290,9 +405,6 @@ class TrajectoryRenderer:
         if self._sky is not None:
             self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
         self.camera = self._camera(options.camera)
-        changes = np.flatnonzero(np.diff(tr["slope_deg"]) != 0) + 1
-        self._slope_changes = [int(i) for i in changes]
-        self._applied_changes = 0
         self._last_t: float | None = None
         self._overlay = (_Overlay(options.width, options.height, self.label)
                          if options.overlay else None)
@@ -344,46 +456,14 @@ class TrajectoryRenderer:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def state(self, t: float) -> dict[str, np.ndarray | float | int]:
-        """The recorded state at time t: x interpolated, the rest from the latest sample."""
-        tr, times = self.trajectory, self.t
-        i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 1))
-        x = tr["x"][i]
-        if i + 1 < len(times) and t > times[i]:
-            w = (t - times[i]) / (times[i + 1] - times[i])
-            x = (1 - w) * x + w * tr["x"][i + 1]
-        return {"index": i, "t": float(t), "x": x, "v": tr["v"][i],
-                "spike_force": tr["spike_force"][i], "slope_deg": float(tr["slope_deg"][i]),
-                "gait_a": int(tr["gait_a"][i]), "frequency": float(tr["frequency"][i]),
-                "gain": float(tr["gain"][i])}
-
-    def pose(self, t: float) -> dict:
-        """Set the model to the state at time t (``mj_forward`` included); returns the state."""
-        state = self.state(t)
-        self._turn_ramp(state["index"])
-        self.physics.x[0] = state["x"]
-        mujoco.mj_forward(self.model, self.data)
-        return state
-
-    def _turn_ramp(self, index: int) -> None:
-        """Apply the recorded slope changes up to sample ``index``, each where it happened."""
-        tr, changes, m, physics = self.trajectory, self._slope_changes, self.model, self.physics
-        if self._applied_changes and changes[self._applied_changes - 1] > index:
-            m.body_pos[self._ramp], m.body_quat[self._ramp], physics.slope_rad[:] = \
-                self._initial_ramp
-            self._applied_changes = 0
-        while self._applied_changes < len(changes) and changes[self._applied_changes] <= index:
-            c = changes[self._applied_changes]
-            physics.x[0] = tr["x"][c]
-            physics.set_slope(np.array([math.radians(float(tr["slope_deg"][c]))]))
-            self._applied_changes += 1
-
     def frame(self, t: float) -> np.ndarray:
         """The RGB frame (height, width, 3) at simulated time t."""
         state = self.pose(t)
         m, d = self.model, self.data
         rest = resting(state["spike_force"], state["v"])
-        m.geom_rgba[self._segment_geoms] = np.where(rest[:, None], RESTING_RGBA, MOVING_RGBA)
+        m.geom_rgba[self._segment_geoms] = np.where(
+            rest[:, None], RESTING_RGBA,
+            np.where(sliding_back(state["v"])[:, None], SLIDING_BACK_RGBA, MOVING_RGBA))
         x = state["x"]
         l0 = self.scenario.worm.rest_length
         stretch = (x[:-1] - x[1:]) / l0
@@ -433,6 +513,7 @@ class _Overlay:
     """
 
     LEGEND = ((RESTING_RGBA, "resting (spike)"), (MOVING_RGBA, "moving"),
+              (SLIDING_BACK_RGBA, "sliding back"),
               (COMPRESSED_RGBA, "link compressed"), (STRETCHED_RGBA, "link stretched"))
     WIDEST_STATE = {"t": 9999.99, "slope_deg": -88.0, "gait_a": 88, "frequency": 8.888,
                     "gain": 88888.0}
@@ -601,13 +682,7 @@ def save_frame(scenario: Scenario, trajectory: Mapping[str, np.ndarray], t: floa
 
 def load_run(folder: str | Path):
     """A :class:`~mjworm.sim.run.RunResult` from a run folder (summary.json, trajectory.npz)."""
-    folder = Path(folder)
-    for name in ("summary.json", "trajectory.npz"):
-        if not (folder / name).is_file():
-            raise FileNotFoundError(f"{folder / name}: not found (is {folder} a run folder?)")
-    summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
-    with np.load(folder / "trajectory.npz") as data:
-        trajectory = {key: data[key] for key in data.files}
-    return RunResult(scenario=from_dict(summary["scenario"]), backend=summary["backend"],
+    summary, trajectory, scenario = read_run(folder)  # each file checked (UsageError if bad)
+    return RunResult(scenario=scenario, backend=summary["backend"],
                      summary=summary, trajectory=trajectory, error=summary.get("error"),
                      interrupted=bool(summary.get("interrupted", False)))

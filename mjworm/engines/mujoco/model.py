@@ -18,7 +18,17 @@ divergence is reported instead of silently restarting.
 Spikes: with ``[spikes] mode = "ratchet"`` every slide joint is limited, lower limit at the
 start position (the backend ratchets it up to the running maximum of the position), with
 solref ``0.002 1`` and solimp ``0.9999 0.9999 0.001``. With ``"exact"`` the joints are
-unlimited and the backend applies the complementarity force itself.
+unlimited and the backend applies the complementarity force itself (spikes or the Coulomb
+law of :mod:`mjworm.core.ground`).
+
+MuJoCo's own friction (``[ground] model = "coulomb"``, ``solver = "contact"``): every segment
+gets a second slide joint ``lift_i`` along the ramp's normal (after ``slide_i``, so ``qpos``
+alternates ``x_i``, ``z_i``), and its sphere touches the ramp's box, which now collides; gravity
+presses it on the ramp with ``m g cos(alpha)``, and MuJoCo's contact solver makes the normal
+force and the friction (coefficient ``mu_forward`` = ``mu_backward`` on both geoms, elliptic
+cone, :data:`CONTACT_SOLREF`, :data:`CONTACT_SOLIMP`, noslip iterations; ``docs/friction.md``
+gives the measured creep). Contacts are on, and the parent filter off (the segments are
+children of the ramp body).
 
 Names: ``ramp``, ``segment_i``, ``slide_i``, ``anchor_i`` (tendon sites), ``link_j``,
 ``motor_j`` (j = 1..N-1), cameras ``track`` (follows the worm's centre of mass from the side)
@@ -38,7 +48,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mjworm.core.params import Scenario, SpikeParams, WormParams
+from mjworm.core.params import IntegrationParams, Scenario, SpikeParams, WormParams
+from mjworm.errors import ParameterError
 
 #: N of the scene files in models/.
 SCENE_SIZES = (3, 4, 7, 10)
@@ -46,6 +57,18 @@ SCENE_SIZES = (3, 4, 7, 10)
 RATCHET_SOLREF = (0.002, 1.0)  # s, -: time constant and damping ratio of the ratchet limit
 RATCHET_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)  # impedance of the ratchet limit
 RATCHET_RANGE = 1.0e6  # m, distance from the lower to the (never reached) upper limit
+
+CONTACT_SOLREF = (0.004, 1.0)  # s, -: time constant and damping ratio of the ramp contact
+CONTACT_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)  # impedance of the ramp contact
+CONTACT_IMPRATIO = 10.0  # friction-to-normal impedance ratio (elliptic cone)
+CONTACT_NOSLIP_ITERATIONS = 20  # MuJoCo's post-solve that removes friction creep
+CONTACT_RAMP_BEHIND = 100.0  # m, ramp behind the tail with contacts (a worm may slide back)
+
+
+def uses_contact(scenario: Scenario) -> bool:
+    """Whether the scenario's ground is MuJoCo's own contact friction."""
+    ground = scenario.ground
+    return ground.model == "coulomb" and ground.solver == "contact"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -101,17 +124,23 @@ def _assets(spec: mujoco.MjSpec) -> None:
 
 
 def _add_chain(spec: mujoco.MjSpec, worm: WormParams, spikes: SpikeParams, slope_rad: float,
-               layout: SceneLayout, name: str, y: float) -> None:
+               layout: SceneLayout, name: str, y: float, friction: float | None = None
+               ) -> None:
     l0 = worm.rest_length
     radius = layout.segment_radius * l0
     ramp = spec.worldbody.add_body(name=f"{name}ramp", pos=[0.0, y, 0.0],
                                    quat=ramp_quat(slope_rad).tolist())
-    start = -(worm.n - 1) * l0 - layout.ramp_behind
+    behind = layout.ramp_behind if friction is None else max(layout.ramp_behind,
+                                                             CONTACT_RAMP_BEHIND)
+    start = -(worm.n - 1) * l0 - behind
     stop = layout.ramp_length
-    ramp.add_geom(name=f"{name}ramp_surface", type=mujoco.mjtGeom.mjGEOM_BOX,
-                  size=[(stop - start) / 2, layout.ramp_width / 2, layout.ramp_thickness / 2],
-                  pos=[(stop + start) / 2, 0.0, -layout.ramp_thickness / 2],
-                  material="ramp", contype=0, conaffinity=0, density=0.0)
+    surface = ramp.add_geom(name=f"{name}ramp_surface", type=mujoco.mjtGeom.mjGEOM_BOX,
+                            size=[(stop - start) / 2, layout.ramp_width / 2,
+                                  layout.ramp_thickness / 2],
+                            pos=[(stop + start) / 2, 0.0, -layout.ramp_thickness / 2],
+                            material="ramp", contype=0, conaffinity=0, density=0.0)
+    if friction is not None:
+        _contact_geom(surface, friction, contype=0, conaffinity=2)
     # The side view is level in the world (it shows the slope); its pose is given in the
     # ramp frame, hence turned back by the slope.
     level = _ramp_rotation(slope_rad).T
@@ -137,9 +166,13 @@ def _add_chain(spec: mujoco.MjSpec, worm: WormParams, spikes: SpikeParams, slope
             slide.solimp_limit = list(RATCHET_SOLIMP)
         else:
             slide.limited = mujoco.mjtLimited.mjLIMITED_FALSE
-        segment.add_geom(name=f"{name}body_{i}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                         size=[radius, 0, 0], material="head" if i == 0 else "segment",
-                         contype=0, conaffinity=0, density=0.0)
+        body = segment.add_geom(name=f"{name}body_{i}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                                size=[radius, 0, 0], material="head" if i == 0 else "segment",
+                                contype=0, conaffinity=0, density=0.0)
+        if friction is not None:
+            segment.add_joint(name=f"{name}lift_{i}", type=mujoco.mjtJoint.mjJNT_SLIDE,
+                              axis=[0.0, 0.0, 1.0])
+            _contact_geom(body, friction, contype=2, conaffinity=0)
         segment.add_site(name=f"{name}anchor_{i}", size=[0.2 * radius, 0, 0])
     for j in range(1, worm.n):
         link = spec.add_tendon(name=f"{name}link_{j}", stiffness=[worm.stiffness, 0, 0],
@@ -155,6 +188,38 @@ def _add_chain(spec: mujoco.MjSpec, worm: WormParams, spikes: SpikeParams, slope
         motor.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
 
 
+def _contact_geom(geom: mujoco.MjsGeom, friction: float, contype: int, conaffinity: int
+                  ) -> None:
+    """Make a geom touch the other side (segment: contype 2, ramp: conaffinity 2)."""
+    geom.contype = contype
+    geom.conaffinity = conaffinity
+    geom.condim = 3
+    geom.friction = [friction, 0.0, 0.0]
+    geom.solref = list(CONTACT_SOLREF)
+    geom.solimp = list(CONTACT_SOLIMP)
+
+
+#: The largest length or inertia a model is built with: MuJoCo treats 1e10 as infinite
+#: (mjMAXVAL), and sizes derived from larger ones overflow.
+MAX_MODEL_SIZE = 1e9
+
+
+def _check_sizes(worm: WormParams, layout: SceneLayout) -> None:
+    """A ParameterError for a worm too large (or too heavy) for a MuJoCo model."""
+    length = worm.n * worm.rest_length
+    if not length <= MAX_MODEL_SIZE:
+        raise ParameterError("worm.rest_length", worm.rest_length,
+                             f"makes a chain {length:.3g} m long, more than a MuJoCo model "
+                             f"holds ({MAX_MODEL_SIZE:g} m)")
+    radius = layout.segment_radius * worm.rest_length
+    inertia = 0.4 * worm.mass * radius * radius
+    if not inertia <= MAX_MODEL_SIZE:
+        raise ParameterError("worm.mass", worm.mass,
+                             f"gives a segment inertia of {inertia:.3g} kg m^2 at "
+                             f"worm.rest_length = {worm.rest_length:g} m, more than a MuJoCo "
+                             f"model holds ({MAX_MODEL_SIZE:g})")
+
+
 def build_spec(scenario: Scenario, batch: int = 1,
                layout: SceneLayout | None = None) -> mujoco.MjSpec:
     """The MjSpec of ``batch`` independent worm chains of the scenario, side by side."""
@@ -162,6 +227,7 @@ def build_spec(scenario: Scenario, batch: int = 1,
         raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
     layout = layout or SceneLayout()
     worm = scenario.worm
+    _check_sizes(worm, layout)
     spec = mujoco.MjSpec()
     spec.modelname = f"mjworm_n{worm.n}" + (f"_b{batch}" if batch > 1 else "")
     spec.compiler.degree = False
@@ -173,6 +239,14 @@ def build_spec(scenario: Scenario, batch: int = 1,
     opt.disableflags = (mujoco.mjtDisableBit.mjDSBL_CONTACT
                         | mujoco.mjtDisableBit.mjDSBL_EULERDAMP
                         | mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    contact = uses_contact(scenario)
+    if contact:
+        opt.disableflags = (mujoco.mjtDisableBit.mjDSBL_FILTERPARENT
+                            | mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+                            | mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+        opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        opt.impratio = CONTACT_IMPRATIO
+        opt.noslip_iterations = CONTACT_NOSLIP_ITERATIONS
     vis = spec.visual
     vis.global_.offwidth = 1280
     vis.global_.offheight = 720
@@ -195,7 +269,8 @@ def build_spec(scenario: Scenario, batch: int = 1,
     slope = math.radians(scenario.ramp.slope_deg)
     for b in range(batch):
         _add_chain(spec, worm, scenario.spikes, slope, layout, prefix(batch, b),
-                   b * layout.chain_spacing)
+                   b * layout.chain_spacing,
+                   friction=scenario.ground.mu_forward if contact else None)
     return spec
 
 
@@ -206,8 +281,13 @@ def build_model(scenario: Scenario, batch: int = 1,
 
 
 def scene_scenario(n: int) -> Scenario:
-    """The scenario of the scene file for N: Table 4 defaults, ratchet spikes."""
-    return Scenario(name=f"worm_n{n}", worm=WormParams(n=n), spikes=SpikeParams(mode="ratchet"))
+    """The scenario of the scene file for N: Table 4 defaults, ratchet spikes (explicit, 2e-4 s).
+
+    The ratchet makes MuJoCo's own viewer hold the worm on its ramp; it is MuJoCo's own
+    constraint, so the scene steps with the explicit scheme.
+    """
+    return Scenario(name=f"worm_n{n}", worm=WormParams(n=n), spikes=SpikeParams(mode="ratchet"),
+                    integration=IntegrationParams(scheme="explicit", dt=2e-4))
 
 
 def scene_xml(n: int) -> str:

@@ -17,6 +17,12 @@ Spikes, by ``[spikes] mode``:
   limit's
   ``qfrc_constraint``.
 
+Ground: with ``[ground] model = "coulomb"`` the exact mode applies the Coulomb law of
+:mod:`mjworm.core.ground` the same way (``qfrc_applied``, normal force ``m g cos(alpha)``);
+with ``solver = "contact"`` MuJoCo's contact solver makes the friction instead
+(:class:`ContactState`: plain ``mj_step``; ``x`` and ``v`` are then strided views of the
+along-ramp joints in ``qpos`` / ``qvel``, and the ground force is their ``qfrc_constraint``).
+
 Slopes: each worm has its own ramp body, so worms of a batch may be on different slopes. A
 slope change turns that worm's ramp about the worm's centre (``model.body_quat`` and
 ``body_pos`` of the ramp), so gravity stays physical and the worm does not jump in the world.
@@ -47,11 +53,17 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
+from mjworm.core.ground import GroundLaw, ground_law, ground_step_into
+from mjworm.core.implicit import (
+    ImplicitWork,
+    damping_correction_into,
+    implicit_velocity_step_into,
+    implicit_work,
+)
 from mjworm.core.loop import physics_step, physics_step_once
 from mjworm.core.params import Scenario
-from mjworm.core.spikes import spike_step_into
 from mjworm.engines.mujoco import model as mjcf
-from mjworm.errors import SimulationDiverged
+from mjworm.errors import ParameterError, SimulationDiverged
 
 
 def _native_functions() -> dict[str, object] | None:
@@ -93,7 +105,14 @@ class ExactState(NamedTuple):
     mass: float  # kg
     dt: float  # s
     warnings: np.ndarray  # data.warning.number
-    free_velocity: np.ndarray  # m/s, (B, N) work buffer: the velocity the spikes allow
+    free_velocity: np.ndarray  # m/s, (B, N) work buffer: the velocity the ground allows
+    ground: GroundLaw  # spikes or Coulomb friction
+    implicit: bool  # the implicit scheme (link damping at the end of the step)
+    damping: float  # N s/m, the links' passive damping d
+    saturation: float  # N, the actuators' limit (inf: none), which the implicit step keeps
+    work: ImplicitWork  # its buffers
+    force: np.ndarray  # N, (B, N) work buffer: a copy of qfrc_smooth
+    correction: np.ndarray  # N, (B, N) work buffer: end-of-step minus start-of-step damping
 
 
 class RatchetState(NamedTuple):
@@ -109,18 +128,49 @@ class RatchetState(NamedTuple):
     warnings: np.ndarray
 
 
+class ContactState(NamedTuple):
+    """MuJoCo's own contact friction, as :func:`mjworm.core.loop.closed_loop_run` steps it."""
+
+    step: object  # mj_step (ctypes)
+    model: int
+    data: int
+    ctrl: np.ndarray  # (B, N-1) view of data.ctrl
+    constraint: np.ndarray  # (B, N) strided view of data.qfrc_constraint of the slide joints
+    warnings: np.ndarray
+
+
 @njit(cache=True)
 def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
+                     link_damping: np.ndarray, cos_slope: np.ndarray,
                      spike_force: np.ndarray) -> bool:
-    """One MuJoCo step with exact spikes, as :meth:`MujocoPhysics.step`; False on a warning."""
+    """One MuJoCo step with the exact ground law, as :meth:`MujocoPhysics.step`.
+
+    Between ``mj_step1`` and ``mj_step2`` MuJoCo's smooth forces at the start of the step
+    (springs, dampers, motors, gravity) are in ``qfrc_smooth``; the ground's force goes in
+    through ``qfrc_applied``. Under the implicit scheme the velocities the scheme reaches are
+    solved first (:func:`mjworm.core.implicit.implicit_velocity_step_into`, the ODE engine's
+    kernel), and ``qfrc_applied`` also carries the change of the link damping to its
+    end-of-step value, so that MuJoCo's Euler step lands on them. False on a warning.
+    """
     state.ctrl[:] = actuator_force
     state.step1(state.model, state.data)
     state.applied[:] = 0.0
     state.actuation(state.model, state.data)
     state.acceleration(state.model, state.data)
-    spike_step_into(state.v, state.smooth, state.mass, state.dt, state.free_velocity,
-                    spike_force)
-    state.applied[:] = spike_force
+    if state.implicit:
+        state.free_velocity[:] = state.v
+        state.force[:] = state.smooth
+        implicit_velocity_step_into(state.free_velocity, state.force, state.mass, state.dt,
+                                    state.damping, link_damping, state.saturation, cos_slope,
+                                    state.ground, actuator_force, spike_force, state.work)
+        state.ctrl[:] = state.work.start_force  # where an actuator saturated in the step
+        damping_correction_into(state.work, state.free_velocity, state.correction)
+        state.applied[:] = spike_force
+        state.applied[:] += state.correction
+    else:
+        ground_step_into(state.v, state.smooth, state.mass, state.dt, cos_slope, state.ground,
+                         state.free_velocity, spike_force)
+        state.applied[:] = spike_force
     state.step2(state.model, state.data)
     return not state.warnings.any()
 
@@ -139,15 +189,30 @@ def ratchet_spike_step(state: RatchetState, actuator_force: np.ndarray,
     return not state.warnings.any()
 
 
+@njit(cache=True)
+def contact_step(state: ContactState, actuator_force: np.ndarray,
+                 spike_force: np.ndarray) -> bool:
+    """One MuJoCo step with its own contact friction; False on a warning."""
+    state.ctrl[:] = actuator_force
+    state.step(state.model, state.data)
+    spike_force[:] = state.constraint
+    return not state.warnings.any()
+
+
 @overload(physics_step, jit_options={"cache": True})
-def _mujoco_physics_step(state, actuator_force, sin_slope, spike_force):
+def _mujoco_physics_step(state, actuator_force, link_damping, sin_slope, cos_slope,
+                         spike_force):
     if isinstance(state, types.BaseNamedTuple):
         if state.instance_class is ExactState:
-            return lambda state, actuator_force, sin_slope, spike_force: exact_spike_step(
-                state, actuator_force, spike_force)
+            return lambda state, actuator_force, link_damping, sin_slope, cos_slope, \
+                spike_force: exact_spike_step(state, actuator_force, link_damping, cos_slope,
+                                              spike_force)
         if state.instance_class is RatchetState:
-            return lambda state, actuator_force, sin_slope, spike_force: ratchet_spike_step(
-                state, actuator_force, spike_force)
+            return lambda state, actuator_force, link_damping, sin_slope, cos_slope, \
+                spike_force: ratchet_spike_step(state, actuator_force, spike_force)
+        if state.instance_class is ContactState:
+            return lambda state, actuator_force, link_damping, sin_slope, cos_slope, \
+                spike_force: contact_step(state, actuator_force, spike_force)
     return None
 
 
@@ -174,29 +239,46 @@ class MujocoPhysics:
         self.dt = scenario.integration.dt
         self.mass = worm.mass
         self.mode = scenario.spikes.mode
+        self.contact = mjcf.uses_contact(scenario)
+        if scenario.ground.model == "coulomb" and self.mode == "ratchet":
+            raise ParameterError("spikes.mode", self.mode,
+                                 'the ratchet realises the ideal spikes only; with ground.model '
+                                 '= "coulomb" use spikes.mode = "exact"')
         self.model = mjcf.build_model(scenario, self.batch, layout)
         self.data = mujoco.MjData(self.model)
         m, d = self.model, self.data
         self._check_layout()
         shape = (self.batch, self.n)
-        self.x = d.qpos.reshape(shape)
-        self.v = d.qvel.reshape(shape)
+        joints = 2 if self.contact else 1
+        self.x = d.qpos.reshape(self.batch, self.n, joints)[:, :, 0]
+        self.v = d.qvel.reshape(self.batch, self.n, joints)[:, :, 0]
         self.x[:] = x0
         ctrl = d.ctrl.reshape(self.batch, self.n - 1)
-        lower_limit = m.jnt_range[:, 0].reshape(shape)
+        lower_limit = m.jnt_range[:, 0].reshape(self.batch, self.n, joints)[:, :, 0]
         if self.mode == "ratchet":
             lower_limit[:] = x0
         self._warnings = d.warning.number
         self.spike_force = np.zeros(shape)
         self._no_slope = np.zeros(self.batch)
-        if self.mode == "exact":
+        if self.contact:
+            self.state = ContactState(
+                step=NATIVE["mj_step"], model=m._address, data=d._address, ctrl=ctrl,
+                constraint=d.qfrc_constraint.reshape(self.batch, self.n, 2)[:, :, 0],
+                warnings=self._warnings)
+        elif self.mode == "exact":
             self.state = ExactState(
                 step1=NATIVE["mj_step1"], actuation=NATIVE["mj_fwdActuation"],
                 acceleration=NATIVE["mj_fwdAcceleration"], step2=NATIVE["mj_step2"],
                 model=m._address, data=d._address, ctrl=ctrl,
                 applied=d.qfrc_applied.reshape(shape), smooth=d.qfrc_smooth.reshape(shape),
                 v=self.v, mass=float(self.mass), dt=float(self.dt), warnings=self._warnings,
-                free_velocity=np.zeros(shape))
+                free_velocity=np.zeros(shape),
+                ground=ground_law(scenario.ground, scenario.ramp.gravity),
+                implicit=scenario.integration.scheme == "implicit",
+                damping=float(worm.damping),
+                saturation=float(scenario.transition.actuator_saturation),
+                work=implicit_work(self.batch, self.n), force=np.zeros(shape),
+                correction=np.zeros(shape))
         else:
             self.state = RatchetState(
                 step=NATIVE["mj_step"], model=m._address, data=d._address, ctrl=ctrl,
@@ -206,13 +288,18 @@ class MujocoPhysics:
         self._ramp_ids = np.array([m.body(f"{p}ramp").id for p in prefixes])
         self._surface_height = float(m.body_pos[m.body(f"{prefixes[0]}segment_0").id][2])
         self.slope_rad = np.full(self.batch, math.radians(scenario.ramp.slope_deg))
+        self._initial_ramps = (m.body_pos[self._ramp_ids].copy(),
+                               m.body_quat[self._ramp_ids].copy(), self.slope_rad.copy())
         mujoco.mj_forward(m, d)
         self._raise_on_warning(0.0)
 
     def _check_layout(self) -> None:
         m = self.model
-        if m.nq != self.batch * self.n or m.nv != m.nq or m.nu != self.batch * (self.n - 1):
-            raise RuntimeError("unexpected model layout: one slide joint per segment expected")
+        joints = 2 if self.contact else 1
+        if (m.nq != joints * self.batch * self.n or m.nv != m.nq
+                or m.nu != self.batch * (self.n - 1)):
+            raise RuntimeError(f"unexpected model layout: {joints} slide joint(s) per segment "
+                               "expected")
         if not np.all(m.jnt_type == mujoco.mjtJoint.mjJNT_SLIDE):
             raise RuntimeError("unexpected model layout: every joint must be a slide")
 
@@ -222,13 +309,14 @@ class MujocoPhysics:
         return float(self.data.time)
 
     def step(self, actuator_force: np.ndarray, slope_rad: np.ndarray) -> np.ndarray:
-        """Advance one step under forces u (B, N-1) on slopes (B,); returns F_Z (B, N).
+        """Advance one step under forces u (B, N-1) on slopes (B,); returns the ground force.
 
         The returned array is :attr:`spike_force`, overwritten by the next step.
         """
         self.set_slope(slope_rad)
-        ok = physics_step_once(self.state, np.asarray(actuator_force, dtype=float),
-                               self._no_slope, self.spike_force)
+        force = np.array(actuator_force, dtype=float)
+        ok = physics_step_once(self.state, force, np.zeros_like(force), self._no_slope,
+                               np.cos(self.slope_rad), self.spike_force)
         if not ok:
             self._raise_on_warning(self.time)
         return self.spike_force
@@ -240,6 +328,9 @@ class MujocoPhysics:
 
     def set_slope(self, slope_rad: np.ndarray) -> None:
         """Turn each worm's ramp to its slope (rad, (B,)) about the worm's mean position."""
+        if type(slope_rad) is np.ndarray and slope_rad.shape == self.slope_rad.shape \
+                and (slope_rad == self.slope_rad).all():
+            return  # every ramp is there already: the usual case, at the start of each stretch
         m = self.model
         slope = np.broadcast_to(np.asarray(slope_rad, dtype=float), (self.batch,))
         for b in np.flatnonzero(slope != self.slope_rad):
@@ -253,6 +344,23 @@ class MujocoPhysics:
             m.body_quat[ramp] = quat
             m.body_pos[ramp] = pivot - rotation.reshape(3, 3) @ centre
             self.slope_rad[b] = slope[b]
+
+    def reset_worm(self, worm: int, x0: np.ndarray) -> None:
+        """Put worm ``worm`` back at rest at positions x0 (N,), its ramp as built; the others
+        untouched."""
+        shape = (self.batch, self.n)
+        self.x[worm] = x0
+        self.v[worm] = 0.0
+        self.spike_force[worm] = 0.0
+        self.data.ctrl.reshape(self.batch, self.n - 1)[worm] = 0.0
+        for name in ("qacc", "qacc_warmstart", "qfrc_applied"):
+            getattr(self.data, name).reshape(shape)[worm] = 0.0
+        if self.mode == "ratchet":
+            self.model.jnt_range[:, 0].reshape(shape)[worm] = x0
+        pos, quat, slope = self._initial_ramps
+        ramp = self._ramp_ids[worm]
+        self.model.body_pos[ramp], self.model.body_quat[ramp] = pos[worm], quat[worm]
+        self.slope_rad[worm] = slope[worm]
 
     def _raise_on_warning(self, t: float) -> None:
         if not self._warnings.any():

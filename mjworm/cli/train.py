@@ -1,0 +1,61 @@
+"""``mjworm train TASK``: learn a policy with PPO, then compare it with the paper's controller."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from mjworm.cli.options import add_out, check_output
+from mjworm.errors import UsageError
+from mjworm.suite import train
+
+NAME = "train"
+HELP = "train a PPO policy on a suite task (needs mjworm[rl]) and compare it with the paper's"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``TASK [--minutes M] [--timesteps T] [--envs B] [--backend B] [--seeds S] [--out DIR]``."""
+    parser.add_argument("task", nargs="?", default="gait",
+                        help="suite task (default gait; the comparison needs the gait task)")
+    parser.add_argument("--minutes", type=float, default=45.0,
+                        help="wall-clock budget of the learning (default 45)")
+    parser.add_argument("--timesteps", type=int, default=None,
+                        help="stop after this many worm control steps instead")
+    parser.add_argument("--envs", type=int, default=16, help="worms in the vector env")
+    parser.add_argument("--backend", choices=("ode", "mujoco"), default="ode",
+                        help="engine of the training (evaluation runs on MuJoCo)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the learning")
+    parser.add_argument("--seeds", type=int, default=5,
+                        help="evaluation episodes (seeds 1000..), each policy the same starts")
+    parser.add_argument("--time-limit", type=float, default=None, metavar="S",
+                        help="episode length in s (default the scenario's duration)")
+    parser.add_argument("--evaluate-only", action="store_true",
+                        help="skip the learning; evaluate the model in --out")
+    add_out(parser, "folder for the model, curve and table (default runs/train_TASK)",
+            force="overwrite a previous training there", metavar="DIR")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Train (unless --evaluate-only), evaluate and print the table."""
+    out = args.out or Path("runs") / f"train_{args.task}"
+    if args.seeds < 1:
+        raise UsageError(f"--seeds = {args.seeds}: must be >= 1")
+    train.check_task(args.task)
+    task_kwargs = {} if args.time_limit is None else {"time_limit": args.time_limit}
+    if args.evaluate_only:
+        if not (out / train.MODEL_FILE).exists():
+            raise UsageError(f"--out {out}: holds no {train.MODEL_FILE} to evaluate")
+    else:
+        check_output(out, [train.MODEL_FILE, train.CURVE_FILE], args.force)
+        settings = train.TrainingSettings(task=args.task, minutes=args.minutes,
+                                          timesteps=args.timesteps, num_envs=args.envs,
+                                          backend=args.backend, seed=args.seed)
+        train.train(settings, out, task_kwargs=task_kwargs,
+                    report=lambda text: print(text, flush=True))
+        print(f"model, normalisation and learning curve in {out}")
+    if args.task != "gait":
+        return 0
+    result = train.evaluate(out, range(1000, 1000 + args.seeds), task_kwargs=task_kwargs,
+                            report=lambda text: print(text, flush=True))
+    print(train.format_table(result))
+    return 0

@@ -1,0 +1,75 @@
+"""``mjworm view``: watch a scenario live in a browser (or a window), or replay a run folder."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+from pathlib import Path
+
+from mjworm.cli.options import add_scenario
+from mjworm.errors import UsageError
+from mjworm.sim import scenario
+from mjworm.viz import video
+
+NAME = "view"
+HELP = "watch a scenario live in the browser (MuJoCo Studio), or replay a run folder"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``SCENARIO|RUN_DIR [--set KEY=VALUE] [--speed X] [--host H] [--port P] [--native]``."""
+    add_scenario(parser)
+    parser.add_argument("--speed", type=float, default=1.0,
+                        help="simulated seconds per wall-clock second (default 1: real time)")
+    parser.add_argument("--host", default="127.0.0.1",
+                        help="address to listen on (default 127.0.0.1: this machine only; "
+                             "0.0.0.0 for every network, with a warning: no authentication)")
+    parser.add_argument("--port", type=int, default=None,
+                        help="port to listen on (default: the first free one of 8080-8099; a "
+                             "given port that is in use is an error)")
+    parser.add_argument("--native", action="store_true",
+                        help="open MuJoCo's native viewer window instead (needs a display)")
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: the viewer stops, exit code 130."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise _Terminated
+
+
+def main(args: argparse.Namespace) -> int:
+    """Serve the live run (or the replay) until Ctrl-C; exit code 130 then."""
+    if not (math.isfinite(args.speed) and args.speed > 0):
+        raise UsageError(f"--speed {args.speed}: must be a number > 0")
+    if args.port is not None and not 1 <= args.port <= 65535:
+        raise UsageError(f"--port {args.port}: must be a port number in 1-65535")
+    try:  # MuJoCo Studio comes with MuJoCo 4.1; mjworm itself runs on 3.3 too
+        from mjworm.viz import viewer  # noqa: PLC0415 -- optional dependency
+    except ImportError as exc:
+        raise UsageError(f"mjworm view needs MuJoCo 4.1's Studio (pip install "
+                         f"'mujoco>=4.1'): {exc}") from None
+    folder = Path(args.scenario)
+    if folder.is_dir() and (folder / "summary.json").is_file():
+        if args.overrides:
+            raise UsageError(f"--set: a run folder ({folder}) is replayed as it was recorded")
+        try:
+            result = video.load_run(folder)
+            session = viewer.ReplaySession(result, speed=args.speed)
+        except (FileNotFoundError, ValueError) as exc:
+            raise UsageError(str(exc)) from None
+        label = f"{result.scenario.name} [{result.backend}, replay]"
+    else:
+        sc = scenario.load(args.scenario, args.overrides)
+        session = viewer.LiveSession(sc, speed=args.speed)
+        label = f"{sc.name} [mujoco, live]"
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        if args.native:
+            viewer.show_native(session, label=label)
+        else:
+            viewer.serve_web(session, host=args.host, port=args.port, label=label)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    return 0

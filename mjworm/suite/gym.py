@@ -1,0 +1,330 @@
+"""Gymnasium environments of the suite: one worm, and many worms in one compiled batch.
+
+``import mjworm`` registers one id per task of :data:`mjworm.suite.ALL_TASKS` (see
+:func:`gym_id`): ``mjworm/WormExample1-v0`` ... ``mjworm/WormExample5-v0`` and
+``mjworm/WormGait-v0``. Keyword arguments of ``gymnasium.make`` go to the task::
+
+    import gymnasium as gym
+    import mjworm  # registers the ids
+
+    env = gym.make("mjworm/WormGait-v0", n=7, overrides=["ramp.slope_deg=40"])
+    envs = gym.make_vec("mjworm/WormGait-v0", num_envs=64, vectorization_mode="vector_entry_point",
+                        backend="ode")
+
+- :class:`WormEnv` is a native ``gymnasium.Env`` over the dm-control environment of the task
+  (:func:`mjworm.suite.load`): the same physics, observations and reward. The observation is
+  the dm-control observation flattened in spec order (:attr:`WormEnv.observation_slices` names
+  the parts), the action the task's normalised action in [-1, 1] (``physical_actions=True``:
+  physical units); ``info["physical_action"]`` is the action applied, in N (force tasks) or
+  ``(a, Hz)`` (gait task).
+- :class:`WormVectorEnv` is a ``gymnasium.vector.VectorEnv`` of ``num_envs`` worms stepped as
+  one batch by one :class:`~mjworm.core.loop.ClosedLoop` on either engine (``backend="ode"``
+  or ``"mujoco"``), with the task's own observation, action and reward code
+  (:class:`mjworm.suite.worms.Worms`). It resets a finished worm in the same step
+  (``AutoresetMode.SAME_STEP``: the last observation is in ``info["final_obs"]``). Worm b of
+  ``reset(seed=s)`` runs the episode of a single environment reset with ``seed=s + b``.
+
+Episodes end by truncation at the task's time limit; a worm whose state turns non-finite (or
+a MuJoCo step that fails) ends its episode as terminated, with ``info["diverged"]``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium
+import numpy as np
+from dm_control.rl import control
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from mjworm._gymnasium import gym_id, register_envs
+from mjworm.core.params import Scenario
+from mjworm.errors import ParameterError, SimulationDiverged
+from mjworm.sim.run import make_physics
+from mjworm.suite import build_environment
+from mjworm.suite.worm import Crawl
+from mjworm.suite.worms import Worms
+from mjworm.viz import video
+
+__all__ = ["WormEnv", "WormVectorEnv", "gym_id", "register_envs"]
+
+RENDER_FPS = 30  # frames per second that render_mode "rgb_array" advertises
+
+
+def _spaces(task: Crawl, physics_obs: dict[str, np.ndarray]
+            ) -> tuple[spaces.Box, spaces.Box, dict[str, slice]]:
+    """The action and observation spaces of a task, and where each observation lies."""
+    spec = task.action_spec()
+    dtype = np.float64 if task.physical_actions else np.float32
+    action_space = spaces.Box(spec.minimum.astype(dtype), spec.maximum.astype(dtype),
+                              shape=spec.shape, dtype=dtype)
+    slices, offset = {}, 0
+    for name, value in physics_obs.items():
+        size = int(np.prod(np.shape(value)))
+        slices[name] = slice(offset, offset + size)
+        offset += size
+    observation_space = spaces.Box(-np.inf, np.inf, shape=(offset,), dtype=np.float64)
+    return action_space, observation_space, slices
+
+
+def _flat(observation: dict[str, np.ndarray], batch: int | None = None) -> np.ndarray:
+    """The observation dict flattened in order: (D,), or (B, D) for a batch."""
+    if batch is None:
+        return np.concatenate([np.ravel(v) for v in observation.values()])
+    return np.concatenate([np.reshape(v, (batch, -1)) for v in observation.values()], axis=1)
+
+
+class _Frames:
+    """Renders worm states with the video renderer (:class:`mjworm.viz.video.TrajectoryRenderer`).
+
+    Each frame is a one-sample trajectory; the renderer is rebuilt when the slope changes, so
+    the ramp is drawn at the slope the worm is on.
+    """
+
+    def __init__(self, scenario: Scenario, width: int, height: int) -> None:
+        self.scenario = scenario
+        self.options = video.VideoOptions(width=width, height=height, fps=RENDER_FPS,
+                                          speed=1.0)
+        self.renderer: video.TrajectoryRenderer | None = None
+        self.slope_deg: float | None = None
+
+    def frame(self, sample: dict[str, np.ndarray]) -> np.ndarray:
+        """The RGB frame (height, width, 3) of a sample (t, x, v, spike_force, ... (1, ...))."""
+        slope = float(sample["slope_deg"][0])
+        if self.renderer is None or slope != self.slope_deg:
+            self.close()
+            ramp = dataclasses.replace(self.scenario.ramp, slope_deg=slope, changes=())
+            scenario = dataclasses.replace(self.scenario, ramp=ramp)
+            self.renderer = video.TrajectoryRenderer(scenario, sample, self.options)
+            self.slope_deg = slope
+        self.renderer.trajectory = sample
+        self.renderer.t = sample["t"]
+        return self.renderer.frame(float(sample["t"][0]))
+
+    def close(self) -> None:
+        if self.renderer is not None:
+            self.renderer.close()
+            self.renderer = None
+
+
+def _sample(worms: Worms, worm: int) -> dict[str, np.ndarray]:
+    """Worm ``worm``'s state as a one-sample trajectory for :class:`_Frames`."""
+    engine, loop = worms.engine, worms.loop
+    return {"t": np.array([worms.time()[worm]]), "x": engine.x[worm][None].copy(),
+            "v": engine.v[worm][None].copy(),
+            "spike_force": engine.spike_force[worm][None].copy(),
+            "slope_deg": np.array([float(loop.slope_deg[worm])]),
+            "gait_a": np.array([int(loop.gait_a[worm])]),
+            "frequency": np.array([float(loop.frequency[worm])]),
+            "gain": np.array([float(loop.gain[worm])])}
+
+
+class WormEnv(gymnasium.Env):
+    """One worm of a suite task as a ``gymnasium.Env`` (MuJoCo, the dm-control environment).
+
+    ``task`` is a suite task name; other keyword arguments go to the task (``n``,
+    ``overrides``, ``time_limit``, ``physical_actions``, ``exact_start``, ...), and
+    ``environment_kwargs`` to dm_control's Environment (``control_timestep``,
+    ``n_sub_steps``). ``render_mode="rgb_array"`` renders with mjworm's video renderer
+    (``width`` x ``height``), headless through EGL.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
+
+    def __init__(self, task: str = "gait", *, render_mode: str | None = None, width: int = 640,
+                 height: int = 360, environment_kwargs: dict | None = None,
+                 **task_kwargs: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
+        self.task_name = task
+        self.render_mode = render_mode
+        self.dm_env = build_environment("worm", task, task_kwargs, environment_kwargs)
+        self.task: Crawl = self.dm_env.task
+        self.scenario = self.task.scenario
+        self.physical_action_space = spaces.Box(
+            self.task.physical_action_spec().minimum, self.task.physical_action_spec().maximum,
+            dtype=np.float64)
+        #: dm-control's TimeStep of the last reset or step (for policies that read it)
+        self.time_step = self.dm_env.reset()
+        first = self.time_step.observation
+        self.action_space, self.observation_space, self.observation_slices = \
+            _spaces(self.task, first)
+        self._frames = _Frames(self.scenario, width, height) if render_mode else None
+        self._last_physical = np.zeros(self.action_space.shape)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None
+              ) -> tuple[np.ndarray, dict]:
+        """A new episode; ``seed`` fixes its random start (the task's random state)."""
+        super().reset(seed=seed)
+        if seed is not None:
+            self.task._random = np.random.RandomState(seed)  # dm_control's Task keeps it here
+        self.time_step = self.dm_env.reset()
+        return _flat(self.time_step.observation), self._info()
+
+    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One control step: observation, reward in [0, 1], terminated, truncated, info."""
+        action = np.asarray(action, dtype=np.float64)
+        try:
+            step = self.time_step = self.dm_env.step(action)
+        except control.PhysicsError as exc:
+            observation = _flat(self.task.get_observation(self.dm_env.physics))
+            return observation, 0.0, True, False, self._info(diverged=str(exc))
+        self._last_physical = self.task.to_physical(action)
+        return (_flat(step.observation), float(step.reward), False, bool(step.last()),
+                self._info())
+
+    def _info(self, **extra: Any) -> dict:
+        physics = self.dm_env.physics
+        return {"physical_action": self._last_physical.copy(), "time": physics.time(),
+                "distance": physics.distance(),
+                "peak_spike_force": float(physics.peak_spike_forces().max()),
+                "peak_actuator_force": float(physics.peak_actuator_forces().max()), **extra}
+
+    def render(self) -> np.ndarray | None:
+        """The current frame (height, width, 3) with ``render_mode="rgb_array"``."""
+        if self._frames is None:
+            return None
+        return self._frames.frame(_sample(self.dm_env.physics.worms, 0))
+
+    def close(self) -> None:
+        """Free the renderer's OpenGL context."""
+        if self._frames is not None:
+            self._frames.close()
+
+
+class WormVectorEnv(VectorEnv):
+    """``num_envs`` worms of a suite task, stepped as one compiled batch on ``backend``.
+
+    Observations, actions, rewards and episode lengths are those of :class:`WormEnv` for the
+    same task keyword arguments; ``backend`` is ``"ode"`` (the fastest) or ``"mujoco"`` (one
+    model with a chain per worm).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS,
+                "autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(self, num_envs: int = 8, task: str = "gait", *, backend: str = "ode",
+                 render_mode: str | None = None, width: int = 320, height: int = 180,
+                 environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ParameterError("num_envs", num_envs, "must be an integer >= 1")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
+        template = build_environment("worm", task, task_kwargs, environment_kwargs)
+        self.task_name = task
+        self.task: Crawl = template.task
+        self.scenario = self.task.scenario
+        self.backend = backend
+        self.num_envs = num_envs
+        self.render_mode = render_mode
+        self.substeps = self.task.control_substeps
+        # dm_control's episode length in control steps (an episode ends when it is reached)
+        self.step_limit = template._step_limit  # noqa: SLF001 -- set by its constructor
+        self.single_action_space, self.single_observation_space, self.observation_slices = \
+            _spaces(self.task, template.reset().observation)
+        # the task now serves the batch (its loop and gearboxes), not the template
+        loop = self.task.make_loop(num_envs)
+        engine = make_physics(self.scenario, backend, loop.initial_positions())
+        self.worms = Worms(engine, loop, builtin_controller=self.task.builtin_controller)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.physical_action_space = spaces.Box(
+            self.task.physical_action_spec().minimum, self.task.physical_action_spec().maximum,
+            dtype=np.float64)
+        self.elapsed = np.zeros(num_envs, dtype=np.int64)  # control steps of each episode
+        self._randoms = [np.random.RandomState() for _ in range(num_envs)]
+        self._last_physical = np.zeros((num_envs,) + self.physical_action_space.shape)
+        self._frames = _Frames(self.scenario, width, height) if render_mode else None
+
+    def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None
+              ) -> tuple[np.ndarray, dict]:
+        """New episodes for every worm (or those of ``options["reset_mask"]``).
+
+        ``seed=s`` seeds worm b with ``s + b``; a sequence gives each worm its seed.
+        """
+        super().reset(seed=seed if isinstance(seed, int | None) else None)
+        if seed is not None:
+            seeds = [seed + b for b in range(self.num_envs)] if isinstance(seed, int) \
+                else list(seed)
+            if len(seeds) != self.num_envs:
+                raise ParameterError("seed", seed, f"must be one int or {self.num_envs} ints")
+            self._randoms = [np.random.RandomState(s) for s in seeds]
+        mask = np.ones(self.num_envs, dtype=bool)
+        if options is not None and "reset_mask" in options:
+            mask = np.asarray(options["reset_mask"], dtype=bool)
+            if mask.shape != (self.num_envs,):
+                raise ParameterError("reset_mask", options["reset_mask"],
+                                     f"must be {self.num_envs} booleans")
+        self._start(mask)
+        return _flat(self.task.observe(self.worms), self.num_envs), self._info()
+
+    def _start(self, mask: np.ndarray) -> None:
+        """Reset the worms of ``mask``; when all of them, the batch's clock starts at 0 too."""
+        if mask.all():
+            self.worms.clock = 0
+        for worm in np.flatnonzero(mask):
+            self.task.start_worm(self.worms, int(worm), self._randoms[worm])
+            self.elapsed[worm] = 0
+            self._last_physical[worm] = 0.0
+
+    def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """One control step of every worm; a finished worm starts over in the same step."""
+        if np.iscomplexobj(actions):
+            raise ValueError("actions must be real numbers")
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != self.action_space.shape:
+            raise ValueError(f"actions of shape {actions.shape}: must have shape "
+                             f"{self.action_space.shape} (num_envs, action size)")
+        if not np.all(np.isfinite(actions)):
+            raise ValueError("actions must be finite")
+        physical = self.task.to_physical(actions)
+        self.task.apply_actions(actions, self.worms)
+        diverged = ""
+        try:
+            self.worms.step(self.substeps)
+        except SimulationDiverged as exc:
+            diverged = str(exc)
+        engine = self.worms.engine
+        bad = ~(np.isfinite(engine.x).all(axis=1) & np.isfinite(engine.v).all(axis=1))
+        terminated = bad if (bad.any() or not diverged) else np.ones(self.num_envs, bool)
+        rewards = np.where(terminated, 0.0, self.task.rewards(self.worms))
+        observation = _flat(self.task.observe(self.worms), self.num_envs)
+        self.elapsed += 1
+        self._last_physical = physical
+        truncated = (self.elapsed >= self.step_limit) & ~terminated
+        info = self._info()
+        if terminated.any():
+            info["diverged"] = np.where(terminated, diverged or "non-finite state", "")
+        done = terminated | truncated
+        if done.any():
+            info["final_obs"] = np.where(done[:, None], observation, np.nan)
+            info["final_info"] = {key: value for key, value in info.items()
+                                  if key not in ("final_obs",)}
+            info["_final_obs"] = done
+            self._start(done)
+            observation = np.where(done[:, None],
+                                   _flat(self.task.observe(self.worms), self.num_envs),
+                                   observation)
+        return observation, rewards, terminated, truncated, info
+
+    def _info(self) -> dict:
+        worms = self.worms
+        return {"physical_action": self._last_physical.copy(), "time": worms.time(),
+                "distance": worms.mean_positions() - worms.loop.mean_start,
+                "peak_spike_force": worms.peaks.spike_force.max(axis=1),
+                "peak_actuator_force": worms.peaks.actuator_force.max(axis=1)}
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One frame per worm with ``render_mode="rgb_array"``."""
+        if self._frames is None:
+            return None
+        return tuple(self._frames.frame(_sample(self.worms, b)) for b in range(self.num_envs))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Free the renderer's OpenGL context."""
+        if self._frames is not None:
+            self._frames.close()

@@ -1,0 +1,93 @@
+"""B worms of one task on one engine, advanced a control step at a time as one compiled stretch.
+
+:class:`Worms` is the state behind the suite's observations and rewards: the engine (ODE or
+MuJoCo, a batch of B chains), the task's :class:`~mjworm.core.loop.ClosedLoop`, each worm's
+peak loads over the last control step, its held actuator forces and its own clock. The
+dm-control :class:`mjworm.suite.worm.Physics` holds one worm on MuJoCo; the vector
+environment (:class:`mjworm.suite.gym.WormVectorEnv`) holds B on either engine. A control step
+is :meth:`Worms.step`: one call of :meth:`ClosedLoop.advance`, so spikes, slope changes, loads
+and (in the gait task) the controller and the interval ends run compiled, as in the runner.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjworm.core.loop import ClosedLoop, Maxima, Physics
+
+
+class Worms:
+    """B worms on ``engine``, stepped by ``loop``; row b of every array is worm b.
+
+    ``clock`` counts the loop's steps (the loop's time is ``clock * dt``); each worm counts its
+    own steps since its reset in :attr:`steps`, so after :meth:`reset_worm` the worms of a
+    batch may be at different times of their episodes.
+    """
+
+    def __init__(self, engine: Physics, loop: ClosedLoop, *, builtin_controller: bool = False
+                 ) -> None:
+        self.engine = engine
+        self.dt = loop.dt
+        self.batch, self.n = engine.x.shape
+        self.clock = 0
+        self.steps = np.zeros(self.batch, dtype=np.int64)
+        self.held_force = np.zeros((self.batch, self.n - 1))  # N, without the controller
+        self.force = np.zeros((self.batch, self.n - 1))  # N, u of the last physics step
+        self.peaks = Maxima(spike_force=np.zeros((self.batch, self.n)),
+                            actuator_force=np.zeros((self.batch, self.n - 1)),
+                            gain=np.zeros(self.batch))
+        self.mean_before = self.mean_positions()  # m, at the start of the last control step
+        self.attach(loop, builtin_controller)
+
+    def attach(self, loop: ClosedLoop, builtin_controller: bool) -> None:
+        """Step with ``loop``: for the slope changes and, if ``builtin_controller``, the forces."""
+        if loop.batch != self.batch or loop.n != self.n:
+            raise ValueError(f"the loop must hold {self.batch} worm(s) of N = {self.n}")
+        self.loop = loop
+        self.builtin_controller = bool(builtin_controller)
+        loop.controlled = self.builtin_controller
+
+    def mean_positions(self) -> np.ndarray:
+        """m, each worm's mean position (B,)."""
+        x = self.engine.x
+        return x.sum(axis=1) / x.shape[1]
+
+    def time(self) -> np.ndarray:
+        """s, each worm's time since its reset (B,)."""
+        return self.steps * self.dt
+
+    def step(self, nstep: int) -> None:
+        """Advance every worm ``nstep`` physics steps as one compiled stretch of the loop.
+
+        The held forces apply unless the built-in controller sets them; :attr:`peaks` then
+        holds each worm's largest loads over these steps. A fault raises the engine's error.
+        """
+        loop = self.loop
+        for peak in self.peaks:
+            peak.fill(0.0)
+        self.mean_before = self.mean_positions()
+        if not self.builtin_controller:
+            loop.signals.actuator_force[:] = self.held_force
+        start = self.clock
+        try:
+            self.clock, _ = loop.advance(self.engine, start, start + nstep, self.peaks)
+        finally:
+            self.steps += self.clock - start
+        self.force[:] = loop.signals.actuator_force
+
+    def reset_worm(self, worm: int, x0: np.ndarray, slope_deg: float | None = None) -> None:
+        """Start worm ``worm`` over at rest at x0 (N,) on ``slope_deg`` (default the scenario's).
+
+        The loop's row (:meth:`ClosedLoop.reset_worm`, at the loop's current time) and the
+        engine's row (``engine.reset_worm``) are reset; the other worms go on.
+        """
+        x0 = np.asarray(x0, dtype=float)
+        self.loop.reset_worm(worm, x0, self.clock * self.dt, slope_deg)
+        self.engine.reset_worm(worm, x0)
+        self.engine.set_slope(self.loop.slope_rad)
+        self.steps[worm] = 0
+        self.held_force[worm] = 0.0
+        self.force[worm] = 0.0
+        for peak in self.peaks:
+            peak[worm] = 0.0
+        self.mean_before[worm] = self.mean_positions()[worm]

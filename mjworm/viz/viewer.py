@@ -1,0 +1,640 @@
+"""Watching a worm live: the closed loop streamed to MuJoCo Studio's web viewer (or a window).
+
+``mjworm view SCENARIO`` runs the scenario's closed loop on the MuJoCo engine, paced at real
+time times a speed, and streams it to the browser page of MuJoCo Studio's web viewer
+(``mujoco.studio.launch_web``, MuJoCo 4.1): the simulation runs here, in Python; the page
+(WebAssembly, WebGL) draws the scene from the model and the state it receives over one HTTP
+port. ``mjworm view RUN_DIR`` replays a finished run from its ``trajectory.npz``.
+
+The pieces:
+
+- :class:`LiveSession` owns a :class:`~mjworm.core.loop.ClosedLoop` and a
+  :class:`~mjworm.engines.mujoco.physics.MujocoPhysics` built as ``mjworm.sim.run`` builds
+  them, and advances them with :meth:`~mjworm.core.loop.ClosedLoop.advance` in stretches of
+  one display frame (the one step pipeline; no stepping of its own). A live slope change goes
+  through :meth:`~mjworm.core.loop.ClosedLoop.set_slope_deg` and turns the ramp. The run's
+  divergence guard (:class:`~mjworm.sim.run.DivergenceGuard`) checks it every ``record_dt``.
+- :class:`ReplaySession` poses the model from a recorded trajectory with
+  :class:`~mjworm.viz.video.TrajectoryPose`, the posing of the video.
+- :class:`Display` is what is streamed: the worm model of the scenario with a free joint on
+  the ramp (so the ramp's pose is part of the streamed state and a slope change turns the ramp
+  in the browser too) and ``userdata`` carrying the overlay's numbers (:data:`FIELDS`).
+- :class:`WormPanel` (a Studio viewer plugin) draws the overlay (the video's
+  :func:`~mjworm.viz.video.overlay_text` and the loads) in an ImGui panel with pause, resume,
+  restart, the speed, and a slope slider (live) or a time slider (replay); it colours the
+  segments as the video does (green resting on the spike, orange moving) and makes the camera
+  follow the worm. Its buttons reach the session as :class:`ViewerCommand` events.
+
+Safety: the viewer has no authentication. It listens on 127.0.0.1 unless another host is
+given (:func:`serve_web`), and then prints a warning.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import queue
+import sys
+import threading
+import time
+from collections.abc import Callable, Mapping
+from typing import TextIO
+
+import mujoco
+import numpy as np
+from mujoco.studio import launch_web, messages, plugin, viewer_protocol
+from mujoco.studio.dear_imgui import dear_imgui as imgui
+from mujoco.studio.web import web_server
+
+from mjworm.core.loop import ClosedLoop
+from mjworm.core.params import Scenario
+from mjworm.engines.mujoco import model as mjcf
+from mjworm.errors import SimulationDiverged, UsageError
+from mjworm.sim.results import RunResult
+from mjworm.sim.run import DivergenceGuard, make_physics
+from mjworm.viz.video import MOVING_RGBA, RESTING_RGBA, TrajectoryPose, overlay_text, resting
+
+#: The numbers the session puts into the display's ``userdata`` (then the segments' resting
+#: flags, one per segment), in this order.
+FIELDS = ("t", "slope_deg", "gait_a", "frequency", "gain", "spike_force_max",
+          "actuator_force_max", "paused", "speed", "t_end", "finished")
+_INDEX = {name: i for i, name in enumerate(FIELDS)}
+
+DEFAULT_HOST = "127.0.0.1"
+#: The first port tried; without ``--port`` the next free one up to 8099 is taken.
+DEFAULT_PORT = 8080
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+FRAME_RATE = 60.0  # 1/s, display frames the session advances and streams
+MAX_FRAME_TIME = 0.1  # s of wall time one frame may advance at most (no catch-up spiral)
+SPEED_RANGE = (0.05, 20.0)  # the speed slider's range
+SEGMENT_HALO = 1.08  # radius of the coloured segment spheres, in segment radii
+
+
+@dataclasses.dataclass(frozen=True)
+class ViewerCommand(messages.Event):
+    """A button or slider of the panel: ``start`` (a page opened), ``pause``, ``resume``,
+    ``restart``, ``slope`` (``value`` deg), ``seek`` (``value`` s) or ``speed`` (``value``)."""
+
+    action: str
+    value: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class StatusEvent(messages.Event):
+    """A line for the panel from the session (an error, the end of the run); '' clears it."""
+
+    text: str
+
+
+def display_model(scenario: Scenario) -> mujoco.MjModel:
+    """The scenario's worm model for display: a free joint on the ramp, overlay userdata."""
+    spec = mjcf.build_spec(scenario)
+    spec.modelname += "_view"
+    ramp = spec.body("ramp")
+    ramp.add_freejoint(name="ramp_pose")
+    ramp.explicitinertial = True  # a free body needs mass; this one is never stepped
+    ramp.mass = 1e-9
+    ramp.inertia = [1e-9, 1e-9, 1e-9]
+    ramp.ipos = [0.0, 0.0, 0.0]
+    spec.nuserdata = len(FIELDS) + scenario.worm.n
+    return spec.compile()
+
+
+class Display:
+    """The streamed model and data: :meth:`show` copies an engine's pose and the overlay."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.model = display_model(scenario)
+        self.data = mujoco.MjData(self.model)
+        self.n = scenario.worm.n
+        mujoco.mj_forward(self.model, self.data)
+
+    def show(self, source: mujoco.MjModel, x: np.ndarray, values: Mapping[str, float],
+             rest: np.ndarray) -> None:
+        """Pose the ramp as in ``source`` and the segments at ``x`` (N,); store the overlay."""
+        d, ramp = self.data, source.body("ramp").id
+        d.qpos[0:3] = source.body_pos[ramp]
+        d.qpos[3:7] = source.body_quat[ramp]
+        d.qpos[7:7 + self.n] = x
+        d.qvel[:] = 0.0
+        d.time = float(values["t"])
+        d.userdata[:len(FIELDS)] = [float(values[name]) for name in FIELDS]
+        d.userdata[len(FIELDS):] = np.asarray(rest, dtype=float)
+        mujoco.mj_forward(self.model, d)
+
+
+def panel_values(userdata: np.ndarray, n: int) -> tuple[dict[str, float], np.ndarray]:
+    """The overlay numbers and the resting flags (N,) back from a display's ``userdata``."""
+    values = {name: float(userdata[i]) for i, name in enumerate(FIELDS)}
+    return values, np.asarray(userdata[len(FIELDS):len(FIELDS) + n]) > 0.5
+
+
+def loads_text(values: Mapping[str, float]) -> str:
+    """The loads line: the largest spike force and actuator force |u| right now."""
+    return (f"F_Z max = {values['spike_force_max']:.1f} N   "
+            f"|u| max = {values['actuator_force_max']:.1f} N")
+
+
+def panel_text(values: Mapping[str, float]) -> str:
+    """The panel's numbers: the video's overlay lines (:func:`overlay_text`) and the loads."""
+    state = dict(values, gait_a=int(round(values["gait_a"])))
+    return f"{overlay_text(state)}\n{loads_text(values)}"
+
+
+class Session:
+    """What the viewers drive: a time that runs at ``speed`` unless paused, and commands."""
+
+    kind = ""
+    scenario: Scenario
+    t_end: float
+
+    def __init__(self, speed: float) -> None:
+        self.speed = float(speed)
+        self.paused = False
+        self.finished = False
+        self.waiting = False  # until the first browser page opens (``start``)
+        self.status = ""  # a line for the panel (an error, the end of the run)
+
+    @property
+    def t(self) -> float:
+        """s, the simulated time shown."""
+        raise NotImplementedError
+
+    def tick(self, wall_dt: float) -> None:
+        """Advance by ``wall_dt`` s of wall time times the speed (nothing when paused)."""
+        if not (self.paused or self.finished or self.waiting):
+            self.advance_to(self.t + min(wall_dt, MAX_FRAME_TIME) * self.speed)
+
+    def advance_to(self, t: float) -> None:
+        """Bring the shown time to ``t`` (s)."""
+        raise NotImplementedError
+
+    def restart(self) -> None:
+        """Back to t = 0, running."""
+        raise NotImplementedError
+
+    def command(self, action: str, value: float = 0.0) -> None:
+        """Apply a :class:`ViewerCommand`."""
+        if action == "start":
+            self.waiting = False
+        elif action == "pause":
+            self.paused = True
+        elif action == "resume":
+            if self.finished:
+                self.restart()
+            self.paused = False
+        elif action == "restart":
+            self.restart()
+        elif action == "speed" and math.isfinite(value) and value > 0:
+            self.speed = float(value)
+        elif action == "slope":
+            self.set_slope(value)
+        elif action == "seek":
+            self.seek(value)
+
+    def set_slope(self, slope_deg: float) -> None:
+        """Put the worm on another slope (live only)."""
+
+    def seek(self, t: float) -> None:
+        """Jump to time ``t`` (replay only)."""
+
+    def values(self) -> dict[str, float]:
+        """The overlay numbers (:data:`FIELDS`)."""
+        raise NotImplementedError
+
+    def show(self, display: Display) -> None:
+        """Pose ``display`` at the current state."""
+        raise NotImplementedError
+
+    def slope_range(self) -> tuple[float, float]:
+        """deg, the range of the slope slider."""
+        return 1.0, 85.0
+
+
+class LiveSession(Session):
+    """The scenario's closed loop on the MuJoCo engine, advanced by the display's clock."""
+
+    kind = "live"
+
+    def __init__(self, scenario: Scenario, speed: float = 1.0) -> None:
+        super().__init__(speed)
+        self.scenario = scenario
+        self.dt = scenario.integration.dt
+        self.steps = int(math.ceil(scenario.duration / self.dt - 1e-9))
+        self.t_end = self.steps * self.dt
+        self.check_every = max(1, round(scenario.integration.record_dt / self.dt))
+        self.restart()
+
+    def restart(self) -> None:
+        """A fresh loop and engine at t = 0, as ``mjworm.sim.run.simulate`` builds them."""
+        self.loop = ClosedLoop(self.scenario)
+        self.physics = make_physics(self.scenario, "mujoco", self.loop.initial_positions())
+        self.guard = DivergenceGuard(self.scenario)
+        self.maxima = self.loop.new_maxima()
+        self.step = 0
+        self.paused = self.finished = False
+        self.status = ""
+        self._loads = (0.0, 0.0)
+
+    @property
+    def t(self) -> float:
+        return self.step * self.dt
+
+    def advance_to(self, t: float) -> None:
+        """Run the closed loop up to time ``t`` (at most to the scenario's duration)."""
+        stop = min(self.steps, int(math.floor(t / self.dt + 1e-9)))
+        loop, physics = self.loop, self.physics
+        self.maxima = loop.new_maxima()
+        try:
+            with np.errstate(all="ignore"):  # a divergence is reported by the guard
+                while self.step < stop:
+                    self.step, _ = loop.advance(physics, self.step, stop, self.maxima,
+                                                record_every=self.check_every)
+                    if self.step % self.check_every == 0 or self.step == stop:
+                        self.guard.check(self.t, physics, loop, physics.spike_force)
+        except SimulationDiverged as exc:
+            self.paused = self.finished = True
+            self.status = f"diverged: {exc}"
+            return
+        self._loads = (float(np.max(self.maxima.spike_force, initial=0.0)),
+                       float(np.max(self.maxima.actuator_force, initial=0.0)))
+        if self.step >= self.steps:
+            self.finished = True
+            self.status = f"end of the run (duration {self.scenario.duration:g} s): Restart"
+
+    def set_slope(self, slope_deg: float) -> None:
+        """Put the worm on ``slope_deg`` now: the loop's slope and the engine's ramp."""
+        lo, hi = self.slope_range()
+        slope = min(max(float(slope_deg), lo), hi)
+        if self.loop.set_slope_deg(0, slope, self.t, self.physics.x):
+            self.physics.set_slope(self.loop.slope_rad)
+
+    def slope_range(self) -> tuple[float, float]:
+        # f_max (eq. 12) needs an uphill slope: with the gait transition stay above 0.
+        return (1.0, 85.0) if self.loop.transitions is not None else (-45.0, 85.0)
+
+    def values(self) -> dict[str, float]:
+        loop = self.loop
+        return {"t": self.t, "slope_deg": float(loop.slope_deg[0]),
+                "gait_a": float(loop.gait_a[0]), "frequency": float(loop.frequency[0]),
+                "gain": float(loop.gain[0]), "spike_force_max": self._loads[0],
+                "actuator_force_max": self._loads[1], "paused": float(self.paused),
+                "speed": self.speed, "t_end": self.t_end, "finished": float(self.finished)}
+
+    def show(self, display: Display) -> None:
+        physics = self.physics
+        display.show(physics.model, physics.x[0], self.values(),
+                     resting(physics.spike_force[0], physics.v[0]))
+
+
+class ReplaySession(Session):
+    """A finished run replayed from its trajectory, posed as the video poses it."""
+
+    kind = "replay"
+
+    def __init__(self, result: RunResult, speed: float = 1.0) -> None:
+        super().__init__(speed)
+        self.scenario = result.scenario
+        self.result = result
+        self.pose = TrajectoryPose(result.scenario, result.trajectory)
+        self.t_start = float(self.pose.t[0])
+        self.t_end = float(self.pose.t[-1])
+        self._t = self.t_start
+
+    @property
+    def t(self) -> float:
+        return self._t
+
+    def advance_to(self, t: float) -> None:
+        self._t = min(max(t, self.t_start), self.t_end)
+        self.finished = self._t >= self.t_end
+        self.status = "end of the recording: Restart, or drag the time" if self.finished else ""
+
+    def restart(self) -> None:
+        self.paused = False
+        self.advance_to(self.t_start)
+
+    def seek(self, t: float) -> None:
+        if math.isfinite(t):
+            self.advance_to(t)
+
+    def values(self) -> dict[str, float]:
+        state = self.pose.state(self._t)
+        tr, i = self.pose.trajectory, int(state["index"])
+        u = tr.get("actuator_force")
+        return {"t": self._t, "slope_deg": state["slope_deg"], "gait_a": state["gait_a"],
+                "frequency": state["frequency"], "gain": state["gain"],
+                "spike_force_max": float(np.max(state["spike_force"])),
+                "actuator_force_max": float(np.max(np.abs(u[i]))) if u is not None else 0.0,
+                "paused": float(self.paused), "speed": self.speed, "t_end": self.t_end,
+                "finished": float(self.finished)}
+
+    def show(self, display: Display) -> None:
+        state = self.pose.pose(self._t)
+        display.show(self.pose.model, self.pose.physics.x[0], self.values(),
+                     resting(state["spike_force"], state["v"]))
+
+
+def side_camera(model: mujoco.MjModel, scenario: Scenario, camera: mujoco.MjvCamera) -> None:
+    """Make ``camera`` follow the worm from its left side (the video's side view)."""
+    worm = scenario.worm
+    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    camera.trackbodyid = model.body("ramp").id  # its subtree's centre of mass is the worm's
+    camera.azimuth = 90.0
+    camera.elevation = -10.0
+    camera.distance = max(4.0 * worm.rest_length, 1.7 * (worm.n - 1) * worm.rest_length)
+
+
+class WormPanel(plugin.ViewerPlugin):
+    """The viewer side: the overlay panel and its controls, segment colours, the camera."""
+
+    def __init__(self, session: Session, label: str) -> None:
+        self.scenario = session.scenario
+        self.kind = session.kind
+        self.label = label
+        self.n = session.scenario.worm.n
+        self.slope_lo, self.slope_hi = session.slope_range()
+        self.t_start = getattr(session, "t_start", 0.0)
+        self.status = ""
+        self.ready = threading.Event()  # set once the viewer listens
+        self.address: tuple[str, int] | None = None
+        self._slope: float | None = None  # the slider's value while it is dragged
+        self._time: float | None = None
+        self._radius = 0.0
+        self._segments: np.ndarray | None = None
+        self._started = False
+
+    @messages.handler
+    def on_viewer_init(self, event: viewer_protocol.ViewerInitEvent) -> None:
+        viewer = event.viewer
+        self.address = (str(getattr(viewer, "host", "")), int(getattr(viewer, "port", 0)))
+        self.ready.set()
+
+    @messages.handler
+    def on_model(self, event: messages.PostModelEvent) -> None:
+        m = event.model
+        if m.nuserdata < len(FIELDS) + self.n:  # not the worm (the viewer's empty model)
+            self._segments = None
+            return
+        self._segments = np.array([m.body(f"segment_{i}").id for i in range(self.n)])
+        self._radius = float(m.geom_size[m.geom("body_0").id, 0])
+        side_camera(m, self.scenario, self.viewer.camera)
+
+    @messages.handler
+    def on_status(self, event: StatusEvent) -> None:
+        self.status = event.text
+
+    def _send(self, action: str, value: float = 0.0) -> None:
+        self.viewer.send_to_sim(ViewerCommand(action=action, value=float(value)))
+
+    @messages.handler
+    def on_gui(self, event: messages.BuildGuiEvent) -> None:
+        if self._segments is None:
+            return
+        values, _ = panel_values(self.viewer.data.userdata, self.n)
+        if not self._started:  # the clock starts when the first page draws the panel
+            self._started = True
+            self._send("start")
+        imgui.SetNextWindowPos(imgui.Vec2(10.0, 10.0), imgui.Cond.FirstUseEver)
+        imgui.Begin("mjworm", None, imgui.WindowFlags.AlwaysAutoResize)
+        imgui.Text(self.label)
+        imgui.Separator()
+        for line in panel_text(values).split("\n"):
+            imgui.Text(line)
+        if self.status:
+            imgui.TextColored(imgui.Vec4(1.0, 0.75, 0.3, 1.0), self.status)
+        imgui.Separator()
+        paused = values["paused"] > 0.5 or values["finished"] > 0.5
+        if imgui.Button("Resume" if paused else "Pause"):
+            self._send("resume" if paused else "pause")
+        imgui.SameLine()
+        if imgui.Button("Restart"):
+            self._send("restart")
+        if self.kind == "live":
+            shown = values["slope_deg"] if self._slope is None else self._slope
+            _, value = imgui.SliderFloat("slope [deg]", shown, self.slope_lo, self.slope_hi,
+                                         "%.1f")
+            self._slope = value if imgui.IsItemActive() else None
+            if imgui.IsItemDeactivatedAfterEdit():
+                self._send("slope", value)
+        else:
+            shown = values["t"] if self._time is None else self._time
+            changed, value = imgui.SliderFloat("time [s]", shown, self.t_start,
+                                               values["t_end"], "%.2f")
+            self._time = value if imgui.IsItemActive() else None
+            if changed:
+                self._send("seek", value)
+        changed, speed = imgui.SliderFloat("speed", values["speed"], *SPEED_RANGE, "%.2fx",
+                                           imgui.SliderFlags.Logarithmic)
+        if changed:
+            self._send("speed", speed)
+        imgui.TextDisabled("green: resting on the spike, orange: moving")
+        imgui.End()
+
+    @messages.handler
+    def on_state(self, snapshot: messages.StateSnapshot) -> None:
+        # After the viewer's own handler (a higher priority) has set and forwarded the state.
+        if self._segments is not None:
+            self._colour_segments(panel_values(self.viewer.data.userdata, self.n)[1])
+
+    def _colour_segments(self, rest: np.ndarray) -> None:
+        """Coloured spheres over the segments, as the video colours them."""
+        viewer, geoms = self.viewer, []
+        size = np.full(3, SEGMENT_HALO * self._radius)
+        for i, body in enumerate(self._segments):
+            geom = mujoco.MjvGeom()
+            rgba = np.asarray(RESTING_RGBA if rest[i] else MOVING_RGBA, dtype=np.float32)
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, size,
+                                viewer.data.xpos[body], np.eye(3).ravel(), rgba)
+            geoms.append(geom)
+        viewer.extra_geoms[:] = geoms
+
+
+class _Commands(plugin.SimPlugin):
+    """The sim side: the panel's commands, applied to the session between frames."""
+
+    def __init__(self, session: Session) -> None:
+        self.session = session
+
+    @messages.handler
+    def on_command(self, event: ViewerCommand) -> bool:
+        self.session.command(event.action, event.value)
+        return True
+
+
+def is_loopback(host: str) -> bool:
+    """True for 127.0.0.1, ::1 and localhost (and the rest of 127.0.0.0/8)."""
+    return host in LOOPBACK_HOSTS or host.startswith("127.")
+
+
+def url_of(host: str, port: int) -> str:
+    """The address to open in a browser."""
+    if host in ("0.0.0.0", "::", ""):
+        host = "127.0.0.1"
+    return f"http://[{host}]:{port}/" if ":" in host else f"http://{host}:{port}/"
+
+
+def serve_web(session: Session, *, host: str = DEFAULT_HOST, port: int | None = None,
+              label: str = "", out: TextIO = sys.stdout,
+              on_ready: Callable[[str], None] | None = None,
+              run_for: float | None = None) -> None:
+    """Serve ``session`` to the web viewer until Ctrl-C (KeyboardInterrupt) or ``run_for`` s.
+
+    Listens on ``host`` (127.0.0.1 by default: this machine only). ``port`` None takes the
+    first free one of 8080-8099; a given port that is in use is a :class:`UsageError`. Prints
+    the URL to ``out`` (and calls ``on_ready(url)``) once the page is served.
+    """
+    label = label or session.scenario.name
+    panel = WormPanel(session, label)
+    if not is_loopback(host):
+        print(f"mjworm view: warning: listening on {host}: the viewer has no authentication, "
+              "anyone who can reach this port can watch and control it", file=sys.stderr)
+    config = viewer_protocol.ViewerConfig(title=f"mjworm: {label}", gfx="web",
+                                          http_port=int(port or 0), private=is_loopback(host))
+    display = Display(session.scenario)
+    session.waiting = True
+    with _bind_errors(port):
+        with _bound_to(None if host in ("127.0.0.1", "0.0.0.0", "::") else host):
+            handle = launch_web.launch(config, plugins=[panel, _Commands(session)])
+            try:
+                while not panel.ready.wait(0.05):
+                    if not handle.is_running():
+                        break
+            except BaseException:
+                handle.close()
+                raise
+        with handle:
+            if not handle.is_running() or panel.address is None:
+                return
+            shown = "127.0.0.1" if is_loopback(host) else host
+            url = url_of(shown, panel.address[1])
+            print(f"mjworm view: {label} at {url} (the clock starts when the page opens; "
+                  "Ctrl-C to stop)", file=out, flush=True)
+            if on_ready is not None:
+                on_ready(url)
+            _run_frames(session, display, handle.sync, handle.send_to_viewer,
+                        handle.is_running, run_for)
+
+
+def _run_frames(session: Session, display: Display, sync: Callable, send: Callable,
+                running: Callable[[], bool], run_for: float | None) -> None:
+    """The frame loop: advance the session by the wall clock, pose, stream, wait."""
+    period = 1.0 / FRAME_RATE
+    start = last = time.perf_counter()
+    status = None
+    while running():
+        now = time.perf_counter()
+        if run_for is not None and now - start >= run_for:
+            return
+        session.tick(now - last)
+        last = now
+        session.show(display)
+        sync(display.model, display.data)
+        if session.status != status:
+            status = session.status
+            send(StatusEvent(text=status))
+            if status.startswith("diverged"):
+                print(f"mjworm view: {status}", file=sys.stderr, flush=True)
+        time.sleep(max(0.0, period - (time.perf_counter() - now)))
+
+
+class _bound_to:
+    """While open, the web viewer binds ``host`` (Studio binds only loopback or all)."""
+
+    def __init__(self, host: str | None) -> None:
+        self.host = host
+        self._original = web_server.bind_public_socket
+
+    def __enter__(self) -> None:
+        if self.host is None:
+            return
+        original, host = self._original, self.host
+
+        def bind(_host: str, port: int = 0):
+            return original(host, port)
+
+        web_server.bind_public_socket = bind
+
+    def __exit__(self, *exc) -> None:
+        web_server.bind_public_socket = self._original
+
+
+class _bind_errors:
+    """Turns the viewer's failure to listen (a port in use) into a one-line UsageError."""
+
+    def __init__(self, port: int | None) -> None:
+        self.port = port
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        if isinstance(exc, RuntimeError) and "in use" in str(exc):
+            where = f"--port {self.port}" if self.port else "--port"
+            raise UsageError(f"{where}: {str(exc).split('?')[0]}? use another --port, or "
+                             "leave it out to take the next free one") from None
+        if isinstance(exc, OSError) and exc.errno is not None:
+            raise UsageError(f"--host/--port: cannot listen ({exc.strerror or exc})") from None
+        return False
+
+
+def has_display() -> bool:
+    """True where a window can open (an X11 or Wayland display on Linux)."""
+    if sys.platform.startswith("linux"):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+#: Keys of the native window: space pauses/resumes, Backspace restarts, Page Up/Down change
+#: the slope by 5 deg (live) or jump 5 s (replay).
+_KEY_SPACE, _KEY_BACKSPACE, _KEY_PAGE_UP, _KEY_PAGE_DOWN = 32, 259, 266, 267
+
+
+def show_native(session: Session, *, label: str = "") -> None:
+    """The session in MuJoCo's native viewer window (``mujoco.viewer.launch_passive``)."""
+    if not has_display():
+        raise UsageError("--native: no display here (DISPLAY and WAYLAND_DISPLAY are unset); "
+                         "leave out --native to use the web viewer")
+    import mujoco.viewer  # noqa: PLC0415 -- needs a display (GLFW); optional
+
+    label = label or session.scenario.name
+    display = Display(session.scenario)
+    keys: queue.Queue[tuple[str, float]] = queue.Queue()
+
+    def on_key(key: int) -> None:
+        values = session.values()
+        step = 5.0
+        if key == _KEY_SPACE:
+            keys.put(("resume" if values["paused"] or values["finished"] else "pause", 0.0))
+        elif key == _KEY_BACKSPACE:
+            keys.put(("restart", 0.0))
+        elif key in (_KEY_PAGE_UP, _KEY_PAGE_DOWN):
+            sign = 1.0 if key == _KEY_PAGE_UP else -1.0
+            if session.kind == "live":
+                keys.put(("slope", values["slope_deg"] + sign * step))
+            else:
+                keys.put(("seek", values["t"] + sign * step))
+
+    session.show(display)
+    with mujoco.viewer.launch_passive(display.model, display.data, key_callback=on_key,
+                                      show_left_ui=False) as window:
+        side_camera(display.model, session.scenario, window.cam)
+        period = 1.0 / FRAME_RATE
+        last = time.perf_counter()
+        while window.is_running():
+            now = time.perf_counter()
+            while not keys.empty():
+                session.command(*keys.get())
+            session.tick(now - last)
+            last = now
+            with window.lock():
+                session.show(display)
+                text = panel_text(session.values())
+                if session.status:
+                    text += f"\n{session.status}"
+                window.set_texts((mujoco.mjtFontScale.mjFONTSCALE_150,
+                                  mujoco.mjtGridPos.mjGRID_TOPLEFT, label, text))
+            window.sync()
+            time.sleep(max(0.0, period - (time.perf_counter() - now)))
