@@ -29,6 +29,7 @@ validation:
 nav:
   - Overview: index.md
   - Model and conventions: model.md
+  - Time steps: timestep.md
   - Reproducing the paper: paper.md
   - Gait transition: transition.md
   - Gait ranking: ranking.md
