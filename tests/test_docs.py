@@ -203,9 +203,11 @@ def test_speed_page_quotes_bench_json():
 def test_bench_check_catches_a_wrong_number():
     bench = json.loads(BENCH.read_text(encoding="utf-8"))
     page = SPEED.read_text(encoding="utf-8")
-    assert "| 167,506 |" in page
-    _, problems = bench_cells(page.replace("| 167,506 |", "| 167,606 |", 1), bench)
-    assert len(problems) == 1 and "167,606" in problems[0]
+    raw = bench["measurements"]["raw mj_step (exact model)"]["rate"]
+    cell, wrong = f"| {raw:,.0f} |", f"| {raw + 100:,.0f} |"
+    assert cell in page
+    _, problems = bench_cells(page.replace(cell, wrong, 1), bench)
+    assert len(problems) == 1 and f"{raw + 100:,.0f}" in problems[0]
     _, problems = bench_cells(page.replace("`closed loop, ODE`", "`closed loop, odE`", 1), bench)
     assert problems
     assert agrees("1.4e-4", 1.416e-4) and not agrees("1.5e-4", 1.416e-4)

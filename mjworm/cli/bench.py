@@ -31,6 +31,7 @@ def main(args: argparse.Namespace) -> int:
         raise UsageError(f"--repeats = {args.repeats}: must be >= 1")
     if args.out is not None:  # before the benchmarks run, not after
         check_writable_file(args.out, "--out", suffixes=(".json",))
+
     def report(text: str) -> None:
         print(text, flush=True)
 

@@ -34,48 +34,6 @@ from numba import njit
 from mjworm.core.ground import SPIKES, GroundLaw
 from mjworm.core.params import IMPLICIT_THETA as THETA
 
-
-@njit(cache=True)
-def _solve_held_into(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray,
-                     rhs: np.ndarray, state: np.ndarray, scratch: np.ndarray,
-                     out: np.ndarray) -> None:
-    """Solve the tridiagonal system with the resting unknowns (``state == 0``) held at 0.
-
-    Thomas algorithm; ``lower[i]`` couples row i to i-1 and ``upper[i]`` to i+1.
-    """
-    n = diag.shape[0]
-    previous_upper = 0.0
-    previous_out = 0.0
-    for i in range(n):
-        if state[i] == 0:
-            scratch[i] = 0.0
-            out[i] = 0.0
-            previous_upper = 0.0
-            previous_out = 0.0
-            continue
-        below = lower[i] if i > 0 and state[i - 1] != 0 else 0.0
-        pivot = diag[i] - below * previous_upper
-        above = upper[i] if i < n - 1 and state[i + 1] != 0 else 0.0
-        scratch[i] = above / pivot
-        out[i] = (rhs[i] - below * previous_out) / pivot
-        previous_upper = scratch[i]
-        previous_out = out[i]
-    for i in range(n - 2, -1, -1):
-        if state[i] != 0:
-            out[i] -= scratch[i] * out[i + 1]
-
-
-@njit(cache=True, inline="always")
-def _row_times(lower: np.ndarray, upper: np.ndarray, values: np.ndarray, i: int) -> float:
-    """Row i of the off-diagonal part of the tridiagonal matrix times ``values``."""
-    total = 0.0
-    if i > 0:
-        total += lower[i] * values[i - 1]
-    if i < values.shape[0] - 1:
-        total += upper[i] * values[i + 1]
-    return total
-
-
 _REST, _FORWARD, _BACKWARD = 0, 1, 2
 
 
@@ -83,14 +41,14 @@ _REST, _FORWARD, _BACKWARD = 0, 1, 2
 def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
                               link_damping: np.ndarray, cos_slope: np.ndarray, law: GroundLaw,
                               new_velocity: np.ndarray, ground_force: np.ndarray,
-                              work: np.ndarray, state: np.ndarray) -> None:
+                              work: np.ndarray, modes: np.ndarray) -> None:
     """One implicit step of the chains' velocities with the ground solved exactly, in place.
 
     (B, N) arrays: ``force`` holds all forces but the ground's at the start of the step,
     ``link_damping`` the velocity gain ``beta_j`` of every link (B, N-1), ``cos_slope`` (B,)
     the normal force's slope. Writes the velocity after the step (``new_velocity``, which may
     be ``velocity``) and the ground forces (positive forward). ``work`` is a (7, N) buffer and
-    ``state`` an (N,) int buffer.
+    ``modes`` a (B, N) int buffer that keeps each mass's rest / slide state between steps.
 
     Each mass rests (``v+ = 0``, its ground force whatever holds it, within the static limits
     ``[-mu_sf N, mu_sb N]``), slides forward (``v+ > 0``, ``-mu_f N``) or backward
@@ -98,13 +56,16 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
     with every mass at rest it releases each resting mass whose holding force exceeds its
     static limit, solves for the sliders with their kinetic forces, puts back to rest each
     slider whose velocity would turn (no chattering), and repeats until nothing changes. For
-    the spikes this is Chandrasekaran's algorithm, exact for the M-matrix. With ``beta = 0``
-    it is the per-mass law of :mod:`mjworm.core.ground`.
+    the spikes this is Chandrasekaran's algorithm, exact for the M-matrix; their solution is
+    unique, so each step starts from the last step's assignment (usually one solve), and
+    falls back to the cold start if that does not settle. With ``beta = 0`` it is the
+    per-mass law of :mod:`mjworm.core.ground`.
     """
     n = velocity.shape[1]
-    lower, diag, upper, rhs, scratch, solution, shifted = (work[0], work[1], work[2], work[3],
-                                                           work[4], work[5], work[6])
-    if law.model == SPIKES:
+    lower, diag, upper, rhs, scratch, solution = (work[0], work[1], work[2], work[3], work[4],
+                                                  work[5])
+    spikes = law.model == SPIKES
+    if spikes:
         mu_forward, mu_backward, static_forward, static_backward = 0.0, np.inf, 0.0, np.inf
     else:
         mu_forward, mu_backward = law.mu_forward, law.mu_backward
@@ -122,42 +83,79 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
             upper[j] = -coupling
             lower[j + 1] = -coupling
         for i in range(n):
-            rhs[i] = diag[i] * velocity[b, i] + _row_times(lower, upper, velocity[b], i) \
-                + dt * force[b, i]
-            state[i] = _REST
-        for _ in range(4 * n + 4):
-            for i in range(n):
-                if state[i] == _FORWARD:
-                    shifted[i] = rhs[i] - dt * (mu_forward * normal)
-                elif state[i] == _BACKWARD:
-                    shifted[i] = rhs[i] + dt * (mu_backward * normal)
-                else:
-                    shifted[i] = rhs[i]
-            _solve_held_into(lower, diag, upper, shifted, state, scratch, solution)
-            changed = False
-            for i in range(n):
-                if state[i] == _REST:
-                    hold = (_row_times(lower, upper, solution, i) - rhs[i]) / dt
-                    if hold < -(static_forward * normal):
-                        state[i] = _FORWARD
-                        changed = True
-                    elif hold > static_backward * normal:
-                        state[i] = _BACKWARD
-                        changed = True
+            value = diag[i] * velocity[b, i]
+            if i > 0:
+                value += lower[i] * velocity[b, i - 1]
+            if i < n - 1:
+                value += upper[i] * velocity[b, i + 1]
+            rhs[i] = value + dt * force[b, i]
+        state = modes[b]
+        # spikes: their solution is unique, so start from the last step's assignment (usually
+        # one solve); if that does not settle, and for friction, start with every mass at rest
+        for attempt in range(2):
+            if attempt == 1 or not spikes:
+                for i in range(n):
+                    state[i] = _REST
+            settled = False
+            for _ in range(4 * n + 4):
+                # solve for the sliders at their kinetic force, the resting masses held at 0
+                # (the Thomas algorithm on the rows of the moving masses)
+                previous_upper = 0.0
+                previous_out = 0.0
+                for i in range(n):
+                    if state[i] == _REST:
+                        scratch[i] = 0.0
+                        solution[i] = 0.0
+                        previous_upper = 0.0
+                        previous_out = 0.0
+                        continue
+                    value = rhs[i]
+                    if state[i] == _FORWARD:
+                        value -= dt * (mu_forward * normal)
                     else:
-                        ground_force[b, i] = hold
-                elif state[i] == _FORWARD:
-                    if solution[i] < 0.0:
+                        value += dt * (mu_backward * normal)
+                    below = lower[i] if i > 0 and state[i - 1] != _REST else 0.0
+                    inverse = 1.0 / (diag[i] - below * previous_upper)
+                    above = upper[i] if i < n - 1 and state[i + 1] != _REST else 0.0
+                    scratch[i] = above * inverse
+                    solution[i] = (value - below * previous_out) * inverse
+                    previous_upper = scratch[i]
+                    previous_out = solution[i]
+                for i in range(n - 2, -1, -1):
+                    if state[i] != _REST:
+                        solution[i] -= scratch[i] * solution[i + 1]
+                changed = False
+                for i in range(n):
+                    if state[i] == _REST:
+                        coupled = 0.0  # the row's off-diagonal part times the solution
+                        if i > 0:
+                            coupled += lower[i] * solution[i - 1]
+                        if i < n - 1:
+                            coupled += upper[i] * solution[i + 1]
+                        hold = (coupled - rhs[i]) / dt
+                        if hold < -(static_forward * normal):
+                            state[i] = _FORWARD
+                            changed = True
+                        elif hold > static_backward * normal:
+                            state[i] = _BACKWARD
+                            changed = True
+                        else:
+                            ground_force[b, i] = hold
+                    elif state[i] == _FORWARD:
+                        if solution[i] < 0.0:
+                            state[i] = _REST
+                            changed = True
+                        else:
+                            ground_force[b, i] = 0.0 - mu_forward * normal
+                    elif solution[i] > 0.0:
                         state[i] = _REST
                         changed = True
                     else:
-                        ground_force[b, i] = 0.0 - mu_forward * normal
-                elif solution[i] > 0.0:
-                    state[i] = _REST
-                    changed = True
-                else:
-                    ground_force[b, i] = mu_backward * normal
-            if not changed:
+                        ground_force[b, i] = mu_backward * normal
+                if not changed:
+                    settled = True
+                    break
+            if settled:
                 break
         for i in range(n):
             if state[i] == _REST:
@@ -176,7 +174,7 @@ class ImplicitWork(NamedTuple):
     start_force: np.ndarray  # N, the actuator forces at the start of the step (B, N-1)
     velocity_before: np.ndarray  # m/s, the velocities at the start of the step (B, N)
     matrix: np.ndarray  # the tridiagonal system and its solve (7, N)
-    modes: np.ndarray  # rest / forward / backward of each mass (N,) int
+    modes: np.ndarray  # rest / forward / backward of each mass, kept between steps (B, N)
 
 
 def implicit_work(batch: int, n: int) -> ImplicitWork:
@@ -184,7 +182,7 @@ def implicit_work(batch: int, n: int) -> ImplicitWork:
     return ImplicitWork(link_beta=np.zeros((batch, n - 1)), link_gain=np.zeros((batch, n - 1)),
                         start_force=np.zeros((batch, n - 1)),
                         velocity_before=np.zeros((batch, n)), matrix=np.zeros((7, n)),
-                        modes=np.zeros(n, dtype=np.int64))
+                        modes=np.zeros((batch, n), dtype=np.int64))
 
 
 @njit(cache=True)

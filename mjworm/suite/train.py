@@ -140,7 +140,7 @@ def train(settings: TrainingSettings, out: Path, task_kwargs: dict | None = None
     """Train PPO on the task; writes the model, normalisation and learning curve into ``out``.
 
     Returns the learning curve: per update the worm steps so far, the wall time, the mean
-    reward per step and the mean return of the episodes finished since the last update.
+    reward per step since the last update and the mean return of the last 100 episodes.
     """
     sb3, torch = _require_sb3()
     from stable_baselines3.common.callbacks import BaseCallback
@@ -173,21 +173,15 @@ def train(settings: TrainingSettings, out: Path, task_kwargs: dict | None = None
             indent=1) + "\n")
 
     class Progress(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.seen = 0
-
         def _on_step(self) -> bool:
             return time.monotonic() < deadline
 
         def _on_rollout_end(self) -> None:
-            episodes = [e["r"] for e in self.model.ep_info_buffer]
-            finished = min(monitor.episode_count - self.seen, len(episodes))
-            self.seen = monitor.episode_count
-            recent = episodes[len(episodes) - finished:] if finished > 0 else []
+            # Stable-Baselines3's ep_rew_mean: the mean return of the last 100 episodes
+            returns = [e["r"] for e in self.model.ep_info_buffer]
             point = {"steps": int(self.num_timesteps), "seconds": time.monotonic() - started,
                      "mean_reward": raw.take_mean_reward(),
-                     "episode_return": float(np.mean(recent)) if recent else None,
+                     "episode_return": float(np.mean(returns)) if returns else None,
                      "episodes": int(monitor.episode_count)}
             curve.append(point)
             if len(curve) % 20 == 0:
@@ -222,7 +216,7 @@ def plot_curve(curve: Sequence[dict], path: Path, title: str = "") -> None:
                    if p["episode_return"] is not None]
         if returns:
             right.plot(*zip(*returns, strict=True), "o-", color="tab:orange", ms=3, lw=1)
-        right.set_ylabel("episode return", color="tab:orange")
+        right.set_ylabel("episode return (mean of the last 100)", color="tab:orange")
     left.set_xlabel("worm control steps (millions)")
     left.set_title(title)
     left.grid(alpha=0.3)
