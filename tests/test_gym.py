@@ -229,7 +229,7 @@ def test_vector_env_partial_reset_and_bad_input():
 def test_environment_bench_timers_and_table():
     from mjworm.suite import speed
 
-    assert speed.vector_timer(WormVectorEnv(2, "gait", **SHORT), 3)() > 0
+    assert speed.gym_timer(WormVectorEnv(2, "gait", **SHORT), 3)() > 0
     assert speed.gym_timer(WormEnv("example1", **SHORT), 3)() > 0
     results = {"measurements": {"env": {"unit": "physics steps", "rate": 1.5e5,
                                         "best_s": 1.0, "seconds": [1.0]}},

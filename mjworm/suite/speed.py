@@ -59,23 +59,9 @@ def runner_timer(scenario, backend: str = "mujoco") -> Callable[[], float]:
     return run
 
 
-def gym_timer(env: WormEnv, steps: int) -> Callable[[], float]:
-    """A timer of a Gymnasium environment: reset, then ``steps`` random actions."""
-    space = env.action_space
-    actions = _random_actions(space.low, space.high, space.shape, steps).astype(space.dtype)
-
-    def run() -> float:
-        start = time.perf_counter()
-        env.reset(seed=0)
-        for action in actions:
-            env.step(action)
-        return time.perf_counter() - start
-
-    return run
-
-
-def vector_timer(env: WormVectorEnv, steps: int) -> Callable[[], float]:
-    """A timer of the vector environment: reset, then ``steps`` random batched actions."""
+def gym_timer(env: WormEnv | WormVectorEnv, steps: int) -> Callable[[], float]:
+    """A timer of a Gymnasium environment or vector environment: reset, then ``steps``
+    random (batched) actions."""
     space = env.action_space
     actions = _random_actions(space.low, space.high, space.shape, steps).astype(space.dtype)
 
@@ -125,13 +111,13 @@ def measure_environments(quick: bool = False, repeats: int = 3, worms: int = 64,
                                             gym_timer(single, gait_steps)),
         f"vector env gait, {worms} worms (ODE)": (
             "worm control steps", worms * vector_steps,
-            vector_timer(WormVectorEnv(worms, "gait", backend="ode"), vector_steps)),
+            gym_timer(WormVectorEnv(worms, "gait", backend="ode"), vector_steps)),
         f"vector env gait, {worms} worms (MuJoCo)": (
             "worm control steps", worms * vector_steps,
-            vector_timer(WormVectorEnv(worms, "gait", backend="mujoco"), vector_steps)),
+            gym_timer(WormVectorEnv(worms, "gait", backend="mujoco"), vector_steps)),
         "vector env gait, 1 worm (ODE)": (
             "worm control steps", gait_steps,
-            vector_timer(WormVectorEnv(1, "gait", backend="ode"), gait_steps)),
+            gym_timer(WormVectorEnv(1, "gait", backend="ode"), gait_steps)),
     }
     report(f"warming up (compiling) {len(items)} environment benchmarks ...")
     times: dict[str, list[float]] = {name: [] for name in items}
