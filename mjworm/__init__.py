@@ -26,7 +26,7 @@ from mjworm.core.params import (
     TransitionParams,
     WormParams,
 )
-from mjworm.errors import ParameterError as ParameterError  # noqa: E402
+from mjworm.errors import ParameterError  # noqa: E402
 from mjworm.sim.run import simulate  # noqa: E402
 from mjworm.sim.scenario import load as load_scenario  # noqa: E402
 

@@ -47,7 +47,7 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
     (B, N) arrays: ``force`` holds all forces but the ground's at the start of the step,
     ``link_damping`` the velocity gain ``beta_j`` of every link (B, N-1), ``cos_slope`` (B,)
     the normal force's slope. Writes the velocity after the step (``new_velocity``, which may
-    be ``velocity``) and the ground forces (positive forward). ``work`` is a (7, N) buffer and
+    be ``velocity``) and the ground forces (positive forward). ``work`` is a (6, N) buffer and
     ``modes`` a (B, N) int buffer that keeps each mass's rest / slide state between steps.
 
     Each mass rests (``v+ = 0``, its ground force whatever holds it, within the static limits
@@ -173,7 +173,7 @@ class ImplicitWork(NamedTuple):
     link_gain: np.ndarray  # N s/m, the controller's du/dl' as the step uses it (B, N-1)
     start_force: np.ndarray  # N, the actuator forces at the start of the step (B, N-1)
     velocity_before: np.ndarray  # m/s, the velocities at the start of the step (B, N)
-    matrix: np.ndarray  # the tridiagonal system and its solve (7, N)
+    matrix: np.ndarray  # the tridiagonal system and its solve (6, N)
     modes: np.ndarray  # rest / forward / backward of each mass, kept between steps (B, N)
 
 
@@ -181,7 +181,7 @@ def implicit_work(batch: int, n: int) -> ImplicitWork:
     """Fresh :class:`ImplicitWork` buffers."""
     return ImplicitWork(link_beta=np.zeros((batch, n - 1)), link_gain=np.zeros((batch, n - 1)),
                         start_force=np.zeros((batch, n - 1)),
-                        velocity_before=np.zeros((batch, n)), matrix=np.zeros((7, n)),
+                        velocity_before=np.zeros((batch, n)), matrix=np.zeros((6, n)),
                         modes=np.zeros((batch, n), dtype=np.int64))
 
 

@@ -520,11 +520,10 @@ class ClosedLoop:
                 periods=np.zeros(self.batch, dtype=np.int64),
                 moving_tables=np.zeros((self.batch, self.n, self.n)), stroke=r.amplitude,
                 rest_length=r.rest_length, sinusoid=True, phase=r.phase)
-        self.lambda_tracker = LambdaTracker(scenario.controller, self.batch)
         tp = scenario.transition
         self.saturation = tp.actuator_saturation
         cp = scenario.controller
-        lt = self.lambda_tracker
+        lt = LambdaTracker(scenario.controller, self.batch)  # k0 and the t_E bookkeeping
         self.tracker = Tracker(gain=lt.gain, entered=lt.entered, inside=lt.inside,
                                rate=np.zeros(self.batch), lam=cp.lam, kappa=cp.kappa,
                                gamma=cp.gamma, sigma=cp.sigma, t_d=cp.t_d,
@@ -727,14 +726,6 @@ class ClosedLoop:
         if ended.any():
             for worm in np.flatnonzero(ended):
                 self._end_intervals(int(worm), t)
-
-    def load_buffers(self) -> Loads:
-        """The running interval loads: spike peak (B,), |u| peak, u integral (B, L), time."""
-        return self.loads
-
-    def change_thresholds(self) -> np.ndarray:
-        """m, the mean-distance advance at which each worm's next slope change falls (B,)."""
-        return self.terrain.next_change_at
 
     def _end_intervals(self, worm: int, t: float) -> None:
         schedule = self.reference

@@ -188,33 +188,18 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
                      180 * batch_steps), batch_loop(batch_sc, "ode", threads=cores)),
     ]
     if not quick:
-        full = _scenario(40.0, ())
-        full_explicit = _scenario(40.0)
-        example3 = scenario.load("example3")
-        example3_explicit = scenario.load("example3", list(EXPLICIT))
-        items += [
-            (Measurement("Example 1 end to end, ODE", "runs", 1), closed_loop(full, "ode", True)),
-            (Measurement("Example 1 end to end, MuJoCo", "runs", 1),
-             closed_loop(full, "mujoco", True)),
-            (Measurement("Example 1 end to end, plain", "runs", 1), plain_loop(40.0)),
-            (Measurement("Example 1 end to end, ODE explicit", "runs", 1),
-             closed_loop(full_explicit, "ode", True)),
-            (Measurement("Example 1 end to end, MuJoCo explicit", "runs", 1),
-             closed_loop(full_explicit, "mujoco", True)),
-            (Measurement("Example 3 end to end, ODE", "runs", 1),
-             closed_loop(example3, "ode", True)),
-            (Measurement("Example 3 end to end, MuJoCo", "runs", 1),
-             closed_loop(example3, "mujoco", True)),
-            (Measurement("Example 3 end to end, ODE explicit", "runs", 1),
-             closed_loop(example3_explicit, "ode", True)),
-            (Measurement("Example 3 end to end, MuJoCo explicit", "runs", 1),
-             closed_loop(example3_explicit, "mujoco", True)),
-            (Measurement("ranking N = 10, ODE", "runs", 1), ranking_run("ode")),
-            (Measurement("ranking N = 10, MuJoCo", "runs", 1), ranking_run("mujoco")),
-            (Measurement("ranking N = 10, ODE explicit", "runs", 1), ranking_run("ode", EXPLICIT)),
-            (Measurement("ranking N = 10, MuJoCo explicit", "runs", 1),
-             ranking_run("mujoco", EXPLICIT)),
-        ]
+        items.append((Measurement("Example 1 end to end, plain", "runs", 1), plain_loop(40.0)))
+        # each under its default (implicit) scheme and the explicit one at 2e-4 s
+        runs = {"Example 1 end to end": lambda backend, extra: closed_loop(
+                    _scenario(40.0, extra), backend, True),
+                "Example 3 end to end": lambda backend, extra: closed_loop(
+                    _scenario(240.0, extra, name="example3"), backend, True),
+                "ranking N = 10": lambda backend, extra: ranking_run(backend, extra)}
+        for what, timer in runs.items():
+            for suffix, extra in (("", ()), (" explicit", EXPLICIT)):
+                for engine, backend in (("ODE", "ode"), ("MuJoCo", "mujoco")):
+                    items.append((Measurement(f"{what}, {engine}{suffix}", "runs", 1),
+                                  timer(backend, extra)))
     if with_render:
         timer, frames = render_rate(15 if quick else 60)
         items.append((Measurement("rendering 640x360", "frames", frames), timer))
