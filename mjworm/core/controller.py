@@ -16,18 +16,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from mjworm.core.kernel import kernel
 from mjworm.core.params import ControllerParams
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def control_law(gain: float, error: float, error_rate: float, kappa: float) -> float:
     """N, the PD law of eq. 5 for one link: ``k (e + kappa e')``."""
     return gain * (error + kappa * error_rate)
 
 
-@njit(cache=True)
+@kernel
 def force_from_error_into(error: np.ndarray, error_rate: np.ndarray, gain: np.ndarray,
                           kappa: float, force: np.ndarray) -> None:
     """:func:`control_law` over errors and error rates (B, links), in place."""
@@ -36,7 +36,7 @@ def force_from_error_into(error: np.ndarray, error_rate: np.ndarray, gain: np.nd
             force[b, j] = control_law(gain[b], error[b, j], error_rate[b, j], kappa)
 
 
-@njit(cache=True)
+@kernel
 def tracking_force_into(x: np.ndarray, v: np.ndarray, l_ref: np.ndarray,
                         l_ref_rate: np.ndarray, gain: np.ndarray, kappa: float,
                         saturation: float, length: np.ndarray, error_norm: np.ndarray,
@@ -63,7 +63,7 @@ def tracking_force_into(x: np.ndarray, v: np.ndarray, l_ref: np.ndarray,
         error_norm[b] = math.sqrt(squares)
 
 
-@njit(cache=True)
+@kernel
 def gain_rate_into(t: float, error_norm: np.ndarray, gain: np.ndarray, entered: np.ndarray,
                    inside: np.ndarray, lam: float, gamma: float, sigma: float, t_d: float,
                    rate: np.ndarray) -> None:

@@ -16,15 +16,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from mjworm.core.kernel import kernel
 from mjworm.core.params import GRAVITY
 from mjworm.errors import ParameterError
 
 TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def stroke_motion(t: float, interval_start: float, frequency: float, n: int,
                   stroke: float) -> tuple[float, float]:
     """Advance and velocity of a moving point at time t in its interval (eq. 7).
@@ -39,7 +39,7 @@ def stroke_motion(t: float, interval_start: float, frequency: float, n: int,
     return advance, speed
 
 
-@njit(cache=True)
+@kernel
 def wave_kinematics_into(t: float, interval_start: np.ndarray, frequency: np.ndarray,
                          displacement: np.ndarray, moving: np.ndarray, stroke: float,
                          position: np.ndarray, velocity: np.ndarray) -> None:
@@ -52,7 +52,7 @@ def wave_kinematics_into(t: float, interval_start: np.ndarray, frequency: np.nda
             velocity[b, i] = moving[b, i] * speed
 
 
-@njit(cache=True)
+@kernel
 def wave_reference_into(t: float, interval_start: np.ndarray, frequency: np.ndarray,
                         displacement: np.ndarray, moving: np.ndarray, stroke: float,
                         rest_length: float, l_ref: np.ndarray, l_ref_rate: np.ndarray) -> None:
@@ -211,13 +211,13 @@ def f_new(n: int, a_old: int, a_new: int, f_old: float) -> float:
 INTERVAL_TOLERANCE = 1e-12
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def interval_ended(t: float, interval_start: float, frequency: float, n: int) -> bool:
     """Whether the interval that started at ``interval_start`` (of ``1/(n f)``) is over at t."""
     return t >= interval_start + 1.0 / (n * frequency) - INTERVAL_TOLERANCE
 
 
-@njit(cache=True)
+@kernel
 def intervals_ended_into(t: float, interval_start: np.ndarray, frequency: np.ndarray, n: int,
                          ended: np.ndarray) -> None:
     """:func:`interval_ended` for every worm (B,), in place."""
@@ -225,7 +225,7 @@ def intervals_ended_into(t: float, interval_start: np.ndarray, frequency: np.nda
         ended[b] = interval_ended(t, interval_start[b], frequency[b], n)
 
 
-@njit(cache=True)
+@kernel
 def close_interval_into(worm: int, interval_start: np.ndarray, frequency: np.ndarray,
                         displacement: np.ndarray, moving: np.ndarray, interval: np.ndarray,
                         periods: np.ndarray, moving_tables: np.ndarray, stroke: float) -> bool:
@@ -361,7 +361,7 @@ class WaveSchedule(LinkReference):
                             self.moving, self.stroke, self.rest_length, length, rate)
 
 
-@njit(cache=True)
+@kernel
 def sinusoid_reference_into(t: float, frequency: np.ndarray, phase: np.ndarray,
                             amplitude: float, rest_length: float, l_ref: np.ndarray,
                             l_ref_rate: np.ndarray) -> None:

@@ -62,8 +62,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from mjworm.core.kernel import kernel
 from mjworm.core.params import GroundParams
 from mjworm.core.spikes import spike_step_into
 
@@ -92,7 +92,7 @@ def ground_law(ground: GroundParams, gravity: float) -> GroundLaw:
                      mu_static_backward=float(ground.static_backward), gravity=float(gravity))
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def coulomb_velocity(free: float, normal: float, mass: float, dt: float, mu_forward: float,
                      mu_backward: float, mu_static_forward: float,
                      mu_static_backward: float) -> tuple[float, float]:
@@ -111,7 +111,7 @@ def coulomb_velocity(free: float, normal: float, mass: float, dt: float, mu_forw
     return 0.0, (mass / dt) * (0.0 - free)
 
 
-@njit(cache=True)
+@kernel
 def coulomb_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
                       cos_slope: np.ndarray, law: GroundLaw, new_velocity: np.ndarray,
                       ground_force: np.ndarray) -> None:
@@ -132,7 +132,7 @@ def coulomb_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: 
             new_velocity[b, i] = new
 
 
-@njit(cache=True)
+@kernel
 def ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
                      cos_slope: np.ndarray, law: GroundLaw, new_velocity: np.ndarray,
                      ground_force: np.ndarray) -> None:

@@ -29,15 +29,15 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from mjworm.core.ground import SPIKES, GroundLaw
+from mjworm.core.kernel import kernel
 from mjworm.core.params import IMPLICIT_THETA as THETA
 
 _REST, _FORWARD, _BACKWARD = 0, 1, 2
 
 
-@njit(cache=True)
+@kernel
 def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
                               link_damping: np.ndarray, cos_slope: np.ndarray, law: GroundLaw,
                               new_velocity: np.ndarray, ground_force: np.ndarray,
@@ -185,7 +185,7 @@ def implicit_work(batch: int, n: int) -> ImplicitWork:
                         modes=np.zeros((batch, n), dtype=np.int64))
 
 
-@njit(cache=True)
+@kernel
 def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: float,
                                 dt: float, damping: float, link_damping: np.ndarray,
                                 saturation: float, cos_slope: np.ndarray, law: GroundLaw,
@@ -242,7 +242,7 @@ def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: f
             actuator_force[b, j] = work.start_force[b, j] + THETA * work.link_gain[b, j] * change
 
 
-@njit(cache=True)
+@kernel
 def damping_correction_into(work: ImplicitWork, velocity: np.ndarray,
                             correction: np.ndarray) -> None:
     """N, the forces that turn the start-of-step damping into the end-of-step one (B, N).

@@ -24,7 +24,6 @@ from enum import IntEnum
 from typing import NamedTuple, Protocol
 
 import numpy as np
-from numba import njit
 
 from mjworm.core import gait as gaits
 from mjworm.core.controller import LambdaTracker, gain_rate_into, tracking_force_into
@@ -37,6 +36,7 @@ from mjworm.core.gait import (
     sinusoid_reference_into,
     wave_reference_into,
 )
+from mjworm.core.kernel import kernel
 from mjworm.core.params import FREQUENCY_MAX, Scenario
 from mjworm.core.transition import GaitTransition, IntervalLoads
 from mjworm.errors import ParameterError
@@ -158,7 +158,7 @@ def physics_step(state: tuple, actuator_force: np.ndarray, link_damping: np.ndar
     raise NotImplementedError("physics_step runs compiled, inside closed_loop_run")
 
 
-@njit(cache=True)
+@kernel
 def physics_step_once(state: tuple, actuator_force: np.ndarray, link_damping: np.ndarray,
                       sin_slope: np.ndarray, cos_slope: np.ndarray,
                       spike_force: np.ndarray) -> bool:
@@ -166,7 +166,7 @@ def physics_step_once(state: tuple, actuator_force: np.ndarray, link_damping: np
     return physics_step(state, actuator_force, link_damping, sin_slope, cos_slope, spike_force)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _block_sum(values: np.ndarray, start: int, count: int) -> float:
     """numpy's pairwise summation of a block of at most 128 values, operation for operation."""
     if count < 8:
@@ -195,7 +195,7 @@ def _block_sum(values: np.ndarray, start: int, count: int) -> float:
     return total
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _half(count: int) -> int:
     half = count // 2
     return half - half % 8
@@ -204,7 +204,7 @@ def _half(count: int) -> int:
 # numpy halves a sum of more than 128 values recursively; numba's cache does not keep
 # recursive functions, so the levels are spelled out: exact up to 1900 values (checked),
 # beyond the 1000 points a worm may have (params.MAX_POINTS).
-@njit(cache=True)
+@kernel
 def _sum_256(values: np.ndarray, start: int, count: int) -> float:
     if count <= 128:
         return _block_sum(values, start, count)
@@ -212,7 +212,7 @@ def _sum_256(values: np.ndarray, start: int, count: int) -> float:
     return _block_sum(values, start, h) + _block_sum(values, start + h, count - h)
 
 
-@njit(cache=True)
+@kernel
 def _sum_512(values: np.ndarray, start: int, count: int) -> float:
     if count <= 128:
         return _block_sum(values, start, count)
@@ -220,7 +220,7 @@ def _sum_512(values: np.ndarray, start: int, count: int) -> float:
     return _sum_256(values, start, h) + _sum_256(values, start + h, count - h)
 
 
-@njit(cache=True)
+@kernel
 def _sum_1024(values: np.ndarray, start: int, count: int) -> float:
     if count <= 128:
         return _block_sum(values, start, count)
@@ -228,7 +228,7 @@ def _sum_1024(values: np.ndarray, start: int, count: int) -> float:
     return _sum_512(values, start, h) + _sum_512(values, start + h, count - h)
 
 
-@njit(cache=True)
+@kernel
 def _pairwise_sum(values: np.ndarray, start: int, count: int) -> float:
     """numpy's pairwise summation of ``values[start:start+count]`` (exact for count <= 1900)."""
     if count <= 128:
@@ -237,20 +237,20 @@ def _pairwise_sum(values: np.ndarray, start: int, count: int) -> float:
     return _sum_1024(values, start, h) + _sum_1024(values, start + h, count - h)
 
 
-@njit(cache=True)
+@kernel
 def mean_of(values: np.ndarray) -> float:
     """The mean of a 1-D array, bitwise as ``numpy.mean`` (pairwise summation)."""
     return _pairwise_sum(values, 0, values.shape[0]) / values.shape[0]
 
 
-@njit(cache=True)
+@kernel
 def mean_advance_into(x: np.ndarray, mean_start: np.ndarray, advance: np.ndarray) -> None:
     """m, each worm's mean-position advance since t = 0 (B,), in place: the slope trigger."""
     for b in range(x.shape[0]):
         advance[b] = mean_of(x[b]) - mean_start[b]
 
 
-@njit(cache=True)
+@kernel
 def accumulate_loads_into(spike_force: np.ndarray, actuator_force: np.ndarray, dt: float,
                           loads: Loads) -> None:
     """Add one step to each worm's interval loads (eq. 11), in place."""
@@ -264,7 +264,7 @@ def accumulate_loads_into(spike_force: np.ndarray, actuator_force: np.ndarray, d
         loads.interval_time[b] += dt
 
 
-@njit(cache=True)
+@kernel
 def update_maxima_into(spike_force: np.ndarray, actuator_force: np.ndarray, gain: np.ndarray,
                        maxima: Maxima) -> None:
     """The largest spike force per point, |u| per link and k per worm, in place."""
@@ -277,7 +277,7 @@ def update_maxima_into(spike_force: np.ndarray, actuator_force: np.ndarray, gain
         maxima.gain[b] = max(maxima.gain[b], gain[b])
 
 
-@njit(cache=True)
+@kernel
 def update_slip_into(x: np.ndarray, slip: Slip) -> None:
     """The running maximum of each position and the largest drop below it, in place."""
     for b in range(x.shape[0]):
@@ -287,7 +287,7 @@ def update_slip_into(x: np.ndarray, slip: Slip) -> None:
             slip.backward_slip[b, i] = max(slip.backward_slip[b, i], peak - x[b, i])
 
 
-@njit(cache=True)
+@kernel
 def readings_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
                   tracker: Tracker, signals: Signals) -> None:
     """The references, link lengths, error norms and actuator forces at time t, in place."""
@@ -304,7 +304,7 @@ def readings_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
                         signals.actuator_force)
 
 
-@njit(cache=True)
+@kernel
 def control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
                  tracker: Tracker, signals: Signals, dt: float) -> None:
     """The control half of a step: :func:`readings_into`, then k advanced by dt (eq. 5)."""
@@ -319,7 +319,7 @@ def control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
         tracker.gain[b] += dt * tracker.rate[b]
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
                     spike_force: np.ndarray, step: int, stop: int, settings: Settings,
                     schedule: Schedule, tracker: Tracker, signals: Signals, loads: Loads,

@@ -8,10 +8,11 @@ With the free velocity ``v_free = v + dt F / m`` of a mass under all its other f
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from mjworm.core.kernel import kernel
 
 
-@njit(cache=True)
+@kernel
 def spike_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
                     new_velocity: np.ndarray, spike_force: np.ndarray) -> None:
     """Exact per-mass complementarity over one step, in place, for (B, N) arrays.

@@ -19,18 +19,19 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, types
+from numba import types
 from numba.extending import overload
 
 from mjworm.core.ground import GroundLaw, ground_law, ground_step_into
 from mjworm.core.implicit import ImplicitWork, implicit_velocity_step_into, implicit_work
+from mjworm.core.kernel import KERNEL_OPTIONS, kernel
 from mjworm.core.loop import physics_step, physics_step_once
 from mjworm.core.params import GroundParams, WormParams
 from mjworm.core.spikes import spike_step_into  # noqa: F401  (re-exported, as before)
 from mjworm.errors import SimulationDiverged
 
 
-@njit(cache=True)
+@kernel
 def applied_forces_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
                         sin_slope: np.ndarray, mass: float, stiffness: float, damping: float,
                         rest_length: float, gravity: float, force: np.ndarray) -> None:
@@ -47,7 +48,7 @@ def applied_forces_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray
             force[b, j] -= tension
 
 
-@njit(cache=True)
+@kernel
 def ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
                   sin_slope: np.ndarray, cos_slope: np.ndarray, mass: float, stiffness: float,
                   damping: float, rest_length: float, gravity: float, dt: float,
@@ -61,7 +62,7 @@ def ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
             x[b, i] += dt * v[b, i]
 
 
-@njit(cache=True)
+@kernel
 def implicit_ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
                            link_damping: np.ndarray, sin_slope: np.ndarray,
                            cos_slope: np.ndarray, mass: float, stiffness: float, damping: float,
@@ -96,7 +97,7 @@ class OdeState(NamedTuple):
     work: ImplicitWork  # its buffers
 
 
-@overload(physics_step, jit_options={"cache": True})
+@overload(physics_step, jit_options=KERNEL_OPTIONS)
 def _ode_physics_step(state, actuator_force, link_damping, sin_slope, cos_slope, spike_force):
     if isinstance(state, types.BaseNamedTuple) and state.instance_class is OdeState:
         def step(state, actuator_force, link_damping, sin_slope, cos_slope, spike_force):

@@ -50,7 +50,7 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
-from numba import njit, types
+from numba import types
 from numba.extending import overload
 
 from mjworm.core.ground import GroundLaw, ground_law, ground_step_into
@@ -60,6 +60,7 @@ from mjworm.core.implicit import (
     implicit_velocity_step_into,
     implicit_work,
 )
+from mjworm.core.kernel import KERNEL_OPTIONS, kernel
 from mjworm.core.loop import physics_step, physics_step_once
 from mjworm.core.params import Scenario
 from mjworm.engines.mujoco import model as mjcf
@@ -139,7 +140,15 @@ class ContactState(NamedTuple):
     warnings: np.ndarray
 
 
-@njit(cache=True)
+@kernel(inline="always")
+def _copy_into(source: np.ndarray, target: np.ndarray) -> None:
+    """``target[:] = source`` for (B, M) arrays, as a loop (a kernel has no numba runtime)."""
+    for b in range(source.shape[0]):
+        for i in range(source.shape[1]):
+            target[b, i] = source[b, i]
+
+
+@kernel
 def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
                      link_damping: np.ndarray, cos_slope: np.ndarray,
                      spike_force: np.ndarray) -> bool:
@@ -152,36 +161,40 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
     kernel), and ``qfrc_applied`` also carries the change of the link damping to its
     end-of-step value, so that MuJoCo's Euler step lands on them. False on a warning.
     """
-    state.ctrl[:] = actuator_force
+    _copy_into(actuator_force, state.ctrl)
     state.step1(state.model, state.data)
-    state.applied[:] = 0.0
+    applied = state.applied
+    for b in range(applied.shape[0]):
+        for i in range(applied.shape[1]):
+            applied[b, i] = 0.0
     state.actuation(state.model, state.data)
     state.acceleration(state.model, state.data)
     if state.implicit:
-        state.free_velocity[:] = state.v
-        state.force[:] = state.smooth
+        _copy_into(state.v, state.free_velocity)
+        _copy_into(state.smooth, state.force)
         implicit_velocity_step_into(state.free_velocity, state.force, state.mass, state.dt,
                                     state.damping, link_damping, state.saturation, cos_slope,
                                     state.ground, actuator_force, spike_force, state.work)
-        state.ctrl[:] = state.work.start_force  # where an actuator saturated in the step
+        _copy_into(state.work.start_force, state.ctrl)  # where an actuator saturated
         damping_correction_into(state.work, state.free_velocity, state.correction)
-        state.applied[:] = spike_force
-        state.applied[:] += state.correction
+        for b in range(applied.shape[0]):
+            for i in range(applied.shape[1]):
+                applied[b, i] = spike_force[b, i] + state.correction[b, i]
     else:
         ground_step_into(state.v, state.smooth, state.mass, state.dt, cos_slope, state.ground,
                          state.free_velocity, spike_force)
-        state.applied[:] = spike_force
+        _copy_into(spike_force, applied)
     state.step2(state.model, state.data)
     return not state.warnings.any()
 
 
-@njit(cache=True)
+@kernel
 def ratchet_spike_step(state: RatchetState, actuator_force: np.ndarray,
                        spike_force: np.ndarray) -> bool:
     """One MuJoCo step with ratchet spikes, as :meth:`MujocoPhysics.step`; False on a warning."""
-    state.ctrl[:] = actuator_force
+    _copy_into(actuator_force, state.ctrl)
     state.step(state.model, state.data)
-    spike_force[:] = state.constraint
+    _copy_into(state.constraint, spike_force)
     x, lower_limit = state.x, state.lower_limit
     for b in range(x.shape[0]):
         for i in range(x.shape[1]):
@@ -189,17 +202,17 @@ def ratchet_spike_step(state: RatchetState, actuator_force: np.ndarray,
     return not state.warnings.any()
 
 
-@njit(cache=True)
+@kernel
 def contact_step(state: ContactState, actuator_force: np.ndarray,
                  spike_force: np.ndarray) -> bool:
     """One MuJoCo step with its own contact friction; False on a warning."""
-    state.ctrl[:] = actuator_force
+    _copy_into(actuator_force, state.ctrl)
     state.step(state.model, state.data)
-    spike_force[:] = state.constraint
+    _copy_into(state.constraint, spike_force)
     return not state.warnings.any()
 
 
-@overload(physics_step, jit_options={"cache": True})
+@overload(physics_step, jit_options=KERNEL_OPTIONS)
 def _mujoco_physics_step(state, actuator_force, link_damping, sin_slope, cos_slope,
                          spike_force):
     if isinstance(state, types.BaseNamedTuple):
