@@ -190,7 +190,7 @@ def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: f
                                 dt: float, damping: float, link_damping: np.ndarray,
                                 saturation: float, cos_slope: np.ndarray, law: GroundLaw,
                                 actuator_force: np.ndarray, ground_force: np.ndarray,
-                                work: ImplicitWork) -> None:
+                                work: ImplicitWork) -> bool:
     """The implicit step of both engines: new velocities (in place) and the applied forces.
 
     ``force`` holds every force but the ground's at the start of the step (it is changed
@@ -200,7 +200,8 @@ def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: f
     An actuator whose end-of-step force ``u + (du/dl') (l'+ - l')`` would pass
     ``saturation`` is held at the limit instead (its ``du/dl'`` is then 0) and the step is
     solved again. Afterwards ``work.start_force`` holds the actuator forces of the start of
-    the step as used, and ``actuator_force`` the forces the actuators applied.
+    the step as used, and ``actuator_force`` the forces the actuators applied. True if an
+    actuator saturated (``work.start_force`` then differs from the forces given).
     """
     n = velocity.shape[1]
     before = work.velocity_before
@@ -210,6 +211,7 @@ def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: f
         for j in range(n - 1):
             work.link_gain[b, j] = link_damping[b, j]
             work.start_force[b, j] = actuator_force[b, j]
+    any_saturated = False
     for _ in range(n):
         for b in range(velocity.shape[0]):
             for i in range(n):
@@ -236,10 +238,12 @@ def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: f
                     saturated = True
         if not saturated:
             break
+        any_saturated = True
     for b in range(velocity.shape[0]):
         for j in range(n - 1):
             change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
             actuator_force[b, j] = work.start_force[b, j] + THETA * work.link_gain[b, j] * change
+    return any_saturated
 
 
 @kernel

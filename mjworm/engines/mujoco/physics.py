@@ -82,7 +82,8 @@ def _native_functions() -> dict[str, object] | None:
         library = ctypes.CDLL(candidates[0])
         prototype = ctypes.CFUNCTYPE(None, ctypes.c_size_t, ctypes.c_size_t)
         return {name: prototype((name, library)) for name in
-                ("mj_step", "mj_step1", "mj_step2", "mj_fwdActuation", "mj_fwdAcceleration")}
+                ("mj_step", "mj_step1", "mj_fwdActuation", "mj_fwdAcceleration",
+                 "mj_fwdConstraint", "mj_sensorAcc", "mj_checkAcc", "mj_Euler")}
     except (OSError, AttributeError):
         return None
 
@@ -93,10 +94,13 @@ NATIVE = _native_functions()
 class ExactState(NamedTuple):
     """MuJoCo with exact spikes, as :func:`mjworm.core.loop.closed_loop_run` steps it."""
 
-    step1: object  # mj_step1, mj_fwdActuation, mj_fwdAcceleration, mj_step2 (ctypes)
-    actuation: object
-    acceleration: object
-    step2: object
+    step1: object  # mj_step1 and what mj_step2 calls for the Euler integrator (ctypes)
+    actuation: object  # mj_fwdActuation
+    acceleration: object  # mj_fwdAcceleration
+    constraint: object  # mj_fwdConstraint
+    sensor_acc: object  # mj_sensorAcc
+    check_acc: object  # mj_checkAcc
+    euler: object  # mj_Euler
     model: int  # address of the mjModel
     data: int  # address of the mjData
     ctrl: np.ndarray  # (B, N-1) view of data.ctrl
@@ -154,15 +158,20 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
                      spike_force: np.ndarray) -> bool:
     """One MuJoCo step with the exact ground law, as :meth:`MujocoPhysics.step`.
 
-    Between ``mj_step1`` and ``mj_step2`` MuJoCo's smooth forces at the start of the step
-    (springs, dampers, motors, gravity) are in ``qfrc_smooth``; the ground's force goes in
-    through ``qfrc_applied``. Under the implicit scheme the velocities the scheme reaches are
-    solved first (:func:`mjworm.core.implicit.implicit_velocity_step_into`, the ODE engine's
-    kernel), and ``qfrc_applied`` also carries the change of the link damping to its
-    end-of-step value, so that MuJoCo's Euler step lands on them. False on a warning.
+    After ``mj_step1``, ``mj_fwdActuation`` and ``mj_fwdAcceleration`` MuJoCo's smooth forces
+    at the start of the step (springs, dampers, motors, gravity) are in ``qfrc_smooth``; the
+    ground's force goes in through ``qfrc_applied``. Under the implicit scheme the velocities
+    the scheme reaches are solved first (:func:`mjworm.core.implicit.implicit_velocity_step_into`,
+    the ODE engine's kernel), and ``qfrc_applied`` also carries the change of the link damping
+    to its end-of-step value, so that MuJoCo's Euler step lands on them. Then the rest of
+    ``mj_step2`` for the model's Euler integrator: the actuation again only where the implicit
+    step changed ``ctrl`` (a saturated actuator; else it is what it was), the accelerations with
+    ``qfrc_applied``, the constraint stage, the acceleration sensors, MuJoCo's checks and
+    ``mj_Euler``. False on a warning.
     """
     _copy_into(actuator_force, state.ctrl)
     state.step1(state.model, state.data)
+    saturated = False
     applied = state.applied
     for b in range(applied.shape[0]):
         for i in range(applied.shape[1]):
@@ -172,10 +181,11 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
     if state.implicit:
         _copy_into(state.v, state.free_velocity)
         _copy_into(state.smooth, state.force)
-        implicit_velocity_step_into(state.free_velocity, state.force, state.mass, state.dt,
-                                    state.damping, link_damping, state.saturation, cos_slope,
-                                    state.ground, actuator_force, spike_force, state.work)
-        _copy_into(state.work.start_force, state.ctrl)  # where an actuator saturated
+        saturated = implicit_velocity_step_into(
+            state.free_velocity, state.force, state.mass, state.dt, state.damping, link_damping,
+            state.saturation, cos_slope, state.ground, actuator_force, spike_force, state.work)
+        if saturated:  # the start-of-step forces as the step used them
+            _copy_into(state.work.start_force, state.ctrl)
         damping_correction_into(state.work, state.free_velocity, state.correction)
         for b in range(applied.shape[0]):
             for i in range(applied.shape[1]):
@@ -184,7 +194,13 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
         ground_step_into(state.v, state.smooth, state.mass, state.dt, cos_slope, state.ground,
                          state.free_velocity, spike_force)
         _copy_into(spike_force, applied)
-    state.step2(state.model, state.data)
+    if saturated:
+        state.actuation(state.model, state.data)
+    state.acceleration(state.model, state.data)
+    state.constraint(state.model, state.data)
+    state.sensor_acc(state.model, state.data)
+    state.check_acc(state.model, state.data)
+    state.euler(state.model, state.data)
     return not state.warnings.any()
 
 
@@ -281,7 +297,9 @@ class MujocoPhysics:
         elif self.mode == "exact":
             self.state = ExactState(
                 step1=NATIVE["mj_step1"], actuation=NATIVE["mj_fwdActuation"],
-                acceleration=NATIVE["mj_fwdAcceleration"], step2=NATIVE["mj_step2"],
+                acceleration=NATIVE["mj_fwdAcceleration"], constraint=NATIVE["mj_fwdConstraint"],
+                sensor_acc=NATIVE["mj_sensorAcc"], check_acc=NATIVE["mj_checkAcc"],
+                euler=NATIVE["mj_Euler"],
                 model=m._address, data=d._address, ctrl=ctrl,
                 applied=d.qfrc_applied.reshape(shape), smooth=d.qfrc_smooth.reshape(shape),
                 v=self.v, mass=float(self.mass), dt=float(self.dt), warnings=self._warnings,
