@@ -13,7 +13,8 @@ springlength l0) driven by a motor ``motor_j`` with gear -1, so that a positive 
 tension that shortens the link (DESIGN.md section 2). Contacts are off (the ideal spikes are
 the only ground interaction), the integrator is Euler with its implicit joint damping off (the
 ODE backend is explicit in the damping), and MuJoCo's automatic reset is off so that a
-divergence is reported instead of silently restarting.
+divergence is reported instead of silently restarting. With exact spikes (no constraints at
+all) MuJoCo's constraint stage is disabled too.
 
 Spikes: with ``[spikes] mode = "ratchet"`` every slide joint is limited, lower limit at the
 start position (the backend ratchets it up to the running maximum of the position), with
@@ -247,6 +248,10 @@ def build_spec(scenario: Scenario, batch: int = 1,
         opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
         opt.impratio = CONTACT_IMPRATIO
         opt.noslip_iterations = CONTACT_NOSLIP_ITERATIONS
+    elif scenario.spikes.mode == "exact":
+        # the exact ground law goes in through qfrc_applied: unlimited joints and no contacts
+        # leave MuJoCo no constraint to make or solve, so its constraint stage is skipped
+        opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
     vis = spec.visual
     vis.global_.offwidth = 1280
     vis.global_.offheight = 720
