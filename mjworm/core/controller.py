@@ -36,7 +36,7 @@ def force_from_error_into(error: np.ndarray, error_rate: np.ndarray, gain: np.nd
             force[b, j] = control_law(gain[b], error[b, j], error_rate[b, j], kappa)
 
 
-@kernel
+@kernel(inline="always")
 def tracking_force_into(x: np.ndarray, v: np.ndarray, l_ref: np.ndarray,
                         l_ref_rate: np.ndarray, gain: np.ndarray, kappa: float,
                         saturation: float, length: np.ndarray, error_norm: np.ndarray,
@@ -63,7 +63,7 @@ def tracking_force_into(x: np.ndarray, v: np.ndarray, l_ref: np.ndarray,
         error_norm[b] = math.sqrt(squares)
 
 
-@kernel
+@kernel(inline="always")
 def gain_rate_into(t: float, error_norm: np.ndarray, gain: np.ndarray, entered: np.ndarray,
                    inside: np.ndarray, lam: float, gamma: float, sigma: float, t_d: float,
                    rate: np.ndarray) -> None:

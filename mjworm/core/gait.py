@@ -52,7 +52,7 @@ def wave_kinematics_into(t: float, interval_start: np.ndarray, frequency: np.nda
             velocity[b, i] = moving[b, i] * speed
 
 
-@kernel
+@kernel(inline="always")
 def wave_reference_into(t: float, interval_start: np.ndarray, frequency: np.ndarray,
                         displacement: np.ndarray, moving: np.ndarray, stroke: float,
                         rest_length: float, l_ref: np.ndarray, l_ref_rate: np.ndarray) -> None:
@@ -361,7 +361,7 @@ class WaveSchedule(LinkReference):
                             self.moving, self.stroke, self.rest_length, length, rate)
 
 
-@kernel
+@kernel(inline="always")
 def sinusoid_reference_into(t: float, frequency: np.ndarray, phase: np.ndarray,
                             amplitude: float, rest_length: float, l_ref: np.ndarray,
                             l_ref_rate: np.ndarray) -> None:

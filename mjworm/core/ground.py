@@ -132,7 +132,7 @@ def coulomb_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: 
             new_velocity[b, i] = new
 
 
-@kernel
+@kernel(inline="always")
 def ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
                      cos_slope: np.ndarray, law: GroundLaw, new_velocity: np.ndarray,
                      ground_force: np.ndarray) -> None:

@@ -246,7 +246,7 @@ def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: f
     return any_saturated
 
 
-@kernel
+@kernel(inline="always")
 def damping_correction_into(work: ImplicitWork, velocity: np.ndarray,
                             correction: np.ndarray) -> None:
     """N, the forces that turn the start-of-step damping into the end-of-step one (B, N).

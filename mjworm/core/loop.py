@@ -250,7 +250,7 @@ def mean_advance_into(x: np.ndarray, mean_start: np.ndarray, advance: np.ndarray
         advance[b] = mean_of(x[b]) - mean_start[b]
 
 
-@kernel
+@kernel(inline="always")
 def accumulate_loads_into(spike_force: np.ndarray, actuator_force: np.ndarray, dt: float,
                           loads: Loads) -> None:
     """Add one step to each worm's interval loads (eq. 11), in place."""
@@ -264,7 +264,7 @@ def accumulate_loads_into(spike_force: np.ndarray, actuator_force: np.ndarray, d
         loads.interval_time[b] += dt
 
 
-@kernel
+@kernel(inline="always")
 def update_maxima_into(spike_force: np.ndarray, actuator_force: np.ndarray, gain: np.ndarray,
                        maxima: Maxima) -> None:
     """The largest spike force per point, |u| per link and k per worm, in place."""
@@ -277,7 +277,7 @@ def update_maxima_into(spike_force: np.ndarray, actuator_force: np.ndarray, gain
         maxima.gain[b] = max(maxima.gain[b], gain[b])
 
 
-@kernel
+@kernel(inline="always")
 def update_slip_into(x: np.ndarray, slip: Slip) -> None:
     """The running maximum of each position and the largest drop below it, in place."""
     for b in range(x.shape[0]):
@@ -287,7 +287,7 @@ def update_slip_into(x: np.ndarray, slip: Slip) -> None:
             slip.backward_slip[b, i] = max(slip.backward_slip[b, i], peak - x[b, i])
 
 
-@kernel
+@kernel(inline="always")
 def readings_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
                   tracker: Tracker, signals: Signals) -> None:
     """The references, link lengths, error norms and actuator forces at time t, in place."""
@@ -304,7 +304,7 @@ def readings_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
                         signals.actuator_force)
 
 
-@kernel
+@kernel(inline="always")
 def control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
                  tracker: Tracker, signals: Signals, dt: float) -> None:
     """The control half of a step: :func:`readings_into`, then k advanced by dt (eq. 5)."""

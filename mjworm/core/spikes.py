@@ -12,7 +12,7 @@ import numpy as np
 from mjworm.core.kernel import kernel
 
 
-@kernel
+@kernel(inline="always")
 def spike_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
                     new_velocity: np.ndarray, spike_force: np.ndarray) -> None:
     """Exact per-mass complementarity over one step, in place, for (B, N) arrays.

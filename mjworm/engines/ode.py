@@ -31,7 +31,7 @@ from mjworm.core.spikes import spike_step_into  # noqa: F401  (re-exported, as b
 from mjworm.errors import SimulationDiverged
 
 
-@kernel
+@kernel(inline="always")
 def applied_forces_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
                         sin_slope: np.ndarray, mass: float, stiffness: float, damping: float,
                         rest_length: float, gravity: float, force: np.ndarray) -> None:
@@ -48,7 +48,7 @@ def applied_forces_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray
             force[b, j] -= tension
 
 
-@kernel
+@kernel(inline="always")
 def ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
                   sin_slope: np.ndarray, cos_slope: np.ndarray, mass: float, stiffness: float,
                   damping: float, rest_length: float, gravity: float, dt: float,
@@ -62,7 +62,7 @@ def ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
             x[b, i] += dt * v[b, i]
 
 
-@kernel
+@kernel(inline="always")
 def implicit_ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
                            link_damping: np.ndarray, sin_slope: np.ndarray,
                            cos_slope: np.ndarray, mass: float, stiffness: float, damping: float,
@@ -97,7 +97,7 @@ class OdeState(NamedTuple):
     work: ImplicitWork  # its buffers
 
 
-@overload(physics_step, jit_options=KERNEL_OPTIONS)
+@overload(physics_step, inline="always", jit_options=KERNEL_OPTIONS)
 def _ode_physics_step(state, actuator_force, link_damping, sin_slope, cos_slope, spike_force):
     if isinstance(state, types.BaseNamedTuple) and state.instance_class is OdeState:
         def step(state, actuator_force, link_damping, sin_slope, cos_slope, spike_force):

@@ -152,7 +152,7 @@ def _copy_into(source: np.ndarray, target: np.ndarray) -> None:
             target[b, i] = source[b, i]
 
 
-@kernel
+@kernel(inline="always")
 def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
                      link_damping: np.ndarray, cos_slope: np.ndarray,
                      spike_force: np.ndarray) -> bool:
@@ -204,7 +204,7 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
     return not state.warnings.any()
 
 
-@kernel
+@kernel(inline="always")
 def ratchet_spike_step(state: RatchetState, actuator_force: np.ndarray,
                        spike_force: np.ndarray) -> bool:
     """One MuJoCo step with ratchet spikes, as :meth:`MujocoPhysics.step`; False on a warning."""
@@ -218,7 +218,7 @@ def ratchet_spike_step(state: RatchetState, actuator_force: np.ndarray,
     return not state.warnings.any()
 
 
-@kernel
+@kernel(inline="always")
 def contact_step(state: ContactState, actuator_force: np.ndarray,
                  spike_force: np.ndarray) -> bool:
     """One MuJoCo step with its own contact friction; False on a warning."""
@@ -228,7 +228,7 @@ def contact_step(state: ContactState, actuator_force: np.ndarray,
     return not state.warnings.any()
 
 
-@overload(physics_step, jit_options=KERNEL_OPTIONS)
+@overload(physics_step, inline="always", jit_options=KERNEL_OPTIONS)
 def _mujoco_physics_step(state, actuator_force, link_damping, sin_slope, cos_slope,
                          spike_force):
     if isinstance(state, types.BaseNamedTuple):
