@@ -6,11 +6,12 @@ paper's ``x_i``), so they change in place with every step: copy them to keep a s
 
 Spikes, by ``[spikes] mode``:
 
-- ``"exact"``: between ``mj_step1`` and ``mj_step2`` the smooth forces ``qfrc_smooth``
-  (springs, dampers, motors, gravity) are computed, :func:`mjworm.engines.ode.spike_step_into`
-  solves
-  each mass's complementarity over the step, and its force goes in through ``qfrc_applied``. The
-  joints are unlimited. This is the ODE backend's scheme, to rounding.
+- ``"exact"``: between ``mj_step1`` and the stages of ``mj_step2`` the smooth forces
+  ``qfrc_smooth`` (springs, dampers, motors, gravity) are computed,
+  :func:`mjworm.engines.ode.spike_step_into` solves each mass's complementarity over the step,
+  and its force goes in through ``qfrc_applied`` (:func:`exact_spike_step`). The joints are
+  unlimited and MuJoCo's constraint stage is off. This is the ODE backend's scheme, to
+  rounding.
 - ``"ratchet"``: every slide joint's lower limit is ratcheted to the running maximum of its
   position after each step, and MuJoCo's constraint solver holds it (solref ``0.002 1``,
   solimp ``0.9999 0.9999 0.001``, :mod:`mjworm.engines.mujoco.model`). The spike force is the
