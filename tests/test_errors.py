@@ -240,16 +240,15 @@ def _faulty_advance(original):
 
     The engine's state keeps its type (no new compiled signature in the package's cache).
     """
-    def advance(self, physics, step, stop, maxima, *, record_every=0):
+    def advance(self, physics, step, stop, maxima, **options):
         fault = FaultyPhysics.fault_step - 1
         if isinstance(physics, FaultyPhysics) and not physics.faulty and step <= fault < stop:
-            step, reason = original(self, physics, step, fault, maxima,
-                                    record_every=record_every)
+            step, reason = original(self, physics, step, fault, maxima, **options)
             if reason != StopReason.END:
                 return step, reason
             physics.state = physics.state._replace(gravity=math.nan)
             physics.faulty = True
-        return original(self, physics, step, stop, maxima, record_every=record_every)
+        return original(self, physics, step, stop, maxima, **options)
     return advance
 
 

@@ -135,7 +135,9 @@ def test_a_diverged_sweep_point_fails_the_sweep(tmp_path) -> None:
 def test_a_full_disk_while_streaming_stops_the_run_with_a_summary(tmp_path, monkeypatch
                                                                    ) -> None:
     real_open = open
-    budget = [40_000]  # bytes the disk takes in all before it is full
+    # bytes the disk takes in all before it is full: one and a half chunks of samples of N = 4
+    row = 8 * (1 + 3 * 4 + 3 * 3 + 5)  # t; x, v, F_Z; l, l_ref, u; ||e||, k, a, f, slope
+    budget = [int(1.5 * recording.CHUNK_SAMPLES * row)]
 
     class Full(io.FileIO):
         def write(self, data) -> int:

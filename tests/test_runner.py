@@ -70,3 +70,47 @@ def test_a_failing_shard_stops_the_batch_with_its_error():
         batch.run_batch(sc, "ode", family, threads=2, make_hook=make_hook)
     assert len(reached) == 2
     assert 0.0 < reached[1] < sc.duration / 2  # cancelled at a progress report
+
+
+class _PythonSampling:
+    """An ``on_step`` hook that is never idle: every step returns to Python, and run_loop
+    samples and checks there, as it did before the compiled loop sampled itself."""
+
+    def __call__(self, t, physics, loop, spike_force, actuator_force) -> None:
+        pass
+
+
+@pytest.mark.parametrize("backend", ["ode", "mujoco"])
+@pytest.mark.parametrize("name, overrides", [
+    ("example1", ("duration=2.0",)),
+    ("example1", ("duration=0.5", 'integration.scheme="explicit"', "integration.dt=2e-4")),
+    # transitions, with slope changes soon after the start (at record steps and between them)
+    ("example4", ("duration=3.0", "ramp.changes=[{at_mean_distance=0.05, slope_deg=60.0}, "
+                  "{at_mean_distance=0.3, slope_deg=20.0}]")),
+], ids=["implicit", "explicit", "transitions+slopes"])
+def test_compiled_samples_equal_the_samples_taken_in_python(tmp_path, backend, name,
+                                                            overrides):
+    """The samples and checks the compiled loop makes (Samples) are bitwise those the
+    runner takes in Python after each step, and the run's summary the same."""
+    sc = scenario.load(name, list(overrides))
+    results = []
+    for hook in (None, _PythonSampling()):
+        loop = runner.ClosedLoop(sc)
+        physics = runner.make_physics(sc, backend, loop.initial_positions())
+        recorder = runner.Recorder(round(sc.integration.record_dt / sc.integration.dt),
+                                   stream_dir=tmp_path / f"{hook is None}")
+        stats = runner.run_loop(sc, physics, loop, recorder=recorder, on_step=hook)
+        results.append((recorder.arrays(0), stats, loop.slope_changes[0]))
+        recorder.close()
+    (compiled, stats_c, slopes_c), (python, stats_p, slopes_p) = results
+    assert len(compiled["t"]) == round(sc.duration / sc.integration.record_dt) + 1
+    for key in compiled:
+        assert np.array_equal(compiled[key], python[key]), key
+    assert stats_c.steps == stats_p.steps and stats_c.t == stats_p.t
+    assert stats_c.last_finite.t == stats_p.last_finite.t
+    assert np.array_equal(stats_c.last_finite.x, stats_p.last_finite.x)
+    for a, b in zip(stats_c.maxima, stats_p.maxima, strict=True):
+        assert np.array_equal(a, b)
+    assert slopes_c == slopes_p
+    if name == "example4":
+        assert len(slopes_c) == 2  # both changes happened inside the run

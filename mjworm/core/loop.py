@@ -133,6 +133,128 @@ class Slip(NamedTuple):
     backward_slip: np.ndarray  # m, max over the steps so far of peak_position - x_i (B, N)
 
 
+class Samples(NamedTuple):
+    """The record samples and divergence checks :func:`closed_loop_run` makes itself.
+
+    After every step that is a multiple of ``Settings.record_every`` it checks that x, v, u, k
+    and the ground forces are finite and that k is at most ``gain_limit`` (the run's
+    divergence guard, ``mjworm.sim.run.DivergenceGuard``), and with ``record`` it first takes
+    the readings there (as :meth:`ClosedLoop.measure`) and writes row ``count[0]`` of the
+    column arrays (of :data:`mjworm.sim.recording.TRAJECTORY_FIELDS`, one row per sample,
+    ``(C, B, ...)``). It returns to Python (:attr:`StopReason.RECORD`) only when the columns
+    are full or a check fails; ``checked_*`` hold the last instant the check found finite.
+    Without ``check`` it returns at every such step, for the caller to do both.
+    """
+
+    t: np.ndarray  # s, (C,)
+    x: np.ndarray  # m, (C, B, N)
+    v: np.ndarray  # m/s, (C, B, N)
+    link_length: np.ndarray  # m, (C, B, N-1)
+    link_length_ref: np.ndarray  # m, (C, B, N-1)
+    error_norm: np.ndarray  # m, (C, B)
+    gain: np.ndarray  # N/m, (C, B)
+    actuator_force: np.ndarray  # N, (C, B, N-1)
+    spike_force: np.ndarray  # N, (C, B, N)
+    gait_a: np.ndarray  # -, (C, B) int
+    frequency: np.ndarray  # Hz, (C, B)
+    slope_deg: np.ndarray  # deg, (C, B)
+    count: np.ndarray  # rows written, (1,) int
+    gait_a_now: np.ndarray  # -, each worm's current a (B,) int, kept up to date by the caller
+    slope_deg_now: np.ndarray  # deg, each worm's current slope (B,): the loop's own array
+    held_force: np.ndarray  # N, (B, N-1) work buffer
+    keep_force: bool  # the readings keep u as the step applied it (implicit, or held)
+    record: bool  # write the rows (else only check)
+    check: bool  # check, and record (else return at every record step)
+    gain_limit: float  # N/m, the largest k the scheme's step can take
+    checked_t: np.ndarray  # s, (1,)
+    checked_steps: np.ndarray  # (1,) int
+    checked_x: np.ndarray  # m, (B, N)
+    checked_gain: np.ndarray  # N/m, (B,)
+    checked_maxima: Maxima  # the run's maxima up to that instant
+
+
+@njit(cache=True)
+def _all_finite(values: np.ndarray) -> bool:
+    for value in values.flat:
+        if not math.isfinite(value):
+            return False
+    return True
+
+
+@njit(cache=True)
+def sample_into(t: float, steps: int, x: np.ndarray, v: np.ndarray, spike_force: np.ndarray,
+                schedule: Schedule, tracker: Tracker, signals: Signals, maxima: Maxima,
+                samples: Samples) -> bool:
+    """Record (with ``samples.record``) and check the state after ``steps`` steps, at ``t``.
+
+    True when the caller must take over: the columns are full or the check failed.
+    """
+    if samples.record:
+        row = samples.count[0]
+        if samples.keep_force:
+            samples.held_force[:] = signals.actuator_force
+        readings_into(t, x, v, schedule, tracker, signals)
+        if samples.keep_force:
+            signals.actuator_force[:] = samples.held_force
+        samples.t[row] = t
+        samples.x[row] = x
+        samples.v[row] = v
+        samples.link_length[row] = signals.length
+        samples.link_length_ref[row] = signals.length_ref
+        samples.error_norm[row] = signals.error_norm
+        samples.gain[row] = tracker.gain
+        samples.actuator_force[row] = signals.actuator_force
+        samples.spike_force[row] = spike_force
+        samples.gait_a[row] = samples.gait_a_now
+        samples.frequency[row] = schedule.frequency
+        samples.slope_deg[row] = samples.slope_deg_now
+        samples.count[0] = row + 1
+    if not (_all_finite(x) and _all_finite(v) and _all_finite(signals.actuator_force)
+            and _all_finite(tracker.gain) and _all_finite(spike_force)):
+        return True
+    for b in range(tracker.gain.shape[0]):
+        if tracker.gain[b] > samples.gain_limit:
+            return True
+    samples.checked_t[0] = t
+    samples.checked_steps[0] = steps
+    samples.checked_x[:] = x
+    samples.checked_gain[:] = tracker.gain
+    samples.checked_maxima.spike_force[:] = maxima.spike_force
+    samples.checked_maxima.actuator_force[:] = maxima.actuator_force
+    samples.checked_maxima.gain[:] = maxima.gain
+    return samples.record and samples.count[0] == samples.t.shape[0]
+
+
+def no_samples(batch: int, n: int) -> Samples:
+    """A :class:`Samples` that neither records nor checks (empty columns)."""
+    return new_samples(batch, n, {}, np.zeros(1, dtype=np.int64), np.zeros(batch, np.int64),
+                       np.zeros(batch), keep_force=False, gain_limit=math.inf, record=False,
+                       check=False)
+
+
+def new_samples(batch: int, n: int, columns: dict[str, np.ndarray], count: np.ndarray,
+                gait_a_now: np.ndarray, slope_deg_now: np.ndarray, *, keep_force: bool,
+                gain_limit: float, record: bool, check: bool = True) -> Samples:
+    """A :class:`Samples` over ``columns`` (the recorder's buffers; empty ones if missing)."""
+    links = n - 1
+    shapes = {"t": (), "x": (batch, n), "v": (batch, n), "link_length": (batch, links),
+              "link_length_ref": (batch, links), "error_norm": (batch,), "gain": (batch,),
+              "actuator_force": (batch, links), "spike_force": (batch, n),
+              "gait_a": (batch,), "frequency": (batch,), "slope_deg": (batch,)}
+    arrays = {}
+    for name, shape in shapes.items():
+        dtype = np.int64 if name == "gait_a" else np.float64
+        arrays[name] = columns.get(name, np.zeros((0, *shape), dtype))
+    return Samples(**arrays, count=count, gait_a_now=gait_a_now, slope_deg_now=slope_deg_now,
+                   held_force=np.zeros((batch, links)), keep_force=bool(keep_force),
+                   record=bool(record), check=bool(check), gain_limit=float(gain_limit),
+                   checked_t=np.zeros(1), checked_steps=np.zeros(1, dtype=np.int64),
+                   checked_x=np.zeros((batch, n)), checked_gain=np.zeros(batch),
+                   checked_maxima=Maxima(spike_force=np.zeros((batch, n)),
+                                         actuator_force=np.zeros((batch, links)),
+                                         gain=np.zeros(batch)))
+
+
 class Settings(NamedTuple):
     """How :func:`closed_loop_run` steps."""
 
@@ -323,13 +445,16 @@ def control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
 def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
                     spike_force: np.ndarray, step: int, stop: int, settings: Settings,
                     schedule: Schedule, tracker: Tracker, signals: Signals, loads: Loads,
-                    maxima: Maxima, terrain: Terrain, slip: Slip) -> tuple[int, int]:
+                    maxima: Maxima, terrain: Terrain, slip: Slip,
+                    samples: Samples) -> tuple[int, int]:
     """Steps ``step .. stop-1`` of the closed loop, compiled; returns (next step, reason).
 
     ``x``, ``v`` and ``spike_force`` are the engine's (B, N) arrays that
     ``physics_step(physics_state, ...)`` updates. Without interval loads to track the
     intervals end here; with them it stops before a step whose time ends an interval of some
-    worm (:attr:`StopReason.INTERVAL`), so that the transition decides in Python.
+    worm (:attr:`StopReason.INTERVAL`), so that the transition decides in Python. After a
+    step that is a multiple of ``settings.record_every`` it samples and checks
+    (:class:`Samples`), and returns :attr:`StopReason.RECORD` when the caller must act.
     """
     n = x.shape[1]
     batch = x.shape[0]
@@ -361,7 +486,9 @@ def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
             if mean_of(x[b]) - terrain.mean_start[b] >= terrain.next_change_at[b]:
                 return step, _SLOPE
         if settings.record_every > 0 and step % settings.record_every == 0:
-            return step, _RECORD
+            if not samples.check or sample_into(step * dt, step, x, v, spike_force, schedule,
+                                                tracker, signals, maxima, samples):
+                return step, _RECORD
     return step, _END
 
 
@@ -687,12 +814,15 @@ class ClosedLoop:
         return self.signals.actuator_force
 
     def advance(self, physics: Physics, step: int, stop: int, maxima: Maxima, *,
-                record_every: int = 0) -> tuple[int, StopReason]:
+                record_every: int = 0, samples: Samples | None = None
+                ) -> tuple[int, StopReason]:
         """Run steps ``step .. stop-1`` on ``physics``; returns (next step, reason).
 
         Interval ends and slope changes are handled here; it returns at ``stop``
         (:attr:`StopReason.END`) or after a step that is a multiple of ``record_every``
-        (:attr:`StopReason.RECORD`). A faulty step raises the engine's error.
+        (:attr:`StopReason.RECORD`). With ``samples`` (:func:`new_samples`) such a step is
+        sampled and checked here, and it returns there only when the samples' columns are full
+        or the check failed. A faulty step raises the engine's error.
         """
         settings = Settings(dt=self.dt, record_every=int(record_every),
                             track_loads=self.transitions is not None,
@@ -701,19 +831,30 @@ class ClosedLoop:
         run = self.__dict__.get("_run")
         if run is None:
             run = self._run = CompiledCall(closed_loop_run)
+        if samples is None:
+            samples = self.__dict__.get("_no_samples")
+            if samples is None:
+                samples = self._no_samples = no_samples(self.batch, self.n)
         step, stop = int(step), int(stop)
         while True:
             step, reason = run(
                 physics.state, physics.x, physics.v, physics.spike_force, step, stop,
                 settings, self.schedule, self.tracker, self.signals, self.loads, maxima,
-                self.terrain, self.slip)
+                self.terrain, self.slip, samples)
             if reason == _INTERVAL:
                 self.end_intervals(step * self.dt)
+                if samples.record and self.transitions is not None:
+                    samples.gait_a_now[:] = self.gait_a
             elif reason == _SLOPE:
                 if self.update_slope(step * self.dt, physics.x):
                     physics.set_slope(self.slope_rad)
-                if record_every > 0 and step % record_every == 0:
+                if record_every > 0 and step % record_every == 0 and (
+                        not samples.check or sample_into(
+                            step * self.dt, step, physics.x, physics.v, physics.spike_force,
+                            self.schedule, self.tracker, self.signals, maxima, samples)):
                     return step, StopReason.RECORD
+                if step >= stop:
+                    return step, StopReason.END
             elif reason == _FAULT:
                 physics.raise_fault(step * self.dt)
                 return step, StopReason.FAULT

@@ -22,7 +22,7 @@ TRAJECTORY_FIELDS = ("t", "x", "v", "link_length", "link_length_ref", "error_nor
 
 
 #: Samples a Recorder holds in memory before it appends them to its stream files.
-CHUNK_SAMPLES = 100
+CHUNK_SAMPLES = 500
 #: The file describing a stream folder (fields, dtypes, shapes, scenario).
 STREAM_MANIFEST = "stream.json"
 STREAM_FORMAT = "mjworm-stream/1"
@@ -54,7 +54,9 @@ class Recorder:
         self._buffers: dict[str, np.ndarray] = {}
         self._files: dict[str, Any] = {}
         self._on_disk = dict.fromkeys(TRAJECTORY_FIELDS, 0)
-        self._rows = (0, 0)  # (rows on disk before the buffers, rows in the buffers)
+        self._base = 0  # rows on disk before the buffers
+        # rows in the buffers: an array, which the compiled loop advances as it writes rows
+        self.count = np.zeros(1, dtype=np.int64)
         self.failed: OSError | None = None  # the write error that stopped the stream, if any
         self._finalizer = weakref.finalize(self, _close_stream, self._files,
                                            self.stream_dir if temporary else None)
@@ -62,7 +64,14 @@ class Recorder:
     @property
     def samples(self) -> int:
         """Number of samples recorded so far."""
-        return sum(self._rows)
+        return self._base + int(self.count[0])
+
+    @property
+    def columns(self) -> dict[str, np.ndarray]:
+        """The chunk buffers, one (chunk_samples, ...) array per field (after the first
+        sample): :func:`mjworm.core.loop.new_samples` lets the compiled loop write into them,
+        at row :attr:`count`, and stops when they are full, for :meth:`flush`."""
+        return self._buffers
 
     def sample(self, t: float, physics: Physics, loop: ClosedLoop,
                spike_force: np.ndarray) -> None:
@@ -78,10 +87,10 @@ class Recorder:
             return
         if not self._buffers:
             self._open({k: np.asarray(v) for k, v in values.items()})
-        base, count = self._rows
+        count = int(self.count[0])
         for key, value in values.items():
             self._buffers[key][count] = value
-        self._rows = (base, count + 1)
+        self.count[0] = count + 1
         if count + 1 >= self.chunk_samples:
             self.flush()
 
@@ -97,7 +106,7 @@ class Recorder:
 
     def flush(self) -> None:
         """Append the buffered samples to the stream files (safe to repeat after Ctrl-C)."""
-        base, count = self._rows
+        base, count = self._base, int(self.count[0])
         end = base + count
         if self.failed is not None:  # e.g. the disk is full: keep what is whole on disk
             return
@@ -113,7 +122,8 @@ class Recorder:
         except OSError as exc:
             self.failed = exc
             raise
-        self._rows = (end, 0)
+        self._base = end
+        self.count[0] = 0
 
     @property
     def complete_rows(self) -> int:
@@ -130,7 +140,7 @@ class Recorder:
         if not self._buffers:
             return {key: np.zeros((0,)) for key in TRAJECTORY_FIELDS}
         shapes = {k: (b.dtype, b.shape[1:]) for k, b in self._buffers.items()}
-        rows = self._rows[0] if self.failed is None else self.complete_rows
+        rows = self._base if self.failed is None else self.complete_rows
         return _map_stream(self.stream_dir, shapes, rows, worm)
 
     def close(self) -> None:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from mjworm.core.gait import Gait
-from mjworm.core.loop import ClosedLoop, Physics
+from mjworm.core.loop import ClosedLoop, Physics, Samples, StopReason, new_samples
 from mjworm.core.params import Scenario, max_stable_dt, max_stable_gain
 from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.engines.ode import OdePhysics
@@ -98,8 +98,12 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
     strictly between those times. The result does not depend on where the stretches end.
 
     Every ``record_dt`` (after recording the sample) it checks that the state, the forces and
-    the gain are finite, and that the gain is below the stability limit of the explicit step
+    the gain are finite, and that the gain is below the stability limit of the scheme's step
     (:func:`mjworm.core.params.max_stable_gain`); else it raises :class:`SimulationDiverged`.
+    Outside a hook's steps the compiled stretches take those samples and checks themselves
+    (:class:`mjworm.core.loop.Samples`, into the recorder's chunk buffers) and return only
+    for a full chunk, a failed check, or at the latest every :data:`STRETCH_WORM_STEPS`
+    worm-steps; the samples are bitwise those taken in Python.
     The final state is always recorded, also when record_dt does not divide the duration.
     Ctrl-C or SIGTERM stops the run at the end of a stretch: the state there is recorded and
     checked, then KeyboardInterrupt is raised. ``stats`` (filled in place, so that a caller
@@ -112,45 +116,75 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
                    else max(1, round(scenario.integration.record_dt / dt)))
     guard = DivergenceGuard(scenario)
     progress_every = max(1, steps // 200)
+    # a stretch ends at least this often, for Ctrl-C and SIGTERM
+    stretch = max(check_every, STRETCH_WORM_STEPS // max(1, loop.batch))
     stats.last_finite = Instant.capture(stats.t, stats.steps, physics.x, loop.gain,
                                         stats.maxima)
     if recorder is not None:
         loop.measure(0.0, physics.x, physics.v)
         recorder.sample(0.0, physics, loop, np.zeros_like(physics.x))
+    samples = _samples(scenario, loop, recorder, guard.gain_limit)
     idle_first, idle_end = hook_idle_steps(on_step, dt, steps)
     step = 0
-    sampled = 0  # the step of the last sample and check
+    checked = samples.checked_steps[0] = -1  # the steps of the last check the loop made
     # a divergence is detected and reported by the guard
     with _DeferredSignals() as signals, np.errstate(all="ignore"):
         while step < steps and not signals.pending:
             hooked = on_step is not None and not idle_first <= step < idle_end
-            if hooked:
-                stop = step + 1
+            if hooked:  # one step, then the hook, then the sample and check here
+                step, _ = loop.advance(physics, step, step + 1, stats.maxima,
+                                       record_every=check_every)
             else:  # inside the idle span, which is every step when there is no hook
-                stop = idle_end
+                stop = min(idle_end, step + stretch)
                 if progress is not None:
                     stop = min(stop, (step // progress_every + 1) * progress_every)
-            step, _ = loop.advance(physics, step, stop, stats.maxima, record_every=check_every)
+                step, reason = loop.advance(physics, step, stop, stats.maxima,
+                                            record_every=check_every, samples=samples)
             t = step * dt
             stats.steps = step
             stats.t = t
-            if hooked:
+            if not hooked:
+                if samples.checked_steps[0] != checked:  # the loop checked an instant
+                    checked = int(samples.checked_steps[0])
+                    guard.t_ok = float(samples.checked_t[0])
+                    stats.last_finite = Instant.capture(
+                        guard.t_ok, checked, samples.checked_x, samples.checked_gain,
+                        samples.checked_maxima)
+                if reason == StopReason.RECORD:  # the samples are full, or a check failed
+                    if recorder is not None:
+                        recorder.flush()
+                    guard.check(t, physics, loop, physics.spike_force, stats)
+            else:
                 on_step(t, physics, loop, physics.spike_force, loop.actuator_force)
-            if step % check_every == 0:
-                sampled = step
-                if recorder is not None:
-                    loop.measure(t, physics.x, physics.v)
-                    recorder.sample(t, physics, loop, physics.spike_force)
-                guard.check(t, physics, loop, physics.spike_force, stats)
+                if step % check_every == 0:
+                    if recorder is not None:
+                        loop.measure(t, physics.x, physics.v)
+                        recorder.sample(t, physics, loop, physics.spike_force)
+                    guard.check(t, physics, loop, physics.spike_force, stats)
             if progress is not None and step % progress_every == 0:
                 progress(t)
-        if sampled != step:  # the final state, between two record times
+        if step % check_every != 0:  # the final state, between two record times
             if recorder is not None:
                 loop.measure(stats.t, physics.x, physics.v)
                 recorder.sample(stats.t, physics, loop, physics.spike_force)
         guard.check(stats.t, physics, loop, physics.spike_force, stats)
         signals.deliver()
     return stats
+
+
+#: Worm-steps after which a stretch of :func:`run_loop` returns to Python at the latest.
+STRETCH_WORM_STEPS = 50_000
+
+
+def _samples(scenario: Scenario, loop: ClosedLoop, recorder: Recorder | None,
+             gain_limit: float) -> Samples:
+    """The compiled loop's record samples (into the recorder's buffers) and checks."""
+    keep = not loop.controlled or scenario.integration.scheme == "implicit"
+    columns = recorder.columns if recorder is not None else {}
+    count = recorder.count if recorder is not None else np.zeros(1, dtype=np.int64)
+    return new_samples(loop.batch, loop.n, columns, count,
+                       np.asarray(loop.gait_a, dtype=np.int64).copy(), loop.slope_deg,
+                       keep_force=keep, gain_limit=gain_limit, record=recorder is not None)
 
 
 def hook_idle_steps(on_step: StepHook | None, dt: float, steps: int) -> tuple[int, int]:
