@@ -71,13 +71,6 @@ def _spaces(task: Crawl, physics_obs: dict[str, np.ndarray]
     return action_space, observation_space, slices
 
 
-def _flat(observation: dict[str, np.ndarray], batch: int | None = None) -> np.ndarray:
-    """The observation dict flattened in order: (D,), or (B, D) for a batch."""
-    if batch is None:
-        return np.concatenate([np.ravel(v) for v in observation.values()])
-    return np.concatenate([np.reshape(v, (batch, -1)) for v in observation.values()], axis=1)
-
-
 class _Frames:
     """Renders worm states with the video renderer (:class:`mjworm.viz.video.TrajectoryRenderer`).
 
@@ -163,7 +156,7 @@ class WormEnv(gymnasium.Env):
         if seed is not None:
             self.task._random = np.random.RandomState(seed)  # dm_control's Task keeps it here
         self.time_step = self.dm_env.reset()
-        return _flat(self.time_step.observation), self._info()
+        return self.task.flat_observation.copy(), self._info()
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         """One control step: observation, reward in [0, 1], terminated, truncated, info."""
@@ -171,18 +164,21 @@ class WormEnv(gymnasium.Env):
         try:
             step = self.time_step = self.dm_env.step(action)
         except control.PhysicsError as exc:
-            observation = _flat(self.task.get_observation(self.dm_env.physics))
+            self.task.get_observation(self.dm_env.physics)
+            observation = self.task.flat_observation.copy()
             return observation, 0.0, True, False, self._info(diverged=str(exc))
         self._last_physical = self.task.to_physical(action)
-        return (_flat(step.observation), float(step.reward), False, bool(step.last()),
-                self._info())
+        # the flat observation behind step.observation (that of the reset after a last step)
+        return (self.task.flat_observation.copy(), float(step.reward), False,
+                bool(step.last()), self._info())
 
     def _info(self, **extra: Any) -> dict:
         physics = self.dm_env.physics
+        peaks = physics.worms.peaks
         return {"physical_action": self._last_physical.copy(), "time": physics.time(),
                 "distance": physics.distance(),
-                "peak_spike_force": float(physics.peak_spike_forces().max()),
-                "peak_actuator_force": float(physics.peak_actuator_forces().max()), **extra}
+                "peak_spike_force": float(peaks.spike_force[0].max()),
+                "peak_actuator_force": float(peaks.actuator_force[0].max()), **extra}
 
     def render(self) -> np.ndarray | None:
         """The current frame (height, width, 3) with ``render_mode="rgb_array"``."""
@@ -260,7 +256,7 @@ class WormVectorEnv(VectorEnv):
                 raise ParameterError("reset_mask", options["reset_mask"],
                                      f"must be {self.num_envs} booleans")
         self._start(mask)
-        return _flat(self.task.observe(self.worms), self.num_envs), self._info()
+        return self.task.observe_flat(self.worms), self._info()
 
     def _start(self, mask: np.ndarray) -> None:
         """Reset the worms of ``mask``; when all of them, the batch's clock starts at 0 too."""
@@ -292,7 +288,7 @@ class WormVectorEnv(VectorEnv):
         bad = ~(np.isfinite(engine.x).all(axis=1) & np.isfinite(engine.v).all(axis=1))
         terminated = bad if (bad.any() or not diverged) else np.ones(self.num_envs, bool)
         rewards = np.where(terminated, 0.0, self.task.rewards(self.worms))
-        observation = _flat(self.task.observe(self.worms), self.num_envs)
+        observation = self.task.observe_flat(self.worms)
         self.elapsed += 1
         self._last_physical = physical
         truncated = (self.elapsed >= self.step_limit) & ~terminated
@@ -306,8 +302,7 @@ class WormVectorEnv(VectorEnv):
                                   if key not in ("final_obs",)}
             info["_final_obs"] = done
             self._start(done)
-            observation = np.where(done[:, None],
-                                   _flat(self.task.observe(self.worms), self.num_envs),
+            observation = np.where(done[:, None], self.task.observe_flat(self.worms),
                                    observation)
         return observation, rewards, terminated, truncated, info
 

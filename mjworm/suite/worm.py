@@ -72,6 +72,7 @@ from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim import scenario as scenarios
+from mjworm.suite import kernels
 from mjworm.suite.worms import Worms
 
 SUITE = containers.TaggedTasks()
@@ -443,26 +444,25 @@ def crawl_reward(speed, spike_force, actuator_force, *, reference_speed: float,
     margin, 0, 1)``, so g is 1 up to the limit and 0 at ``(1 + margin)`` times it. Numbers or
     arrays (one reward per worm).
     """
-    def unit(value):  # clipped to [0, 1] (np.clip is several times slower on small arrays)
-        return np.minimum(np.maximum(value, 0.0), 1.0)
-
-    progress = unit(np.divide(speed, reference_speed))
-    spike = unit(1.0 - (np.divide(spike_force, spike_force_max) - 1.0) / margin)
-    actuator = unit(1.0 - (np.divide(actuator_force, actuator_force_max) - 1.0) / margin)
-    return progress * spike * actuator
+    return kernels.reward_ufunc(speed, spike_force, actuator_force, reference_speed,
+                                spike_force_max, actuator_force_max, margin)
 
 
 def _checked_action(action: Any, spec: specs.BoundedArray) -> np.ndarray:
     """The action as a float array of the spec's shape; a bad one raises naming it."""
-    try:
-        if np.iscomplexobj(action) or np.asarray(action).dtype.kind not in "biuf":
-            raise TypeError
-        value = np.asarray(action, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"action = {action!r}: must be an array of real numbers") from None
-    if value.shape != spec.shape:
-        raise ValueError(f"action = {action!r}: must have shape {spec.shape} ({spec.name})")
-    if not np.all(np.isfinite(value)):
+    if type(action) is np.ndarray and action.dtype == np.float64 \
+            and action.shape == spec.shape:  # the usual case, checked at once
+        value = action
+    else:
+        try:
+            if np.iscomplexobj(action) or np.asarray(action).dtype.kind not in "biuf":
+                raise TypeError
+            value = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"action = {action!r}: must be an array of real numbers") from None
+        if value.shape != spec.shape:
+            raise ValueError(f"action = {action!r}: must have shape {spec.shape} ({spec.name})")
+    if not kernels.all_finite(value.reshape(-1)):
         raise ValueError(f"action = {action!r}: must be finite")
     return value
 
@@ -523,6 +523,12 @@ class Crawl(base.Task):
         self._action_spec: specs.BoundedArray | None = None
         self._physical_spec: specs.BoundedArray | None = None
         self._action_map: tuple[np.ndarray, ...] | None = None  # bounds, centre, half-range
+        #: Where each observation lies in a flat row: names, keys into a row (D,), keys into
+        #: a batch (B, D), and D (built from :meth:`observation_spec` on first use).
+        self._layout: tuple[tuple[str, ...], tuple, tuple, int] | None = None
+        #: The flat observation (D,) behind the last :meth:`get_observation`: its arrays are
+        #: views of it, in spec order.
+        self.flat_observation: np.ndarray | None = None
 
     #: Whether the physics steps the task's closed loop for the forces (the gait task).
     builtin_controller = False
@@ -556,46 +562,73 @@ class Crawl(base.Task):
 
         Normalised actions map linearly from [-1, 1] onto :meth:`physical_action_spec`.
         """
+        action = np.asarray(action, dtype=float)
+        actions = action.reshape(-1, action.shape[-1])
+        physical = np.empty(actions.shape)
+        self._physical_into(actions, physical)
+        return physical.reshape(action.shape)
+
+    def _physical_into(self, actions: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`to_physical` of float actions (B, A), into ``out`` (B, A)."""
         if self._action_map is None:
             spec, physical = self.action_spec(), self.physical_action_spec()
             low, high = physical.minimum, physical.maximum
             self._action_map = (spec.minimum, spec.maximum, (high + low) / 2, (high - low) / 2)
         low, high, centre, half = self._action_map
-        clipped = np.minimum(np.maximum(action, low), high)
-        return clipped if self.physical_actions else centre + half * clipped
+        kernels.physical_into(actions, low, high, centre, half, not self.physical_actions, out)
 
     def apply_actions(self, actions: np.ndarray, worms: Worms) -> None:
         """Hold each worm's actuator forces (B, N-1), clipped to the bound, over the step."""
-        worms.held_force[:] = self.to_physical(actions)
+        self._physical_into(np.asarray(actions, dtype=float), worms.held_force)
+
+    def observation_layout(self) -> tuple[tuple[str, ...], tuple, tuple, int]:
+        """The observations' names in spec order, their keys into a flat row (D,) and into a
+        batch (B, D) of :meth:`observe_flat`, and D."""
+        if self._layout is None:
+            names, row_keys, batch_keys, offset = [], [], [], 0
+            for name, spec in self.observation_spec(None).items():
+                size = int(np.prod(spec.shape))
+                key = (offset, Ellipsis) if spec.shape == () else slice(offset, offset + size)
+                batch = offset if spec.shape == () else slice(offset, offset + size)
+                names.append(name)
+                row_keys.append(key)
+                batch_keys.append((slice(None), batch))
+                offset += size
+            self._layout = (tuple(names), tuple(row_keys), tuple(batch_keys), offset)
+        return self._layout
+
+    def observe_flat(self, worms: Worms) -> np.ndarray:
+        """The observations of every worm flattened in spec order, (B, D) (a new array)."""
+        out = np.empty((worms.batch, self.observation_layout()[3]))
+        engine = worms.engine
+        column = kernels.observe_crawl_into(
+            worms.steps, worms.dt, engine.x, engine.v, worms.peaks.spike_force, worms.force,
+            worms.loop.slope_rad, self.observes_slope, out)
+        self._observe_extra_into(worms, out, column)
+        return out
+
+    def _observe_extra_into(self, worms: Worms, out: np.ndarray, column: int) -> None:
+        """A subclass's own observations, into ``out[:, column:]``."""
 
     def observe(self, worms: Worms) -> collections.OrderedDict:
-        """The observations of every worm, each (B, ...): see :meth:`get_observation`."""
-        engine = worms.engine
-        x, v = engine.x, engine.v
-        obs = collections.OrderedDict()
-        obs["time"] = worms.time()
-        obs["positions"] = x.copy()
-        obs["velocities"] = v.copy()
-        obs["link_lengths"] = x[:, :-1] - x[:, 1:]
-        obs["link_velocities"] = v[:, :-1] - v[:, 1:]
-        obs["head_velocity"] = v[:, 0].copy()
-        obs["spike_forces"] = worms.peaks.spike_force.copy()
-        obs["actuator_forces"] = worms.force.copy()
-        if self.observes_slope:
-            obs["slope"] = np.array(worms.loop.slope_rad, dtype=float)
-        return obs
+        """The observations of every worm, each (B, ...): see :meth:`get_observation`.
+
+        The arrays are views of one new :meth:`observe_flat`.
+        """
+        names, _, keys, _ = self.observation_layout()
+        flat = self.observe_flat(worms)
+        return collections.OrderedDict(zip(names, [flat[k] for k in keys], strict=True))
 
     def rewards(self, worms: Worms) -> np.ndarray:
-        """Each worm's reward of the last control step (B,), in [0, 1]."""
+        """Each worm's reward of the last control step (B,), in [0, 1]: :func:`crawl_reward`
+        of the mean position's speed and the peak loads."""
         tp = self.scenario.transition
-        speed = (worms.mean_positions() - worms.mean_before) / (self.control_substeps
-                                                                 * worms.dt)
-        return crawl_reward(speed, worms.peaks.spike_force.max(axis=1),
-                            worms.peaks.actuator_force.max(axis=1),
-                            reference_speed=self.reference_speed,
-                            spike_force_max=tp.spike_force_max,
-                            actuator_force_max=tp.actuator_force_max,
-                            margin=self.penalty_margin)
+        out = np.empty(worms.batch)
+        kernels.rewards_into(worms.engine.x, worms.mean_before, self.control_substeps * worms.dt,
+                             worms.peaks.spike_force, worms.peaks.actuator_force,
+                             self.reference_speed, tp.spike_force_max, tp.actuator_force_max,
+                             self.penalty_margin, out)
+        return out
 
     # -- dm-control's Task: one worm ----------------------------------------------------------
 
@@ -654,8 +687,9 @@ class Crawl(base.Task):
         ``spike_forces`` is each point's peak over the control step; ``actuator_forces`` the
         forces of its last physics step; ``slope`` (rad) only where the ramp's slope changes.
         """
-        return collections.OrderedDict(
-            (name, value[0, ...]) for name, value in self.observe(physics.worms).items())
+        names, keys, _, _ = self.observation_layout()
+        flat = self.flat_observation = self.observe_flat(physics.worms)[0]
+        return collections.OrderedDict(zip(names, [flat[k] for k in keys], strict=True))
 
     def get_reward(self, physics: Physics) -> float:
         """Uphill progress times the spike and actuator penalties, in [0, 1]."""
@@ -664,7 +698,10 @@ class Crawl(base.Task):
 
 def nearest_allowed(allowed: np.ndarray, a: np.ndarray) -> np.ndarray:
     """The allowed gait nearest to each requested a (the first of a tie), (B,) ints."""
-    return allowed[np.argmin(np.abs(allowed[None, :] - np.asarray(a)[:, None]), axis=1)]
+    a = np.asarray(a, dtype=float)
+    out = np.empty(a.shape, dtype=allowed.dtype)
+    kernels.nearest_allowed_into(allowed, a, out)
+    return out
 
 
 class Gearbox:
@@ -775,24 +812,20 @@ class GaitSelection(Crawl):
         return {"gait": (), "frequency": (), "interval": (), "interval_ends": (),
                 "interval_loads": (2,), "gain": (), "error_norm": ()}
 
-    def observe(self, worms: Worms) -> collections.OrderedDict:
-        """The force task's observations, plus the gait, frequency and interval state.
+    def _observe_extra_into(self, worms: Worms, out: np.ndarray, column: int) -> None:
+        """The gait, frequency and interval state, after the force task's observations.
 
         ``interval`` is the index p of the running interval within the period (0..N-1),
         ``interval_ends`` is 1 when it ends during the next control step (so the action of
         this step applies there), ``interval_loads`` holds F_Z,act and u_act of eq. 10-11
-        over the running interval so far.
+        over the running interval so far (:meth:`ClosedLoop.interval_load_arrays`).
         """
-        obs = super().observe(worms)
         loop = worms.loop
         schedule = loop.reference
+        loads = loop.loads
         last = (worms.clock + self.control_substeps - 1) * worms.dt
-        spike_load, actuator_load = loop.interval_load_arrays()
-        obs["gait"] = loop.gait_a.astype(float)
-        obs["frequency"] = np.array(loop.frequency, dtype=float)
-        obs["interval"] = schedule.interval.astype(float)
-        obs["interval_ends"] = schedule.ended(last).astype(float)
-        obs["interval_loads"] = np.stack([spike_load, actuator_load], axis=1)
-        obs["gain"] = np.array(loop.gain, dtype=float)
-        obs["error_norm"] = np.array(loop.error_norm, dtype=float)
-        return obs
+        kernels.observe_gait_into(
+            loop.gait_a, schedule.frequency, schedule.interval, schedule.interval_start,
+            schedule.n, last, loads.spike_peak, loads.actuator_peak, loads.actuator_integral,
+            loads.interval_time, loop.load_measure == "mean", loop.gain, loop.error_norm, out,
+            column)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from mjworm.core.loop import ClosedLoop, Maxima, Physics
+from mjworm.suite import kernels
 
 
 class Worms:
@@ -49,8 +50,9 @@ class Worms:
 
     def mean_positions(self) -> np.ndarray:
         """m, each worm's mean position (B,)."""
-        x = self.engine.x
-        return x.sum(axis=1) / x.shape[1]
+        out = np.empty(self.batch)
+        kernels.mean_positions_into(self.engine.x, out)
+        return out
 
     def time(self) -> np.ndarray:
         """s, each worm's time since its reset (B,)."""
@@ -63,11 +65,10 @@ class Worms:
         holds each worm's largest loads over these steps. A fault raises the engine's error.
         """
         loop = self.loop
-        for peak in self.peaks:
-            peak.fill(0.0)
-        self.mean_before = self.mean_positions()
-        if not self.builtin_controller:
-            loop.signals.actuator_force[:] = self.held_force
+        peaks = self.peaks
+        kernels.begin_step_into(self.engine.x, self.mean_before, peaks.spike_force,
+                                peaks.actuator_force, peaks.gain, self.held_force,
+                                loop.signals.actuator_force, not self.builtin_controller)
         start = self.clock
         try:
             self.clock, _ = loop.advance(self.engine, start, start + nstep, self.peaks)

@@ -1,0 +1,195 @@
+"""The compiled pieces of a control step around the closed loop's stretch.
+
+A control step of the suite's environments is one compiled stretch of
+:meth:`mjworm.core.loop.ClosedLoop.advance`; what comes before and after it (the actions
+mapped onto their physical bounds, the peaks reset, the observations and the reward) works on
+arrays of a few values, where each numpy call costs about as much as a physics step. These
+functions do that work in one compiled call each, for a batch of worms (one row per worm),
+and give bitwise the values of the numpy expressions they replace (numpy's pairwise sum for the
+mean position, its NaN-propagating minimum and maximum).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, vectorize
+
+from mjworm.core.gait import interval_ended
+from mjworm.core.loop import mean_of
+
+
+@njit(cache=True, inline="always")
+def _clip(value: float, low: float, high: float) -> float:
+    """``np.minimum(np.maximum(value, low), high)`` for one value (NaN stays NaN)."""
+    if value != value:
+        return value
+    if not value >= low:
+        value = low
+    if not value <= high:
+        value = high
+    return value
+
+
+@njit(cache=True, inline="always")
+def _max_of(values: np.ndarray) -> float:
+    """``values.max()`` of a 1-D array (NaN if any is NaN)."""
+    result = values[0]
+    for i in range(1, values.shape[0]):
+        if not (result >= values[i] or result != result):
+            result = values[i]
+    return result
+
+
+@njit(cache=True)
+def reward_value(speed: float, spike_force: float, actuator_force: float,
+                 reference_speed: float, spike_force_max: float, actuator_force_max: float,
+                 margin: float) -> float:
+    """The reward of :func:`mjworm.suite.worm.crawl_reward` for one worm."""
+    progress = _clip(speed / reference_speed, 0.0, 1.0)
+    spike = _clip(1.0 - (spike_force / spike_force_max - 1.0) / margin, 0.0, 1.0)
+    actuator = _clip(1.0 - (actuator_force / actuator_force_max - 1.0) / margin, 0.0, 1.0)
+    return progress * spike * actuator
+
+
+#: :func:`reward_value` as a numpy ufunc (numbers or arrays, broadcast).
+reward_ufunc = vectorize(["float64(float64, float64, float64, float64, float64, float64, "
+                          "float64)"], cache=True)(reward_value.py_func)
+
+
+@njit(cache=True)
+def all_finite(values: np.ndarray) -> bool:
+    """Whether every value of a 1-D array is finite."""
+    for i in range(values.shape[0]):
+        if not np.isfinite(values[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def physical_into(actions: np.ndarray, low: np.ndarray, high: np.ndarray, centre: np.ndarray,
+                  half: np.ndarray, normalised: bool, out: np.ndarray) -> None:
+    """The actions (B, A) clipped to [low, high] and, if ``normalised``, mapped linearly as
+    ``centre + half * clipped``, into ``out`` (B, A)."""
+    for b in range(actions.shape[0]):
+        for j in range(actions.shape[1]):
+            clipped = _clip(actions[b, j], low[j], high[j])
+            out[b, j] = centre[j] + half[j] * clipped if normalised else clipped
+
+
+@njit(cache=True)
+def nearest_allowed_into(allowed: np.ndarray, a: np.ndarray, out: np.ndarray) -> None:
+    """The allowed gait nearest to each requested a (the first of a tie), into ``out`` (B,)."""
+    for b in range(a.shape[0]):
+        best = 0
+        distance = abs(allowed[0] - a[b])
+        for k in range(1, allowed.shape[0]):
+            d = abs(allowed[k] - a[b])
+            if d < distance:
+                best, distance = k, d
+        out[b] = allowed[best]
+
+
+@njit(cache=True)
+def mean_positions_into(x: np.ndarray, out: np.ndarray) -> None:
+    """m, each worm's mean position (B,), bitwise ``x.sum(axis=1) / N``."""
+    for b in range(x.shape[0]):
+        out[b] = mean_of(x[b])
+
+
+@njit(cache=True)
+def begin_step_into(x: np.ndarray, mean_before: np.ndarray, peak_spike: np.ndarray,
+                    peak_actuator: np.ndarray, peak_gain: np.ndarray, held: np.ndarray,
+                    actuator_force: np.ndarray, hold: bool) -> None:
+    """Before a control step: the mean positions, zero peaks and (``hold``) the held forces
+    as the actuator forces."""
+    mean_positions_into(x, mean_before)
+    peak_spike[:] = 0.0
+    peak_actuator[:] = 0.0
+    peak_gain[:] = 0.0
+    if hold:
+        actuator_force[:] = held
+
+
+@njit(cache=True)
+def rewards_into(x: np.ndarray, mean_before: np.ndarray, duration: float,
+                 peak_spike: np.ndarray, peak_actuator: np.ndarray, reference_speed: float,
+                 spike_force_max: float, actuator_force_max: float, margin: float,
+                 out: np.ndarray) -> None:
+    """Each worm's reward (B,) of the control step of ``duration`` s just taken."""
+    for b in range(x.shape[0]):
+        speed = (mean_of(x[b]) - mean_before[b]) / duration
+        out[b] = reward_value(speed, _max_of(peak_spike[b]), _max_of(peak_actuator[b]),
+                              reference_speed, spike_force_max, actuator_force_max, margin)
+
+
+@njit(cache=True)
+def observe_crawl_into(steps: np.ndarray, dt: float, x: np.ndarray, v: np.ndarray,
+                       peak_spike: np.ndarray, force: np.ndarray, slope_rad: np.ndarray,
+                       observes_slope: bool, out: np.ndarray) -> int:
+    """The force task's observations of each worm, in spec order, into the rows of ``out``
+    (B, D); returns the number of columns written."""
+    n = x.shape[1]
+    column = 0
+    for b in range(x.shape[0]):
+        row = out[b]
+        row[0] = steps[b] * dt
+        column = 1
+        for i in range(n):
+            row[column + i] = x[b, i]
+        column += n
+        for i in range(n):
+            row[column + i] = v[b, i]
+        column += n
+        for j in range(n - 1):
+            row[column + j] = x[b, j] - x[b, j + 1]
+        column += n - 1
+        for j in range(n - 1):
+            row[column + j] = v[b, j] - v[b, j + 1]
+        column += n - 1
+        row[column] = v[b, 0]
+        column += 1
+        for i in range(n):
+            row[column + i] = peak_spike[b, i]
+        column += n
+        for j in range(n - 1):
+            row[column + j] = force[b, j]
+        column += n - 1
+        if observes_slope:
+            row[column] = slope_rad[b]
+            column += 1
+    return column
+
+
+@njit(cache=True)
+def observe_gait_into(gait_a: np.ndarray, frequency: np.ndarray, interval: np.ndarray,
+                      interval_start: np.ndarray, n: int, last: float, spike_peak: np.ndarray,
+                      actuator_peak: np.ndarray, actuator_integral: np.ndarray,
+                      interval_time: np.ndarray, mean_measure: bool, gain: np.ndarray,
+                      error_norm: np.ndarray, out: np.ndarray, column: int) -> None:
+    """The gait task's own observations of each worm, into ``out[:, column:]``.
+
+    ``interval_ends`` is whether the running interval has ended by ``last`` (the time of the
+    next control step's last physics step); ``interval_loads`` F_Z,act and u_act of eq. 11
+    (``mean_measure``: the largest mean |u_j|, 0 before any step; else the largest peak).
+    """
+    for b in range(gait_a.shape[0]):
+        row = out[b]
+        row[column] = gait_a[b]
+        row[column + 1] = frequency[b]
+        row[column + 2] = interval[b]
+        row[column + 3] = 1.0 if interval_ended(last, interval_start[b], frequency[b], n) \
+            else 0.0
+        row[column + 4] = spike_peak[b]
+        if mean_measure:
+            duration = interval_time[b]
+            spread = duration if duration > 0 else 1.0
+            load = actuator_integral[b, 0] / spread
+            for j in range(1, actuator_integral.shape[1]):
+                value = actuator_integral[b, j] / spread
+                if not (load >= value or load != load):
+                    load = value
+            row[column + 5] = load if duration > 0 else 0.0
+        else:
+            row[column + 5] = _max_of(actuator_peak[b])
+        row[column + 6] = gain[b]
+        row[column + 7] = error_norm[b]
