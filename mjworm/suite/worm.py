@@ -707,16 +707,20 @@ def nearest_allowed(allowed: np.ndarray, a: np.ndarray) -> np.ndarray:
 class Gearbox:
     """Stands in for :class:`GaitTransition` in the gait task's loop: applies the agent's choice.
 
-    :meth:`decide` is called by :class:`ClosedLoop` at every interval boundary.
+    :meth:`decide` is called by :class:`ClosedLoop` at every interval boundary. ``box`` is
+    the scenario's :class:`GaitTransition`, of which a gearbox only reads the gait table and
+    f_max (so the gearboxes of one task share it); by default a new one.
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, box: GaitTransition | None = None) -> None:
         tp = scenario.transition
         self.params = tp
-        self.box = GaitTransition(tp, start=scenario_gait(scenario),
-                                  epsilon=scenario.gait.epsilon,
-                                  rest_length=scenario.worm.rest_length,
-                                  gravity=scenario.ramp.gravity)
+        if box is None:
+            box = GaitTransition(tp, start=scenario_gait(scenario),
+                                 epsilon=scenario.gait.epsilon,
+                                 rest_length=scenario.worm.rest_length,
+                                 gravity=scenario.ramp.gravity)
+        self.box = box
         self.allowed = np.array(self.box.allowed)
         self.gait: Gait = self.box.gait
         self.requested_a = self.gait.a
@@ -778,7 +782,7 @@ class GaitSelection(Crawl):
     def make_loop(self, batch: int = 1) -> ClosedLoop:
         """The scenario's closed loop, with an agent's gearbox per worm for the transition."""
         loop = ClosedLoop(self.scenario, [scenario_gait(self.scenario)] * batch)
-        self.gearboxes = [Gearbox(self.scenario) for _ in range(batch)]
+        self.gearboxes = [Gearbox(self.scenario, self.gearbox.box) for _ in range(batch)]
         loop.transitions = list(self.gearboxes)
         for worm, box in enumerate(self.gearboxes):
             box.request(box.gait.a, float(loop.frequency[worm]))
@@ -788,7 +792,7 @@ class GaitSelection(Crawl):
     def start_worm(self, worms: Worms, worm: int, random: np.random.RandomState) -> None:
         """Start worm ``worm`` over, with a new gearbox in its starting gait."""
         super().start_worm(worms, worm, random)
-        box = Gearbox(self.scenario)
+        box = Gearbox(self.scenario, self.gearbox.box)
         worms.loop.transitions[worm] = box
         self.gearboxes[worm] = box
         box.request(box.gait.a, float(worms.loop.frequency[worm]))
