@@ -111,6 +111,15 @@ def begin_step_into(x: np.ndarray, mean_before: np.ndarray, peak_spike: np.ndarr
 
 
 @njit(cache=True)
+def end_step_into(steps: np.ndarray, taken: int, force: np.ndarray,
+                  actuator_force: np.ndarray) -> None:
+    """After a control step: ``taken`` more steps on each worm's count and the actuator
+    forces of the last physics step kept in ``force``."""
+    steps += taken
+    force[:] = actuator_force
+
+
+@njit(cache=True)
 def rewards_into(x: np.ndarray, mean_before: np.ndarray, duration: float,
                  peak_spike: np.ndarray, peak_actuator: np.ndarray, reference_speed: float,
                  spike_force_max: float, actuator_force_max: float, margin: float,

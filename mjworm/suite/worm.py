@@ -807,9 +807,14 @@ class GaitSelection(Crawl):
 
     def apply_actions(self, actions: np.ndarray, worms: Worms) -> None:
         """Latch each worm's (a, f) (B, 2), in physical units, for its next interval ends."""
-        physical = self.to_physical(actions)
-        gaits_ = nearest_allowed(self.gearbox.allowed, physical[:, 0]).tolist()
-        for box, a, f in zip(self.gearboxes, gaits_, physical[:, 1].tolist(), strict=True):
+        actions = np.asarray(actions, dtype=float)
+        physical = np.empty(actions.shape)
+        self._physical_into(actions, physical)
+        allowed = self.gearbox.allowed
+        gaits_ = np.empty(len(physical), dtype=allowed.dtype)
+        kernels.nearest_allowed_into(allowed, physical[:, 0], gaits_)
+        for box, a, f in zip(self.gearboxes, gaits_.tolist(), physical[:, 1].tolist(),
+                             strict=True):
             box.requested_a, box.requested_frequency = a, f
 
     def _extra_shapes(self) -> dict[str, tuple[int, ...]]:

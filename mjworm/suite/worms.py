@@ -70,11 +70,9 @@ class Worms:
                                 peaks.actuator_force, peaks.gain, self.held_force,
                                 loop.signals.actuator_force, not self.builtin_controller)
         start = self.clock
-        try:
-            self.clock, _ = loop.advance(self.engine, start, start + nstep, self.peaks)
-        finally:
-            self.steps += self.clock - start
-        self.force[:] = loop.signals.actuator_force
+        self.clock, _ = loop.advance(self.engine, start, start + nstep, self.peaks)
+        kernels.end_step_into(self.steps, self.clock - start, self.force,
+                              loop.signals.actuator_force)
 
     def reset_worm(self, worm: int, x0: np.ndarray, slope_deg: float | None = None) -> None:
         """Start worm ``worm`` over at rest at x0 (N,) on ``slope_deg`` (default the scenario's).
