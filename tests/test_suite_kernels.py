@@ -1,0 +1,116 @@
+"""The compiled pieces of a control step (``mjworm.suite.kernels``) against the numpy
+expressions they stand for, bitwise, NaN included; and the flat observation behind the
+dm-control observation and the Gymnasium one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mjworm import suite
+from mjworm.suite import kernels, worm
+from mjworm.suite.gym import WormEnv
+
+SHAPES = [(1, 2), (1, 10), (3, 7), (64, 10), (2, 129), (1, 300), (4, 1000)]
+
+
+def bits(values) -> np.ndarray:
+    return np.asarray(values, dtype=np.float64).view(np.uint64)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_mean_positions_are_numpys_pairwise_mean(shape):
+    x = np.random.default_rng(shape[1]).normal(-3.0, 5.0, shape)
+    out = np.empty(shape[0])
+    kernels.mean_positions_into(x, out)
+    np.testing.assert_array_equal(bits(out), bits(x.sum(axis=1) / shape[1]))
+
+
+def test_reward_matches_the_numpy_formula_bitwise_with_nan_and_bounds():
+    rng = np.random.default_rng(0)
+    speed = np.concatenate([rng.uniform(-1, 2, 500), [np.nan, 0.0, -0.0, np.inf, -np.inf]])
+    spike = np.concatenate([rng.uniform(0, 200, 500), [120.0, np.nan, 50.0, 99.0, 0.0]])
+    force = np.concatenate([rng.uniform(0, 200, 500), [80.0, 70.0, np.nan, 1e9, 0.0]])
+    limits = {"reference_speed": 0.53, "spike_force_max": 100.0, "actuator_force_max": 90.0,
+              "margin": 0.5}
+
+    def unit(value):
+        return np.minimum(np.maximum(value, 0.0), 1.0)
+
+    expected = unit(speed / 0.53) * unit(1.0 - (spike / 100.0 - 1.0) / 0.5) \
+        * unit(1.0 - (force / 90.0 - 1.0) / 0.5)
+    np.testing.assert_array_equal(bits(worm.crawl_reward(speed, spike, force, **limits)),
+                                  bits(expected))
+    assert isinstance(worm.crawl_reward(0.25, 50.0, 45.0, **limits), float)
+
+
+def test_rewards_of_a_batch_take_each_worms_peaks():
+    rng = np.random.default_rng(1)
+    x, before = rng.normal(size=(5, 10)), rng.normal(size=5)
+    spike, actuator = rng.uniform(0, 150, (5, 10)), rng.uniform(0, 150, (5, 9))
+    spike[2, 3] = np.nan
+    out = np.empty(5)
+    kernels.rewards_into(x, before, 0.02, spike, actuator, 0.5, 100.0, 90.0, 0.5, out)
+    expected = worm.crawl_reward((x.sum(axis=1) / 10 - before) / 0.02, spike.max(axis=1),
+                                 actuator.max(axis=1), reference_speed=0.5,
+                                 spike_force_max=100.0, actuator_force_max=90.0)
+    np.testing.assert_array_equal(bits(out), bits(expected))
+
+
+@pytest.mark.parametrize("normalised", [True, False])
+def test_physical_actions_clip_and_map_as_numpy(normalised):
+    rng = np.random.default_rng(2)
+    actions = rng.uniform(-3, 3, (50, 4))
+    actions[0, 1] = np.nan
+    low, high = np.array([-1.0, -2.0, 0.0, 1.0]), np.array([1.0, 2.0, 0.5, 9.0])
+    centre, half = (high + low) / 2, (high - low) / 2
+    out = np.empty_like(actions)
+    kernels.physical_into(actions, low, high, centre, half, normalised, out)
+    clipped = np.minimum(np.maximum(actions, low), high)
+    np.testing.assert_array_equal(bits(out), bits(centre + half * clipped if normalised
+                                                  else clipped))
+
+
+def test_nearest_allowed_gait_takes_the_first_of_a_tie():
+    allowed = np.array([1, 3, 5, 8])
+    a = np.array([0.0, 1.4, 2.0, 2.01, 4.0, 6.5, 7.0, 20.0])
+    np.testing.assert_array_equal(worm.nearest_allowed(allowed, a),
+                                  [1, 1, 1, 3, 3, 5, 8, 8])
+
+
+@pytest.mark.parametrize("task", ["example3", "gait"])
+def test_observations_are_views_of_one_flat_row_in_spec_order(task):
+    env = suite.load("worm", task, task_kwargs={"random": 0})
+    env.reset()
+    step = env.step(np.zeros(env.action_spec().shape))
+    flat = env.task.flat_observation
+    assert list(step.observation) == list(env.observation_spec())
+    np.testing.assert_array_equal(
+        np.concatenate([np.ravel(v) for v in step.observation.values()]), flat)
+    assert all(np.shares_memory(v, flat) for v in step.observation.values())
+    assert all(v.dtype == np.float64 and v.shape == s.shape and isinstance(v, np.ndarray)
+               for v, s in zip(step.observation.values(), env.observation_spec().values(),
+                               strict=True))
+    batch = env.task.observe(env.physics.worms)
+    for name, value in step.observation.items():
+        np.testing.assert_array_equal(batch[name][0], value, err_msg=name)
+
+
+def test_gymnasium_observation_is_the_flat_row_copied():
+    env = WormEnv("gait")
+    observation, _ = env.reset(seed=1)
+    for _ in range(3):
+        observation, *_ = env.step(env.action_space.sample())
+        dm = env.time_step.observation
+        np.testing.assert_array_equal(observation,
+                                      np.concatenate([np.ravel(v) for v in dm.values()]))
+        assert not np.shares_memory(observation, env.task.flat_observation)
+
+
+def test_a_bad_action_is_still_named():
+    env = suite.load("worm", "gait")
+    env.reset()
+    for bad, match in ((np.array([0.0, np.nan]), "finite"), (np.zeros(3), "shape"),
+                       (np.array([1j, 0.0]), "real"), ([0.0, np.inf], "finite")):
+        with pytest.raises(ValueError, match=match):
+            env.step(bad)
