@@ -6,7 +6,7 @@ round-robin and the best of the repeats is kept, so that ratios compare numbers 
 a shared machine. Measured:
 
 - the dm-control environment's physics steps/s on ``example1`` (a force task, 50 physics steps
-  of 2e-4 s per control step) and on ``gait`` (100 per control step), against the runner
+  of 2e-4 s per control step) and on ``gait`` (20 of 1e-3 s), against the runner
   (``mjworm.sim.run.simulate``) on the same scenario, backend (MuJoCo) and dt: the target is a
   ratio of at least 0.8;
 - dm_control's own ``swimmer6`` (:mod:`dm_control.suite`) for scale;
