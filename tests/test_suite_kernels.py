@@ -114,3 +114,35 @@ def test_a_bad_action_is_still_named():
                        (np.array([1j, 0.0]), "real"), ([0.0, np.inf], "finite")):
         with pytest.raises(ValueError, match=match):
             env.step(bad)
+
+
+def test_mean_positions_of_a_strided_view_are_numpys():
+    x = np.random.default_rng(3).normal(size=(3, 40, 2))[:, :, 0]
+    out = np.empty(3)
+    kernels.mean_positions_into(x, out)
+    np.testing.assert_array_equal(bits(out), bits(x.sum(axis=1) / 40))
+
+
+@pytest.mark.parametrize("measure", ["peak", "mean"])
+def test_gait_observations_are_the_loops_interval_state(measure):
+    env = suite.load("worm", "gait", task_kwargs={
+        "random": 0, "overrides": [f'transition.load_measure="{measure}"']})
+    env.reset()
+    actions = np.random.default_rng(4).uniform(-1, 1, (250, 2))
+    actions[:, 1] = np.maximum(actions[:, 1], 0.5)  # fast enough for a few periods
+    actions[100:, 0] = -1.0  # then the fastest gait, a = 1
+    ends, gaits = 0, set()
+    for action in actions:
+        obs = env.step(action).observation
+        worms = env.physics.worms
+        loop = worms.loop
+        last = (worms.clock + env.task.control_substeps - 1) * worms.dt
+        loads = np.stack(loop.interval_load_arrays(), axis=1)[0]
+        np.testing.assert_array_equal(bits(obs["interval_loads"]), bits(loads))
+        assert obs["interval_ends"] == float(loop.reference.ended(last)[0])
+        assert obs["gait"] == float(loop.gait_a[0]) and obs["interval"] == float(
+            loop.reference.interval[0])
+        assert obs["frequency"] == loop.frequency[0] and obs["gain"] == loop.gain[0]
+        ends += int(obs["interval_ends"])
+        gaits.add(float(obs["gait"]))
+    assert ends >= 3 and len(gaits) >= 2  # the interval state moved
