@@ -12,7 +12,7 @@ mean position, its NaN-propagating minimum and maximum).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, vectorize
+from numba import njit
 
 from mjworm.core.gait import interval_ended
 from mjworm.core.loop import mean_of
@@ -51,9 +51,15 @@ def reward_value(speed: float, spike_force: float, actuator_force: float,
     return progress * spike * actuator
 
 
-#: :func:`reward_value` as a numpy ufunc (numbers or arrays, broadcast).
-reward_ufunc = vectorize(["float64(float64, float64, float64, float64, float64, float64, "
-                          "float64)"], cache=True)(reward_value.py_func)
+@njit(cache=True)
+def reward_values_into(speed: np.ndarray, spike_force: np.ndarray,
+                       actuator_force: np.ndarray, reference_speed: float,
+                       spike_force_max: float, actuator_force_max: float, margin: float,
+                       out: np.ndarray) -> None:
+    """:func:`reward_value` of each element of three 1-D arrays of one length, into ``out``."""
+    for i in range(out.shape[0]):
+        out[i] = reward_value(speed[i], spike_force[i], actuator_force[i], reference_speed,
+                              spike_force_max, actuator_force_max, margin)
 
 
 @njit(cache=True)

@@ -444,8 +444,13 @@ def crawl_reward(speed, spike_force, actuator_force, *, reference_speed: float,
     margin, 0, 1)``, so g is 1 up to the limit and 0 at ``(1 + margin)`` times it. Numbers or
     arrays (one reward per worm).
     """
-    return kernels.reward_ufunc(speed, spike_force, actuator_force, reference_speed,
-                                spike_force_max, actuator_force_max, margin)
+    values = np.broadcast_arrays(*(np.asarray(v, dtype=float)
+                                   for v in (speed, spike_force, actuator_force)))
+    out = np.empty(values[0].shape)
+    kernels.reward_values_into(*(np.ravel(v) for v in values), float(reference_speed),
+                               float(spike_force_max), float(actuator_force_max),
+                               float(margin), out.reshape(-1))
+    return out[()]
 
 
 def _checked_action(action: Any, spec: specs.BoundedArray) -> np.ndarray:
