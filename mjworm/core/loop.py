@@ -18,6 +18,7 @@ module imports no MuJoCo.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from enum import IntEnum
@@ -53,9 +54,12 @@ class StopReason(IntEnum):
 
 
 _END, _INTERVAL, _SLOPE, _RECORD, _FAULT = (int(r) for r in StopReason)
+_STOP_REASONS = tuple(StopReason)  # by value
 
 #: Fields of the bundles that all worms share (not one row per worm): kept by reset_worm.
 _SHARED_FIELDS = frozenset({"phase"})
+#: The loop's bundles that hold a row per worm (reset_worm resets the row).
+_ROW_BUNDLES = ("schedule", "tracker", "signals", "loads", "terrain", "slip")
 
 
 class Schedule(NamedTuple):
@@ -694,6 +698,10 @@ class ClosedLoop:
                                error_norm=np.zeros(self.batch),
                                actuator_force=np.zeros((self.batch, links)),
                                link_damping=np.zeros((self.batch, links)))
+        self._run = CompiledCall(closed_loop_run)
+        self._settings: dict[int, Settings] = {}  # by record_every
+        self._no_samples = no_samples(self.batch, self.n)
+        self._fresh: dict[int, ClosedLoop] = {}  # a new loop of each worm alone, for reset_worm
 
     def initial_positions(self) -> np.ndarray:
         """m, x_i(0) = -i l0 for every worm, (B, N)."""
@@ -713,14 +721,15 @@ class ClosedLoop:
         """
         if not 0 <= worm < self.batch:
             raise IndexError(f"worm = {worm!r}: the loop holds worms 0..{self.batch - 1}")
-        gaits_, frequencies = self._starts
-        fresh = ClosedLoop(self.scenario, [gaits_[worm]], [frequencies[worm]])
+        fresh = self._fresh.get(worm)
+        if fresh is None:  # kept: reset_worm only reads it
+            gaits_, frequencies = self._starts
+            fresh = self._fresh[worm] = ClosedLoop(self.scenario, [gaits_[worm]],
+                                                   [frequencies[worm]])
         start = fresh.initial_positions() if x0 is None else \
             np.asarray(x0, dtype=float).reshape(1, self.n)
-        for name, bundle in vars(fresh).items():
-            if not (isinstance(bundle, tuple) and hasattr(bundle, "_fields")):
-                continue
-            mine = getattr(self, name)
+        for name in _ROW_BUNDLES:
+            bundle, mine = getattr(fresh, name), getattr(self, name)
             for field in bundle._fields:
                 value = getattr(bundle, field)
                 if isinstance(value, np.ndarray) and field not in _SHARED_FIELDS:
@@ -732,8 +741,8 @@ class ClosedLoop:
         self.terrain.mean_start[worm] = np.mean(start, axis=1)[0]
         if hasattr(fresh, "slip"):
             self.slip.peak_position[worm] = start[0]
-        if self.transitions is not None:
-            self.transitions[worm] = fresh.transitions[0]
+        if self.transitions is not None:  # its state is the current gait: a copy of its own
+            self.transitions[worm] = copy.copy(fresh.transitions[0])
         self._next_change[worm] = 0
         self.gait_changes[worm] = [dict(c, t=c["t"] + t) for c in fresh.gait_changes[0]]
         self.slope_changes[worm] = []
@@ -824,17 +833,16 @@ class ClosedLoop:
         sampled and checked here, and it returns there only when the samples' columns are full
         or the check failed. A faulty step raises the engine's error.
         """
-        settings = Settings(dt=self.dt, record_every=int(record_every),
-                            track_loads=self.transitions is not None,
-                            controlled=self.controlled)
+        settings = self._settings.get(record_every)
+        if settings is None or settings.controlled != self.controlled or \
+                settings.track_loads != (self.transitions is not None):
+            settings = self._settings[record_every] = Settings(
+                dt=self.dt, record_every=int(record_every),
+                track_loads=self.transitions is not None, controlled=self.controlled)
         physics.set_slope(self.slope_rad)
-        run = self.__dict__.get("_run")
-        if run is None:
-            run = self._run = CompiledCall(closed_loop_run)
+        run = self._run
         if samples is None:
-            samples = self.__dict__.get("_no_samples")
-            if samples is None:
-                samples = self._no_samples = no_samples(self.batch, self.n)
+            samples = self._no_samples
         step, stop = int(step), int(stop)
         while True:
             step, reason = run(
@@ -859,7 +867,7 @@ class ClosedLoop:
                 physics.raise_fault(step * self.dt)
                 return step, StopReason.FAULT
             else:
-                return step, StopReason(reason)
+                return step, _STOP_REASONS[reason]
 
     def end_intervals(self, t: float) -> None:
         """End every interval that is over at time ``t``: eq. 10 and the gear shifts."""
