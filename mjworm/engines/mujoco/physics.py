@@ -61,7 +61,7 @@ from mjworm.core.implicit import (
     implicit_velocity_step_into,
     implicit_work,
 )
-from mjworm.core.kernel import KERNEL_OPTIONS, kernel
+from mjworm.core.kernel import KERNEL_OPTIONS, copy_into, kernel
 from mjworm.core.loop import physics_step, physics_step_once
 from mjworm.core.params import Scenario
 from mjworm.engines.mujoco import model as mjcf
@@ -146,14 +146,6 @@ class ContactState(NamedTuple):
 
 
 @kernel(inline="always")
-def _copy_into(source: np.ndarray, target: np.ndarray) -> None:
-    """``target[:] = source`` for (B, M) arrays, as a loop (a kernel has no numba runtime)."""
-    for b in range(source.shape[0]):
-        for i in range(source.shape[1]):
-            target[b, i] = source[b, i]
-
-
-@kernel(inline="always")
 def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
                      link_damping: np.ndarray, cos_slope: np.ndarray,
                      spike_force: np.ndarray) -> bool:
@@ -170,7 +162,7 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
     ``qfrc_applied``, the constraint stage, the acceleration sensors, MuJoCo's checks and
     ``mj_Euler``. False on a warning.
     """
-    _copy_into(actuator_force, state.ctrl)
+    copy_into(actuator_force, state.ctrl)
     state.step1(state.model, state.data)
     saturated = False
     applied = state.applied
@@ -180,13 +172,13 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
     state.actuation(state.model, state.data)
     state.acceleration(state.model, state.data)
     if state.implicit:
-        _copy_into(state.v, state.free_velocity)
-        _copy_into(state.smooth, state.force)
+        copy_into(state.v, state.free_velocity)
+        copy_into(state.smooth, state.force)
         saturated = implicit_velocity_step_into(
             state.free_velocity, state.force, state.mass, state.dt, state.damping, link_damping,
             state.saturation, cos_slope, state.ground, actuator_force, spike_force, state.work)
         if saturated:  # the start-of-step forces as the step used them
-            _copy_into(state.work.start_force, state.ctrl)
+            copy_into(state.work.start_force, state.ctrl)
         damping_correction_into(state.work, state.free_velocity, state.correction)
         for b in range(applied.shape[0]):
             for i in range(applied.shape[1]):
@@ -194,7 +186,7 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
     else:
         ground_step_into(state.v, state.smooth, state.mass, state.dt, cos_slope, state.ground,
                          state.free_velocity, spike_force)
-        _copy_into(spike_force, applied)
+        copy_into(spike_force, applied)
     if saturated:
         state.actuation(state.model, state.data)
     state.acceleration(state.model, state.data)
@@ -209,9 +201,9 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
 def ratchet_spike_step(state: RatchetState, actuator_force: np.ndarray,
                        spike_force: np.ndarray) -> bool:
     """One MuJoCo step with ratchet spikes, as :meth:`MujocoPhysics.step`; False on a warning."""
-    _copy_into(actuator_force, state.ctrl)
+    copy_into(actuator_force, state.ctrl)
     state.step(state.model, state.data)
-    _copy_into(state.constraint, spike_force)
+    copy_into(state.constraint, spike_force)
     x, lower_limit = state.x, state.lower_limit
     for b in range(x.shape[0]):
         for i in range(x.shape[1]):
@@ -223,9 +215,9 @@ def ratchet_spike_step(state: RatchetState, actuator_force: np.ndarray,
 def contact_step(state: ContactState, actuator_force: np.ndarray,
                  spike_force: np.ndarray) -> bool:
     """One MuJoCo step with its own contact friction; False on a warning."""
-    _copy_into(actuator_force, state.ctrl)
+    copy_into(actuator_force, state.ctrl)
     state.step(state.model, state.data)
-    _copy_into(state.constraint, spike_force)
+    copy_into(state.constraint, spike_force)
     return not state.warnings.any()
 
 
