@@ -317,17 +317,30 @@ def test_slope_changes_when_the_mean_advance_passes_the_thresholds():
 
 
 def test_reset_restores_the_starting_slope_and_state():
+    """A reset (which keeps the model) gives the state of a new build, and the episode after
+    it repeats the first one bitwise."""
     changes = "ramp.changes=[{at_mean_distance=0.5, slope_deg=60.0}]"
     env = suite.load("worm", "example3",
                      task_kwargs={"overrides": [changes], "exact_start": True})
-    first = env.reset().observation
-    for action in random_actions(env.action_spec(), 200, seed=9):
-        env.step(action)
-    assert env.physics.slope_deg() == 60.0
-    again = env.reset().observation
-    for name in first:
-        np.testing.assert_array_equal(first[name], again[name], err_msg=name)
+    actions = random_actions(env.action_spec(), 200, seed=9)
+    episodes = []
+    for _ in range(2):
+        steps = [env.reset().observation]
+        steps += [env.step(action).observation for action in actions]
+        assert env.physics.slope_deg() == 60.0
+        episodes.append(steps)
+    for first, again in zip(*episodes, strict=True):
+        for name in first:
+            np.testing.assert_array_equal(first[name], again[name], err_msg=name)
+    env.reset()
     assert env.physics.slope_deg() == 30.0 and env.physics.time() == 0.0
+    fresh = worm.Physics.from_scenario(env.task.scenario)
+    for model_array in ("body_pos", "body_quat", "jnt_range"):
+        np.testing.assert_array_equal(getattr(env.physics.model, model_array),
+                                      getattr(fresh.model, model_array), err_msg=model_array)
+    for data_array in ("qpos", "qvel", "ctrl", "qfrc_applied", "qacc_warmstart", "xpos"):
+        np.testing.assert_array_equal(getattr(env.physics.data, data_array),
+                                      getattr(fresh.data, data_array), err_msg=data_array)
 
 
 # -- the reward -----------------------------------------------------------------------------

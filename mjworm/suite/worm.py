@@ -332,12 +332,19 @@ class Physics(mujoco.Physics):
         self.data.time = 0.0
 
     def reset(self, keyframe_id=None) -> None:
-        """Rebuild the model and data: initial state, starting slope, no history."""
+        """Back to the initial state: starting slope, the worm at rest at ``-i l0``, no history.
+
+        The model is built once (:meth:`from_scenario`): a reset clears the data
+        (``mj_resetData``) and puts the worm's row and ramp back as built
+        (:meth:`MujocoPhysics.reset_worm`), the state a new build starts in.
+        """
         if keyframe_id is not None:
             raise ValueError(f"keyframe_id = {keyframe_id!r}: the worm model has no keyframes")
         loop = _slope_tracker(self.scenario)
-        backend = MujocoPhysics(self.scenario, x0=loop.initial_positions())
-        self._reload_from_data(wrapper.MjData(backend.data))
+        backend = self._backend
+        mj.mj_resetData(self.model.ptr, self.data.ptr)
+        backend.reset_worm(0, loop.initial_positions()[0])
+        mj.mj_forward(self.model.ptr, self.data.ptr)
         self._start(self.scenario, backend, loop)
 
     def copy(self, share_model=False):

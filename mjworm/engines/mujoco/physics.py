@@ -43,12 +43,12 @@ Limits of agreement with the ODE backend:
 
 from __future__ import annotations
 
-import ctypes
 import glob
 import math
 import os
 from typing import NamedTuple
 
+import llvmlite.binding as llvm
 import mujoco
 import numpy as np
 from numba import types
@@ -68,11 +68,14 @@ from mjworm.engines.mujoco import model as mjcf
 from mjworm.errors import ParameterError, SimulationDiverged
 
 
-def _native_functions() -> dict[str, object] | None:
-    """MuJoCo's C stepping functions through ctypes, for the compiled loop (None if absent).
+def _native_library() -> str | None:
+    """The path of MuJoCo's C library that the Python bindings load (None if not found), made
+    available to the compiled code's linker.
 
-    They are the functions of the very library the Python bindings load; a compiled loop
-    calls them on the bindings' ``MjModel`` / ``MjData`` (``_address``).
+    The compiled steps call its functions (:data:`mj_step` ...) by symbol on the bindings'
+    ``MjModel`` / ``MjData`` (``_address``): numba resolves them when it compiles or loads a
+    cached kernel, so a call costs nothing at the kernel's entry (a ctypes function in the
+    state would be converted on every call of the compiled loop).
     """
     folder = os.path.dirname(mujoco.__file__)
     candidates = sorted(glob.glob(os.path.join(folder, "libmujoco.so*")) +
@@ -80,28 +83,28 @@ def _native_functions() -> dict[str, object] | None:
     if not candidates or not hasattr(mujoco.MjData, "_address"):
         return None
     try:
-        library = ctypes.CDLL(candidates[0])
-        prototype = ctypes.CFUNCTYPE(None, ctypes.c_size_t, ctypes.c_size_t)
-        return {name: prototype((name, library)) for name in
-                ("mj_step", "mj_step1", "mj_fwdActuation", "mj_fwdAcceleration",
-                 "mj_fwdConstraint", "mj_sensorAcc", "mj_checkAcc", "mj_Euler")}
-    except (OSError, AttributeError):
+        llvm.load_library_permanently(candidates[0])
+    except RuntimeError:
         return None
+    return candidates[0]
 
 
-NATIVE = _native_functions()
+NATIVE_LIBRARY = _native_library()
+_MODEL_DATA = types.void(types.intp, types.intp)  # void f(const mjModel*, mjData*)
+mj_step = types.ExternalFunction("mj_step", _MODEL_DATA)
+mj_step1 = types.ExternalFunction("mj_step1", _MODEL_DATA)
+# what mj_step2 calls for the Euler integrator
+mj_fwdActuation = types.ExternalFunction("mj_fwdActuation", _MODEL_DATA)
+mj_fwdAcceleration = types.ExternalFunction("mj_fwdAcceleration", _MODEL_DATA)
+mj_fwdConstraint = types.ExternalFunction("mj_fwdConstraint", _MODEL_DATA)
+mj_sensorAcc = types.ExternalFunction("mj_sensorAcc", _MODEL_DATA)
+mj_checkAcc = types.ExternalFunction("mj_checkAcc", _MODEL_DATA)
+mj_Euler = types.ExternalFunction("mj_Euler", _MODEL_DATA)
 
 
 class ExactState(NamedTuple):
     """MuJoCo with exact spikes, as :func:`mjworm.core.loop.closed_loop_run` steps it."""
 
-    step1: object  # mj_step1 and what mj_step2 calls for the Euler integrator (ctypes)
-    actuation: object  # mj_fwdActuation
-    acceleration: object  # mj_fwdAcceleration
-    constraint: object  # mj_fwdConstraint
-    sensor_acc: object  # mj_sensorAcc
-    check_acc: object  # mj_checkAcc
-    euler: object  # mj_Euler
     model: int  # address of the mjModel
     data: int  # address of the mjData
     ctrl: np.ndarray  # (B, N-1) view of data.ctrl
@@ -124,8 +127,7 @@ class ExactState(NamedTuple):
 class RatchetState(NamedTuple):
     """MuJoCo with ratchet spikes, as :func:`mjworm.core.loop.closed_loop_run` steps it."""
 
-    step: object  # mj_step (ctypes)
-    model: int
+    model: int  # address of the mjModel
     data: int
     ctrl: np.ndarray  # (B, N-1) view of data.ctrl
     constraint: np.ndarray  # (B, N) view of data.qfrc_constraint
@@ -137,8 +139,7 @@ class RatchetState(NamedTuple):
 class ContactState(NamedTuple):
     """MuJoCo's own contact friction, as :func:`mjworm.core.loop.closed_loop_run` steps it."""
 
-    step: object  # mj_step (ctypes)
-    model: int
+    model: int  # address of the mjModel
     data: int
     ctrl: np.ndarray  # (B, N-1) view of data.ctrl
     constraint: np.ndarray  # (B, N) strided view of data.qfrc_constraint of the slide joints
@@ -163,14 +164,14 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
     ``mj_Euler``. False on a warning.
     """
     copy_into(actuator_force, state.ctrl)
-    state.step1(state.model, state.data)
+    mj_step1(state.model, state.data)
     saturated = False
     applied = state.applied
     for b in range(applied.shape[0]):
         for i in range(applied.shape[1]):
             applied[b, i] = 0.0
-    state.actuation(state.model, state.data)
-    state.acceleration(state.model, state.data)
+    mj_fwdActuation(state.model, state.data)
+    mj_fwdAcceleration(state.model, state.data)
     if state.implicit:
         copy_into(state.v, state.free_velocity)
         copy_into(state.smooth, state.force)
@@ -188,12 +189,12 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
                          state.free_velocity, spike_force)
         copy_into(spike_force, applied)
     if saturated:
-        state.actuation(state.model, state.data)
-    state.acceleration(state.model, state.data)
-    state.constraint(state.model, state.data)
-    state.sensor_acc(state.model, state.data)
-    state.check_acc(state.model, state.data)
-    state.euler(state.model, state.data)
+        mj_fwdActuation(state.model, state.data)
+    mj_fwdAcceleration(state.model, state.data)
+    mj_fwdConstraint(state.model, state.data)
+    mj_sensorAcc(state.model, state.data)
+    mj_checkAcc(state.model, state.data)
+    mj_Euler(state.model, state.data)
     return not state.warnings.any()
 
 
@@ -202,7 +203,7 @@ def ratchet_spike_step(state: RatchetState, actuator_force: np.ndarray,
                        spike_force: np.ndarray) -> bool:
     """One MuJoCo step with ratchet spikes, as :meth:`MujocoPhysics.step`; False on a warning."""
     copy_into(actuator_force, state.ctrl)
-    state.step(state.model, state.data)
+    mj_step(state.model, state.data)
     copy_into(state.constraint, spike_force)
     x, lower_limit = state.x, state.lower_limit
     for b in range(x.shape[0]):
@@ -216,7 +217,7 @@ def contact_step(state: ContactState, actuator_force: np.ndarray,
                  spike_force: np.ndarray) -> bool:
     """One MuJoCo step with its own contact friction; False on a warning."""
     copy_into(actuator_force, state.ctrl)
-    state.step(state.model, state.data)
+    mj_step(state.model, state.data)
     copy_into(state.constraint, spike_force)
     return not state.warnings.any()
 
@@ -248,7 +249,7 @@ class MujocoPhysics:
 
     def __init__(self, scenario: Scenario, *, x0: np.ndarray,
                  layout: mjcf.SceneLayout | None = None) -> None:
-        if NATIVE is None:
+        if NATIVE_LIBRARY is None:
             raise RuntimeError("MuJoCo's native library (libmujoco) was not found next to the "
                                f"mujoco package in {os.path.dirname(mujoco.__file__)}; "
                                "use the ODE backend")
@@ -284,15 +285,11 @@ class MujocoPhysics:
         self._no_slope = np.zeros(self.batch)
         if self.contact:
             self.state = ContactState(
-                step=NATIVE["mj_step"], model=m._address, data=d._address, ctrl=ctrl,
+                model=m._address, data=d._address, ctrl=ctrl,
                 constraint=d.qfrc_constraint.reshape(self.batch, self.n, 2)[:, :, 0],
                 warnings=self._warnings)
         elif self.mode == "exact":
             self.state = ExactState(
-                step1=NATIVE["mj_step1"], actuation=NATIVE["mj_fwdActuation"],
-                acceleration=NATIVE["mj_fwdAcceleration"], constraint=NATIVE["mj_fwdConstraint"],
-                sensor_acc=NATIVE["mj_sensorAcc"], check_acc=NATIVE["mj_checkAcc"],
-                euler=NATIVE["mj_Euler"],
                 model=m._address, data=d._address, ctrl=ctrl,
                 applied=d.qfrc_applied.reshape(shape), smooth=d.qfrc_smooth.reshape(shape),
                 v=self.v, mass=float(self.mass), dt=float(self.dt), warnings=self._warnings,
@@ -305,7 +302,7 @@ class MujocoPhysics:
                 correction=np.zeros(shape))
         else:
             self.state = RatchetState(
-                step=NATIVE["mj_step"], model=m._address, data=d._address, ctrl=ctrl,
+                model=m._address, data=d._address, ctrl=ctrl,
                 constraint=d.qfrc_constraint.reshape(shape), x=self.x,
                 lower_limit=lower_limit, warnings=self._warnings)
         prefixes = [mjcf.prefix(self.batch, b) for b in range(self.batch)]
