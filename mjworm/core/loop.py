@@ -701,7 +701,8 @@ class ClosedLoop:
         self._run = CompiledCall(closed_loop_run)
         self._settings: dict[int, Settings] = {}  # by record_every
         self._no_samples = no_samples(self.batch, self.n)
-        self._fresh: dict[int, ClosedLoop] = {}  # a new loop of each worm alone, for reset_worm
+        # for reset_worm: a new loop of each worm alone, and its rows of the bundles' arrays
+        self._fresh: dict[int, tuple[ClosedLoop, list]] = {}
 
     def initial_positions(self) -> np.ndarray:
         """m, x_i(0) = -i l0 for every worm, (B, N)."""
@@ -721,19 +722,21 @@ class ClosedLoop:
         """
         if not 0 <= worm < self.batch:
             raise IndexError(f"worm = {worm!r}: the loop holds worms 0..{self.batch - 1}")
-        fresh = self._fresh.get(worm)
-        if fresh is None:  # kept: reset_worm only reads it
+        entry = self._fresh.get(worm)
+        if entry is None:  # kept: reset_worm only reads it
             gaits_, frequencies = self._starts
-            fresh = self._fresh[worm] = ClosedLoop(self.scenario, [gaits_[worm]],
-                                                   [frequencies[worm]])
+            fresh = ClosedLoop(self.scenario, [gaits_[worm]], [frequencies[worm]])
+            rows = [(target, value[0]) for name in _ROW_BUNDLES
+                    for field, target, value in zip(getattr(self, name)._fields,
+                                                    getattr(self, name), getattr(fresh, name),
+                                                    strict=True)
+                    if isinstance(value, np.ndarray) and field not in _SHARED_FIELDS]
+            entry = self._fresh[worm] = (fresh, rows)
+        fresh, rows = entry
         start = fresh.initial_positions() if x0 is None else \
             np.asarray(x0, dtype=float).reshape(1, self.n)
-        for name in _ROW_BUNDLES:
-            bundle, mine = getattr(fresh, name), getattr(self, name)
-            for field in bundle._fields:
-                value = getattr(bundle, field)
-                if isinstance(value, np.ndarray) and field not in _SHARED_FIELDS:
-                    getattr(mine, field)[worm] = value[0]
+        for target, row in rows:  # the worm's row of every per-worm array of every bundle
+            target[worm] = row
         if isinstance(self.reference, WaveSchedule):
             self.reference.gaits[worm] = fresh.reference.gaits[0]
         self.schedule.interval_start[worm] += t

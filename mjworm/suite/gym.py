@@ -248,7 +248,8 @@ class WormVectorEnv(VectorEnv):
                 else list(seed)
             if len(seeds) != self.num_envs:
                 raise ParameterError("seed", seed, f"must be one int or {self.num_envs} ints")
-            self._randoms = [np.random.RandomState(s) for s in seeds]
+            for random, worm_seed in zip(self._randoms, seeds, strict=True):
+                random.seed(worm_seed)  # as RandomState(worm_seed), 60 times faster
         mask = np.ones(self.num_envs, dtype=bool)
         if options is not None and "reset_mask" in options:
             mask = np.asarray(options["reset_mask"], dtype=bool)
