@@ -6,8 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from mjworm import suite
+from mjworm.core.loop import interval_actuator_load
 from mjworm.suite import kernels, worm
 from mjworm.suite.gym import WormEnv
 
@@ -139,6 +142,11 @@ def test_gait_observations_are_the_loops_interval_state(measure):
         last = (worms.clock + env.task.control_substeps - 1) * worms.dt
         loads = np.stack(loop.interval_load_arrays(), axis=1)[0]
         np.testing.assert_array_equal(bits(obs["interval_loads"]), bits(loads))
+        held = loop.loads  # eq. 11 in numpy, as DESIGN.md reads it
+        duration = held.interval_time[0]
+        expected = (np.max(held.actuator_integral[0] / duration) if duration > 0 else 0.0) \
+            if measure == "mean" else np.max(held.actuator_peak[0])
+        assert bits(obs["interval_loads"][1]) == bits(np.float64(expected))
         assert obs["interval_ends"] == float(loop.reference.ended(last)[0])
         assert obs["gait"] == float(loop.gait_a[0]) and obs["interval"] == float(
             loop.reference.interval[0])
@@ -146,3 +154,18 @@ def test_gait_observations_are_the_loops_interval_state(measure):
         ends += int(obs["interval_ends"])
         gaits.add(float(obs["gait"]))
     assert ends >= 3 and len(gaits) >= 2  # the interval state moved
+
+
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=1,
+                max_size=12),
+       st.one_of(st.floats(min_value=-1.0, max_value=10.0), st.just(float("nan"))))
+def test_interval_actuator_load_is_numpys_max(values, duration):
+    """u_act of eq. 11: numpy's max of the peaks, or of the integrals over the duration (0
+    before any step), NaN included."""
+    values = np.array(values)
+    peak = interval_actuator_load(values, values, duration, False)
+    assert bits(np.float64(peak)) == bits(np.max(values))
+    mean = interval_actuator_load(values, values, duration, True)
+    with np.errstate(all="ignore"):
+        expected = np.max(values / duration) if duration > 0 else 0.0
+    assert bits(np.float64(mean)) == bits(np.float64(expected))

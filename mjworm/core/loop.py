@@ -496,15 +496,30 @@ def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
     return step, _END
 
 
-def _actuator_load(peak: np.ndarray, integral: np.ndarray, duration: np.ndarray,
-                   measure: str) -> np.ndarray:
-    """N, u_act of eq. 11 from an interval's |u| peaks and u integrals over the links (last
-    axis) and its duration: the largest mean force ("mean", 0 before any step) or peak."""
-    if measure == "mean":
-        duration = np.asarray(duration)
-        spread = np.where(duration > 0, duration, 1.0)[..., None]
-        return np.where(duration > 0, np.max(integral / spread, axis=-1), 0.0)
-    return np.max(peak, axis=-1)
+@kernel(inline="always")
+def interval_actuator_load(peak: np.ndarray, integral: np.ndarray, duration: float,
+                           mean_measure: bool) -> float:
+    """N, u_act of eq. 11 of one worm's interval from its |u_j| peaks and u_j integrals (N-1,)
+    and its duration: the largest mean force (``mean_measure``; 0 before any step) or the
+    largest peak. A NaN load gives NaN, as numpy's max."""
+    if mean_measure and not duration > 0:
+        return 0.0
+    values = integral if mean_measure else peak
+    spread = duration if mean_measure else 1.0
+    load = values[0] / spread if mean_measure else values[0]
+    for j in range(1, values.shape[0]):
+        value = values[j] / spread if mean_measure else values[j]
+        if not (load >= value or load != load):
+            load = value
+    return load
+
+
+@kernel
+def interval_actuator_loads_into(loads: Loads, mean_measure: bool, out: np.ndarray) -> None:
+    """N, :func:`interval_actuator_load` of every worm's running interval, into ``out`` (B,)."""
+    for b in range(out.shape[0]):
+        out[b] = interval_actuator_load(loads.actuator_peak[b], loads.actuator_integral[b],
+                                        loads.interval_time[b], mean_measure)
 
 
 class CompiledCall:
@@ -899,8 +914,10 @@ class ClosedLoop:
     def interval_loads(self, worm: int = 0) -> IntervalLoads:
         """The loads of worm ``worm``'s running interval so far, as eq. 10 will read them."""
         loads = self.loads
-        actuator = _actuator_load(loads.actuator_peak[worm], loads.actuator_integral[worm],
-                                  loads.interval_time[worm], self.load_measure)
+        actuator = interval_actuator_load(loads.actuator_peak[worm],
+                                          loads.actuator_integral[worm],
+                                          float(loads.interval_time[worm]),
+                                          self.load_measure == "mean")
         return IntervalLoads(spike_force=float(loads.spike_peak[worm]),
                              actuator_force=float(actuator))
 
@@ -908,8 +925,9 @@ class ClosedLoop:
         """N, F_Z,act and u_act of every worm's running interval so far, (B,) each: what
         :meth:`interval_loads` gives, for all worms at once."""
         loads = self.loads
-        return loads.spike_peak.copy(), _actuator_load(
-            loads.actuator_peak, loads.actuator_integral, loads.interval_time, self.load_measure)
+        actuator = np.empty(self.batch)
+        interval_actuator_loads_into(loads, self.load_measure == "mean", actuator)
+        return loads.spike_peak.copy(), actuator
 
     def _pop_loads(self, worm: int) -> IntervalLoads:
         result = self.interval_loads(worm)

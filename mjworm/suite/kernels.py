@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from mjworm.core.gait import interval_ended
-from mjworm.core.loop import mean_of
+from mjworm.core.loop import interval_actuator_load, mean_of
 
 
 @njit(cache=True, inline="always")
@@ -195,16 +195,7 @@ def observe_gait_into(gait_a: np.ndarray, frequency: np.ndarray, interval: np.nd
         row[column + 3] = 1.0 if interval_ended(last, interval_start[b], frequency[b], n) \
             else 0.0
         row[column + 4] = spike_peak[b]
-        if mean_measure:
-            duration = interval_time[b]
-            spread = duration if duration > 0 else 1.0
-            load = actuator_integral[b, 0] / spread
-            for j in range(1, actuator_integral.shape[1]):
-                value = actuator_integral[b, j] / spread
-                if not (load >= value or load != load):
-                    load = value
-            row[column + 5] = load if duration > 0 else 0.0
-        else:
-            row[column + 5] = _max_of(actuator_peak[b])
+        row[column + 5] = interval_actuator_load(actuator_peak[b], actuator_integral[b],
+                                                 interval_time[b], mean_measure)
         row[column + 6] = gain[b]
         row[column + 7] = error_norm[b]
