@@ -162,10 +162,11 @@ def test_gait_observations_are_the_loops_interval_state(measure):
 def test_interval_actuator_load_is_numpys_max(values, duration):
     """u_act of eq. 11: numpy's max of the peaks, or of the integrals over the duration (0
     before any step), NaN included."""
+    def same(a: float, b: float) -> bool:  # bitwise, any NaN for a NaN
+        return bool(np.isnan(a) and np.isnan(b)) or bits(np.float64(a)) == bits(np.float64(b))
+
     values = np.array(values)
-    peak = interval_actuator_load(values, values, duration, False)
-    assert bits(np.float64(peak)) == bits(np.max(values))
-    mean = interval_actuator_load(values, values, duration, True)
+    assert same(interval_actuator_load(values, values, duration, False), np.max(values))
     with np.errstate(all="ignore"):
         expected = np.max(values / duration) if duration > 0 else 0.0
-    assert bits(np.float64(mean)) == bits(np.float64(expected))
+    assert same(interval_actuator_load(values, values, duration, True), expected)
