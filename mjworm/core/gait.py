@@ -294,6 +294,7 @@ class WaveSchedule(LinkReference):
         self.stroke = self.epsilon * self.rest_length
         batch = len(gaits)
         self.gaits: list[Gait] = list(gaits)
+        self.current_a = np.array([g.a for g in gaits], dtype=np.int64)  # kept with gaits
         # (B, N intervals, N points): 1.0 where a point moves in that interval
         self.moving_tables = np.stack([~g.rest_table() for g in gaits]).astype(float)
         self.frequency = np.array(frequencies, dtype=float).reshape(batch)
@@ -306,7 +307,7 @@ class WaveSchedule(LinkReference):
     @property
     def a(self) -> np.ndarray:
         """Number of resting points of each worm's current gait, (B,)."""
-        return np.array([g.a for g in self.gaits])
+        return self.current_a.copy()
 
     @property
     def resting(self) -> np.ndarray:
@@ -339,6 +340,7 @@ class WaveSchedule(LinkReference):
             if gait.n != self.n:
                 raise ValueError(f"gait has N = {gait.n}, the schedule N = {self.n}")
             self.gaits[worm] = gait
+            self.current_a[worm] = gait.a
             self.moving_tables[worm] = ~gait.rest_table()
             self.moving[worm] = self.moving_tables[worm, 0]
         if frequency is not None:

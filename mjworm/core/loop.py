@@ -143,8 +143,9 @@ class Samples(NamedTuple):
     After every step that is a multiple of ``Settings.record_every`` it checks that x, v, u, k
     and the ground forces are finite and that k is at most ``gain_limit`` (the run's
     divergence guard, ``mjworm.sim.run.DivergenceGuard``), and with ``record`` it first takes
-    the readings there (as :meth:`ClosedLoop.measure`) and writes row ``count[0]`` of the
-    column arrays (of :data:`mjworm.sim.recording.TRAJECTORY_FIELDS`, one row per sample,
+    the readings there (:func:`readings_into`, keeping u where
+    :attr:`ClosedLoop.keeps_actuator_force`) and writes row ``count[0]`` of the
+    column arrays (of :data:`SAMPLE_FIELDS`, one row per sample,
     ``(C, B, ...)``). It returns to Python (:attr:`StopReason.RECORD`) only when the columns
     are full or a check fails; ``checked_*`` hold the last instant the check found finite.
     Without ``check`` it returns at every such step, for the caller to do both.
@@ -163,7 +164,7 @@ class Samples(NamedTuple):
     frequency: np.ndarray  # Hz, (C, B)
     slope_deg: np.ndarray  # deg, (C, B)
     count: np.ndarray  # rows written, (1,) int
-    gait_a_now: np.ndarray  # -, each worm's current a (B,) int, kept up to date by the caller
+    gait_a_now: np.ndarray  # -, each worm's current a (B,) int: ClosedLoop.current_gait_a
     slope_deg_now: np.ndarray  # deg, each worm's current slope (B,): the loop's own array
     held_force: np.ndarray  # N, (B, N-1) work buffer
     keep_force: bool  # the readings keep u as the step applied it (implicit, or held)
@@ -171,7 +172,7 @@ class Samples(NamedTuple):
     check: bool  # check, and record (else return at every record step)
     gain_limit: float  # N/m, the largest k the scheme's step can take
     checked_t: np.ndarray  # s, (1,)
-    checked_steps: np.ndarray  # (1,) int
+    checked_steps: np.ndarray  # (1,) int, -1 before the first check
     checked_x: np.ndarray  # m, (B, N)
     checked_gain: np.ndarray  # N/m, (B,)
     checked_maxima: Maxima  # the run's maxima up to that instant
@@ -236,26 +237,35 @@ def no_samples(batch: int, n: int) -> Samples:
                        check=False)
 
 
-def new_samples(batch: int, n: int, columns: dict[str, np.ndarray], count: np.ndarray,
-                gait_a_now: np.ndarray, slope_deg_now: np.ndarray, *, keep_force: bool,
-                gain_limit: float, record: bool, check: bool = True) -> Samples:
-    """A :class:`Samples` over ``columns`` (the recorder's buffers; empty ones if missing)."""
+#: The columns of :class:`Samples`: the fields of a run's trajectory, in order.
+SAMPLE_FIELDS = ("t", "x", "v", "link_length", "link_length_ref", "error_norm", "gain",
+                 "actuator_force", "spike_force", "gait_a", "frequency", "slope_deg")
+
+
+def sample_shapes(batch: int, n: int) -> dict[str, tuple[tuple[int, ...], type]]:
+    """Each of :data:`SAMPLE_FIELDS`' shape per sample and dtype, for B worms of N points."""
     links = n - 1
     shapes = {"t": (), "x": (batch, n), "v": (batch, n), "link_length": (batch, links),
               "link_length_ref": (batch, links), "error_norm": (batch,), "gain": (batch,),
               "actuator_force": (batch, links), "spike_force": (batch, n),
               "gait_a": (batch,), "frequency": (batch,), "slope_deg": (batch,)}
-    arrays = {}
-    for name, shape in shapes.items():
-        dtype = np.int64 if name == "gait_a" else np.float64
-        arrays[name] = columns.get(name, np.zeros((0, *shape), dtype))
+    return {name: (shape, np.int64 if name == "gait_a" else np.float64)
+            for name, shape in shapes.items()}
+
+
+def new_samples(batch: int, n: int, columns: dict[str, np.ndarray], count: np.ndarray,
+                gait_a_now: np.ndarray, slope_deg_now: np.ndarray, *, keep_force: bool,
+                gain_limit: float, record: bool, check: bool = True) -> Samples:
+    """A :class:`Samples` over ``columns`` (the recorder's buffers; empty ones if missing)."""
+    arrays = {name: columns.get(name, np.zeros((0, *shape), dtype))
+              for name, (shape, dtype) in sample_shapes(batch, n).items()}
     return Samples(**arrays, count=count, gait_a_now=gait_a_now, slope_deg_now=slope_deg_now,
-                   held_force=np.zeros((batch, links)), keep_force=bool(keep_force),
+                   held_force=np.zeros((batch, n - 1)), keep_force=bool(keep_force),
                    record=bool(record), check=bool(check), gain_limit=float(gain_limit),
-                   checked_t=np.zeros(1), checked_steps=np.zeros(1, dtype=np.int64),
+                   checked_t=np.zeros(1), checked_steps=np.full(1, -1, dtype=np.int64),
                    checked_x=np.zeros((batch, n)), checked_gain=np.zeros(batch),
                    checked_maxima=Maxima(spike_force=np.zeros((batch, n)),
-                                         actuator_force=np.zeros((batch, links)),
+                                         actuator_force=np.zeros((batch, n - 1)),
                                          gain=np.zeros(batch)))
 
 
@@ -714,6 +724,7 @@ class ClosedLoop:
                                actuator_force=np.zeros((self.batch, links)),
                                link_damping=np.zeros((self.batch, links)))
         self._run = CompiledCall(closed_loop_run)
+        self._sample = CompiledCall(sample_into)
         self._settings: dict[int, Settings] = {}  # by record_every
         self._no_samples = no_samples(self.batch, self.n)
         # for reset_worm: a new loop of each worm alone, and its rows of the bundles' arrays
@@ -754,6 +765,7 @@ class ClosedLoop:
             target[worm] = row
         if isinstance(self.reference, WaveSchedule):
             self.reference.gaits[worm] = fresh.reference.gaits[0]
+            self.reference.current_a[worm] = fresh.reference.current_a[0]
         self.schedule.interval_start[worm] += t
         self.tracker.entered[worm] += t
         self.terrain.mean_start[worm] = np.mean(start, axis=1)[0]
@@ -784,9 +796,16 @@ class ClosedLoop:
     @property
     def gait_a(self) -> np.ndarray:
         """Each worm's current number of resting points a (0 for the sinusoid), (B,)."""
+        return self.current_gait_a.copy()
+
+    @property
+    def current_gait_a(self) -> np.ndarray:
+        """:attr:`gait_a` as the loop keeps it, changing as the gaits change (do not write)."""
         if isinstance(self.reference, WaveSchedule):
-            return self.reference.a
-        return np.zeros(self.batch, dtype=int)
+            return self.reference.current_a
+        if "_no_gait" not in self.__dict__:
+            self._no_gait = np.zeros(self.batch, dtype=np.int64)
+        return self._no_gait
 
     @property
     def gain(self) -> np.ndarray:
@@ -824,21 +843,23 @@ class ClosedLoop:
                      self.schedule, self.tracker, self.signals, self.dt)
         return self.signals.actuator_force
 
-    def measure(self, t: float, x: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """N, the actuator forces at time ``t`` without advancing anything but the readings.
+    @property
+    def keeps_actuator_force(self) -> bool:
+        """Whether the readings of a sample keep u as the last step applied it: without the
+        controller (u is held as the caller set it) and under the implicit scheme (u at the
+        step's end-of-step velocities)."""
+        return not self.controlled or self.scenario.integration.scheme == "implicit"
 
-        Sets :attr:`link_length`, :attr:`link_length_ref`, :attr:`error_norm` and
-        :attr:`actuator_force` (:func:`readings_into`); with :attr:`controlled` False the
-        actuator forces stay as the caller holds them, and under the implicit scheme as the
-        last step applied them (at its end-of-step velocities).
+    def sample(self, samples: Samples, steps: int, physics: Physics, maxima: Maxima,
+               spike_force: np.ndarray | None = None) -> bool:
+        """:func:`sample_into` from Python: the sample and check after ``steps`` steps, as the
+        compiled loop takes them; True if the columns are full or the check failed.
+
+        ``spike_force`` defaults to the engine's of the last step.
         """
-        keep = not self.controlled or self.scenario.integration.scheme == "implicit"
-        held = self.signals.actuator_force.copy() if keep else None
-        readings_into(float(t), np.asarray(x, dtype=float), np.asarray(v, dtype=float),
-                      self.schedule, self.tracker, self.signals)
-        if held is not None:
-            self.signals.actuator_force[:] = held
-        return self.signals.actuator_force
+        spike = physics.spike_force if spike_force is None else spike_force
+        return bool(self._sample(steps * self.dt, int(steps), physics.x, physics.v, spike,
+                                 self.schedule, self.tracker, self.signals, maxima, samples))
 
     def advance(self, physics: Physics, step: int, stop: int, maxima: Maxima, *,
                 record_every: int = 0, samples: Samples | None = None
@@ -869,15 +890,11 @@ class ClosedLoop:
                 self.terrain, self.slip, samples)
             if reason == _INTERVAL:
                 self.end_intervals(step * self.dt)
-                if samples.record and self.transitions is not None:
-                    samples.gait_a_now[:] = self.gait_a
             elif reason == _SLOPE:
                 if self.update_slope(step * self.dt, physics.x):
                     physics.set_slope(self.slope_rad)
                 if record_every > 0 and step % record_every == 0 and (
-                        not samples.check or sample_into(
-                            step * self.dt, step, physics.x, physics.v, physics.spike_force,
-                            self.schedule, self.tracker, self.signals, maxima, samples)):
+                        not samples.check or self.sample(samples, step, physics, maxima)):
                     return step, StopReason.RECORD
                 if step >= stop:
                     return step, StopReason.END

@@ -13,12 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from mjworm.core.loop import ClosedLoop, Physics
+from mjworm.core.loop import SAMPLE_FIELDS, sample_shapes
 from mjworm.sim.files import atomic_write
 
 #: The arrays of trajectory.npz, with their shapes per sample (N points, L = N-1 links).
-TRAJECTORY_FIELDS = ("t", "x", "v", "link_length", "link_length_ref", "error_norm", "gain",
-                     "actuator_force", "spike_force", "gait_a", "frequency", "slope_deg")
+TRAJECTORY_FIELDS = SAMPLE_FIELDS
 
 
 #: Samples a Recorder holds in memory before it appends them to its stream files.
@@ -68,40 +67,29 @@ class Recorder:
 
     @property
     def columns(self) -> dict[str, np.ndarray]:
-        """The chunk buffers, one (chunk_samples, ...) array per field (after the first
-        sample): :func:`mjworm.core.loop.new_samples` lets the compiled loop write into them,
-        at row :attr:`count`, and stops when they are full, for :meth:`flush`."""
+        """The chunk buffers, one (chunk_samples, ...) array per field (after :meth:`open`):
+        :func:`mjworm.core.loop.new_samples` lets the compiled loop write into them, at row
+        :attr:`count`, and stops when they are :attr:`full`, for :meth:`flush`."""
         return self._buffers
 
-    def sample(self, t: float, physics: Physics, loop: ClosedLoop,
-               spike_force: np.ndarray) -> None:
-        """Record the state at time ``t`` (all worms of the batch)."""
-        values = {
-            "t": t, "x": physics.x, "v": physics.v, "link_length": loop.link_length,
-            "link_length_ref": loop.link_length_ref, "error_norm": loop.error_norm,
-            "gain": loop.gain, "actuator_force": loop.actuator_force,
-            "spike_force": spike_force, "gait_a": loop.gait_a, "frequency": loop.frequency,
-            "slope_deg": loop.slope_deg,
-        }
-        if self.failed is not None:
-            return
-        if not self._buffers:
-            self._open({k: np.asarray(v) for k, v in values.items()})
-        count = int(self.count[0])
-        for key, value in values.items():
-            self._buffers[key][count] = value
-        self.count[0] = count + 1
-        if count + 1 >= self.chunk_samples:
-            self.flush()
+    @property
+    def full(self) -> bool:
+        """Whether the chunk buffers are full (:meth:`flush` empties them)."""
+        return bool(self._buffers) and int(self.count[0]) >= self.chunk_samples
 
-    def _open(self, first: dict[str, np.ndarray]) -> None:
-        fields = {k: {"dtype": v.dtype.str, "shape": list(v.shape)} for k, v in first.items()}
+    def open(self, batch: int, n: int) -> None:
+        """Make the chunk buffers and the stream files for B worms of N points (once)."""
+        if self._buffers:
+            return
+        shapes = sample_shapes(batch, n)
+        fields = {k: {"dtype": np.dtype(dtype).str, "shape": list(shape)}
+                  for k, (shape, dtype) in shapes.items()}
         manifest = {"format": STREAM_FORMAT, "fields": fields,
                     "record_every": self.record_every, **self.metadata}
         text = json.dumps(manifest, indent=1, allow_nan=True)
         atomic_write(self.stream_dir / STREAM_MANIFEST, lambda f: f.write(text), mode="w")
-        for key, value in first.items():
-            self._buffers[key] = np.zeros((self.chunk_samples, *value.shape), value.dtype)
+        for key, (shape, dtype) in shapes.items():
+            self._buffers[key] = np.zeros((self.chunk_samples, *shape), dtype)
             self._files[key] = open(self.stream_dir / f"{key}.bin", "wb")
 
     def flush(self) -> None:

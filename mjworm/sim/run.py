@@ -120,13 +120,19 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
     stretch = max(check_every, STRETCH_WORM_STEPS // max(1, loop.batch))
     stats.last_finite = Instant.capture(stats.t, stats.steps, physics.x, loop.gain,
                                         stats.maxima)
-    if recorder is not None:
-        loop.measure(0.0, physics.x, physics.v)
-        recorder.sample(0.0, physics, loop, np.zeros_like(physics.x))
-    samples = _samples(scenario, loop, recorder, guard.gain_limit)
+    samples = _samples(loop, recorder, guard.gain_limit)
+
+    def record(step: int, spike_force: np.ndarray | None = None) -> None:
+        """A sample taken in Python, the way the compiled loop takes them."""
+        if recorder is not None:
+            loop.sample(samples, step, physics, stats.maxima, spike_force)
+            if recorder.full:
+                recorder.flush()
+
+    record(0, np.zeros_like(physics.x))
     idle_first, idle_end = hook_idle_steps(on_step, dt, steps)
     step = 0
-    checked = samples.checked_steps[0] = -1  # the steps of the last check the loop made
+    checked = -1  # the steps of the last check the loop made
     # a divergence is detected and reported by the guard
     with _DeferredSignals() as signals, np.errstate(all="ignore"):
         while step < steps and not signals.pending:
@@ -157,16 +163,12 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
             else:
                 on_step(t, physics, loop, physics.spike_force, loop.actuator_force)
                 if step % check_every == 0:
-                    if recorder is not None:
-                        loop.measure(t, physics.x, physics.v)
-                        recorder.sample(t, physics, loop, physics.spike_force)
+                    record(step)
                     guard.check(t, physics, loop, physics.spike_force, stats)
             if progress is not None and step % progress_every == 0:
                 progress(t)
         if step % check_every != 0:  # the final state, between two record times
-            if recorder is not None:
-                loop.measure(stats.t, physics.x, physics.v)
-                recorder.sample(stats.t, physics, loop, physics.spike_force)
+            record(step)
         guard.check(stats.t, physics, loop, physics.spike_force, stats)
         signals.deliver()
     return stats
@@ -176,15 +178,16 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
 STRETCH_WORM_STEPS = 50_000
 
 
-def _samples(scenario: Scenario, loop: ClosedLoop, recorder: Recorder | None,
-             gain_limit: float) -> Samples:
+def _samples(loop: ClosedLoop, recorder: Recorder | None, gain_limit: float) -> Samples:
     """The compiled loop's record samples (into the recorder's buffers) and checks."""
-    keep = not loop.controlled or scenario.integration.scheme == "implicit"
-    columns = recorder.columns if recorder is not None else {}
-    count = recorder.count if recorder is not None else np.zeros(1, dtype=np.int64)
+    columns, count = {}, np.zeros(1, dtype=np.int64)
+    if recorder is not None:
+        recorder.open(loop.batch, loop.n)
+        columns, count = recorder.columns, recorder.count
     return new_samples(loop.batch, loop.n, columns, count,
-                       np.asarray(loop.gait_a, dtype=np.int64).copy(), loop.slope_deg,
-                       keep_force=keep, gain_limit=gain_limit, record=recorder is not None)
+                       loop.current_gait_a, loop.slope_deg,
+                       keep_force=loop.keeps_actuator_force, gain_limit=gain_limit,
+                       record=recorder is not None)
 
 
 def hook_idle_steps(on_step: StepHook | None, dt: float, steps: int) -> tuple[int, int]:
