@@ -199,27 +199,27 @@ def exact_spike_step(state: ExactState, actuator_force: np.ndarray,
 
 
 @kernel(inline="always")
-def ratchet_spike_step(state: RatchetState, actuator_force: np.ndarray,
-                       spike_force: np.ndarray) -> bool:
-    """One MuJoCo step with ratchet spikes, as :meth:`MujocoPhysics.step`; False on a warning."""
+def contact_step(state: ContactState | RatchetState, actuator_force: np.ndarray,
+                 spike_force: np.ndarray) -> bool:
+    """One plain ``mj_step`` whose ground force is MuJoCo's constraint force (its contact
+    friction, or the ratchet's limits); False on a warning."""
     copy_into(actuator_force, state.ctrl)
     mj_step(state.model, state.data)
     copy_into(state.constraint, spike_force)
-    x, lower_limit = state.x, state.lower_limit
-    for b in range(x.shape[0]):
-        for i in range(x.shape[1]):
-            lower_limit[b, i] = max(lower_limit[b, i], x[b, i])
     return not state.warnings.any()
 
 
 @kernel(inline="always")
-def contact_step(state: ContactState, actuator_force: np.ndarray,
-                 spike_force: np.ndarray) -> bool:
-    """One MuJoCo step with its own contact friction; False on a warning."""
-    copy_into(actuator_force, state.ctrl)
-    mj_step(state.model, state.data)
-    copy_into(state.constraint, spike_force)
-    return not state.warnings.any()
+def ratchet_spike_step(state: RatchetState, actuator_force: np.ndarray,
+                       spike_force: np.ndarray) -> bool:
+    """One MuJoCo step with ratchet spikes, as :meth:`MujocoPhysics.step` (:func:`contact_step`,
+    then each lower limit ratcheted up to its position); False on a warning."""
+    ok = contact_step(state, actuator_force, spike_force)
+    x, lower_limit = state.x, state.lower_limit
+    for b in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            lower_limit[b, i] = max(lower_limit[b, i], x[b, i])
+    return ok
 
 
 @overload(physics_step, inline="always", jit_options=KERNEL_OPTIONS)
