@@ -12,13 +12,13 @@ mean position, its NaN-propagating minimum and maximum).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from mjworm.core.gait import interval_ended
+from mjworm.core.kernel import copy_into, kernel
 from mjworm.core.loop import interval_actuator_load, mean_of
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _clip(value: float, low: float, high: float) -> float:
     """``np.minimum(np.maximum(value, low), high)`` for one value (NaN stays NaN)."""
     if value != value:
@@ -30,7 +30,7 @@ def _clip(value: float, low: float, high: float) -> float:
     return value
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _max_of(values: np.ndarray) -> float:
     """``values.max()`` of a 1-D array (NaN if any is NaN)."""
     result = values[0]
@@ -40,7 +40,7 @@ def _max_of(values: np.ndarray) -> float:
     return result
 
 
-@njit(cache=True)
+@kernel
 def reward_value(speed: float, spike_force: float, actuator_force: float,
                  reference_speed: float, spike_force_max: float, actuator_force_max: float,
                  margin: float) -> float:
@@ -51,7 +51,7 @@ def reward_value(speed: float, spike_force: float, actuator_force: float,
     return progress * spike * actuator
 
 
-@njit(cache=True)
+@kernel
 def reward_values_into(speed: np.ndarray, spike_force: np.ndarray,
                        actuator_force: np.ndarray, reference_speed: float,
                        spike_force_max: float, actuator_force_max: float, margin: float,
@@ -62,7 +62,7 @@ def reward_values_into(speed: np.ndarray, spike_force: np.ndarray,
                               spike_force_max, actuator_force_max, margin)
 
 
-@njit(cache=True)
+@kernel
 def all_finite(values: np.ndarray) -> bool:
     """Whether every value of a 1-D array is finite."""
     for i in range(values.shape[0]):
@@ -71,7 +71,7 @@ def all_finite(values: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@kernel
 def physical_into(actions: np.ndarray, low: np.ndarray, high: np.ndarray, centre: np.ndarray,
                   half: np.ndarray, normalised: bool, out: np.ndarray) -> None:
     """The actions (B, A) clipped to [low, high] and, if ``normalised``, mapped linearly as
@@ -82,7 +82,7 @@ def physical_into(actions: np.ndarray, low: np.ndarray, high: np.ndarray, centre
             out[b, j] = centre[j] + half[j] * clipped if normalised else clipped
 
 
-@njit(cache=True)
+@kernel
 def nearest_allowed_into(allowed: np.ndarray, a: np.ndarray, out: np.ndarray) -> None:
     """The allowed gait nearest to each requested a (the first of a tie), into ``out`` (B,)."""
     for b in range(a.shape[0]):
@@ -95,14 +95,14 @@ def nearest_allowed_into(allowed: np.ndarray, a: np.ndarray, out: np.ndarray) ->
         out[b] = allowed[best]
 
 
-@njit(cache=True)
+@kernel
 def mean_positions_into(x: np.ndarray, out: np.ndarray) -> None:
     """m, each worm's mean position (B,), bitwise ``x.sum(axis=1) / N``."""
     for b in range(x.shape[0]):
         out[b] = mean_of(x[b])
 
 
-@njit(cache=True)
+@kernel
 def begin_step_into(x: np.ndarray, mean_before: np.ndarray, peak_spike: np.ndarray,
                     peak_actuator: np.ndarray, peak_gain: np.ndarray, held: np.ndarray,
                     actuator_force: np.ndarray, hold: bool) -> None:
@@ -113,19 +113,20 @@ def begin_step_into(x: np.ndarray, mean_before: np.ndarray, peak_spike: np.ndarr
     peak_actuator[:] = 0.0
     peak_gain[:] = 0.0
     if hold:
-        actuator_force[:] = held
+        copy_into(held, actuator_force)
 
 
-@njit(cache=True)
+@kernel
 def end_step_into(steps: np.ndarray, taken: int, force: np.ndarray,
                   actuator_force: np.ndarray) -> None:
     """After a control step: ``taken`` more steps on each worm's count and the actuator
     forces of the last physics step kept in ``force``."""
-    steps += taken
-    force[:] = actuator_force
+    for b in range(steps.shape[0]):
+        steps[b] += taken
+    copy_into(actuator_force, force)
 
 
-@njit(cache=True)
+@kernel
 def rewards_into(x: np.ndarray, mean_before: np.ndarray, duration: float,
                  peak_spike: np.ndarray, peak_actuator: np.ndarray, reference_speed: float,
                  spike_force_max: float, actuator_force_max: float, margin: float,
@@ -137,7 +138,7 @@ def rewards_into(x: np.ndarray, mean_before: np.ndarray, duration: float,
                               reference_speed, spike_force_max, actuator_force_max, margin)
 
 
-@njit(cache=True)
+@kernel
 def observe_crawl_into(steps: np.ndarray, dt: float, x: np.ndarray, v: np.ndarray,
                        peak_spike: np.ndarray, force: np.ndarray, slope_rad: np.ndarray,
                        observes_slope: bool, out: np.ndarray) -> int:
@@ -175,7 +176,7 @@ def observe_crawl_into(steps: np.ndarray, dt: float, x: np.ndarray, v: np.ndarra
     return column
 
 
-@njit(cache=True)
+@kernel
 def observe_gait_into(gait_a: np.ndarray, frequency: np.ndarray, interval: np.ndarray,
                       interval_start: np.ndarray, n: int, last: float, spike_peak: np.ndarray,
                       actuator_peak: np.ndarray, actuator_integral: np.ndarray,
