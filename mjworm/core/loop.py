@@ -179,7 +179,8 @@ class Samples(NamedTuple):
 
 
 @kernel
-def _all_finite(values: np.ndarray) -> bool:
+def all_finite(values: np.ndarray) -> bool:
+    """Whether every value of an array is finite."""
     for value in values.flat:
         if not math.isfinite(value):
             return False
@@ -214,8 +215,8 @@ def sample_into(t: float, steps: int, x: np.ndarray, v: np.ndarray, spike_force:
         copy_into(schedule.frequency, samples.frequency[row])
         copy_into(samples.slope_deg_now, samples.slope_deg[row])
         samples.count[0] = row + 1
-    if not (_all_finite(x) and _all_finite(v) and _all_finite(signals.actuator_force)
-            and _all_finite(tracker.gain) and _all_finite(spike_force)):
+    if not (all_finite(x) and all_finite(v) and all_finite(signals.actuator_force)
+            and all_finite(tracker.gain) and all_finite(spike_force)):
         return True
     for b in range(tracker.gain.shape[0]):
         if tracker.gain[b] > samples.gain_limit:

@@ -63,15 +63,6 @@ def reward_values_into(speed: np.ndarray, spike_force: np.ndarray,
 
 
 @kernel
-def all_finite(values: np.ndarray) -> bool:
-    """Whether every value of a 1-D array is finite."""
-    for i in range(values.shape[0]):
-        if not np.isfinite(values[i]):
-            return False
-    return True
-
-
-@kernel
 def physical_into(actions: np.ndarray, low: np.ndarray, high: np.ndarray, centre: np.ndarray,
                   half: np.ndarray, normalised: bool, out: np.ndarray) -> None:
     """The actions (B, A) clipped to [low, high] and, if ``normalised``, mapped linearly as

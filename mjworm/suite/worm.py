@@ -65,7 +65,7 @@ from dm_env import specs
 
 from mjworm.core import gait as gaits
 from mjworm.core.gait import Gait
-from mjworm.core.loop import ClosedLoop, scenario_gait
+from mjworm.core.loop import ClosedLoop, all_finite, scenario_gait
 from mjworm.core.params import Scenario, WormParams
 from mjworm.core.transition import Decision, GaitTransition, IntervalLoads
 from mjworm.engines.mujoco import model as mjcf
@@ -474,7 +474,7 @@ def _checked_action(action: Any, spec: specs.BoundedArray) -> np.ndarray:
             raise ValueError(f"action = {action!r}: must be an array of real numbers") from None
         if value.shape != spec.shape:
             raise ValueError(f"action = {action!r}: must have shape {spec.shape} ({spec.name})")
-    if not kernels.all_finite(value.reshape(-1)):
+    if not all_finite(value):
         raise ValueError(f"action = {action!r}: must be finite")
     return value
 
