@@ -23,7 +23,7 @@ from mjworm.sim import run as runner
 from mjworm.sim import scenario
 
 EXPLICIT_STEPS = (2e-4, 4e-4, 6e-4, 6.5e-4, 7e-4)
-IMPLICIT_STEPS = (2e-4, 5e-4, 1e-3, 2e-3, 4e-3, 1e-2, 2e-2, 4e-2)
+IMPLICIT_STEPS = (2e-4, 5e-4, 1e-3, 1.25e-3, 1.6e-3, 2e-3, 4e-3, 1e-2, 2e-2, 4e-2)
 REFERENCE_STEP = 2.5e-5
 
 
