@@ -42,10 +42,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mjworm._gymnasium import gym_id, register_envs
+from mjworm.core.loop import all_finite
 from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim.run import make_physics
-from mjworm.suite import build_environment
+from mjworm.suite import build_environment, kernels
 from mjworm.suite.worm import Crawl
 from mjworm.suite.worms import Worms
 from mjworm.viz import video
@@ -270,34 +271,27 @@ class WormVectorEnv(VectorEnv):
 
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         """One control step of every worm; a finished worm starts over in the same step."""
-        if np.iscomplexobj(actions):
-            raise ValueError("actions must be real numbers")
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != self.action_space.shape:
-            raise ValueError(f"actions of shape {actions.shape}: must have shape "
-                             f"{self.action_space.shape} (num_envs, action size)")
-        if not np.all(np.isfinite(actions)):
-            raise ValueError("actions must be finite")
-        physical = self.task.to_physical(actions)
-        self.task.apply_actions(actions, self.worms)
+        actions = self._checked_actions(actions)
+        physical = self.task.apply_actions(actions, self.worms)
         diverged = ""
         try:
             self.worms.step(self.substeps)
         except SimulationDiverged as exc:
             diverged = str(exc)
         engine = self.worms.engine
-        bad = ~(np.isfinite(engine.x).all(axis=1) & np.isfinite(engine.v).all(axis=1))
-        terminated = bad if (bad.any() or not diverged) else np.ones(self.num_envs, bool)
-        rewards = np.where(terminated, 0.0, self.task.rewards(self.worms))
+        rewards = self.task.rewards(self.worms)
+        terminated = np.empty(self.num_envs, dtype=bool)
+        truncated = np.empty(self.num_envs, dtype=bool)
+        flags = kernels.step_outcome_into(engine.x, engine.v, bool(diverged), self.elapsed,
+                                          float(self.step_limit), rewards, terminated,
+                                          truncated)
         observation = self.task.observe_flat(self.worms)
-        self.elapsed += 1
         self._last_physical = physical
-        truncated = (self.elapsed >= self.step_limit) & ~terminated
         info = self._info()
-        if terminated.any():
+        if flags & kernels.ANY_TERMINATED:
             info["diverged"] = np.where(terminated, diverged or "non-finite state", "")
-        done = terminated | truncated
-        if done.any():
+        if flags & kernels.ANY_DONE:
+            done = terminated | truncated
             info["final_obs"] = np.where(done[:, None], observation, np.nan)
             info["final_info"] = {key: value for key, value in info.items()
                                   if key not in ("final_obs",)}
@@ -307,12 +301,27 @@ class WormVectorEnv(VectorEnv):
                                    observation)
         return observation, rewards, terminated, truncated, info
 
+    def _checked_actions(self, actions) -> np.ndarray:
+        """The actions as floats (B, A); a complex, misshapen or non-finite one raises."""
+        if np.iscomplexobj(actions):
+            raise ValueError("actions must be real numbers")
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != self.action_space.shape:
+            raise ValueError(f"actions of shape {actions.shape}: must have shape "
+                             f"{self.action_space.shape} (num_envs, action size)")
+        if not all_finite(actions):
+            raise ValueError("actions must be finite")
+        return actions
+
     def _info(self) -> dict:
         worms = self.worms
-        return {"physical_action": self._last_physical.copy(), "time": worms.time(),
-                "distance": worms.mean_positions() - worms.loop.mean_start,
-                "peak_spike_force": worms.peaks.spike_force.max(axis=1),
-                "peak_actuator_force": worms.peaks.actuator_force.max(axis=1)}
+        time, distance, spike_force, actuator_force = np.empty((4, self.num_envs))
+        kernels.info_into(worms.steps, worms.dt, worms.engine.x, worms.loop.mean_start,
+                          worms.peaks.spike_force, worms.peaks.actuator_force, time, distance,
+                          spike_force, actuator_force)
+        return {"physical_action": self._last_physical.copy(), "time": time,
+                "distance": distance, "peak_spike_force": spike_force,
+                "peak_actuator_force": actuator_force}
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One frame per worm with ``render_mode="rgb_array"``."""

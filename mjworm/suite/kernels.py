@@ -15,7 +15,7 @@ import numpy as np
 
 from mjworm.core.gait import interval_ended
 from mjworm.core.kernel import copy_into, kernel
-from mjworm.core.loop import interval_actuator_load, mean_of
+from mjworm.core.loop import all_finite, interval_actuator_load, mean_advance_into, mean_of
 
 
 @kernel(inline="always")
@@ -127,6 +127,52 @@ def rewards_into(x: np.ndarray, mean_before: np.ndarray, duration: float,
         speed = (mean_of(x[b]) - mean_before[b]) / duration
         out[b] = reward_value(speed, _max_of(peak_spike[b]), _max_of(peak_actuator[b]),
                               reference_speed, spike_force_max, actuator_force_max, margin)
+
+
+@kernel
+def info_into(steps: np.ndarray, dt: float, x: np.ndarray, mean_start: np.ndarray,
+              peak_spike: np.ndarray, peak_actuator: np.ndarray, time: np.ndarray,
+              distance: np.ndarray, spike_force: np.ndarray, actuator_force: np.ndarray) -> None:
+    """The vector environment's info arrays (B,) each: time since the reset, mean advance
+    since the start and the largest spike and actuator force of the control step."""
+    mean_advance_into(x, mean_start, distance)
+    for b in range(x.shape[0]):
+        time[b] = steps[b] * dt
+        spike_force[b] = _max_of(peak_spike[b])
+        actuator_force[b] = _max_of(peak_actuator[b])
+
+
+#: Bits of what :func:`step_outcome_into` returns.
+ANY_TERMINATED, ANY_DONE = 1, 2
+
+
+@kernel
+def step_outcome_into(x: np.ndarray, v: np.ndarray, failed: bool, elapsed: np.ndarray,
+                      step_limit: float, rewards: np.ndarray, terminated: np.ndarray,
+                      truncated: np.ndarray) -> int:
+    """After a control step of the rewards (B,) just computed: each worm's end of episode.
+
+    A worm whose state is non-finite terminates, or all of them if the step ``failed`` with
+    every state finite; a terminated worm's reward is 0. ``elapsed`` counts one more step;
+    a worm not terminated is truncated at ``step_limit`` steps. Returns the bits
+    :data:`ANY_TERMINATED` and :data:`ANY_DONE`.
+    """
+    batch = x.shape[0]
+    any_bad = False
+    for b in range(batch):
+        terminated[b] = not (all_finite(x[b]) and all_finite(v[b]))
+        any_bad = any_bad or terminated[b]
+    if failed and not any_bad:
+        terminated[:] = True
+    flags = ANY_TERMINATED if any_bad or failed else 0
+    for b in range(batch):
+        if terminated[b]:
+            rewards[b] = 0.0
+        elapsed[b] += 1
+        truncated[b] = elapsed[b] >= step_limit and not terminated[b]
+        if terminated[b] or truncated[b]:
+            flags |= ANY_DONE
+    return flags
 
 
 @kernel

@@ -589,9 +589,11 @@ class Crawl(base.Task):
         low, high, centre, half = self._action_map
         kernels.physical_into(actions, low, high, centre, half, not self.physical_actions, out)
 
-    def apply_actions(self, actions: np.ndarray, worms: Worms) -> None:
-        """Hold each worm's actuator forces (B, N-1), clipped to the bound, over the step."""
+    def apply_actions(self, actions: np.ndarray, worms: Worms) -> np.ndarray:
+        """Hold each worm's actuator forces (B, N-1), clipped to the bound, over the step;
+        returns them (:meth:`to_physical`, a new array)."""
         self._physical_into(np.asarray(actions, dtype=float), worms.held_force)
+        return worms.held_force.copy()
 
     def observation_layout(self) -> tuple[tuple[str, ...], tuple, tuple, int]:
         """The observations' names in spec order, their keys into a flat row (D,) and into a
@@ -817,8 +819,9 @@ class GaitSelection(Crawl):
                                   np.array([max(self.allowed), self.frequency_max]),
                                   name="gait_a_and_frequency")
 
-    def apply_actions(self, actions: np.ndarray, worms: Worms) -> None:
-        """Latch each worm's (a, f) (B, 2), in physical units, for its next interval ends."""
+    def apply_actions(self, actions: np.ndarray, worms: Worms) -> np.ndarray:
+        """Latch each worm's (a, f) (B, 2), in physical units, for its next interval ends;
+        returns the physical actions (:meth:`to_physical`, a new array)."""
         actions = np.asarray(actions, dtype=float)
         physical = np.empty(actions.shape)
         self._physical_into(actions, physical)
@@ -828,6 +831,7 @@ class GaitSelection(Crawl):
         for box, a, f in zip(self.gearboxes, gaits_.tolist(), physical[:, 1].tolist(),
                              strict=True):
             box.requested_a, box.requested_frequency = a, f
+        return physical
 
     def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
         return {"gait": (), "frequency": (), "interval": (), "interval_ends": (),
