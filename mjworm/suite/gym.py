@@ -264,10 +264,11 @@ class WormVectorEnv(VectorEnv):
         """Reset the worms of ``mask``; when all of them, the batch's clock starts at 0 too."""
         if mask.all():
             self.worms.clock = 0
-        for worm in np.flatnonzero(mask):
-            self.task.start_worm(self.worms, int(worm), self._randoms[worm])
-            self.elapsed[worm] = 0
-            self._last_physical[worm] = 0.0
+        indices = np.flatnonzero(mask)
+        self.task.start_worms(self.worms, indices.tolist(),
+                              [self._randoms[worm] for worm in indices])
+        self.elapsed[indices] = 0
+        self._last_physical[indices] = 0.0
 
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         """One control step of every worm; a finished worm starts over in the same step."""

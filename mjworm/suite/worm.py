@@ -532,6 +532,7 @@ class Crawl(base.Task):
         #: Whether ``slope`` is observed: only where the ramp's slope changes.
         self.observes_slope = bool(scenario.ramp.changes)
         self.control_substeps = 1
+        self._rest_positions = -np.arange(self.n) * scenario.worm.rest_length  # m, x_i = -i l0
         self._action_spec: specs.BoundedArray | None = None
         self._physical_spec: specs.BoundedArray | None = None
         self._action_map: tuple[np.ndarray, ...] | None = None  # bounds, centre, half-range
@@ -554,20 +555,26 @@ class Crawl(base.Task):
     def initial_state(self, random: np.random.RandomState) -> tuple[np.ndarray, float]:
         """m and deg: an episode's start positions x0 (N,) and starting slope, drawn from
         ``random`` (the paper's ``x_i = -i l0`` and slope with ``exact_start``)."""
-        worm = self.scenario.worm
-        x0 = -np.arange(self.n) * worm.rest_length
+        l0 = self.scenario.worm.rest_length
         slope = float(self.scenario.ramp.slope_deg)
         if self.exact_start:
-            return x0, slope
-        x0 = x0 + random.uniform(-self.start_noise, self.start_noise, self.n) * worm.rest_length
+            return self._rest_positions.copy(), slope
+        x0 = self._rest_positions + random.uniform(-self.start_noise, self.start_noise,
+                                                   self.n) * l0
         if self.observes_slope:
             slope += random.uniform(-self.slope_noise_deg, self.slope_noise_deg)
         return x0, slope
 
     def start_worm(self, worms: Worms, worm: int, random: np.random.RandomState) -> None:
         """Start worm ``worm`` of ``worms`` over from :meth:`initial_state`."""
-        x0, slope = self.initial_state(random)
-        worms.reset_worm(worm, x0, slope)
+        self.start_worms(worms, [worm], [random])
+
+    def start_worms(self, worms: Worms, indices: Sequence[int],
+                    randoms: Sequence[np.random.RandomState]) -> None:
+        """:meth:`start_worm` of each worm of ``indices``, each from its random state."""
+        starts = [self.initial_state(random) for random in randoms]
+        worms.reset_worms(indices, np.array([x0 for x0, _ in starts]),
+                          [slope for _, slope in starts])
 
     def to_physical(self, action: np.ndarray) -> np.ndarray:
         """The actions (..., A), clipped to the action spec, in physical units.
@@ -745,6 +752,16 @@ class Gearbox:
         self.requested_a = int(nearest_allowed(self.allowed, np.array([a]))[0])
         self.requested_frequency = float(frequency)
 
+    def restarted(self, frequency: float) -> Gearbox:
+        """A new gearbox of the same transition in the starting gait, requesting that gait at
+        ``frequency`` Hz (what ``request(gait.a, frequency)`` of a new one gives)."""
+        box = Gearbox.__new__(Gearbox)  # a shallow copy (copy.copy, without its protocol)
+        box.__dict__.update(self.__dict__)
+        box.gait = self.box.gait
+        box.requested_a = box.gait.a
+        box.requested_frequency = frequency
+        return box
+
     def decide(self, frequency: float, loads: IntervalLoads, slope_rad: float,
                period_end: bool) -> Decision:
         """The requested gait (at a period end) and frequency, clipped to [floor, f_max(a)]."""
@@ -803,13 +820,15 @@ class GaitSelection(Crawl):
         self.gearbox = self.gearboxes[0]
         return loop
 
-    def start_worm(self, worms: Worms, worm: int, random: np.random.RandomState) -> None:
-        """Start worm ``worm`` over, with a new gearbox in its starting gait."""
-        super().start_worm(worms, worm, random)
-        box = Gearbox(self.scenario, self.gearbox.box)
-        worms.loop.transitions[worm] = box
-        self.gearboxes[worm] = box
-        box.request(box.gait.a, float(worms.loop.frequency[worm]))
+    def start_worms(self, worms: Worms, indices: Sequence[int],
+                    randoms: Sequence[np.random.RandomState]) -> None:
+        """Start the worms of ``indices`` over, each with a new gearbox in its starting gait."""
+        super().start_worms(worms, indices, randoms)
+        template = self.gearbox
+        for worm in indices:
+            box = template.restarted(float(worms.loop.frequency[worm]))
+            worms.loop.transitions[worm] = box
+            self.gearboxes[worm] = box
         self.gearbox = self.gearboxes[0]
 
     def _make_action_spec(self) -> specs.BoundedArray:

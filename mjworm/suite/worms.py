@@ -11,6 +11,8 @@ and (in the gait task) the controller and the interval ends run compiled, as in 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from mjworm.core.loop import ClosedLoop, Maxima, Physics
@@ -80,13 +82,21 @@ class Worms:
         The loop's row (:meth:`ClosedLoop.reset_worm`, at the loop's current time) and the
         engine's row (``engine.reset_worm``) are reset; the other worms go on.
         """
+        self.reset_worms([worm], np.asarray(x0, dtype=float)[None], [slope_deg])
+
+    def reset_worms(self, worms: Sequence[int], x0: np.ndarray,
+                    slope_deg: Sequence[float | None]) -> None:
+        """:meth:`reset_worm` of each worm of ``worms`` at its row of x0 (k, N) and its slope."""
         x0 = np.asarray(x0, dtype=float)
-        self.loop.reset_worm(worm, x0, self.clock * self.dt, slope_deg)
-        self.engine.reset_worm(worm, x0)
+        t = self.clock * self.dt
+        for worm, start, slope in zip(worms, x0, slope_deg, strict=True):
+            self.loop.reset_worm(int(worm), start, t, slope)
+            self.engine.reset_worm(int(worm), start)
         self.engine.set_slope(self.loop.slope_rad)
-        self.steps[worm] = 0
-        self.held_force[worm] = 0.0
-        self.force[worm] = 0.0
+        rows = np.asarray(worms, dtype=np.int64)
+        self.steps[rows] = 0
+        self.held_force[rows] = 0.0
+        self.force[rows] = 0.0
         for peak in self.peaks:
-            peak[worm] = 0.0
-        self.mean_before[worm] = self.mean_positions()[worm]
+            peak[rows] = 0.0
+        self.mean_before[rows] = self.mean_positions()[rows]
