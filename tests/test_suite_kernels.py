@@ -170,3 +170,63 @@ def test_interval_actuator_load_is_numpys_max(values, duration):
     with np.errstate(all="ignore"):
         expected = np.max(values / duration) if duration > 0 else 0.0
     assert same(interval_actuator_load(values, values, duration, True), expected)
+
+
+@pytest.mark.parametrize("failed", [False, True])
+@pytest.mark.parametrize("bad_rows", [(), (1,), (0, 3)])
+def test_step_outcome_is_the_numpy_episode_logic(failed, bad_rows):
+    """The vector env's terminated, truncated, zeroed rewards and step counts, as numpy."""
+    rng = np.random.default_rng(5)
+    x, v = rng.normal(size=(5, 6)), rng.normal(size=(5, 6))
+    for row, value in zip(bad_rows, (np.nan, np.inf), strict=False):
+        (x if row % 2 else v)[row, 2] = value
+    elapsed = np.array([0, 9, 10, 11, 3])
+    rewards = rng.uniform(0, 1, 5)
+    rewards[1] = np.nan  # a non-finite worm's reward
+    bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
+    terminated_np = bad if (bad.any() or not failed) else np.ones(5, bool)
+    rewards_np = np.where(terminated_np, 0.0, rewards)
+    elapsed_np = elapsed + 1
+    truncated_np = (elapsed_np >= 10.0) & ~terminated_np
+    terminated, truncated = np.empty(5, bool), np.empty(5, bool)
+    flags = kernels.step_outcome_into(x, v, failed, elapsed, 10.0, rewards, terminated,
+                                      truncated)
+    np.testing.assert_array_equal(terminated, terminated_np)
+    np.testing.assert_array_equal(truncated, truncated_np)
+    np.testing.assert_array_equal(bits(rewards), bits(rewards_np))
+    np.testing.assert_array_equal(elapsed, elapsed_np)
+    assert bool(flags & kernels.ANY_TERMINATED) == bool(terminated_np.any())
+    assert bool(flags & kernels.ANY_DONE) == bool((terminated_np | truncated_np).any())
+
+
+def test_info_arrays_are_numpys():
+    rng = np.random.default_rng(6)
+    steps, x, start = np.array([0, 7, 123456789]), rng.normal(size=(3, 10)), rng.normal(size=3)
+    spike, actuator = rng.uniform(0, 150, (3, 10)), rng.uniform(0, 150, (3, 9))
+    spike[1, 4] = np.nan
+    out = np.empty((4, 3))
+    kernels.info_into(steps, 1e-3, x, start, spike, actuator, *out)
+    expected = [steps * 1e-3, x.sum(axis=1) / 10 - start, spike.max(axis=1),
+                actuator.max(axis=1)]
+    np.testing.assert_array_equal(bits(out), bits(np.array(expected)))
+
+
+def test_gait_requests_are_the_nearest_allowed_gait_and_the_frequency():
+    allowed = np.array([1, 3, 5, 8])
+    physical = np.array([[0.0, 1.5], [2.0, 0.0], [2.01, 7.25], [7.0, 3.0], [20.0, 0.1]])
+    requests = np.empty((5, 2))
+    kernels.requests_into(allowed, physical, requests)
+    np.testing.assert_array_equal(requests[:, 0], worm.nearest_allowed(allowed, physical[:, 0]))
+    np.testing.assert_array_equal(bits(requests[:, 1]), bits(physical[:, 1]))
+
+
+def test_a_gearbox_request_is_an_allowed_int_gait_and_a_float():
+    env = suite.load("worm", "gait")
+    env.reset()
+    box = env.task.gearbox
+    box.request(4.6, 2)
+    assert box.requested_a == 5 and isinstance(box.requested_a, int)
+    assert box.requested_frequency == 2.0 and isinstance(box.requested_frequency, float)
+    env.step(np.array([-1.0, 0.5]))
+    assert box.requested_a == min(env.task.allowed)
+    assert np.shares_memory(box.requested, env.task.requests)

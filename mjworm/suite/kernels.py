@@ -87,6 +87,15 @@ def nearest_allowed_into(allowed: np.ndarray, a: np.ndarray, out: np.ndarray) ->
 
 
 @kernel
+def requests_into(allowed: np.ndarray, physical: np.ndarray, requests: np.ndarray) -> None:
+    """The gait task's requests (B, 2) from its physical actions (B, 2): the allowed gait
+    nearest to each a (:func:`nearest_allowed_into`) and the frequency."""
+    nearest_allowed_into(allowed, physical[:, 0], requests[:, 0])
+    for b in range(physical.shape[0]):
+        requests[b, 1] = physical[b, 1]
+
+
+@kernel
 def mean_positions_into(x: np.ndarray, out: np.ndarray) -> None:
     """m, each worm's mean position (B,), bitwise ``x.sum(axis=1) / N``."""
     for b in range(x.shape[0]):

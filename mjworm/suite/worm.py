@@ -733,7 +733,8 @@ class Gearbox:
     f_max (so the gearboxes of one task share it); by default a new one.
     """
 
-    def __init__(self, scenario: Scenario, box: GaitTransition | None = None) -> None:
+    def __init__(self, scenario: Scenario, box: GaitTransition | None = None,
+                 request: np.ndarray | None = None) -> None:
         tp = scenario.transition
         self.params = tp
         if box is None:
@@ -744,22 +745,35 @@ class Gearbox:
         self.box = box
         self.allowed = np.array(self.box.allowed)
         self.gait: Gait = self.box.gait
-        self.requested_a = self.gait.a
-        self.requested_frequency = 0.0
+        #: The agent's latest choice (a, f in Hz): ``request`` (2,), or a new array; the gait
+        #: task keeps its gearboxes' requests as the rows of one array (B, 2).
+        self.requested = np.empty(2) if request is None else request
+        self.requested[0], self.requested[1] = self.gait.a, 0.0
+
+    @property
+    def requested_a(self) -> int:
+        """The requested gait a (an allowed one)."""
+        return int(self.requested[0])
+
+    @property
+    def requested_frequency(self) -> float:
+        """Hz, the requested frequency."""
+        return float(self.requested[1])
 
     def request(self, a: float, frequency: float) -> None:
         """The agent's latest choice: a (rounded to the nearest allowed gait) and f in Hz."""
-        self.requested_a = int(nearest_allowed(self.allowed, np.array([a]))[0])
-        self.requested_frequency = float(frequency)
+        self.requested[0] = nearest_allowed(self.allowed, np.array([a]))[0]
+        self.requested[1] = frequency
 
-    def restarted(self, frequency: float) -> Gearbox:
+    def restarted(self, frequency: float, request: np.ndarray) -> Gearbox:
         """A new gearbox of the same transition in the starting gait, requesting that gait at
-        ``frequency`` Hz (what ``request(gait.a, frequency)`` of a new one gives)."""
+        ``frequency`` Hz in ``request`` (2,) (what ``request(gait.a, frequency)`` of a new
+        one gives)."""
         box = Gearbox.__new__(Gearbox)  # a shallow copy (copy.copy, without its protocol)
         box.__dict__.update(self.__dict__)
         box.gait = self.box.gait
-        box.requested_a = box.gait.a
-        box.requested_frequency = frequency
+        box.requested = request
+        request[0], request[1] = box.gait.a, frequency
         return box
 
     def decide(self, frequency: float, loads: IntervalLoads, slope_rad: float,
@@ -794,6 +808,7 @@ class GaitSelection(Crawl):
                          penalty_margin=penalty_margin, **start_kwargs)
         self.gearbox = Gearbox(scenario)
         self.gearboxes = [self.gearbox]
+        self.requests = self.gearbox.requested[None]  # (B, 2): rows of the gearboxes' requests
         self.allowed = tuple(int(a) for a in self.gearbox.allowed)
         self.frequency_max = self._frequency_bound(frequency_max)
 
@@ -813,7 +828,9 @@ class GaitSelection(Crawl):
     def make_loop(self, batch: int = 1) -> ClosedLoop:
         """The scenario's closed loop, with an agent's gearbox per worm for the transition."""
         loop = ClosedLoop(self.scenario, [scenario_gait(self.scenario)] * batch)
-        self.gearboxes = [Gearbox(self.scenario, self.gearbox.box) for _ in range(batch)]
+        self.requests = np.empty((batch, 2))  # each worm's requested (a, f), its gearbox's
+        self.gearboxes = [Gearbox(self.scenario, self.gearbox.box, self.requests[worm])
+                          for worm in range(batch)]
         loop.transitions = list(self.gearboxes)
         for worm, box in enumerate(self.gearboxes):
             box.request(box.gait.a, float(loop.frequency[worm]))
@@ -826,7 +843,7 @@ class GaitSelection(Crawl):
         super().start_worms(worms, indices, randoms)
         template = self.gearbox
         for worm in indices:
-            box = template.restarted(float(worms.loop.frequency[worm]))
+            box = template.restarted(float(worms.loop.frequency[worm]), self.requests[worm])
             worms.loop.transitions[worm] = box
             self.gearboxes[worm] = box
         self.gearbox = self.gearboxes[0]
@@ -844,12 +861,7 @@ class GaitSelection(Crawl):
         actions = np.asarray(actions, dtype=float)
         physical = np.empty(actions.shape)
         self._physical_into(actions, physical)
-        allowed = self.gearbox.allowed
-        gaits_ = np.empty(len(physical), dtype=allowed.dtype)
-        kernels.nearest_allowed_into(allowed, physical[:, 0], gaits_)
-        for box, a, f in zip(self.gearboxes, gaits_.tolist(), physical[:, 1].tolist(),
-                             strict=True):
-            box.requested_a, box.requested_frequency = a, f
+        kernels.requests_into(self.gearbox.allowed, physical, self.requests)
         return physical
 
     def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
