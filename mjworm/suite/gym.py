@@ -105,6 +105,15 @@ class _Frames:
             self.renderer = None
 
 
+def _info_arrays(worms: Worms) -> np.ndarray:
+    """Each worm's time since its reset, mean advance since its start and peak spike and
+    actuator forces of the last control step, (4, B) (:func:`kernels.info_into`)."""
+    out = np.empty((4, worms.batch))
+    kernels.info_into(worms.steps, worms.dt, worms.engine.x, worms.loop.mean_start,
+                      worms.peaks.spike_force, worms.peaks.actuator_force, *out)
+    return out
+
+
 def _sample(worms: Worms, worm: int) -> dict[str, np.ndarray]:
     """Worm ``worm``'s state as a one-sample trajectory for :class:`_Frames`."""
     engine, loop = worms.engine, worms.loop
@@ -162,24 +171,25 @@ class WormEnv(gymnasium.Env):
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         """One control step: observation, reward in [0, 1], terminated, truncated, info."""
         action = np.asarray(action, dtype=np.float64)
+        self.task.physical_action = None
         try:
             step = self.time_step = self.dm_env.step(action)
         except control.PhysicsError as exc:
             self.task.get_observation(self.dm_env.physics)
             observation = self.task.flat_observation.copy()
             return observation, 0.0, True, False, self._info(diverged=str(exc))
-        self._last_physical = self.task.to_physical(action)
+        physical = self.task.physical_action  # None if dm_control reset instead of a step
+        self._last_physical = self.task.to_physical(action) if physical is None else physical
         # the flat observation behind step.observation (that of the reset after a last step)
         return (self.task.flat_observation.copy(), float(step.reward), False,
                 bool(step.last()), self._info())
 
     def _info(self, **extra: Any) -> dict:
-        physics = self.dm_env.physics
-        peaks = physics.worms.peaks
-        return {"physical_action": self._last_physical.copy(), "time": physics.time(),
-                "distance": physics.distance(),
-                "peak_spike_force": float(peaks.spike_force[0].max()),
-                "peak_actuator_force": float(peaks.actuator_force[0].max()), **extra}
+        time, distance, spike_force, actuator_force = \
+            _info_arrays(self.dm_env.physics.worms)[:, 0].tolist()
+        return {"physical_action": self._last_physical.copy(), "time": time,
+                "distance": distance, "peak_spike_force": spike_force,
+                "peak_actuator_force": actuator_force, **extra}
 
     def render(self) -> np.ndarray | None:
         """The current frame (height, width, 3) with ``render_mode="rgb_array"``."""
@@ -315,11 +325,7 @@ class WormVectorEnv(VectorEnv):
         return actions
 
     def _info(self) -> dict:
-        worms = self.worms
-        time, distance, spike_force, actuator_force = np.empty((4, self.num_envs))
-        kernels.info_into(worms.steps, worms.dt, worms.engine.x, worms.loop.mean_start,
-                          worms.peaks.spike_force, worms.peaks.actuator_force, time, distance,
-                          spike_force, actuator_force)
+        time, distance, spike_force, actuator_force = _info_arrays(self.worms)
         return {"physical_action": self._last_physical.copy(), "time": time,
                 "distance": distance, "peak_spike_force": spike_force,
                 "peak_actuator_force": actuator_force}

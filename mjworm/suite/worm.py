@@ -542,6 +542,8 @@ class Crawl(base.Task):
         #: The flat observation (D,) behind the last :meth:`get_observation`: its arrays are
         #: views of it, in spec order.
         self.flat_observation: np.ndarray | None = None
+        #: The action (A,) in physical units that the last :meth:`before_step` applied.
+        self.physical_action: np.ndarray | None = None
 
     #: Whether the physics steps the task's closed loop for the forces (the gait task).
     builtin_controller = False
@@ -683,7 +685,7 @@ class Crawl(base.Task):
     def before_step(self, action, physics: Physics) -> None:
         """Apply the action (checked, clipped to the spec) over the control step."""
         action = _checked_action(action, self.action_spec(physics))
-        self.apply_actions(action[None, :], physics.worms)
+        self.physical_action = self.apply_actions(action[None, :], physics.worms)[0]
 
     def after_step(self, physics: Physics) -> None:
         """Nothing: the worm model has no reward-coloured materials."""
