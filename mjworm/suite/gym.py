@@ -42,10 +42,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mjworm._gymnasium import gym_id, register_envs
+from mjworm.core.loop import all_finite
 from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim.run import make_physics
-from mjworm.suite import build_environment
+from mjworm.suite import build_environment, kernels
 from mjworm.suite.worm import Crawl
 from mjworm.suite.worms import Worms
 from mjworm.viz import video
@@ -102,6 +103,15 @@ class _Frames:
         if self.renderer is not None:
             self.renderer.close()
             self.renderer = None
+
+
+def _info_arrays(worms: Worms) -> np.ndarray:
+    """Each worm's time since its reset, mean advance since its start and peak spike and
+    actuator forces of the last control step, (4, B) (:func:`kernels.info_into`)."""
+    out = np.empty((4, worms.batch))
+    kernels.info_into(worms.steps, worms.dt, worms.engine.x, worms.loop.mean_start,
+                      worms.peaks.spike_force, worms.peaks.actuator_force, *out)
+    return out
 
 
 def _sample(worms: Worms, worm: int) -> dict[str, np.ndarray]:
@@ -161,24 +171,25 @@ class WormEnv(gymnasium.Env):
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         """One control step: observation, reward in [0, 1], terminated, truncated, info."""
         action = np.asarray(action, dtype=np.float64)
+        self.task.physical_action = None
         try:
             step = self.time_step = self.dm_env.step(action)
         except control.PhysicsError as exc:
             self.task.get_observation(self.dm_env.physics)
             observation = self.task.flat_observation.copy()
             return observation, 0.0, True, False, self._info(diverged=str(exc))
-        self._last_physical = self.task.to_physical(action)
+        physical = self.task.physical_action  # None if dm_control reset instead of a step
+        self._last_physical = self.task.to_physical(action) if physical is None else physical
         # the flat observation behind step.observation (that of the reset after a last step)
         return (self.task.flat_observation.copy(), float(step.reward), False,
                 bool(step.last()), self._info())
 
     def _info(self, **extra: Any) -> dict:
-        physics = self.dm_env.physics
-        peaks = physics.worms.peaks
-        return {"physical_action": self._last_physical.copy(), "time": physics.time(),
-                "distance": physics.distance(),
-                "peak_spike_force": float(peaks.spike_force[0].max()),
-                "peak_actuator_force": float(peaks.actuator_force[0].max()), **extra}
+        time, distance, spike_force, actuator_force = \
+            _info_arrays(self.dm_env.physics.worms)[:, 0].tolist()
+        return {"physical_action": self._last_physical.copy(), "time": time,
+                "distance": distance, "peak_spike_force": spike_force,
+                "peak_actuator_force": actuator_force, **extra}
 
     def render(self) -> np.ndarray | None:
         """The current frame (height, width, 3) with ``render_mode="rgb_array"``."""
@@ -263,41 +274,35 @@ class WormVectorEnv(VectorEnv):
         """Reset the worms of ``mask``; when all of them, the batch's clock starts at 0 too."""
         if mask.all():
             self.worms.clock = 0
-        for worm in np.flatnonzero(mask):
-            self.task.start_worm(self.worms, int(worm), self._randoms[worm])
-            self.elapsed[worm] = 0
-            self._last_physical[worm] = 0.0
+        indices = np.flatnonzero(mask)
+        self.task.start_worms(self.worms, indices.tolist(),
+                              [self._randoms[worm] for worm in indices])
+        self.elapsed[indices] = 0
+        self._last_physical[indices] = 0.0
 
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         """One control step of every worm; a finished worm starts over in the same step."""
-        if np.iscomplexobj(actions):
-            raise ValueError("actions must be real numbers")
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != self.action_space.shape:
-            raise ValueError(f"actions of shape {actions.shape}: must have shape "
-                             f"{self.action_space.shape} (num_envs, action size)")
-        if not np.all(np.isfinite(actions)):
-            raise ValueError("actions must be finite")
-        physical = self.task.to_physical(actions)
-        self.task.apply_actions(actions, self.worms)
+        actions = self._checked_actions(actions)
+        physical = self.task.apply_actions(actions, self.worms)
         diverged = ""
         try:
             self.worms.step(self.substeps)
         except SimulationDiverged as exc:
             diverged = str(exc)
         engine = self.worms.engine
-        bad = ~(np.isfinite(engine.x).all(axis=1) & np.isfinite(engine.v).all(axis=1))
-        terminated = bad if (bad.any() or not diverged) else np.ones(self.num_envs, bool)
-        rewards = np.where(terminated, 0.0, self.task.rewards(self.worms))
+        rewards = self.task.rewards(self.worms)
+        terminated = np.empty(self.num_envs, dtype=bool)
+        truncated = np.empty(self.num_envs, dtype=bool)
+        flags = kernels.step_outcome_into(engine.x, engine.v, bool(diverged), self.elapsed,
+                                          float(self.step_limit), rewards, terminated,
+                                          truncated)
         observation = self.task.observe_flat(self.worms)
-        self.elapsed += 1
         self._last_physical = physical
-        truncated = (self.elapsed >= self.step_limit) & ~terminated
         info = self._info()
-        if terminated.any():
+        if flags & kernels.ANY_TERMINATED:
             info["diverged"] = np.where(terminated, diverged or "non-finite state", "")
-        done = terminated | truncated
-        if done.any():
+        if flags & kernels.ANY_DONE:
+            done = terminated | truncated
             info["final_obs"] = np.where(done[:, None], observation, np.nan)
             info["final_info"] = {key: value for key, value in info.items()
                                   if key not in ("final_obs",)}
@@ -307,12 +312,23 @@ class WormVectorEnv(VectorEnv):
                                    observation)
         return observation, rewards, terminated, truncated, info
 
+    def _checked_actions(self, actions) -> np.ndarray:
+        """The actions as floats (B, A); a complex, misshapen or non-finite one raises."""
+        if np.iscomplexobj(actions):
+            raise ValueError("actions must be real numbers")
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != self.action_space.shape:
+            raise ValueError(f"actions of shape {actions.shape}: must have shape "
+                             f"{self.action_space.shape} (num_envs, action size)")
+        if not all_finite(actions):
+            raise ValueError("actions must be finite")
+        return actions
+
     def _info(self) -> dict:
-        worms = self.worms
-        return {"physical_action": self._last_physical.copy(), "time": worms.time(),
-                "distance": worms.mean_positions() - worms.loop.mean_start,
-                "peak_spike_force": worms.peaks.spike_force.max(axis=1),
-                "peak_actuator_force": worms.peaks.actuator_force.max(axis=1)}
+        time, distance, spike_force, actuator_force = _info_arrays(self.worms)
+        return {"physical_action": self._last_physical.copy(), "time": time,
+                "distance": distance, "peak_spike_force": spike_force,
+                "peak_actuator_force": actuator_force}
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One frame per worm with ``render_mode="rgb_array"``."""

@@ -532,6 +532,7 @@ class Crawl(base.Task):
         #: Whether ``slope`` is observed: only where the ramp's slope changes.
         self.observes_slope = bool(scenario.ramp.changes)
         self.control_substeps = 1
+        self._rest_positions = -np.arange(self.n) * scenario.worm.rest_length  # m, x_i = -i l0
         self._action_spec: specs.BoundedArray | None = None
         self._physical_spec: specs.BoundedArray | None = None
         self._action_map: tuple[np.ndarray, ...] | None = None  # bounds, centre, half-range
@@ -541,6 +542,8 @@ class Crawl(base.Task):
         #: The flat observation (D,) behind the last :meth:`get_observation`: its arrays are
         #: views of it, in spec order.
         self.flat_observation: np.ndarray | None = None
+        #: The action (A,) in physical units that the last :meth:`before_step` applied.
+        self.physical_action: np.ndarray | None = None
 
     #: Whether the physics steps the task's closed loop for the forces (the gait task).
     builtin_controller = False
@@ -554,20 +557,26 @@ class Crawl(base.Task):
     def initial_state(self, random: np.random.RandomState) -> tuple[np.ndarray, float]:
         """m and deg: an episode's start positions x0 (N,) and starting slope, drawn from
         ``random`` (the paper's ``x_i = -i l0`` and slope with ``exact_start``)."""
-        worm = self.scenario.worm
-        x0 = -np.arange(self.n) * worm.rest_length
+        l0 = self.scenario.worm.rest_length
         slope = float(self.scenario.ramp.slope_deg)
         if self.exact_start:
-            return x0, slope
-        x0 = x0 + random.uniform(-self.start_noise, self.start_noise, self.n) * worm.rest_length
+            return self._rest_positions.copy(), slope
+        x0 = self._rest_positions + random.uniform(-self.start_noise, self.start_noise,
+                                                   self.n) * l0
         if self.observes_slope:
             slope += random.uniform(-self.slope_noise_deg, self.slope_noise_deg)
         return x0, slope
 
     def start_worm(self, worms: Worms, worm: int, random: np.random.RandomState) -> None:
         """Start worm ``worm`` of ``worms`` over from :meth:`initial_state`."""
-        x0, slope = self.initial_state(random)
-        worms.reset_worm(worm, x0, slope)
+        self.start_worms(worms, [worm], [random])
+
+    def start_worms(self, worms: Worms, indices: Sequence[int],
+                    randoms: Sequence[np.random.RandomState]) -> None:
+        """:meth:`start_worm` of each worm of ``indices``, each from its random state."""
+        starts = [self.initial_state(random) for random in randoms]
+        worms.reset_worms(indices, np.array([x0 for x0, _ in starts]),
+                          [slope for _, slope in starts])
 
     def to_physical(self, action: np.ndarray) -> np.ndarray:
         """The actions (..., A), clipped to the action spec, in physical units.
@@ -589,9 +598,11 @@ class Crawl(base.Task):
         low, high, centre, half = self._action_map
         kernels.physical_into(actions, low, high, centre, half, not self.physical_actions, out)
 
-    def apply_actions(self, actions: np.ndarray, worms: Worms) -> None:
-        """Hold each worm's actuator forces (B, N-1), clipped to the bound, over the step."""
+    def apply_actions(self, actions: np.ndarray, worms: Worms) -> np.ndarray:
+        """Hold each worm's actuator forces (B, N-1), clipped to the bound, over the step;
+        returns them (:meth:`to_physical`, a new array)."""
         self._physical_into(np.asarray(actions, dtype=float), worms.held_force)
+        return worms.held_force.copy()
 
     def observation_layout(self) -> tuple[tuple[str, ...], tuple, tuple, int]:
         """The observations' names in spec order, their keys into a flat row (D,) and into a
@@ -674,7 +685,7 @@ class Crawl(base.Task):
     def before_step(self, action, physics: Physics) -> None:
         """Apply the action (checked, clipped to the spec) over the control step."""
         action = _checked_action(action, self.action_spec(physics))
-        self.apply_actions(action[None, :], physics.worms)
+        self.physical_action = self.apply_actions(action[None, :], physics.worms)[0]
 
     def after_step(self, physics: Physics) -> None:
         """Nothing: the worm model has no reward-coloured materials."""
@@ -724,7 +735,8 @@ class Gearbox:
     f_max (so the gearboxes of one task share it); by default a new one.
     """
 
-    def __init__(self, scenario: Scenario, box: GaitTransition | None = None) -> None:
+    def __init__(self, scenario: Scenario, box: GaitTransition | None = None,
+                 request: np.ndarray | None = None) -> None:
         tp = scenario.transition
         self.params = tp
         if box is None:
@@ -735,13 +747,36 @@ class Gearbox:
         self.box = box
         self.allowed = np.array(self.box.allowed)
         self.gait: Gait = self.box.gait
-        self.requested_a = self.gait.a
-        self.requested_frequency = 0.0
+        #: The agent's latest choice (a, f in Hz): ``request`` (2,), or a new array; the gait
+        #: task keeps its gearboxes' requests as the rows of one array (B, 2).
+        self.requested = np.empty(2) if request is None else request
+        self.requested[0], self.requested[1] = self.gait.a, 0.0
+
+    @property
+    def requested_a(self) -> int:
+        """The requested gait a (an allowed one)."""
+        return int(self.requested[0])
+
+    @property
+    def requested_frequency(self) -> float:
+        """Hz, the requested frequency."""
+        return float(self.requested[1])
 
     def request(self, a: float, frequency: float) -> None:
         """The agent's latest choice: a (rounded to the nearest allowed gait) and f in Hz."""
-        self.requested_a = int(nearest_allowed(self.allowed, np.array([a]))[0])
-        self.requested_frequency = float(frequency)
+        self.requested[0] = nearest_allowed(self.allowed, np.array([a]))[0]
+        self.requested[1] = frequency
+
+    def restarted(self, frequency: float, request: np.ndarray) -> Gearbox:
+        """A new gearbox of the same transition in the starting gait, requesting that gait at
+        ``frequency`` Hz in ``request`` (2,) (what ``request(gait.a, frequency)`` of a new
+        one gives)."""
+        box = Gearbox.__new__(Gearbox)  # a shallow copy (copy.copy, without its protocol)
+        box.__dict__.update(self.__dict__)
+        box.gait = self.box.gait
+        box.requested = request
+        request[0], request[1] = box.gait.a, frequency
+        return box
 
     def decide(self, frequency: float, loads: IntervalLoads, slope_rad: float,
                period_end: bool) -> Decision:
@@ -775,6 +810,7 @@ class GaitSelection(Crawl):
                          penalty_margin=penalty_margin, **start_kwargs)
         self.gearbox = Gearbox(scenario)
         self.gearboxes = [self.gearbox]
+        self.requests = self.gearbox.requested[None]  # (B, 2): rows of the gearboxes' requests
         self.allowed = tuple(int(a) for a in self.gearbox.allowed)
         self.frequency_max = self._frequency_bound(frequency_max)
 
@@ -794,20 +830,24 @@ class GaitSelection(Crawl):
     def make_loop(self, batch: int = 1) -> ClosedLoop:
         """The scenario's closed loop, with an agent's gearbox per worm for the transition."""
         loop = ClosedLoop(self.scenario, [scenario_gait(self.scenario)] * batch)
-        self.gearboxes = [Gearbox(self.scenario, self.gearbox.box) for _ in range(batch)]
+        self.requests = np.empty((batch, 2))  # each worm's requested (a, f), its gearbox's
+        self.gearboxes = [Gearbox(self.scenario, self.gearbox.box, self.requests[worm])
+                          for worm in range(batch)]
         loop.transitions = list(self.gearboxes)
         for worm, box in enumerate(self.gearboxes):
             box.request(box.gait.a, float(loop.frequency[worm]))
         self.gearbox = self.gearboxes[0]
         return loop
 
-    def start_worm(self, worms: Worms, worm: int, random: np.random.RandomState) -> None:
-        """Start worm ``worm`` over, with a new gearbox in its starting gait."""
-        super().start_worm(worms, worm, random)
-        box = Gearbox(self.scenario, self.gearbox.box)
-        worms.loop.transitions[worm] = box
-        self.gearboxes[worm] = box
-        box.request(box.gait.a, float(worms.loop.frequency[worm]))
+    def start_worms(self, worms: Worms, indices: Sequence[int],
+                    randoms: Sequence[np.random.RandomState]) -> None:
+        """Start the worms of ``indices`` over, each with a new gearbox in its starting gait."""
+        super().start_worms(worms, indices, randoms)
+        template = self.gearbox
+        for worm in indices:
+            box = template.restarted(float(worms.loop.frequency[worm]), self.requests[worm])
+            worms.loop.transitions[worm] = box
+            self.gearboxes[worm] = box
         self.gearbox = self.gearboxes[0]
 
     def _make_action_spec(self) -> specs.BoundedArray:
@@ -817,17 +857,14 @@ class GaitSelection(Crawl):
                                   np.array([max(self.allowed), self.frequency_max]),
                                   name="gait_a_and_frequency")
 
-    def apply_actions(self, actions: np.ndarray, worms: Worms) -> None:
-        """Latch each worm's (a, f) (B, 2), in physical units, for its next interval ends."""
+    def apply_actions(self, actions: np.ndarray, worms: Worms) -> np.ndarray:
+        """Latch each worm's (a, f) (B, 2), in physical units, for its next interval ends;
+        returns the physical actions (:meth:`to_physical`, a new array)."""
         actions = np.asarray(actions, dtype=float)
         physical = np.empty(actions.shape)
         self._physical_into(actions, physical)
-        allowed = self.gearbox.allowed
-        gaits_ = np.empty(len(physical), dtype=allowed.dtype)
-        kernels.nearest_allowed_into(allowed, physical[:, 0], gaits_)
-        for box, a, f in zip(self.gearboxes, gaits_.tolist(), physical[:, 1].tolist(),
-                             strict=True):
-            box.requested_a, box.requested_frequency = a, f
+        kernels.requests_into(self.gearbox.allowed, physical, self.requests)
+        return physical
 
     def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
         return {"gait": (), "frequency": (), "interval": (), "interval_ends": (),
