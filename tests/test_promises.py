@@ -110,6 +110,14 @@ def test_a_record_dt_that_is_not_a_multiple_of_dt_is_an_error(dt, record_dt) -> 
     IntegrationParams(dt=dt, record_dt=round(record_dt / dt) * dt)  # a multiple is fine
 
 
+@pytest.mark.parametrize("record_dt", [1.797693134862316e305, 1e13])
+def test_a_record_dt_of_too_many_steps_is_an_error_naming_it(record_dt) -> None:
+    # found by the fuzz test: record_dt / dt = inf could not be rounded (OverflowError)
+    with pytest.raises(ParameterError) as info:
+        IntegrationParams(dt=1e-3, record_dt=record_dt)
+    assert info.value.key == "integration.record_dt" and "at most" in str(info.value)
+
+
 def test_a_diverged_run_reports_its_last_finite_instant() -> None:
     sc = replace(scenario.load("example1", list(DIVERGING)), duration=3.0)
     result = runner.simulate(sc, "ode", record=False)

@@ -392,6 +392,8 @@ IntegrationScheme = Literal["explicit", "implicit"]
 #: The time-stepping schemes: all link forces from the start of the step (semi-implicit
 #: Euler), or their velocity terms (dampers and the controller's k kappa) implicit.
 SCHEMES = ("explicit", "implicit")
+#: the most steps between two record samples (record_dt / dt), far beyond any run
+MAX_RECORD_STEPS = 1e15
 #: Where in the step the implicit scheme takes the link forces' velocity terms: at
 #: ``v + theta (v+ - v)``; 1/2 is the trapezoidal rule (second order; at dt = 1e-3 s it keeps
 #: the Examples' gait timelines, which the end of the step, theta = 1, does not).
@@ -424,6 +426,10 @@ class IntegrationParams:
                 "integration.record_dt", self.record_dt, f"must be >= dt = {self.dt}"
             )
         ratio = self.record_dt / self.dt  # samples fall on steps: never round it silently
+        if not ratio < MAX_RECORD_STEPS:
+            raise ParameterError(
+                "integration.record_dt", self.record_dt,
+                f"must be at most {MAX_RECORD_STEPS:.0e} steps of integration.dt = {self.dt:g} s")
         if abs(ratio - round(ratio)) > 1e-9 * ratio:
             below, above = math.floor(ratio) * self.dt, math.ceil(ratio) * self.dt
             raise ParameterError(
