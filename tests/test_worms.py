@@ -127,3 +127,40 @@ def test_sinusoid_reference_resets_too():
     alone = batch(sc, "ode", [None])
     alone.step(300)
     np.testing.assert_array_equal(worms.engine.x[0], alone.engine.x[0])
+
+
+@pytest.mark.parametrize("backend", ["ode", "mujoco"])
+def test_requested_gears_in_the_compiled_loop_equal_the_gearboxes_in_python(backend):
+    """The gait task's interval ends run compiled (ClosedLoop.follow_requests); the same
+    episodes with every interval end decided by the gearboxes in Python are bitwise equal."""
+    from mjworm.suite.gym import WormVectorEnv
+
+    envs = [WormVectorEnv(4, "gait", backend=backend, slope_deg=40.0) for _ in range(2)]
+    envs[1].worms.loop.follow_requests(None)  # every interval end in Python
+    python_ends = {}
+    for which, env in enumerate(envs):
+        loop = env.worms.loop
+        calls = python_ends.setdefault(which, [0])
+
+        def counted(worm, t, _original=loop._end_intervals, _calls=calls):
+            _calls[0] += 1
+            return _original(worm, t)
+
+        loop._end_intervals = counted
+    rng = np.random.default_rng(7)
+    actions = rng.uniform(-1.0, 1.0, size=(400, *envs[0].action_space.shape))
+    outputs = []
+    for env in envs:
+        observation, _ = env.reset(seed=3)
+        steps = [observation]
+        for action in actions:
+            observation, reward, terminated, truncated, info = env.step(action)
+            steps += [observation, reward, terminated, truncated, info["distance"]]
+        outputs.append((steps, [list(c) for c in env.worms.loop.gait_changes],
+                        env.worms.loop.frequency.copy()))
+    (compiled, changes, frequency), (python, python_changes, python_frequency) = outputs
+    for a, b in zip(compiled, python, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert changes == python_changes and (frequency == python_frequency).all()
+    assert sum(len(c) for c in changes) > 4 + 2  # gear shifts happened (4 starting entries)
+    assert python_ends[0][0] < python_ends[1][0] / 5  # compiled: Python only for the shifts

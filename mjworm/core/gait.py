@@ -180,6 +180,16 @@ def default_gait(n: int, a: int) -> Gait:
     return paper_gait(n, a) or Gait(n=n, a=a, start=tuple(range(a)), direction="r")
 
 
+@kernel(inline="always")
+def f_max_or_inf(n: int, a: int, epsilon: float, rest_length: float, slope_rad: float,
+                 gravity: float) -> float:
+    """Hz, f_max of eq. 12, or inf where the slope is not uphill (compiled and from Python)."""
+    sin_slope = math.sin(slope_rad)
+    if sin_slope <= 0:
+        return math.inf
+    return math.sqrt(gravity * sin_slope / (2 * math.pi * epsilon * rest_length * n * (n - a)))
+
+
 def f_max(n: int, a: int, epsilon: float, rest_length: float, slope_rad: float,
           gravity: float = GRAVITY) -> float:
     """Hz, the largest frequency without rigid-body motion, eq. 12 (needs an uphill slope)."""
@@ -188,8 +198,8 @@ def f_max(n: int, a: int, epsilon: float, rest_length: float, slope_rad: float,
             "ramp.slope_deg", round(math.degrees(slope_rad), 9),
             "f_max (eq. 12) needs an uphill slope > 0; give gait.frequency in Hz",
         )
-    return math.sqrt(gravity * math.sin(slope_rad) / (2 * math.pi * epsilon * rest_length
-                                                      * n * (n - a)))
+    return f_max_or_inf(int(n), int(a), float(epsilon), float(rest_length), float(slope_rad),
+                        float(gravity))
 
 
 def mean_velocity(n: int, a: int, epsilon: float, rest_length: float, frequency: float) -> float:

@@ -78,6 +78,59 @@ class Schedule(NamedTuple):
     phase: np.ndarray  # rad, the sinusoid's phase of each link (N-1,)
 
 
+class Gears(NamedTuple):
+    """Requested gears: each worm's outside choice of gait a and frequency (a learning agent's),
+    which its interval ends apply inside the compiled loop (:meth:`ClosedLoop.follow_requests`).
+
+    At every interval end the frequency becomes the requested one clipped to
+    ``[frequency_floor, f_max(a)]`` (:func:`requested_frequency`); a requested new gait waits
+    for a period end, where the loop returns to Python to shift (the transitions' ``decide``).
+    """
+
+    requests: np.ndarray  # each worm's requested a (an allowed one) and f in Hz (B, 2)
+    current_a: np.ndarray  # each worm's running gait a (B,) int (WaveSchedule.current_a)
+    slope_rad: np.ndarray  # rad, each worm's slope (B,) (ClosedLoop.slope_rad)
+    frequency_floor: float  # Hz
+    epsilon: float  # the stroke's share of l0
+    rest_length: float  # m, l0
+    gravity: float  # m/s^2
+
+
+@kernel(inline="always")
+def requested_frequency(requested: float, floor: float, n: int, a: int, epsilon: float,
+                        rest_length: float, slope_rad: float, gravity: float) -> float:
+    """Hz, a requested frequency clipped to ``[floor, f_max(a)]`` (no bound off an uphill
+    slope): what a gearbox that follows requests applies at an interval end."""
+    return min(max(requested, floor),
+               gaits.f_max_or_inf(n, a, epsilon, rest_length, slope_rad, gravity))
+
+
+@kernel(inline="always")
+def follow_request_into(worm: int, schedule: Schedule, loads: Loads, gears: Gears) -> bool:
+    """End worm ``worm``'s interval at the requested frequency, its loads cleared; False
+    (nothing changed) where Python must decide: a requested new gait at a period end, or a
+    frequency that is not > 0."""
+    n = schedule.displacement.shape[1]
+    a = gears.current_a[worm]
+    if schedule.interval[worm] == n - 1 and int(gears.requests[worm, 0]) != a:
+        return False
+    frequency = requested_frequency(gears.requests[worm, 1], gears.frequency_floor, n, a,
+                                    gears.epsilon, gears.rest_length, gears.slope_rad[worm],
+                                    gears.gravity)
+    if not frequency > 0:
+        return False
+    loads.spike_peak[worm] = 0.0
+    loads.interval_time[worm] = 0.0
+    for j in range(loads.actuator_peak.shape[1]):
+        loads.actuator_peak[worm, j] = 0.0
+        loads.actuator_integral[worm, j] = 0.0
+    close_interval_into(worm, schedule.interval_start, schedule.frequency,
+                        schedule.displacement, schedule.moving, schedule.interval,
+                        schedule.periods, schedule.moving_tables, schedule.stroke)
+    schedule.frequency[worm] = frequency
+    return True
+
+
 class Tracker(NamedTuple):
     """The adaptive lambda-tracker of eq. 5 and the actuators' saturation."""
 
@@ -277,6 +330,7 @@ class Settings(NamedTuple):
     record_every: int  # stop after every step that is a multiple of this (0: never)
     track_loads: bool  # accumulate the interval loads and stop before interval ends
     controlled: bool  # the controller sets u; else u is held as the caller set it
+    follow_requests: bool  # interval ends apply the requested gears (:class:`Gears`) here
 
 
 def physics_step(state: tuple, actuator_force: np.ndarray, link_damping: np.ndarray,
@@ -461,13 +515,14 @@ def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
                     spike_force: np.ndarray, step: int, stop: int, settings: Settings,
                     schedule: Schedule, tracker: Tracker, signals: Signals, loads: Loads,
                     maxima: Maxima, terrain: Terrain, slip: Slip,
-                    samples: Samples) -> tuple[int, int]:
+                    samples: Samples, gears: Gears) -> tuple[int, int]:
     """Steps ``step .. stop-1`` of the closed loop, compiled; returns (next step, reason).
 
     ``x``, ``v`` and ``spike_force`` are the engine's (B, N) arrays that
     ``physics_step(physics_state, ...)`` updates. Without interval loads to track the
     intervals end here; with them it stops before a step whose time ends an interval of some
-    worm (:attr:`StopReason.INTERVAL`), so that the transition decides in Python. After a
+    worm (:attr:`StopReason.INTERVAL`), so that the transition decides in Python, unless
+    ``settings.follow_requests`` and :func:`follow_request_into` can end it here. After a
     step that is a multiple of ``settings.record_every`` it samples and checks
     (:class:`Samples`), and returns :attr:`StopReason.RECORD` when the caller must act.
     """
@@ -482,6 +537,9 @@ def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
                     while interval_ended(t, schedule.interval_start[b], schedule.frequency[b],
                                          n):
                         if settings.track_loads:
+                            if settings.follow_requests and follow_request_into(
+                                    b, schedule, loads, gears):
+                                continue
                             return step, _INTERVAL
                         close_interval_into(b, schedule.interval_start, schedule.frequency,
                                             schedule.displacement, schedule.moving,
@@ -724,6 +782,12 @@ class ClosedLoop:
                                error_norm=np.zeros(self.batch),
                                actuator_force=np.zeros((self.batch, links)),
                                link_damping=np.zeros((self.batch, links)))
+        self._following = False  # follow_requests: the interval ends apply self.gears
+        current_a = self.reference.current_a if wave else np.zeros(self.batch, dtype=np.int64)
+        self.gears = Gears(requests=np.zeros((self.batch, 2)), current_a=current_a,
+                           slope_rad=self.slope_rad, frequency_floor=tp.frequency_floor,
+                           epsilon=scenario.gait.epsilon, rest_length=worm.rest_length,
+                           gravity=scenario.ramp.gravity)
         self._run = CompiledCall(closed_loop_run)
         self._sample = CompiledCall(sample_into)
         self._settings: dict[int, Settings] = {}  # by record_every
@@ -778,7 +842,7 @@ class ClosedLoop:
         self.gait_changes[worm] = [dict(c, t=c["t"] + t) for c in fresh.gait_changes[0]]
         self.slope_changes[worm] = []
         self.slope_deg[worm] = fresh.slope_deg[0] if slope_deg is None else float(slope_deg)
-        self.slope_rad = np.radians(self.slope_deg)
+        np.radians(self.slope_deg, out=self.slope_rad)
         self.terrain.sin_slope[:] = np.sin(self.slope_rad)
         if hasattr(self.terrain, "cos_slope"):
             self.terrain.cos_slope[:] = np.cos(self.slope_rad)
@@ -874,11 +938,13 @@ class ClosedLoop:
         or the check failed. A faulty step raises the engine's error.
         """
         settings = self._settings.get(record_every)
+        track_loads = self.transitions is not None
         if settings is None or settings.controlled != self.controlled or \
-                settings.track_loads != (self.transitions is not None):
+                settings.track_loads != track_loads or \
+                settings.follow_requests != (self._following and track_loads):
             settings = self._settings[record_every] = Settings(
-                dt=self.dt, record_every=int(record_every),
-                track_loads=self.transitions is not None, controlled=self.controlled)
+                dt=self.dt, record_every=int(record_every), track_loads=track_loads,
+                controlled=self.controlled, follow_requests=self._following and track_loads)
         physics.set_slope(self.slope_rad)
         run = self._run
         if samples is None:
@@ -888,7 +954,7 @@ class ClosedLoop:
             step, reason = run(
                 physics.state, physics.x, physics.v, physics.spike_force, step, stop,
                 settings, self.schedule, self.tracker, self.signals, self.loads, maxima,
-                self.terrain, self.slip, samples)
+                self.terrain, self.slip, samples, self.gears)
             if reason == _INTERVAL:
                 self.end_intervals(step * self.dt)
             elif reason == _SLOPE:
@@ -904,6 +970,28 @@ class ClosedLoop:
                 return step, StopReason.FAULT
             else:
                 return step, _STOP_REASONS[reason]
+
+    def follow_requests(self, requests: np.ndarray | None) -> None:
+        """Let the interval ends apply each worm's requested gait and frequency compiled.
+
+        ``requests`` (B, 2) holds each worm's requested a (an allowed gait) and f in Hz, read
+        at every interval end (:class:`Gears`); the transitions must be gearboxes whose
+        ``decide`` applies those requests and ignores the loads (the gait task's), since they
+        still decide the gear shifts at period ends. None goes back to deciding every
+        interval end in Python.
+        """
+        if requests is None:
+            self._following = False
+            return
+        if self.transitions is None or not isinstance(self.reference, WaveSchedule):
+            raise ParameterError("transition.enabled", False,
+                                 "requested gears need the transition and the wave")
+        requests = np.asarray(requests)
+        if requests.shape != (self.batch, 2) or requests.dtype != np.float64:
+            raise ValueError(f"requests must be a float array of shape ({self.batch}, 2), "
+                             f"got {requests.dtype} {requests.shape}")
+        self.gears = self.gears._replace(requests=requests)
+        self._following = True
 
     def end_intervals(self, t: float) -> None:
         """End every interval that is over at time ``t``: eq. 10 and the gear shifts."""
@@ -983,7 +1071,7 @@ class ClosedLoop:
                      "mean_distance": float(advance[worm])})
                 index += 1
             self._next_change[worm] = index
-        self.slope_rad = np.radians(self.slope_deg)
+        np.radians(self.slope_deg, out=self.slope_rad)
         self.terrain.sin_slope[:] = np.sin(self.slope_rad)
         self.terrain.cos_slope[:] = np.cos(self.slope_rad)
         self.terrain.next_change_at[:] = self._change_at[self._next_change]
@@ -1007,7 +1095,7 @@ class ClosedLoop:
         self.slope_deg[worm] = slope_deg
         self.slope_changes[worm].append(
             {"t": float(t), "slope_deg": slope_deg, "mean_distance": float(advance[worm])})
-        self.slope_rad = np.radians(self.slope_deg)
+        np.radians(self.slope_deg, out=self.slope_rad)
         self.terrain.sin_slope[:] = np.sin(self.slope_rad)
         self.terrain.cos_slope[:] = np.cos(self.slope_rad)
         return True

@@ -78,9 +78,8 @@ class GaitTransition:
 
     def f_max(self, a: int, slope_rad: float) -> float:
         """Hz, f_max(a) of eq. 12 on the given slope; inf where the slope has none."""
-        if math.sin(slope_rad) <= 0:
-            return math.inf
-        return gaits.f_max(self.n, a, self.epsilon, self.rest_length, slope_rad, self.gravity)
+        return gaits.f_max_or_inf(int(self.n), int(a), float(self.epsilon),
+                                  float(self.rest_length), float(slope_rad), float(self.gravity))
 
     def frequency_update(self, frequency: float, loads: IntervalLoads, slope_rad: float) -> float:
         """Hz, eq. 10 from the interval's loads, clipped to [floor, f_max(a)]."""

@@ -65,7 +65,7 @@ from dm_env import specs
 
 from mjworm.core import gait as gaits
 from mjworm.core.gait import Gait
-from mjworm.core.loop import ClosedLoop, all_finite, scenario_gait
+from mjworm.core.loop import ClosedLoop, all_finite, requested_frequency, scenario_gait
 from mjworm.core.params import Scenario, WormParams
 from mjworm.core.transition import Decision, GaitTransition, IntervalLoads
 from mjworm.engines.mujoco import model as mjcf
@@ -787,8 +787,10 @@ class Gearbox:
             shifted = 1 if self.requested_a > self.gait.a else -1
             new_gait = self.box.table[self.requested_a]
             self.gait = new_gait
-        f = min(max(self.requested_frequency, self.params.frequency_floor),
-                self.box.f_max(self.gait.a, slope_rad))
+        box = self.box
+        f = requested_frequency(self.requested_frequency, self.params.frequency_floor,
+                                int(box.n), int(self.gait.a), float(box.epsilon),
+                                float(box.rest_length), float(slope_rad), float(box.gravity))
         return Decision(frequency=f, gait=new_gait, shifted=shifted)
 
 
@@ -837,6 +839,7 @@ class GaitSelection(Crawl):
         for worm, box in enumerate(self.gearboxes):
             box.request(box.gait.a, float(loop.frequency[worm]))
         self.gearbox = self.gearboxes[0]
+        loop.follow_requests(self.requests)  # the interval ends apply them compiled
         return loop
 
     def start_worms(self, worms: Worms, indices: Sequence[int],
