@@ -66,3 +66,27 @@ def test_compiled_batch_equals_stepping(backend: str) -> None:
     for key in fused:
         assert np.array_equal(fused[key], stepped[key]), key
     assert np.array_equal(fused_stats.max_spike_force, stepped_stats.max_spike_force)
+
+
+def test_compiled_call_redispatches_when_an_argument_changes() -> None:
+    """CompiledCall keeps numba's entry point only while the array arguments are the same
+    objects and the others keep their Python types; anything else gives the right answer too."""
+    import numba
+
+    from mjworm.core.loop import CompiledCall
+
+    @numba.njit
+    def weighted(values, bundle, factor):
+        return values.sum() * factor + bundle[0].sum() + bundle[1]
+
+    call = CompiledCall(weighted)
+    a, b = np.arange(3.0), np.ones(2)
+    bundle = (np.full(2, 0.5), 2.0)
+    assert call(a, bundle, 2) == weighted(a, bundle, 2) == 9.0
+    assert call(a, bundle, 3) == 12.0  # same objects, same types: the kept entry point
+    assert call._entry is not None
+    assert call(b, bundle, 3) == 9.0  # another array: dispatched again
+    assert call(b, bundle, 1.5) == 6.0  # a float instead of an int
+    other = (np.full(2, 0.5, dtype=np.float32), 2.0)
+    assert call(b, other, 1.5) == 6.0  # another bundle of other dtypes
+    assert call(a.astype(np.int64), other, 1) == 6.0

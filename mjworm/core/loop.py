@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import math
+import operator
 from collections.abc import Sequence
 from enum import IntEnum
 from typing import NamedTuple, Protocol
@@ -606,33 +607,37 @@ class CompiledCall:
     def __init__(self, function) -> None:
         self.function = function
         self._entry = None
-        self._key: tuple = ()
+        self._count = -1  # arguments of the kept entry point
+        self._same: tuple = ()  # the arguments that hold arrays, which must be these objects
+        self._pick_same = None  # operator.itemgetter of those arguments
+        self._plain: tuple = ()  # (index, the argument then, its Python type(s)) of the others
 
     @staticmethod
-    def _key_of(args: tuple) -> tuple:
-        """Per argument: the object itself (if it holds arrays), else its Python type(s)."""
-        key = []
-        for a in args:
-            if isinstance(a, np.ndarray) or (isinstance(a, tuple) and any(
-                    isinstance(f, np.ndarray | tuple) for f in a)):
-                key.append((True, a))
-            elif isinstance(a, tuple):
-                key.append((False, (type(a), *(type(f) for f in a))))
-            else:
-                key.append((False, type(a)))
-        return tuple(key)
+    def _holds_arrays(a) -> bool:
+        return isinstance(a, np.ndarray) or (isinstance(a, tuple) and any(
+            isinstance(f, np.ndarray | tuple) for f in a))
+
+    @staticmethod
+    def _types_of(a) -> tuple | type:
+        return (type(a), *(type(f) for f in a)) if isinstance(a, tuple) else type(a)
+
+    def _keep(self, args: tuple) -> None:
+        same = [i for i, a in enumerate(args) if self._holds_arrays(a)]
+        self._count = len(args)
+        self._same = tuple(args[i] for i in same)
+        self._pick_same = operator.itemgetter(*same) if len(same) > 1 else (
+            (lambda values, i=same[0]: (values[i],)) if same else (lambda values: ()))
+        self._plain = tuple((i, args[i], self._types_of(args[i]))
+                            for i in range(len(args)) if i not in same)
 
     def _matches(self, args: tuple) -> bool:
-        if self._entry is None or len(args) != len(self._key):
+        if self._entry is None or len(args) != self._count:
             return False
-        for a, (same_object, k) in zip(args, self._key, strict=True):
-            if same_object:
-                if a is not k:
-                    return False
-            elif isinstance(k, tuple):
-                if (type(a), *(type(f) for f in a)) != k:
-                    return False
-            elif type(a) is not k:
+        if not all(map(operator.is_, self._pick_same(args), self._same)):
+            return False
+        for i, then, types in self._plain:
+            a = args[i]
+            if a is not then and self._types_of(a) != types:
                 return False
         return True
 
@@ -643,7 +648,7 @@ class CompiledCall:
         types_ = tuple(self.function.typeof_pyval(a) for a in args)
         compiled = self.function.overloads.get(types_)
         self._entry = None if compiled is None else compiled.entry_point
-        self._key = self._key_of(args)
+        self._keep(args)
         return result
 
 
