@@ -35,79 +35,102 @@ from mjworm.core.kernel import kernel
 from mjworm.core.params import IMPLICIT_THETA as THETA
 
 _REST, _FORWARD, _BACKWARD = 0, 1, 2
-_LOWER, _DIAG, _UPPER, _RHS, _SCRATCH, _SOLUTION = 0, 1, 2, 3, 4, 5
+#: the rows of a chain's work buffer: its matrix's diagonal and off-diagonal (``-theta dt
+#: beta_j``, the matrix is symmetric), the right-hand side, the right-hand side with the
+#: sliders' kinetic forces, the elimination's upper factors and the solution
+_DIAG, _OFF, _RHS, _VALUE, _SCRATCH, _SOLUTION = 0, 1, 2, 3, 4, 5
 
 #: worms whose first solve runs interleaved, row by row (their Thomas chains side by side)
 BLOCK = 16
 
 
 @kernel(inline="always")
-def _chain_rows(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray, rhs: np.ndarray,
-                velocity: np.ndarray, force: np.ndarray, b: int,
-                mass: float, dt: float, link_damping: np.ndarray) -> None:
-    """Chain b's tridiagonal matrix (its three diagonals) and right-hand side."""
+def _chain_rows(rows: np.ndarray, velocity: np.ndarray, force: np.ndarray, b: int,
+                mass: float, theta_dt: float, dt: float, link_damping: np.ndarray,
+                state: np.ndarray, dt_forward: float, dt_backward: float) -> None:
+    """Chain b's tridiagonal matrix (its diagonal and off-diagonal) and right-hand side.
+
+    Also the right-hand side with the kinetic forces of the sliders of ``state`` (``dt_forward``
+    and ``dt_backward`` are ``dt mu N``). ``theta_dt`` is ``theta dt``.
+    """
     n = velocity.shape[1]
+    previous = 0.0  # the coupling of the link before mass i
     for i in range(n):
-        diag[i] = mass
-        lower[i] = 0.0
-        upper[i] = 0.0
-    for j in range(n - 1):
-        coupling = THETA * dt * link_damping[b, j]
-        diag[j] += coupling
-        diag[j + 1] += coupling
-        upper[j] = -coupling
-        lower[j + 1] = -coupling
-    for i in range(n):
-        value = diag[i] * velocity[b, i]
+        coupling = theta_dt * link_damping[b, i] if i < n - 1 else 0.0
+        diag = mass
         if i > 0:
-            value += lower[i] * velocity[b, i - 1]
+            diag += previous
         if i < n - 1:
-            value += upper[i] * velocity[b, i + 1]
-        rhs[i] = value + dt * force[b, i]
+            diag += coupling
+        rows[_DIAG, i] = diag
+        rows[_OFF, i] = -coupling
+        value = diag * velocity[b, i]
+        if i > 0:
+            value += -previous * velocity[b, i - 1]
+        if i < n - 1:
+            value += -coupling * velocity[b, i + 1]
+        rhs = value + dt * force[b, i]
+        rows[_RHS, i] = rhs
+        rows[_VALUE, i] = rhs - dt_forward if state[i] == _FORWARD else rhs + dt_backward
+        previous = coupling
 
 
 @kernel(inline="always")
-def _forward_row(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray, rhs: np.ndarray,
-                 scratch: np.ndarray, solution: np.ndarray, state: np.ndarray, i: int,
-                 dt: float, forward: float, backward: float, previous_upper: float,
-                 previous_out: float) -> tuple[float, float]:
-    """Row i of the Thomas algorithm's elimination on the moving masses (resting ones held).
+def _eliminate(diag: float, lower: float, upper: float, value: float, moving: bool,
+               below_moving: bool, above_moving: bool, previous_upper: float,
+               previous_out: float) -> tuple[float, float]:
+    """A row of the Thomas algorithm's elimination on the moving masses (resting ones held).
 
-    ``forward`` and ``backward`` are the kinetic forces ``mu N`` of the sliders, the previous
-    values row i - 1's results (0 for the first row); returns row i's, also stored (0 for a
-    resting mass). Every case is computed and the row's one chosen, without branches: the
-    interleaved solve's masses change from chain to chain, which no branch predictor follows.
+    ``lower`` and ``upper`` are the row's off-diagonal entries, ``value`` its right-hand side
+    with the sliders' kinetic forces, the previous values row i - 1's results (0 for the first
+    row); returns the row's (0 for a resting mass). Every case is computed and the row's one
+    chosen, without branches: the masses' states change from mass to mass and from chain to
+    chain, which no branch predictor follows.
     """
-    n = state.shape[0]
-    mode = state[i]
-    value = rhs[i] - dt * forward if mode == _FORWARD else rhs[i] + dt * backward
-    below = lower[i] if i > 0 and state[max(i - 1, 0)] != _REST else 0.0
-    inverse = 1.0 / (diag[i] - below * previous_upper)
-    above = upper[i] if i < n - 1 and state[min(i + 1, n - 1)] != _REST else 0.0
-    moving = mode != _REST
+    below = lower if below_moving else 0.0
+    inverse = 1.0 / (diag - below * previous_upper)
+    above = upper if above_moving else 0.0
     upper_out = above * inverse if moving else 0.0
     out = (value - below * previous_out) * inverse if moving else 0.0
-    scratch[i] = upper_out
-    solution[i] = out
     return upper_out, out
 
 
 @kernel(inline="always")
-def _back_row(scratch: np.ndarray, solution: np.ndarray, state: np.ndarray, i: int) -> None:
-    """Row i (< N - 1) of the Thomas algorithm's back substitution (a resting mass keeps 0)."""
-    value = solution[i]
-    substituted = value - scratch[i] * solution[i + 1]
-    solution[i] = substituted if state[i] != _REST else value
+def _solve(rows: np.ndarray, state: np.ndarray, dt_forward: float, dt_backward: float) -> None:
+    """Solve for the sliders at their kinetic forces, the resting masses held at 0.
+
+    The Thomas algorithm on the rows of the moving masses, the solution in ``rows[_SOLUTION]``.
+    """
+    n = state.shape[0]
+    previous_upper, previous_out = 0.0, 0.0
+    for i in range(n):
+        mode = state[i]
+        rhs = rows[_RHS, i]
+        value = rhs - dt_forward if mode == _FORWARD else rhs + dt_backward
+        lower = rows[_OFF, max(i - 1, 0)] if i > 0 else 0.0
+        below_moving = i > 0 and state[max(i - 1, 0)] != _REST
+        above_moving = i < n - 1 and state[min(i + 1, n - 1)] != _REST
+        previous_upper, previous_out = _eliminate(
+            rows[_DIAG, i], lower, rows[_OFF, i], value, mode != _REST, below_moving,
+            above_moving, previous_upper, previous_out)
+        rows[_SCRATCH, i] = previous_upper
+        rows[_SOLUTION, i] = previous_out
+    for i in range(n - 2, -1, -1):
+        value = rows[_SOLUTION, i]
+        substituted = value - rows[_SCRATCH, i] * rows[_SOLUTION, i + 1]
+        rows[_SOLUTION, i] = substituted if state[i] != _REST else value
 
 
 @kernel(inline="always")
-def _update_modes(lower: np.ndarray, upper: np.ndarray, rhs: np.ndarray, solution: np.ndarray,
-                  state: np.ndarray, b: int, dt: float, normal: float,
-                  mu_forward: float, mu_backward: float, static_forward: float,
-                  static_backward: float, ground_force: np.ndarray) -> bool:
+def _update_modes(rows: np.ndarray, state: np.ndarray, b: int, dt: float,
+                  release_forward: float, release_backward: float, slide_forward: float,
+                  slide_backward: float, ground_force: np.ndarray) -> bool:
     """Release the resting masses past their static limits, stop the sliders that would turn.
 
-    Writes the ground forces of the masses that keep their state; True if any changed.
+    ``release_forward`` and ``release_backward`` are the static limits ``-mu_sf N`` and
+    ``mu_sb N``, ``slide_forward`` and ``slide_backward`` the sliders' forces ``0 - mu_f N``
+    and ``mu_b N``. Writes the ground forces of the masses that keep their state; True if any
+    changed.
     """
     n = state.shape[0]
     changed = False
@@ -115,33 +138,33 @@ def _update_modes(lower: np.ndarray, upper: np.ndarray, rhs: np.ndarray, solutio
         if state[i] == _REST:
             coupled = 0.0  # the row's off-diagonal part times the solution
             if i > 0:
-                coupled += lower[i] * solution[i - 1]
+                coupled += rows[_OFF, i - 1] * rows[_SOLUTION, i - 1]
             if i < n - 1:
-                coupled += upper[i] * solution[i + 1]
-            hold = (coupled - rhs[i]) / dt
-            if hold < -(static_forward * normal):
+                coupled += rows[_OFF, i] * rows[_SOLUTION, i + 1]
+            hold = (coupled - rows[_RHS, i]) / dt
+            if hold < release_forward:
                 state[i] = _FORWARD
                 changed = True
-            elif hold > static_backward * normal:
+            elif hold > release_backward:
                 state[i] = _BACKWARD
                 changed = True
             else:
                 ground_force[b, i] = hold
         elif state[i] == _FORWARD:
-            if solution[i] < 0.0:
+            if rows[_SOLUTION, i] < 0.0:
                 state[i] = _REST
                 changed = True
             else:
-                ground_force[b, i] = 0.0 - mu_forward * normal
-        elif solution[i] > 0.0:
+                ground_force[b, i] = slide_forward
+        elif rows[_SOLUTION, i] > 0.0:
             state[i] = _REST
             changed = True
         else:
-            ground_force[b, i] = mu_backward * normal
+            ground_force[b, i] = slide_backward
     return changed
 
 
-@kernel
+@kernel(error_model="numpy")
 def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
                               link_damping: np.ndarray, cos_slope: np.ndarray, law: GroundLaw,
                               new_velocity: np.ndarray, ground_force: np.ndarray,
@@ -168,6 +191,9 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
     a chain of dependent divisions); a chain whose assignment changes goes on alone. Each
     chain's arithmetic is the same either way. With ``beta = 0`` it is the per-mass law of
     :mod:`mjworm.core.ground`.
+
+    Compiled with numpy's error model: a division by zero (none of the pivots or ``dt`` is
+    0) gives inf instead of raising, which spares every division its test.
     """
     batch, n = velocity.shape
     block = work.shape[0]
@@ -177,41 +203,51 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
     else:
         mu_forward, mu_backward = law.mu_forward, law.mu_backward
         static_forward, static_backward = law.mu_static_forward, law.mu_static_backward
+    theta_dt = THETA * dt
+    weight = mass * law.gravity
     for start in range(0, batch, block):
         stop = min(start + block, batch)
         for b in range(start, stop):
-            rows = work[b - start]
-            _chain_rows(rows[_LOWER], rows[_DIAG], rows[_UPPER], rows[_RHS], velocity, force, b,
-                        mass, dt, link_damping)
+            normal = weight * cos_slope[b]
+            _chain_rows(work[b - start], velocity, force, b, mass, theta_dt, dt, link_damping,
+                        modes[b], dt * (mu_forward * normal), dt * (mu_backward * normal))
         if spikes:  # the first solve from the last step's assignment, the block side by side
             for b in range(start, stop):
-                normal = mass * law.gravity * cos_slope[b]
-                rows = work[b - start]
-                _forward_row(rows[_LOWER], rows[_DIAG], rows[_UPPER], rows[_RHS], rows[_SCRATCH],
-                             rows[_SOLUTION], modes[b], 0, dt, mu_forward * normal,
-                             mu_backward * normal, 0.0, 0.0)
+                w = b - start
+                above_moving = n > 1 and modes[b, min(1, n - 1)] != _REST
+                upper, out = _eliminate(work[w, _DIAG, 0], 0.0, work[w, _OFF, 0],
+                                        work[w, _VALUE, 0], modes[b, 0] != _REST, False,
+                                        above_moving, 0.0, 0.0)
+                work[w, _SCRATCH, 0] = upper
+                work[w, _SOLUTION, 0] = out
             for i in range(1, n):
                 for b in range(start, stop):
-                    rows = work[b - start]
-                    normal = mass * law.gravity * cos_slope[b]
-                    _forward_row(rows[_LOWER], rows[_DIAG], rows[_UPPER], rows[_RHS],
-                                 rows[_SCRATCH], rows[_SOLUTION], modes[b], i, dt,
-                                 mu_forward * normal, mu_backward * normal,
-                                 rows[_SCRATCH, i - 1], rows[_SOLUTION, i - 1])
+                    w = b - start
+                    above_moving = i < n - 1 and modes[b, min(i + 1, n - 1)] != _REST
+                    upper, out = _eliminate(work[w, _DIAG, i], work[w, _OFF, i - 1],
+                                            work[w, _OFF, i], work[w, _VALUE, i],
+                                            modes[b, i] != _REST, modes[b, i - 1] != _REST,
+                                            above_moving, work[w, _SCRATCH, i - 1],
+                                            work[w, _SOLUTION, i - 1])
+                    work[w, _SCRATCH, i] = upper
+                    work[w, _SOLUTION, i] = out
             for i in range(n - 2, -1, -1):
                 for b in range(start, stop):
-                    rows = work[b - start]
-                    _back_row(rows[_SCRATCH], rows[_SOLUTION], modes[b], i)
+                    w = b - start
+                    value = work[w, _SOLUTION, i]
+                    substituted = value - work[w, _SCRATCH, i] * work[w, _SOLUTION, i + 1]
+                    work[w, _SOLUTION, i] = substituted if modes[b, i] != _REST else value
         for b in range(start, stop):
             rows, state = work[b - start], modes[b]
-            lower, diag, upper, rhs = rows[_LOWER], rows[_DIAG], rows[_UPPER], rows[_RHS]
-            scratch, solution = rows[_SCRATCH], rows[_SOLUTION]
-            normal = mass * law.gravity * cos_slope[b]
+            normal = weight * cos_slope[b]
             forward, backward = mu_forward * normal, mu_backward * normal
+            dt_forward, dt_backward = dt * forward, dt * backward
+            release_forward, release_backward = -(static_forward * normal), static_backward * normal
+            slide_forward, slide_backward = 0.0 - forward, backward
             solved = spikes
             settled = spikes and not _update_modes(
-                lower, upper, rhs, solution, state, b, dt, normal, mu_forward, mu_backward,
-                static_forward, static_backward, ground_force)
+                rows, state, b, dt, release_forward, release_backward, slide_forward,
+                slide_backward, ground_force)
             # if that does not settle, and for friction, start with every mass at rest
             for attempt in range(2):
                 if settled:
@@ -221,27 +257,15 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
                         state[i] = _REST
                 # the block's solve above was the first of attempt 0
                 for _ in range(1 if solved and attempt == 0 else 0, 4 * n + 4):
-                    # solve for the sliders at their kinetic force, the resting masses held
-                    # at 0 (the Thomas algorithm on the rows of the moving masses)
-                    previous_upper, previous_out = 0.0, 0.0
-                    for i in range(n):
-                        previous_upper, previous_out = _forward_row(
-                            lower, diag, upper, rhs, scratch, solution, state, i, dt, forward,
-                            backward, previous_upper, previous_out)
-                    for i in range(n - 2, -1, -1):
-                        _back_row(scratch, solution, state, i)
-                    if not _update_modes(lower, upper, rhs, solution, state, b, dt, normal,
-                                         mu_forward, mu_backward, static_forward,
-                                         static_backward, ground_force):
+                    _solve(rows, state, dt_forward, dt_backward)
+                    if not _update_modes(rows, state, b, dt, release_forward, release_backward,
+                                         slide_forward, slide_backward, ground_force):
                         settled = True
                         break
             for i in range(n):
-                if state[i] == _REST:
-                    new_velocity[b, i] = 0.0
-                elif state[i] == _FORWARD:
-                    new_velocity[b, i] = max(solution[i], 0.0)
-                else:
-                    new_velocity[b, i] = min(solution[i], 0.0)
+                mode, value = state[i], rows[_SOLUTION, i]
+                sliding = max(value, 0.0) if mode == _FORWARD else min(value, 0.0)
+                new_velocity[b, i] = 0.0 if mode == _REST else sliding
 
 
 class ImplicitWork(NamedTuple):
@@ -264,7 +288,7 @@ def implicit_work(batch: int, n: int) -> ImplicitWork:
                         modes=np.zeros((batch, n), dtype=np.int64))
 
 
-@kernel
+@kernel(error_model="numpy")
 def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: float,
                                 dt: float, damping: float, link_damping: np.ndarray,
                                 saturation: float, cos_slope: np.ndarray, law: GroundLaw,
@@ -301,15 +325,14 @@ def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: f
                     work.link_beta[b, j] = damping + work.link_gain[b, j]
         implicit_ground_step_into(velocity, force, mass, dt, work.link_beta, cos_slope, law,
                                   velocity, ground_force, work.matrix, work.modes)
-        saturated = False
+        saturated = False  # and the forces the actuators applied, if none saturates
         for b in range(velocity.shape[0]):
             for j in range(n - 1):
                 gain = work.link_gain[b, j]
-                if gain == 0.0:
-                    continue
                 change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
                 applied = work.start_force[b, j] + THETA * gain * change
-                if abs(applied) > saturation:
+                actuator_force[b, j] = applied
+                if gain != 0.0 and abs(applied) > saturation:
                     limit = saturation if applied > 0.0 else -saturation
                     tension = limit - work.start_force[b, j]
                     force[b, j + 1] += tension
@@ -318,9 +341,9 @@ def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: f
                     work.link_gain[b, j] = 0.0
                     saturated = True
         if not saturated:
-            break
+            return any_saturated
         any_saturated = True
-    for b in range(velocity.shape[0]):
+    for b in range(velocity.shape[0]):  # the last sweep saturated
         for j in range(n - 1):
             change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
             actuator_force[b, j] = work.start_force[b, j] + THETA * work.link_gain[b, j] * change
