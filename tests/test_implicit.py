@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mjworm.core.ground import COULOMB, SPIKES, GroundLaw, ground_step_into
-from mjworm.core.implicit import implicit_ground_step_into
+from mjworm.core.implicit import ROWS, implicit_ground_step_into
 from mjworm.core.params import IMPLICIT_THETA
 
 GRAVITY = 9.806
@@ -82,7 +82,7 @@ def test_implicit_ground_solves_the_coupled_problem(n, log_dt, coulomb, seed) ->
         law = SPIKE_LAW
     new, ground = np.zeros((1, n)), np.zeros((1, n))
     implicit_ground_step_into(velocity[None], force[None], mass, dt, beta[None], cos_slope, law,
-                              new, ground, np.zeros((1, 6, n)), np.zeros((1, n), dtype=np.int64))
+                              new, ground, np.zeros((ROWS, n, 1)), np.zeros((1, n), dtype=np.int64))
     matrix = chain_matrix(mass, dt, beta)
     rhs = matrix @ velocity + dt * force
     normal = mass * GRAVITY * cos_slope[0]
@@ -111,7 +111,7 @@ def test_without_damping_it_is_the_per_mass_law(coulomb: bool, seed: int) -> Non
     ground_step_into(velocity, force, 1.3, 1e-3, cos_slope, law, explicit_v, explicit_f)
     implicit_v, implicit_f = np.zeros(shape), np.zeros(shape)
     implicit_ground_step_into(velocity, force, 1.3, 1e-3, np.zeros((3, 5)), cos_slope, law,
-                              implicit_v, implicit_f, np.zeros((2, 6, 6)),
+                              implicit_v, implicit_f, np.zeros((ROWS, 6, 2)),
                               np.zeros((3, 6), dtype=np.int64))
     assert np.allclose(implicit_v, explicit_v, rtol=0, atol=1e-12)
     assert np.allclose(implicit_f, explicit_f, rtol=1e-10, atol=1e-8)

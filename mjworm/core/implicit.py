@@ -35,23 +35,28 @@ from mjworm.core.kernel import kernel
 from mjworm.core.params import IMPLICIT_THETA as THETA
 
 _REST, _FORWARD, _BACKWARD = 0, 1, 2
-#: the rows of a chain's work buffer: its matrix's diagonal and off-diagonal (``-theta dt
-#: beta_j``, the matrix is symmetric), the right-hand side, the right-hand side with the
-#: sliders' kinetic forces, the elimination's upper factors and the solution
-_DIAG, _OFF, _RHS, _VALUE, _SCRATCH, _SOLUTION = 0, 1, 2, 3, 4, 5
+#: the rows of the work buffer of a block of chains, (ROWS, N, W): each chain's matrix's
+#: diagonal and off-diagonal (``-theta dt beta_j``, the matrix is symmetric), right-hand
+#: side, right-hand side with the sliders' kinetic forces, the elimination's upper factors,
+#: the solution, and 1 for a moving mass, 0 for a resting one; chain w of the block in
+#: column w (the block's chains side by side, which the block's solve runs on in vector
+#: registers)
+_DIAG, _OFF, _RHS, _VALUE, _SCRATCH, _SOLUTION, _MOVING = 0, 1, 2, 3, 4, 5, 6
+ROWS = 7
 
 #: worms whose first solve runs interleaved, row by row (their Thomas chains side by side)
 BLOCK = 16
 
 
 @kernel(inline="always")
-def _chain_rows(rows: np.ndarray, velocity: np.ndarray, force: np.ndarray, b: int,
+def _chain_rows(work: np.ndarray, w: int, velocity: np.ndarray, force: np.ndarray, b: int,
                 mass: float, theta_dt: float, dt: float, link_damping: np.ndarray,
                 state: np.ndarray, dt_forward: float, dt_backward: float) -> None:
     """Chain b's tridiagonal matrix (its diagonal and off-diagonal) and right-hand side.
 
-    Also the right-hand side with the kinetic forces of the sliders of ``state`` (``dt_forward``
-    and ``dt_backward`` are ``dt mu N``). ``theta_dt`` is ``theta dt``.
+    In column w of ``work``; also the right-hand side with the kinetic forces of the sliders
+    of ``state`` (``dt_forward`` and ``dt_backward`` are ``dt mu N``) and which masses move.
+    ``theta_dt`` is ``theta dt``.
     """
     n = velocity.shape[1]
     previous = 0.0  # the coupling of the link before mass i
@@ -62,16 +67,18 @@ def _chain_rows(rows: np.ndarray, velocity: np.ndarray, force: np.ndarray, b: in
             diag += previous
         if i < n - 1:
             diag += coupling
-        rows[_DIAG, i] = diag
-        rows[_OFF, i] = -coupling
+        work[_DIAG, i, w] = diag
+        work[_OFF, i, w] = -coupling
         value = diag * velocity[b, i]
         if i > 0:
             value += -previous * velocity[b, i - 1]
         if i < n - 1:
             value += -coupling * velocity[b, i + 1]
         rhs = value + dt * force[b, i]
-        rows[_RHS, i] = rhs
-        rows[_VALUE, i] = rhs - dt_forward if state[i] == _FORWARD else rhs + dt_backward
+        work[_RHS, i, w] = rhs
+        mode = state[i]
+        work[_VALUE, i, w] = rhs - dt_forward if mode == _FORWARD else rhs + dt_backward
+        work[_MOVING, i, w] = 0.0 if mode == _REST else 1.0
         previous = coupling
 
 
@@ -96,33 +103,66 @@ def _eliminate(diag: float, lower: float, upper: float, value: float, moving: bo
 
 
 @kernel(inline="always")
-def _solve(rows: np.ndarray, state: np.ndarray, dt_forward: float, dt_backward: float) -> None:
+def _block_solve(work: np.ndarray, n: int, width: int) -> None:
+    """The solve of :func:`_solve` for the first ``width`` chains of ``work``, side by side.
+
+    Row by row, each row for all the chains (independent recurrences, in vector registers),
+    with the states in ``work[_MOVING]``. The last row's upper factor (never used) takes the
+    row's own state for its neighbour's.
+    """
+    for w in range(width):
+        upper, out = _eliminate(work[_DIAG, 0, w], 0.0, work[_OFF, 0, w], work[_VALUE, 0, w],
+                                work[_MOVING, 0, w] != 0.0, False,
+                                work[_MOVING, min(1, n - 1), w] != 0.0, 0.0, 0.0)
+        work[_SCRATCH, 0, w] = upper
+        work[_SOLUTION, 0, w] = out
+    for i in range(1, n):
+        above = min(i + 1, n - 1)
+        for w in range(width):
+            upper, out = _eliminate(work[_DIAG, i, w], work[_OFF, i - 1, w], work[_OFF, i, w],
+                                    work[_VALUE, i, w], work[_MOVING, i, w] != 0.0,
+                                    work[_MOVING, i - 1, w] != 0.0,
+                                    work[_MOVING, above, w] != 0.0, work[_SCRATCH, i - 1, w],
+                                    work[_SOLUTION, i - 1, w])
+            work[_SCRATCH, i, w] = upper
+            work[_SOLUTION, i, w] = out
+    for i in range(n - 2, -1, -1):
+        for w in range(width):
+            value = work[_SOLUTION, i, w]
+            substituted = value - work[_SCRATCH, i, w] * work[_SOLUTION, i + 1, w]
+            work[_SOLUTION, i, w] = substituted if work[_MOVING, i, w] != 0.0 else value
+
+
+@kernel(inline="always")
+def _solve(work: np.ndarray, w: int, state: np.ndarray, dt_forward: float,
+           dt_backward: float) -> None:
     """Solve for the sliders at their kinetic forces, the resting masses held at 0.
 
-    The Thomas algorithm on the rows of the moving masses, the solution in ``rows[_SOLUTION]``.
+    The Thomas algorithm on the rows of the moving masses for the chain in column w, the
+    solution in ``work[_SOLUTION]``.
     """
     n = state.shape[0]
     previous_upper, previous_out = 0.0, 0.0
     for i in range(n):
         mode = state[i]
-        rhs = rows[_RHS, i]
+        rhs = work[_RHS, i, w]
         value = rhs - dt_forward if mode == _FORWARD else rhs + dt_backward
-        lower = rows[_OFF, max(i - 1, 0)] if i > 0 else 0.0
+        lower = work[_OFF, max(i - 1, 0), w] if i > 0 else 0.0
         below_moving = i > 0 and state[max(i - 1, 0)] != _REST
         above_moving = i < n - 1 and state[min(i + 1, n - 1)] != _REST
         previous_upper, previous_out = _eliminate(
-            rows[_DIAG, i], lower, rows[_OFF, i], value, mode != _REST, below_moving,
+            work[_DIAG, i, w], lower, work[_OFF, i, w], value, mode != _REST, below_moving,
             above_moving, previous_upper, previous_out)
-        rows[_SCRATCH, i] = previous_upper
-        rows[_SOLUTION, i] = previous_out
+        work[_SCRATCH, i, w] = previous_upper
+        work[_SOLUTION, i, w] = previous_out
     for i in range(n - 2, -1, -1):
-        value = rows[_SOLUTION, i]
-        substituted = value - rows[_SCRATCH, i] * rows[_SOLUTION, i + 1]
-        rows[_SOLUTION, i] = substituted if state[i] != _REST else value
+        value = work[_SOLUTION, i, w]
+        substituted = value - work[_SCRATCH, i, w] * work[_SOLUTION, i + 1, w]
+        work[_SOLUTION, i, w] = substituted if state[i] != _REST else value
 
 
 @kernel(inline="always")
-def _update_modes(rows: np.ndarray, state: np.ndarray, b: int, dt: float,
+def _update_modes(work: np.ndarray, w: int, state: np.ndarray, b: int, dt: float,
                   release_forward: float, release_backward: float, slide_forward: float,
                   slide_backward: float, ground_force: np.ndarray) -> bool:
     """Release the resting masses past their static limits, stop the sliders that would turn.
@@ -138,10 +178,10 @@ def _update_modes(rows: np.ndarray, state: np.ndarray, b: int, dt: float,
         if state[i] == _REST:
             coupled = 0.0  # the row's off-diagonal part times the solution
             if i > 0:
-                coupled += rows[_OFF, i - 1] * rows[_SOLUTION, i - 1]
+                coupled += work[_OFF, i - 1, w] * work[_SOLUTION, i - 1, w]
             if i < n - 1:
-                coupled += rows[_OFF, i] * rows[_SOLUTION, i + 1]
-            hold = (coupled - rows[_RHS, i]) / dt
+                coupled += work[_OFF, i, w] * work[_SOLUTION, i + 1, w]
+            hold = (coupled - work[_RHS, i, w]) / dt
             if hold < release_forward:
                 state[i] = _FORWARD
                 changed = True
@@ -151,12 +191,12 @@ def _update_modes(rows: np.ndarray, state: np.ndarray, b: int, dt: float,
             else:
                 ground_force[b, i] = hold
         elif state[i] == _FORWARD:
-            if rows[_SOLUTION, i] < 0.0:
+            if work[_SOLUTION, i, w] < 0.0:
                 state[i] = _REST
                 changed = True
             else:
                 ground_force[b, i] = slide_forward
-        elif rows[_SOLUTION, i] > 0.0:
+        elif work[_SOLUTION, i, w] > 0.0:
             state[i] = _REST
             changed = True
         else:
@@ -174,8 +214,8 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
     (B, N) arrays: ``force`` holds all forces but the ground's at the start of the step,
     ``link_damping`` the velocity gain ``beta_j`` of every link (B, N-1), ``cos_slope`` (B,)
     the normal force's slope. Writes the velocity after the step (``new_velocity``, which may
-    be ``velocity``) and the ground forces (positive forward). ``work`` is a (W, 6, N) buffer
-    for blocks of W chains and ``modes`` a (B, N) int buffer that keeps each mass's rest /
+    be ``velocity``) and the ground forces (positive forward). ``work`` is a (ROWS, N, W)
+    buffer for blocks of W chains and ``modes`` a (B, N) int buffer that keeps each mass's rest /
     slide state between steps.
 
     Each mass rests (``v+ = 0``, its ground force whatever holds it, within the static limits
@@ -196,7 +236,7 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
     0) gives inf instead of raising, which spares every division its test.
     """
     batch, n = velocity.shape
-    block = work.shape[0]
+    block = work.shape[2]
     spikes = law.model == SPIKES
     if spikes:
         mu_forward, mu_backward, static_forward, static_backward = 0.0, np.inf, 0.0, np.inf
@@ -209,44 +249,22 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
         stop = min(start + block, batch)
         for b in range(start, stop):
             normal = weight * cos_slope[b]
-            _chain_rows(work[b - start], velocity, force, b, mass, theta_dt, dt, link_damping,
+            _chain_rows(work, b - start, velocity, force, b, mass, theta_dt, dt, link_damping,
                         modes[b], dt * (mu_forward * normal), dt * (mu_backward * normal))
-        if spikes:  # the first solve from the last step's assignment, the block side by side
-            for b in range(start, stop):
-                w = b - start
-                above_moving = n > 1 and modes[b, min(1, n - 1)] != _REST
-                upper, out = _eliminate(work[w, _DIAG, 0], 0.0, work[w, _OFF, 0],
-                                        work[w, _VALUE, 0], modes[b, 0] != _REST, False,
-                                        above_moving, 0.0, 0.0)
-                work[w, _SCRATCH, 0] = upper
-                work[w, _SOLUTION, 0] = out
-            for i in range(1, n):
-                for b in range(start, stop):
-                    w = b - start
-                    above_moving = i < n - 1 and modes[b, min(i + 1, n - 1)] != _REST
-                    upper, out = _eliminate(work[w, _DIAG, i], work[w, _OFF, i - 1],
-                                            work[w, _OFF, i], work[w, _VALUE, i],
-                                            modes[b, i] != _REST, modes[b, i - 1] != _REST,
-                                            above_moving, work[w, _SCRATCH, i - 1],
-                                            work[w, _SOLUTION, i - 1])
-                    work[w, _SCRATCH, i] = upper
-                    work[w, _SOLUTION, i] = out
-            for i in range(n - 2, -1, -1):
-                for b in range(start, stop):
-                    w = b - start
-                    value = work[w, _SOLUTION, i]
-                    substituted = value - work[w, _SCRATCH, i] * work[w, _SOLUTION, i + 1]
-                    work[w, _SOLUTION, i] = substituted if modes[b, i] != _REST else value
+        # the spikes' first solve from the last step's assignment, the block side by side
+        # (a lone chain solves alone)
+        solved = spikes and stop - start > 1
+        if solved:
+            _block_solve(work, n, stop - start)
         for b in range(start, stop):
-            rows, state = work[b - start], modes[b]
+            w, state = b - start, modes[b]
             normal = weight * cos_slope[b]
             forward, backward = mu_forward * normal, mu_backward * normal
             dt_forward, dt_backward = dt * forward, dt * backward
             release_forward, release_backward = -(static_forward * normal), static_backward * normal
             slide_forward, slide_backward = 0.0 - forward, backward
-            solved = spikes
-            settled = spikes and not _update_modes(
-                rows, state, b, dt, release_forward, release_backward, slide_forward,
+            settled = solved and not _update_modes(
+                work, w, state, b, dt, release_forward, release_backward, slide_forward,
                 slide_backward, ground_force)
             # if that does not settle, and for friction, start with every mass at rest
             for attempt in range(2):
@@ -257,13 +275,14 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
                         state[i] = _REST
                 # the block's solve above was the first of attempt 0
                 for _ in range(1 if solved and attempt == 0 else 0, 4 * n + 4):
-                    _solve(rows, state, dt_forward, dt_backward)
-                    if not _update_modes(rows, state, b, dt, release_forward, release_backward,
-                                         slide_forward, slide_backward, ground_force):
+                    _solve(work, w, state, dt_forward, dt_backward)
+                    if not _update_modes(work, w, state, b, dt, release_forward,
+                                         release_backward, slide_forward, slide_backward,
+                                         ground_force):
                         settled = True
                         break
             for i in range(n):
-                mode, value = state[i], rows[_SOLUTION, i]
+                mode, value = state[i], work[_SOLUTION, i, w]
                 sliding = max(value, 0.0) if mode == _FORWARD else min(value, 0.0)
                 new_velocity[b, i] = 0.0 if mode == _REST else sliding
 
@@ -275,7 +294,7 @@ class ImplicitWork(NamedTuple):
     link_gain: np.ndarray  # N s/m, the controller's du/dl' as the step uses it (B, N-1)
     start_force: np.ndarray  # N, the actuator forces at the start of the step (B, N-1)
     velocity_before: np.ndarray  # m/s, the velocities at the start of the step (B, N)
-    matrix: np.ndarray  # the tridiagonal systems and their solves, a block of W (W, 6, N)
+    matrix: np.ndarray  # the tridiagonal systems and their solves, a block of W (ROWS, N, W)
     modes: np.ndarray  # rest / forward / backward of each mass, kept between steps (B, N)
 
 
@@ -284,7 +303,7 @@ def implicit_work(batch: int, n: int) -> ImplicitWork:
     return ImplicitWork(link_beta=np.zeros((batch, n - 1)), link_gain=np.zeros((batch, n - 1)),
                         start_force=np.zeros((batch, n - 1)),
                         velocity_before=np.zeros((batch, n)),
-                        matrix=np.zeros((min(batch, BLOCK), 6, n)),
+                        matrix=np.zeros((ROWS, n, min(batch, BLOCK))),
                         modes=np.zeros((batch, n), dtype=np.int64))
 
 
