@@ -51,17 +51,33 @@ BLOCK = 16
 @kernel(inline="always")
 def _chain_rows(work: np.ndarray, w: int, velocity: np.ndarray, force: np.ndarray, b: int,
                 mass: float, theta_dt: float, dt: float, link_damping: np.ndarray,
-                state: np.ndarray, dt_forward: float, dt_backward: float) -> None:
+                state: np.ndarray, dt_forward: float, dt_backward: float, prologue: bool,
+                damping: float, gain: np.ndarray, actuator_force: np.ndarray,
+                before: np.ndarray, link_gain: np.ndarray, start_force: np.ndarray) -> None:
     """Chain b's tridiagonal matrix (its diagonal and off-diagonal) and right-hand side.
 
     In column w of ``work``; also the right-hand side with the kinetic forces of the sliders
     of ``state`` (``dt_forward`` and ``dt_backward`` are ``dt mu N``) and which masses move.
-    ``theta_dt`` is ``theta dt``.
+    ``theta_dt`` is ``theta dt``. With ``prologue`` it first keeps the chain's velocities
+    (``before``), the controller's ``gain`` (``link_gain``) and ``actuator_force``
+    (``start_force``), and writes the link velocity gains ``link_damping = damping + gain``.
     """
     n = velocity.shape[1]
     previous = 0.0  # the coupling of the link before mass i
     for i in range(n):
-        coupling = theta_dt * link_damping[b, i] if i < n - 1 else 0.0
+        coupling = 0.0
+        if i < n - 1:
+            if prologue:
+                link_gain[b, i] = gain[b, i]
+                start_force[b, i] = actuator_force[b, i]
+                beta = damping + gain[b, i]
+                link_damping[b, i] = beta
+            else:
+                beta = link_damping[b, i]
+            coupling = theta_dt * beta
+        speed = velocity[b, i]
+        if prologue:
+            before[b, i] = speed
         diag = mass
         if i > 0:
             diag += previous
@@ -69,7 +85,7 @@ def _chain_rows(work: np.ndarray, w: int, velocity: np.ndarray, force: np.ndarra
             diag += coupling
         work[_DIAG, i, w] = diag
         work[_OFF, i, w] = -coupling
-        value = diag * velocity[b, i]
+        value = diag * speed
         if i > 0:
             value += -previous * velocity[b, i - 1]
         if i < n - 1:
@@ -204,6 +220,103 @@ def _update_modes(work: np.ndarray, w: int, state: np.ndarray, b: int, dt: float
     return changed
 
 
+@kernel(inline="always")
+def _ground_block(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
+                  link_damping: np.ndarray, cos_slope: np.ndarray, law: GroundLaw,
+                  new_velocity: np.ndarray, ground_force: np.ndarray, work: np.ndarray,
+                  modes: np.ndarray, start: int, stop: int, prologue: bool, epilogue: bool,
+                  damping: float, gain: np.ndarray, actuator_force: np.ndarray,
+                  before: np.ndarray, link_gain: np.ndarray, start_force: np.ndarray,
+                  saturation: float) -> bool:
+    """:func:`implicit_ground_step_into` for the chains ``start`` to ``stop`` (one block).
+
+    With ``prologue`` the chain rows first keep what :func:`implicit_velocity_step_into`
+    keeps of the start of the step (:func:`_chain_rows`); with ``epilogue`` each chain's
+    actuator forces follow its velocities (:func:`_applied_forces`). True if an actuator
+    saturated (with ``epilogue``).
+    """
+    n = velocity.shape[1]
+    spikes = law.model == SPIKES
+    if spikes:
+        mu_forward, mu_backward, static_forward, static_backward = 0.0, np.inf, 0.0, np.inf
+    else:
+        mu_forward, mu_backward = law.mu_forward, law.mu_backward
+        static_forward, static_backward = law.mu_static_forward, law.mu_static_backward
+    theta_dt = THETA * dt
+    weight = mass * law.gravity
+    for b in range(start, stop):
+        normal = weight * cos_slope[b]
+        _chain_rows(work, b - start, velocity, force, b, mass, theta_dt, dt, link_damping,
+                    modes[b], dt * (mu_forward * normal), dt * (mu_backward * normal), prologue,
+                    damping, gain, actuator_force, before, link_gain, start_force)
+    # the spikes' first solve from the last step's assignment, the block side by side
+    # (a lone chain solves alone)
+    solved = spikes and stop - start > 1
+    if solved:
+        _block_solve(work, n, stop - start)
+    saturated = False
+    for b in range(start, stop):
+        w, state = b - start, modes[b]
+        normal = weight * cos_slope[b]
+        forward, backward = mu_forward * normal, mu_backward * normal
+        dt_forward, dt_backward = dt * forward, dt * backward
+        release_forward, release_backward = -(static_forward * normal), static_backward * normal
+        slide_forward, slide_backward = 0.0 - forward, backward
+        settled = solved and not _update_modes(
+            work, w, state, b, dt, release_forward, release_backward, slide_forward,
+            slide_backward, ground_force)
+        # if that does not settle, and for friction, start with every mass at rest
+        for attempt in range(2):
+            if settled:
+                break
+            if attempt == 1 or not spikes:
+                for i in range(n):
+                    state[i] = _REST
+            # the block's solve above was the first of attempt 0
+            for _ in range(1 if solved and attempt == 0 else 0, 4 * n + 4):
+                _solve(work, w, state, dt_forward, dt_backward)
+                if not _update_modes(work, w, state, b, dt, release_forward,
+                                     release_backward, slide_forward, slide_backward,
+                                     ground_force):
+                    settled = True
+                    break
+        for i in range(n):
+            mode, value = state[i], work[_SOLUTION, i, w]
+            sliding = max(value, 0.0) if mode == _FORWARD else min(value, 0.0)
+            new_velocity[b, i] = 0.0 if mode == _REST else sliding
+        if epilogue and _applied_forces(new_velocity, force, b, before, link_gain, start_force,
+                                        saturation, actuator_force):
+            saturated = True
+    return saturated
+
+
+@kernel(inline="always")
+def _applied_forces(velocity: np.ndarray, force: np.ndarray, b: int, before: np.ndarray,
+                    link_gain: np.ndarray, start_force: np.ndarray, saturation: float,
+                    actuator_force: np.ndarray) -> bool:
+    """Chain b's actuator forces ``u + (du/dl') (l'+ - l')`` after the step; the saturated.
+
+    An actuator whose force would pass ``saturation`` is held at the limit instead: its
+    start-of-step force becomes the limit (``force`` changed to match) and its ``du/dl'`` 0,
+    for the step to be solved again. True if one saturated.
+    """
+    saturated = False
+    for j in range(velocity.shape[1] - 1):
+        gain = link_gain[b, j]
+        change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
+        applied = start_force[b, j] + THETA * gain * change
+        actuator_force[b, j] = applied
+        if gain != 0.0 and abs(applied) > saturation:
+            limit = saturation if applied > 0.0 else -saturation
+            tension = limit - start_force[b, j]
+            force[b, j + 1] += tension
+            force[b, j] -= tension
+            start_force[b, j] = limit
+            link_gain[b, j] = 0.0
+            saturated = True
+    return saturated
+
+
 @kernel(error_model="numpy")
 def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
                               link_damping: np.ndarray, cos_slope: np.ndarray, law: GroundLaw,
@@ -235,56 +348,12 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
     Compiled with numpy's error model: a division by zero (none of the pivots or ``dt`` is
     0) gives inf instead of raising, which spares every division its test.
     """
-    batch, n = velocity.shape
     block = work.shape[2]
-    spikes = law.model == SPIKES
-    if spikes:
-        mu_forward, mu_backward, static_forward, static_backward = 0.0, np.inf, 0.0, np.inf
-    else:
-        mu_forward, mu_backward = law.mu_forward, law.mu_backward
-        static_forward, static_backward = law.mu_static_forward, law.mu_static_backward
-    theta_dt = THETA * dt
-    weight = mass * law.gravity
-    for start in range(0, batch, block):
-        stop = min(start + block, batch)
-        for b in range(start, stop):
-            normal = weight * cos_slope[b]
-            _chain_rows(work, b - start, velocity, force, b, mass, theta_dt, dt, link_damping,
-                        modes[b], dt * (mu_forward * normal), dt * (mu_backward * normal))
-        # the spikes' first solve from the last step's assignment, the block side by side
-        # (a lone chain solves alone)
-        solved = spikes and stop - start > 1
-        if solved:
-            _block_solve(work, n, stop - start)
-        for b in range(start, stop):
-            w, state = b - start, modes[b]
-            normal = weight * cos_slope[b]
-            forward, backward = mu_forward * normal, mu_backward * normal
-            dt_forward, dt_backward = dt * forward, dt * backward
-            release_forward, release_backward = -(static_forward * normal), static_backward * normal
-            slide_forward, slide_backward = 0.0 - forward, backward
-            settled = solved and not _update_modes(
-                work, w, state, b, dt, release_forward, release_backward, slide_forward,
-                slide_backward, ground_force)
-            # if that does not settle, and for friction, start with every mass at rest
-            for attempt in range(2):
-                if settled:
-                    break
-                if attempt == 1 or not spikes:
-                    for i in range(n):
-                        state[i] = _REST
-                # the block's solve above was the first of attempt 0
-                for _ in range(1 if solved and attempt == 0 else 0, 4 * n + 4):
-                    _solve(work, w, state, dt_forward, dt_backward)
-                    if not _update_modes(work, w, state, b, dt, release_forward,
-                                         release_backward, slide_forward, slide_backward,
-                                         ground_force):
-                        settled = True
-                        break
-            for i in range(n):
-                mode, value = state[i], work[_SOLUTION, i, w]
-                sliding = max(value, 0.0) if mode == _FORWARD else min(value, 0.0)
-                new_velocity[b, i] = 0.0 if mode == _REST else sliding
+    for start in range(0, velocity.shape[0], block):
+        _ground_block(velocity, force, mass, dt, link_damping, cos_slope, law, new_velocity,
+                      ground_force, work, modes, start, min(start + block, velocity.shape[0]),
+                      False, False, 0.0, link_damping, link_damping, velocity, link_damping,
+                      link_damping, np.inf)
 
 
 class ImplicitWork(NamedTuple):
@@ -324,48 +393,40 @@ def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: f
     solved again. Afterwards ``work.start_force`` holds the actuator forces of the start of
     the step as used, and ``actuator_force`` the forces the actuators applied. True if an
     actuator saturated (``work.start_force`` then differs from the forces given).
+
+    It runs block by block (:data:`BLOCK` chains): the copies of the start of the step, the
+    solve and the applied forces of a block at once, a block with a saturated actuator solved
+    again on its own. A chain solved again without a change is solved to the same bits (its
+    solve starts from the assignment it settled on), so the result is that of solving the
+    whole batch again.
     """
-    n = velocity.shape[1]
-    before = work.velocity_before
-    for b in range(velocity.shape[0]):
-        for i in range(n):
-            before[b, i] = velocity[b, i]
-        for j in range(n - 1):
-            work.link_gain[b, j] = link_damping[b, j]
-            work.start_force[b, j] = actuator_force[b, j]
-            work.link_beta[b, j] = damping + link_damping[b, j]
+    batch, n = velocity.shape
+    before, link_gain, start_force = work.velocity_before, work.link_gain, work.start_force
+    block = work.matrix.shape[2]
     any_saturated = False
-    for sweep in range(n):
-        if sweep > 0:  # solve again from the start of the step, the saturated gains 0
-            for b in range(velocity.shape[0]):
-                for i in range(n):
-                    velocity[b, i] = before[b, i]
+    for start in range(0, batch, block):  # block by block (the chains do not interact)
+        stop = min(start + block, batch)
+        saturated = False
+        for sweep in range(n):
+            if sweep > 0:  # solve again from the start of the step, the saturated gains 0
+                for b in range(start, stop):
+                    for i in range(n):
+                        velocity[b, i] = before[b, i]
+                    for j in range(n - 1):
+                        work.link_beta[b, j] = damping + link_gain[b, j]
+            saturated = _ground_block(
+                velocity, force, mass, dt, work.link_beta, cos_slope, law, velocity,
+                ground_force, work.matrix, work.modes, start, stop, sweep == 0, True, damping,
+                link_damping, actuator_force, before, link_gain, start_force, saturation)
+            if not saturated:
+                break
+            any_saturated = True
+        if saturated:  # the last sweep saturated: the forces with the gains it left
+            for b in range(start, stop):
                 for j in range(n - 1):
-                    work.link_beta[b, j] = damping + work.link_gain[b, j]
-        implicit_ground_step_into(velocity, force, mass, dt, work.link_beta, cos_slope, law,
-                                  velocity, ground_force, work.matrix, work.modes)
-        saturated = False  # and the forces the actuators applied, if none saturates
-        for b in range(velocity.shape[0]):
-            for j in range(n - 1):
-                gain = work.link_gain[b, j]
-                change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
-                applied = work.start_force[b, j] + THETA * gain * change
-                actuator_force[b, j] = applied
-                if gain != 0.0 and abs(applied) > saturation:
-                    limit = saturation if applied > 0.0 else -saturation
-                    tension = limit - work.start_force[b, j]
-                    force[b, j + 1] += tension
-                    force[b, j] -= tension
-                    work.start_force[b, j] = limit
-                    work.link_gain[b, j] = 0.0
-                    saturated = True
-        if not saturated:
-            return any_saturated
-        any_saturated = True
-    for b in range(velocity.shape[0]):  # the last sweep saturated
-        for j in range(n - 1):
-            change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
-            actuator_force[b, j] = work.start_force[b, j] + THETA * work.link_gain[b, j] * change
+                    change = ((velocity[b, j] - before[b, j])
+                              - (velocity[b, j + 1] - before[b, j + 1]))
+                    actuator_force[b, j] = start_force[b, j] + THETA * link_gain[b, j] * change
     return any_saturated
 
 
