@@ -45,7 +45,7 @@ _DIAG, _OFF, _RHS, _VALUE, _SCRATCH, _SOLUTION, _MOVING = 0, 1, 2, 3, 4, 5, 6
 ROWS = 7
 
 #: worms whose first solve runs interleaved, row by row (their Thomas chains side by side)
-BLOCK = 16
+BLOCK = 32
 
 
 @kernel(inline="always")
@@ -232,7 +232,7 @@ def _ground_block(velocity: np.ndarray, force: np.ndarray, mass: float, dt: floa
 
     With ``prologue`` the chain rows first keep what :func:`implicit_velocity_step_into`
     keeps of the start of the step (:func:`_chain_rows`); with ``epilogue`` each chain's
-    actuator forces follow its velocities (:func:`_applied_forces`). True if an actuator
+    actuator forces follow its velocities (:func:`_applied_force`). True if an actuator
     saturated (with ``epilogue``).
     """
     n = velocity.shape[1]
@@ -280,41 +280,44 @@ def _ground_block(velocity: np.ndarray, force: np.ndarray, mass: float, dt: floa
                                      ground_force):
                     settled = True
                     break
+        previous = 0.0  # the change of the velocity of mass i - 1 over the step
         for i in range(n):
             mode, value = state[i], work[_SOLUTION, i, w]
             sliding = max(value, 0.0) if mode == _FORWARD else min(value, 0.0)
-            new_velocity[b, i] = 0.0 if mode == _REST else sliding
-        if epilogue and _applied_forces(new_velocity, force, b, before, link_gain, start_force,
-                                        saturation, actuator_force):
-            saturated = True
+            speed = 0.0 if mode == _REST else sliding
+            new_velocity[b, i] = speed
+            if epilogue:  # the actuator forces as the velocities come
+                change = speed - before[b, i]
+                if i > 0 and _applied_force(previous - change, force, b, i - 1, link_gain,
+                                            start_force, saturation, actuator_force):
+                    saturated = True
+                previous = change
     return saturated
 
 
 @kernel(inline="always")
-def _applied_forces(velocity: np.ndarray, force: np.ndarray, b: int, before: np.ndarray,
-                    link_gain: np.ndarray, start_force: np.ndarray, saturation: float,
-                    actuator_force: np.ndarray) -> bool:
-    """Chain b's actuator forces ``u + (du/dl') (l'+ - l')`` after the step; the saturated.
+def _applied_force(change: float, force: np.ndarray, b: int, j: int, link_gain: np.ndarray,
+                   start_force: np.ndarray, saturation: float,
+                   actuator_force: np.ndarray) -> bool:
+    """Link j's actuator force ``u + (du/dl') (l'+ - l')`` after the step; True if saturated.
 
-    An actuator whose force would pass ``saturation`` is held at the limit instead: its
-    start-of-step force becomes the limit (``force`` changed to match) and its ``du/dl'`` 0,
-    for the step to be solved again. True if one saturated.
+    ``change`` is the change of the link's velocity over the step. An actuator whose force
+    would pass ``saturation`` is held at the limit instead: its start-of-step force becomes
+    the limit (``force`` changed to match) and its ``du/dl'`` 0, for the step to be solved
+    again.
     """
-    saturated = False
-    for j in range(velocity.shape[1] - 1):
-        gain = link_gain[b, j]
-        change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
-        applied = start_force[b, j] + THETA * gain * change
-        actuator_force[b, j] = applied
-        if gain != 0.0 and abs(applied) > saturation:
-            limit = saturation if applied > 0.0 else -saturation
-            tension = limit - start_force[b, j]
-            force[b, j + 1] += tension
-            force[b, j] -= tension
-            start_force[b, j] = limit
-            link_gain[b, j] = 0.0
-            saturated = True
-    return saturated
+    gain = link_gain[b, j]
+    applied = start_force[b, j] + THETA * gain * change
+    actuator_force[b, j] = applied
+    if gain != 0.0 and abs(applied) > saturation:
+        limit = saturation if applied > 0.0 else -saturation
+        tension = limit - start_force[b, j]
+        force[b, j + 1] += tension
+        force[b, j] -= tension
+        start_force[b, j] = limit
+        link_gain[b, j] = 0.0
+        return True
+    return False
 
 
 @kernel(error_model="numpy")
