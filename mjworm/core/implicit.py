@@ -178,46 +178,82 @@ def _solve(work: np.ndarray, w: int, state: np.ndarray, dt_forward: float,
 
 
 @kernel(inline="always")
-def _update_modes(work: np.ndarray, w: int, state: np.ndarray, b: int, dt: float,
-                  release_forward: float, release_backward: float, slide_forward: float,
-                  slide_backward: float, ground_force: np.ndarray) -> bool:
-    """Release the resting masses past their static limits, stop the sliders that would turn.
+def _update_mode(work: np.ndarray, w: int, state: np.ndarray, i: int, b: int, dt: float,
+                 release_forward: float, release_backward: float, slide_forward: float,
+                 slide_backward: float, ground_force: np.ndarray) -> bool:
+    """Release mass i if it rests past its static limits, stop it if it slides and would turn.
 
     ``release_forward`` and ``release_backward`` are the static limits ``-mu_sf N`` and
     ``mu_sb N``, ``slide_forward`` and ``slide_backward`` the sliders' forces ``0 - mu_f N``
-    and ``mu_b N``. Writes the ground forces of the masses that keep their state; True if any
-    changed.
+    and ``mu_b N``. Writes its ground force if it keeps its state; True if that changed.
     """
     n = state.shape[0]
-    changed = False
-    for i in range(n):
-        if state[i] == _REST:
-            coupled = 0.0  # the row's off-diagonal part times the solution
-            if i > 0:
-                coupled += work[_OFF, i - 1, w] * work[_SOLUTION, i - 1, w]
-            if i < n - 1:
-                coupled += work[_OFF, i, w] * work[_SOLUTION, i + 1, w]
-            hold = (coupled - work[_RHS, i, w]) / dt
-            if hold < release_forward:
-                state[i] = _FORWARD
-                changed = True
-            elif hold > release_backward:
-                state[i] = _BACKWARD
-                changed = True
-            else:
-                ground_force[b, i] = hold
-        elif state[i] == _FORWARD:
-            if work[_SOLUTION, i, w] < 0.0:
-                state[i] = _REST
-                changed = True
-            else:
-                ground_force[b, i] = slide_forward
-        elif work[_SOLUTION, i, w] > 0.0:
+    if state[i] == _REST:
+        coupled = 0.0  # the row's off-diagonal part times the solution
+        if i > 0:
+            coupled += work[_OFF, i - 1, w] * work[_SOLUTION, i - 1, w]
+        if i < n - 1:
+            coupled += work[_OFF, i, w] * work[_SOLUTION, i + 1, w]
+        hold = (coupled - work[_RHS, i, w]) / dt
+        if hold < release_forward:
+            state[i] = _FORWARD
+            return True
+        if hold > release_backward:
+            state[i] = _BACKWARD
+            return True
+        ground_force[b, i] = hold
+    elif state[i] == _FORWARD:
+        if work[_SOLUTION, i, w] < 0.0:
             state[i] = _REST
+            return True
+        ground_force[b, i] = slide_forward
+    elif work[_SOLUTION, i, w] > 0.0:
+        state[i] = _REST
+        return True
+    else:
+        ground_force[b, i] = slide_backward
+    return False
+
+
+@kernel(inline="always")
+def _settle(work: np.ndarray, w: int, state: np.ndarray, b: int, dt: float,
+            release_forward: float, release_backward: float, slide_forward: float,
+            slide_backward: float, ground_force: np.ndarray, new_velocity: np.ndarray,
+            epilogue: bool, before: np.ndarray, link_gain: np.ndarray,
+            start_force: np.ndarray, saturation: float,
+            actuator_force: np.ndarray) -> tuple[bool, bool]:
+    """Every mass's :func:`_update_mode` after a solve; the velocities and forces if settled.
+
+    Writes chain b's velocities (:func:`_speed`) and with ``epilogue`` its actuator forces
+    (:func:`_applied_force`, without the saturation's changes) from the states before the
+    update, in the same pass. Returns (settled: no state changed, done: settled and no
+    actuator saturated); unless done the caller writes them again from the final states.
+    """
+    changed = pending = False
+    previous = 0.0  # the change of the velocity of mass i - 1 over the step
+    for i in range(state.shape[0]):
+        speed = _speed(state, work, i, w)  # of the state before the update
+        if _update_mode(work, w, state, i, b, dt, release_forward, release_backward,
+                        slide_forward, slide_backward, ground_force):
             changed = True
-        else:
-            ground_force[b, i] = slide_backward
-    return changed
+        new_velocity[b, i] = speed
+        if epilogue:
+            change = speed - before[b, i]
+            if i > 0:
+                gain = link_gain[b, i - 1]
+                applied = start_force[b, i - 1] + THETA * gain * (previous - change)
+                actuator_force[b, i - 1] = applied
+                pending |= (gain != 0.0) & (abs(applied) > saturation)
+            previous = change
+    return not changed, not changed and not pending
+
+
+@kernel(inline="always")
+def _speed(state: np.ndarray, work: np.ndarray, i: int, w: int) -> float:
+    """Mass i's velocity after the step: the solution's, 0 at rest, no sign change."""
+    mode, value = state[i], work[_SOLUTION, i, w]
+    sliding = max(value, 0.0) if mode == _FORWARD else min(value, 0.0)
+    return 0.0 if mode == _REST else sliding
 
 
 @kernel(inline="always")
@@ -262,9 +298,12 @@ def _ground_block(velocity: np.ndarray, force: np.ndarray, mass: float, dt: floa
         dt_forward, dt_backward = dt * forward, dt * backward
         release_forward, release_backward = -(static_forward * normal), static_backward * normal
         slide_forward, slide_backward = 0.0 - forward, backward
-        settled = solved and not _update_modes(
-            work, w, state, b, dt, release_forward, release_backward, slide_forward,
-            slide_backward, ground_force)
+        settled = done = False
+        if solved:  # the block's solve was the first of attempt 0
+            settled, done = _settle(work, w, state, b, dt, release_forward, release_backward,
+                                    slide_forward, slide_backward, ground_force, new_velocity,
+                                    epilogue, before, link_gain, start_force, saturation,
+                                    actuator_force)
         # if that does not settle, and for friction, start with every mass at rest
         for attempt in range(2):
             if settled:
@@ -275,16 +314,17 @@ def _ground_block(velocity: np.ndarray, force: np.ndarray, mass: float, dt: floa
             # the block's solve above was the first of attempt 0
             for _ in range(1 if solved and attempt == 0 else 0, 4 * n + 4):
                 _solve(work, w, state, dt_forward, dt_backward)
-                if not _update_modes(work, w, state, b, dt, release_forward,
-                                     release_backward, slide_forward, slide_backward,
-                                     ground_force):
-                    settled = True
+                settled, done = _settle(work, w, state, b, dt, release_forward,
+                                        release_backward, slide_forward, slide_backward,
+                                        ground_force, new_velocity, epilogue, before,
+                                        link_gain, start_force, saturation, actuator_force)
+                if settled:
                     break
+        if done:
+            continue
         previous = 0.0  # the change of the velocity of mass i - 1 over the step
         for i in range(n):
-            mode, value = state[i], work[_SOLUTION, i, w]
-            sliding = max(value, 0.0) if mode == _FORWARD else min(value, 0.0)
-            speed = 0.0 if mode == _REST else sliding
+            speed = _speed(state, work, i, w)
             new_velocity[b, i] = speed
             if epilogue:  # the actuator forces as the velocities come
                 change = speed - before[b, i]
