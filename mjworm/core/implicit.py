@@ -35,113 +35,332 @@ from mjworm.core.kernel import kernel
 from mjworm.core.params import IMPLICIT_THETA as THETA
 
 _REST, _FORWARD, _BACKWARD = 0, 1, 2
-_LOWER, _DIAG, _UPPER, _RHS, _SCRATCH, _SOLUTION = 0, 1, 2, 3, 4, 5
+#: the rows of the work buffer of a block of chains, (ROWS, N, W): each chain's matrix's
+#: diagonal and off-diagonal (``-theta dt beta_j``, the matrix is symmetric), right-hand
+#: side, right-hand side with the sliders' kinetic forces, the elimination's upper factors,
+#: the solution, and 1 for a moving mass, 0 for a resting one; chain w of the block in
+#: column w (the block's chains side by side, which the block's solve runs on in vector
+#: registers)
+_DIAG, _OFF, _RHS, _VALUE, _SCRATCH, _SOLUTION, _MOVING = 0, 1, 2, 3, 4, 5, 6
+ROWS = 7
 
 #: worms whose first solve runs interleaved, row by row (their Thomas chains side by side)
-BLOCK = 16
+BLOCK = 32
 
 
 @kernel(inline="always")
-def _chain_rows(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray, rhs: np.ndarray,
-                velocity: np.ndarray, force: np.ndarray, b: int,
-                mass: float, dt: float, link_damping: np.ndarray) -> None:
-    """Chain b's tridiagonal matrix (its three diagonals) and right-hand side."""
-    n = velocity.shape[1]
-    for i in range(n):
-        diag[i] = mass
-        lower[i] = 0.0
-        upper[i] = 0.0
-    for j in range(n - 1):
-        coupling = THETA * dt * link_damping[b, j]
-        diag[j] += coupling
-        diag[j + 1] += coupling
-        upper[j] = -coupling
-        lower[j + 1] = -coupling
-    for i in range(n):
-        value = diag[i] * velocity[b, i]
-        if i > 0:
-            value += lower[i] * velocity[b, i - 1]
-        if i < n - 1:
-            value += upper[i] * velocity[b, i + 1]
-        rhs[i] = value + dt * force[b, i]
+def _chain_rows(work: np.ndarray, w: int, velocity: np.ndarray, force: np.ndarray, b: int,
+                mass: float, theta_dt: float, dt: float, link_damping: np.ndarray,
+                state: np.ndarray, dt_forward: float, dt_backward: float, prologue: bool,
+                damping: float, gain: np.ndarray, actuator_force: np.ndarray,
+                before: np.ndarray, link_gain: np.ndarray, start_force: np.ndarray) -> None:
+    """Chain b's tridiagonal matrix (its diagonal and off-diagonal) and right-hand side.
 
-
-@kernel(inline="always")
-def _forward_row(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray, rhs: np.ndarray,
-                 scratch: np.ndarray, solution: np.ndarray, state: np.ndarray, i: int,
-                 dt: float, forward: float, backward: float, previous_upper: float,
-                 previous_out: float) -> tuple[float, float]:
-    """Row i of the Thomas algorithm's elimination on the moving masses (resting ones held).
-
-    ``forward`` and ``backward`` are the kinetic forces ``mu N`` of the sliders, the previous
-    values row i - 1's results (0 for the first row); returns row i's, also stored (0 for a
-    resting mass). Every case is computed and the row's one chosen, without branches: the
-    interleaved solve's masses change from chain to chain, which no branch predictor follows.
+    In column w of ``work``; also the right-hand side with the kinetic forces of the sliders
+    of ``state`` (``dt_forward`` and ``dt_backward`` are ``dt mu N``) and which masses move.
+    ``theta_dt`` is ``theta dt``. With ``prologue`` it first keeps the chain's velocities
+    (``before``), the controller's ``gain`` (``link_gain``) and ``actuator_force``
+    (``start_force``), and writes the link velocity gains ``link_damping = damping + gain``.
     """
-    n = state.shape[0]
-    mode = state[i]
-    value = rhs[i] - dt * forward if mode == _FORWARD else rhs[i] + dt * backward
-    below = lower[i] if i > 0 and state[max(i - 1, 0)] != _REST else 0.0
-    inverse = 1.0 / (diag[i] - below * previous_upper)
-    above = upper[i] if i < n - 1 and state[min(i + 1, n - 1)] != _REST else 0.0
-    moving = mode != _REST
+    n = velocity.shape[1]
+    previous = 0.0  # the coupling of the link before mass i
+    for i in range(n):
+        coupling = 0.0
+        if i < n - 1:
+            if prologue:
+                link_gain[b, i] = gain[b, i]
+                start_force[b, i] = actuator_force[b, i]
+                beta = damping + gain[b, i]
+                link_damping[b, i] = beta
+            else:
+                beta = link_damping[b, i]
+            coupling = theta_dt * beta
+        speed = velocity[b, i]
+        if prologue:
+            before[b, i] = speed
+        diag = mass
+        if i > 0:
+            diag += previous
+        if i < n - 1:
+            diag += coupling
+        work[_DIAG, i, w] = diag
+        work[_OFF, i, w] = -coupling
+        value = diag * speed
+        if i > 0:
+            value += -previous * velocity[b, i - 1]
+        if i < n - 1:
+            value += -coupling * velocity[b, i + 1]
+        rhs = value + dt * force[b, i]
+        work[_RHS, i, w] = rhs
+        mode = state[i]
+        work[_VALUE, i, w] = rhs - dt_forward if mode == _FORWARD else rhs + dt_backward
+        work[_MOVING, i, w] = 0.0 if mode == _REST else 1.0
+        previous = coupling
+
+
+@kernel(inline="always")
+def _eliminate(diag: float, lower: float, upper: float, value: float, moving: bool,
+               below_moving: bool, above_moving: bool, previous_upper: float,
+               previous_out: float) -> tuple[float, float]:
+    """A row of the Thomas algorithm's elimination on the moving masses (resting ones held).
+
+    ``lower`` and ``upper`` are the row's off-diagonal entries, ``value`` its right-hand side
+    with the sliders' kinetic forces, the previous values row i - 1's results (0 for the first
+    row); returns the row's (0 for a resting mass). Every case is computed and the row's one
+    chosen, without branches: the masses' states change from mass to mass and from chain to
+    chain, which no branch predictor follows.
+    """
+    below = lower if below_moving else 0.0
+    inverse = 1.0 / (diag - below * previous_upper)
+    above = upper if above_moving else 0.0
     upper_out = above * inverse if moving else 0.0
     out = (value - below * previous_out) * inverse if moving else 0.0
-    scratch[i] = upper_out
-    solution[i] = out
     return upper_out, out
 
 
 @kernel(inline="always")
-def _back_row(scratch: np.ndarray, solution: np.ndarray, state: np.ndarray, i: int) -> None:
-    """Row i (< N - 1) of the Thomas algorithm's back substitution (a resting mass keeps 0)."""
-    value = solution[i]
-    substituted = value - scratch[i] * solution[i + 1]
-    solution[i] = substituted if state[i] != _REST else value
+def _block_solve(work: np.ndarray, n: int, width: int) -> None:
+    """The solve of :func:`_solve` for the first ``width`` chains of ``work``, side by side.
+
+    Row by row, each row for all the chains (independent recurrences, in vector registers),
+    with the states in ``work[_MOVING]``. The last row's upper factor (never used) takes the
+    row's own state for its neighbour's.
+    """
+    for w in range(width):
+        upper, out = _eliminate(work[_DIAG, 0, w], 0.0, work[_OFF, 0, w], work[_VALUE, 0, w],
+                                work[_MOVING, 0, w] != 0.0, False,
+                                work[_MOVING, min(1, n - 1), w] != 0.0, 0.0, 0.0)
+        work[_SCRATCH, 0, w] = upper
+        work[_SOLUTION, 0, w] = out
+    for i in range(1, n):
+        above = min(i + 1, n - 1)
+        for w in range(width):
+            upper, out = _eliminate(work[_DIAG, i, w], work[_OFF, i - 1, w], work[_OFF, i, w],
+                                    work[_VALUE, i, w], work[_MOVING, i, w] != 0.0,
+                                    work[_MOVING, i - 1, w] != 0.0,
+                                    work[_MOVING, above, w] != 0.0, work[_SCRATCH, i - 1, w],
+                                    work[_SOLUTION, i - 1, w])
+            work[_SCRATCH, i, w] = upper
+            work[_SOLUTION, i, w] = out
+    for i in range(n - 2, -1, -1):
+        for w in range(width):
+            value = work[_SOLUTION, i, w]
+            substituted = value - work[_SCRATCH, i, w] * work[_SOLUTION, i + 1, w]
+            work[_SOLUTION, i, w] = substituted if work[_MOVING, i, w] != 0.0 else value
 
 
 @kernel(inline="always")
-def _update_modes(lower: np.ndarray, upper: np.ndarray, rhs: np.ndarray, solution: np.ndarray,
-                  state: np.ndarray, b: int, dt: float, normal: float,
-                  mu_forward: float, mu_backward: float, static_forward: float,
-                  static_backward: float, ground_force: np.ndarray) -> bool:
-    """Release the resting masses past their static limits, stop the sliders that would turn.
+def _solve(work: np.ndarray, w: int, state: np.ndarray, dt_forward: float,
+           dt_backward: float) -> None:
+    """Solve for the sliders at their kinetic forces, the resting masses held at 0.
 
-    Writes the ground forces of the masses that keep their state; True if any changed.
+    The Thomas algorithm on the rows of the moving masses for the chain in column w, the
+    solution in ``work[_SOLUTION]``.
     """
     n = state.shape[0]
-    changed = False
+    previous_upper, previous_out = 0.0, 0.0
     for i in range(n):
-        if state[i] == _REST:
-            coupled = 0.0  # the row's off-diagonal part times the solution
-            if i > 0:
-                coupled += lower[i] * solution[i - 1]
-            if i < n - 1:
-                coupled += upper[i] * solution[i + 1]
-            hold = (coupled - rhs[i]) / dt
-            if hold < -(static_forward * normal):
-                state[i] = _FORWARD
-                changed = True
-            elif hold > static_backward * normal:
-                state[i] = _BACKWARD
-                changed = True
-            else:
-                ground_force[b, i] = hold
-        elif state[i] == _FORWARD:
-            if solution[i] < 0.0:
-                state[i] = _REST
-                changed = True
-            else:
-                ground_force[b, i] = 0.0 - mu_forward * normal
-        elif solution[i] > 0.0:
+        mode = state[i]
+        rhs = work[_RHS, i, w]
+        value = rhs - dt_forward if mode == _FORWARD else rhs + dt_backward
+        lower = work[_OFF, max(i - 1, 0), w] if i > 0 else 0.0
+        below_moving = i > 0 and state[max(i - 1, 0)] != _REST
+        above_moving = i < n - 1 and state[min(i + 1, n - 1)] != _REST
+        previous_upper, previous_out = _eliminate(
+            work[_DIAG, i, w], lower, work[_OFF, i, w], value, mode != _REST, below_moving,
+            above_moving, previous_upper, previous_out)
+        work[_SCRATCH, i, w] = previous_upper
+        work[_SOLUTION, i, w] = previous_out
+    for i in range(n - 2, -1, -1):
+        value = work[_SOLUTION, i, w]
+        substituted = value - work[_SCRATCH, i, w] * work[_SOLUTION, i + 1, w]
+        work[_SOLUTION, i, w] = substituted if state[i] != _REST else value
+
+
+@kernel(inline="always")
+def _update_mode(work: np.ndarray, w: int, state: np.ndarray, i: int, b: int, dt: float,
+                 release_forward: float, release_backward: float, slide_forward: float,
+                 slide_backward: float, ground_force: np.ndarray) -> bool:
+    """Release mass i if it rests past its static limits, stop it if it slides and would turn.
+
+    ``release_forward`` and ``release_backward`` are the static limits ``-mu_sf N`` and
+    ``mu_sb N``, ``slide_forward`` and ``slide_backward`` the sliders' forces ``0 - mu_f N``
+    and ``mu_b N``. Writes its ground force if it keeps its state; True if that changed.
+    """
+    n = state.shape[0]
+    if state[i] == _REST:
+        coupled = 0.0  # the row's off-diagonal part times the solution
+        if i > 0:
+            coupled += work[_OFF, i - 1, w] * work[_SOLUTION, i - 1, w]
+        if i < n - 1:
+            coupled += work[_OFF, i, w] * work[_SOLUTION, i + 1, w]
+        hold = (coupled - work[_RHS, i, w]) / dt
+        if hold < release_forward:
+            state[i] = _FORWARD
+            return True
+        if hold > release_backward:
+            state[i] = _BACKWARD
+            return True
+        ground_force[b, i] = hold
+    elif state[i] == _FORWARD:
+        if work[_SOLUTION, i, w] < 0.0:
             state[i] = _REST
+            return True
+        ground_force[b, i] = slide_forward
+    elif work[_SOLUTION, i, w] > 0.0:
+        state[i] = _REST
+        return True
+    else:
+        ground_force[b, i] = slide_backward
+    return False
+
+
+@kernel(inline="always")
+def _settle(work: np.ndarray, w: int, state: np.ndarray, b: int, dt: float,
+            release_forward: float, release_backward: float, slide_forward: float,
+            slide_backward: float, ground_force: np.ndarray, new_velocity: np.ndarray,
+            epilogue: bool, before: np.ndarray, link_gain: np.ndarray,
+            start_force: np.ndarray, saturation: float,
+            actuator_force: np.ndarray) -> tuple[bool, bool]:
+    """Every mass's :func:`_update_mode` after a solve; the velocities and forces if settled.
+
+    Writes chain b's velocities (:func:`_speed`) and with ``epilogue`` its actuator forces
+    (:func:`_applied_force`, without the saturation's changes) from the states before the
+    update, in the same pass. Returns (settled: no state changed, done: settled and no
+    actuator saturated); unless done the caller writes them again from the final states.
+    """
+    changed = pending = False
+    previous = 0.0  # the change of the velocity of mass i - 1 over the step
+    for i in range(state.shape[0]):
+        speed = _speed(state, work, i, w)  # of the state before the update
+        if _update_mode(work, w, state, i, b, dt, release_forward, release_backward,
+                        slide_forward, slide_backward, ground_force):
             changed = True
-        else:
-            ground_force[b, i] = mu_backward * normal
-    return changed
+        new_velocity[b, i] = speed
+        if epilogue:
+            change = speed - before[b, i]
+            if i > 0:
+                gain = link_gain[b, i - 1]
+                applied = start_force[b, i - 1] + THETA * gain * (previous - change)
+                actuator_force[b, i - 1] = applied
+                pending |= (gain != 0.0) & (abs(applied) > saturation)
+            previous = change
+    return not changed, not changed and not pending
 
 
-@kernel
+@kernel(inline="always")
+def _speed(state: np.ndarray, work: np.ndarray, i: int, w: int) -> float:
+    """Mass i's velocity after the step: the solution's, 0 at rest, no sign change."""
+    mode, value = state[i], work[_SOLUTION, i, w]
+    sliding = max(value, 0.0) if mode == _FORWARD else min(value, 0.0)
+    return 0.0 if mode == _REST else sliding
+
+
+@kernel(inline="always")
+def _ground_block(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
+                  link_damping: np.ndarray, cos_slope: np.ndarray, law: GroundLaw,
+                  new_velocity: np.ndarray, ground_force: np.ndarray, work: np.ndarray,
+                  modes: np.ndarray, start: int, stop: int, prologue: bool, epilogue: bool,
+                  damping: float, gain: np.ndarray, actuator_force: np.ndarray,
+                  before: np.ndarray, link_gain: np.ndarray, start_force: np.ndarray,
+                  saturation: float) -> bool:
+    """:func:`implicit_ground_step_into` for the chains ``start`` to ``stop`` (one block).
+
+    With ``prologue`` the chain rows first keep what :func:`implicit_velocity_step_into`
+    keeps of the start of the step (:func:`_chain_rows`); with ``epilogue`` each chain's
+    actuator forces follow its velocities (:func:`_applied_force`). True if an actuator
+    saturated (with ``epilogue``).
+    """
+    n = velocity.shape[1]
+    spikes = law.model == SPIKES
+    if spikes:
+        mu_forward, mu_backward, static_forward, static_backward = 0.0, np.inf, 0.0, np.inf
+    else:
+        mu_forward, mu_backward = law.mu_forward, law.mu_backward
+        static_forward, static_backward = law.mu_static_forward, law.mu_static_backward
+    theta_dt = THETA * dt
+    weight = mass * law.gravity
+    for b in range(start, stop):
+        normal = weight * cos_slope[b]
+        _chain_rows(work, b - start, velocity, force, b, mass, theta_dt, dt, link_damping,
+                    modes[b], dt * (mu_forward * normal), dt * (mu_backward * normal), prologue,
+                    damping, gain, actuator_force, before, link_gain, start_force)
+    # the spikes' first solve from the last step's assignment, the block side by side
+    # (a lone chain solves alone)
+    solved = spikes and stop - start > 1
+    if solved:
+        _block_solve(work, n, stop - start)
+    saturated = False
+    for b in range(start, stop):
+        w, state = b - start, modes[b]
+        normal = weight * cos_slope[b]
+        forward, backward = mu_forward * normal, mu_backward * normal
+        dt_forward, dt_backward = dt * forward, dt * backward
+        release_forward, release_backward = -(static_forward * normal), static_backward * normal
+        slide_forward, slide_backward = 0.0 - forward, backward
+        settled = done = False
+        if solved:  # the block's solve was the first of attempt 0
+            settled, done = _settle(work, w, state, b, dt, release_forward, release_backward,
+                                    slide_forward, slide_backward, ground_force, new_velocity,
+                                    epilogue, before, link_gain, start_force, saturation,
+                                    actuator_force)
+        # if that does not settle, and for friction, start with every mass at rest
+        for attempt in range(2):
+            if settled:
+                break
+            if attempt == 1 or not spikes:
+                for i in range(n):
+                    state[i] = _REST
+            # the block's solve above was the first of attempt 0
+            for _ in range(1 if solved and attempt == 0 else 0, 4 * n + 4):
+                _solve(work, w, state, dt_forward, dt_backward)
+                settled, done = _settle(work, w, state, b, dt, release_forward,
+                                        release_backward, slide_forward, slide_backward,
+                                        ground_force, new_velocity, epilogue, before,
+                                        link_gain, start_force, saturation, actuator_force)
+                if settled:
+                    break
+        if done:
+            continue
+        previous = 0.0  # the change of the velocity of mass i - 1 over the step
+        for i in range(n):
+            speed = _speed(state, work, i, w)
+            new_velocity[b, i] = speed
+            if epilogue:  # the actuator forces as the velocities come
+                change = speed - before[b, i]
+                if i > 0 and _applied_force(previous - change, force, b, i - 1, link_gain,
+                                            start_force, saturation, actuator_force):
+                    saturated = True
+                previous = change
+    return saturated
+
+
+@kernel(inline="always")
+def _applied_force(change: float, force: np.ndarray, b: int, j: int, link_gain: np.ndarray,
+                   start_force: np.ndarray, saturation: float,
+                   actuator_force: np.ndarray) -> bool:
+    """Link j's actuator force ``u + (du/dl') (l'+ - l')`` after the step; True if saturated.
+
+    ``change`` is the change of the link's velocity over the step. An actuator whose force
+    would pass ``saturation`` is held at the limit instead: its start-of-step force becomes
+    the limit (``force`` changed to match) and its ``du/dl'`` 0, for the step to be solved
+    again.
+    """
+    gain = link_gain[b, j]
+    applied = start_force[b, j] + THETA * gain * change
+    actuator_force[b, j] = applied
+    if gain != 0.0 and abs(applied) > saturation:
+        limit = saturation if applied > 0.0 else -saturation
+        tension = limit - start_force[b, j]
+        force[b, j + 1] += tension
+        force[b, j] -= tension
+        start_force[b, j] = limit
+        link_gain[b, j] = 0.0
+        return True
+    return False
+
+
+@kernel(error_model="numpy")
 def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: float,
                               link_damping: np.ndarray, cos_slope: np.ndarray, law: GroundLaw,
                               new_velocity: np.ndarray, ground_force: np.ndarray,
@@ -151,8 +370,8 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
     (B, N) arrays: ``force`` holds all forces but the ground's at the start of the step,
     ``link_damping`` the velocity gain ``beta_j`` of every link (B, N-1), ``cos_slope`` (B,)
     the normal force's slope. Writes the velocity after the step (``new_velocity``, which may
-    be ``velocity``) and the ground forces (positive forward). ``work`` is a (W, 6, N) buffer
-    for blocks of W chains and ``modes`` a (B, N) int buffer that keeps each mass's rest /
+    be ``velocity``) and the ground forces (positive forward). ``work`` is a (ROWS, N, W)
+    buffer for blocks of W chains and ``modes`` a (B, N) int buffer that keeps each mass's rest /
     slide state between steps.
 
     Each mass rests (``v+ = 0``, its ground force whatever holds it, within the static limits
@@ -168,80 +387,16 @@ def implicit_ground_step_into(velocity: np.ndarray, force: np.ndarray, mass: flo
     a chain of dependent divisions); a chain whose assignment changes goes on alone. Each
     chain's arithmetic is the same either way. With ``beta = 0`` it is the per-mass law of
     :mod:`mjworm.core.ground`.
+
+    Compiled with numpy's error model: a division by zero (none of the pivots or ``dt`` is
+    0) gives inf instead of raising, which spares every division its test.
     """
-    batch, n = velocity.shape
-    block = work.shape[0]
-    spikes = law.model == SPIKES
-    if spikes:
-        mu_forward, mu_backward, static_forward, static_backward = 0.0, np.inf, 0.0, np.inf
-    else:
-        mu_forward, mu_backward = law.mu_forward, law.mu_backward
-        static_forward, static_backward = law.mu_static_forward, law.mu_static_backward
-    for start in range(0, batch, block):
-        stop = min(start + block, batch)
-        for b in range(start, stop):
-            rows = work[b - start]
-            _chain_rows(rows[_LOWER], rows[_DIAG], rows[_UPPER], rows[_RHS], velocity, force, b,
-                        mass, dt, link_damping)
-        if spikes:  # the first solve from the last step's assignment, the block side by side
-            for b in range(start, stop):
-                normal = mass * law.gravity * cos_slope[b]
-                rows = work[b - start]
-                _forward_row(rows[_LOWER], rows[_DIAG], rows[_UPPER], rows[_RHS], rows[_SCRATCH],
-                             rows[_SOLUTION], modes[b], 0, dt, mu_forward * normal,
-                             mu_backward * normal, 0.0, 0.0)
-            for i in range(1, n):
-                for b in range(start, stop):
-                    rows = work[b - start]
-                    normal = mass * law.gravity * cos_slope[b]
-                    _forward_row(rows[_LOWER], rows[_DIAG], rows[_UPPER], rows[_RHS],
-                                 rows[_SCRATCH], rows[_SOLUTION], modes[b], i, dt,
-                                 mu_forward * normal, mu_backward * normal,
-                                 rows[_SCRATCH, i - 1], rows[_SOLUTION, i - 1])
-            for i in range(n - 2, -1, -1):
-                for b in range(start, stop):
-                    rows = work[b - start]
-                    _back_row(rows[_SCRATCH], rows[_SOLUTION], modes[b], i)
-        for b in range(start, stop):
-            rows, state = work[b - start], modes[b]
-            lower, diag, upper, rhs = rows[_LOWER], rows[_DIAG], rows[_UPPER], rows[_RHS]
-            scratch, solution = rows[_SCRATCH], rows[_SOLUTION]
-            normal = mass * law.gravity * cos_slope[b]
-            forward, backward = mu_forward * normal, mu_backward * normal
-            solved = spikes
-            settled = spikes and not _update_modes(
-                lower, upper, rhs, solution, state, b, dt, normal, mu_forward, mu_backward,
-                static_forward, static_backward, ground_force)
-            # if that does not settle, and for friction, start with every mass at rest
-            for attempt in range(2):
-                if settled:
-                    break
-                if attempt == 1 or not spikes:
-                    for i in range(n):
-                        state[i] = _REST
-                # the block's solve above was the first of attempt 0
-                for _ in range(1 if solved and attempt == 0 else 0, 4 * n + 4):
-                    # solve for the sliders at their kinetic force, the resting masses held
-                    # at 0 (the Thomas algorithm on the rows of the moving masses)
-                    previous_upper, previous_out = 0.0, 0.0
-                    for i in range(n):
-                        previous_upper, previous_out = _forward_row(
-                            lower, diag, upper, rhs, scratch, solution, state, i, dt, forward,
-                            backward, previous_upper, previous_out)
-                    for i in range(n - 2, -1, -1):
-                        _back_row(scratch, solution, state, i)
-                    if not _update_modes(lower, upper, rhs, solution, state, b, dt, normal,
-                                         mu_forward, mu_backward, static_forward,
-                                         static_backward, ground_force):
-                        settled = True
-                        break
-            for i in range(n):
-                if state[i] == _REST:
-                    new_velocity[b, i] = 0.0
-                elif state[i] == _FORWARD:
-                    new_velocity[b, i] = max(solution[i], 0.0)
-                else:
-                    new_velocity[b, i] = min(solution[i], 0.0)
+    block = work.shape[2]
+    for start in range(0, velocity.shape[0], block):
+        _ground_block(velocity, force, mass, dt, link_damping, cos_slope, law, new_velocity,
+                      ground_force, work, modes, start, min(start + block, velocity.shape[0]),
+                      False, False, 0.0, link_damping, link_damping, velocity, link_damping,
+                      link_damping, np.inf)
 
 
 class ImplicitWork(NamedTuple):
@@ -251,7 +406,7 @@ class ImplicitWork(NamedTuple):
     link_gain: np.ndarray  # N s/m, the controller's du/dl' as the step uses it (B, N-1)
     start_force: np.ndarray  # N, the actuator forces at the start of the step (B, N-1)
     velocity_before: np.ndarray  # m/s, the velocities at the start of the step (B, N)
-    matrix: np.ndarray  # the tridiagonal systems and their solves, a block of W (W, 6, N)
+    matrix: np.ndarray  # the tridiagonal systems and their solves, a block of W (ROWS, N, W)
     modes: np.ndarray  # rest / forward / backward of each mass, kept between steps (B, N)
 
 
@@ -260,11 +415,11 @@ def implicit_work(batch: int, n: int) -> ImplicitWork:
     return ImplicitWork(link_beta=np.zeros((batch, n - 1)), link_gain=np.zeros((batch, n - 1)),
                         start_force=np.zeros((batch, n - 1)),
                         velocity_before=np.zeros((batch, n)),
-                        matrix=np.zeros((min(batch, BLOCK), 6, n)),
+                        matrix=np.zeros((ROWS, n, min(batch, BLOCK))),
                         modes=np.zeros((batch, n), dtype=np.int64))
 
 
-@kernel
+@kernel(error_model="numpy")
 def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: float,
                                 dt: float, damping: float, link_damping: np.ndarray,
                                 saturation: float, cos_slope: np.ndarray, law: GroundLaw,
@@ -281,49 +436,40 @@ def implicit_velocity_step_into(velocity: np.ndarray, force: np.ndarray, mass: f
     solved again. Afterwards ``work.start_force`` holds the actuator forces of the start of
     the step as used, and ``actuator_force`` the forces the actuators applied. True if an
     actuator saturated (``work.start_force`` then differs from the forces given).
+
+    It runs block by block (:data:`BLOCK` chains): the copies of the start of the step, the
+    solve and the applied forces of a block at once, a block with a saturated actuator solved
+    again on its own. A chain solved again without a change is solved to the same bits (its
+    solve starts from the assignment it settled on), so the result is that of solving the
+    whole batch again.
     """
-    n = velocity.shape[1]
-    before = work.velocity_before
-    for b in range(velocity.shape[0]):
-        for i in range(n):
-            before[b, i] = velocity[b, i]
-        for j in range(n - 1):
-            work.link_gain[b, j] = link_damping[b, j]
-            work.start_force[b, j] = actuator_force[b, j]
-            work.link_beta[b, j] = damping + link_damping[b, j]
+    batch, n = velocity.shape
+    before, link_gain, start_force = work.velocity_before, work.link_gain, work.start_force
+    block = work.matrix.shape[2]
     any_saturated = False
-    for sweep in range(n):
-        if sweep > 0:  # solve again from the start of the step, the saturated gains 0
-            for b in range(velocity.shape[0]):
-                for i in range(n):
-                    velocity[b, i] = before[b, i]
-                for j in range(n - 1):
-                    work.link_beta[b, j] = damping + work.link_gain[b, j]
-        implicit_ground_step_into(velocity, force, mass, dt, work.link_beta, cos_slope, law,
-                                  velocity, ground_force, work.matrix, work.modes)
+    for start in range(0, batch, block):  # block by block (the chains do not interact)
+        stop = min(start + block, batch)
         saturated = False
-        for b in range(velocity.shape[0]):
-            for j in range(n - 1):
-                gain = work.link_gain[b, j]
-                if gain == 0.0:
-                    continue
-                change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
-                applied = work.start_force[b, j] + THETA * gain * change
-                if abs(applied) > saturation:
-                    limit = saturation if applied > 0.0 else -saturation
-                    tension = limit - work.start_force[b, j]
-                    force[b, j + 1] += tension
-                    force[b, j] -= tension
-                    work.start_force[b, j] = limit
-                    work.link_gain[b, j] = 0.0
-                    saturated = True
-        if not saturated:
-            break
-        any_saturated = True
-    for b in range(velocity.shape[0]):
-        for j in range(n - 1):
-            change = (velocity[b, j] - before[b, j]) - (velocity[b, j + 1] - before[b, j + 1])
-            actuator_force[b, j] = work.start_force[b, j] + THETA * work.link_gain[b, j] * change
+        for sweep in range(n):
+            if sweep > 0:  # solve again from the start of the step, the saturated gains 0
+                for b in range(start, stop):
+                    for i in range(n):
+                        velocity[b, i] = before[b, i]
+                    for j in range(n - 1):
+                        work.link_beta[b, j] = damping + link_gain[b, j]
+            saturated = _ground_block(
+                velocity, force, mass, dt, work.link_beta, cos_slope, law, velocity,
+                ground_force, work.matrix, work.modes, start, stop, sweep == 0, True, damping,
+                link_damping, actuator_force, before, link_gain, start_force, saturation)
+            if not saturated:
+                break
+            any_saturated = True
+        if saturated:  # the last sweep saturated: the forces with the gains it left
+            for b in range(start, stop):
+                for j in range(n - 1):
+                    change = ((velocity[b, j] - before[b, j])
+                              - (velocity[b, j + 1] - before[b, j + 1]))
+                    actuator_force[b, j] = start_force[b, j] + THETA * link_gain[b, j] * change
     return any_saturated
 
 
