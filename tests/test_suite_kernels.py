@@ -162,8 +162,10 @@ def test_gait_observations_are_the_loops_interval_state(measure):
 def test_interval_actuator_load_is_numpys_max(values, duration):
     """u_act of eq. 11: numpy's max of the peaks, or of the integrals over the duration (0
     before any step), NaN included."""
-    def same(a: float, b: float) -> bool:  # bitwise, any NaN for a NaN
-        return bool(np.isnan(a) and np.isnan(b)) or bits(np.float64(a)) == bits(np.float64(b))
+    def same(a: float, b: float) -> bool:  # equal, any NaN for a NaN
+        # not bitwise: which of two equal zeros numpy's max returns (0.0 or -0.0) depends on
+        # its reduction order (hypothesis found np.max([0.0, -0.0]) == -0.0)
+        return bool(np.isnan(a) and np.isnan(b)) or a == b
 
     values = np.array(values)
     assert same(interval_actuator_load(values, values, duration, False), np.max(values))
