@@ -161,6 +161,11 @@ def _solve(work: np.ndarray, w: int, state: np.ndarray, dt_forward: float,
     previous_upper, previous_out = 0.0, 0.0
     for i in range(n):
         mode = state[i]
+        if mode == _REST:  # held at 0: what the elimination gives it, without its division
+            previous_upper, previous_out = 0.0, 0.0
+            work[_SCRATCH, i, w] = 0.0
+            work[_SOLUTION, i, w] = 0.0
+            continue
         rhs = work[_RHS, i, w]
         value = rhs - dt_forward if mode == _FORWARD else rhs + dt_backward
         lower = work[_OFF, max(i - 1, 0), w] if i > 0 else 0.0
@@ -172,9 +177,8 @@ def _solve(work: np.ndarray, w: int, state: np.ndarray, dt_forward: float,
         work[_SCRATCH, i, w] = previous_upper
         work[_SOLUTION, i, w] = previous_out
     for i in range(n - 2, -1, -1):
-        value = work[_SOLUTION, i, w]
-        substituted = value - work[_SCRATCH, i, w] * work[_SOLUTION, i + 1, w]
-        work[_SOLUTION, i, w] = substituted if state[i] != _REST else value
+        if state[i] != _REST:
+            work[_SOLUTION, i, w] -= work[_SCRATCH, i, w] * work[_SOLUTION, i + 1, w]
 
 
 @kernel(inline="always")
