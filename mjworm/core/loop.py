@@ -232,6 +232,18 @@ class Samples(NamedTuple):
     checked_maxima: Maxima  # the run's maxima up to that instant
 
 
+@kernel(inline="always")
+def max_of(values: np.ndarray, divisor: float) -> float:
+    """The largest of a 1-D array's values each divided by ``divisor`` (1.0: the values as
+    they are, to the bit), NaN if any is NaN, as numpy's max."""
+    result = values[0] / divisor
+    for i in range(1, values.shape[0]):
+        value = values[i] / divisor
+        if not (result >= value or result != result):
+            result = value
+    return result
+
+
 @kernel
 def all_finite(values: np.ndarray) -> bool:
     """Whether every value of an array is finite."""
@@ -572,16 +584,9 @@ def interval_actuator_load(peak: np.ndarray, integral: np.ndarray, duration: flo
     """N, u_act of eq. 11 of one worm's interval from its |u_j| peaks and u_j integrals (N-1,)
     and its duration: the largest mean force (``mean_measure``; 0 before any step) or the
     largest peak. A NaN load gives NaN, as numpy's max."""
-    if mean_measure and not duration > 0:
-        return 0.0
-    values = integral if mean_measure else peak
-    spread = duration if mean_measure else 1.0
-    load = values[0] / spread if mean_measure else values[0]
-    for j in range(1, values.shape[0]):
-        value = values[j] / spread if mean_measure else values[j]
-        if not (load >= value or load != load):
-            load = value
-    return load
+    if not mean_measure:
+        return max_of(peak, 1.0)
+    return max_of(integral, duration) if duration > 0 else 0.0
 
 
 @kernel

@@ -15,7 +15,13 @@ import numpy as np
 
 from mjworm.core.gait import interval_ended
 from mjworm.core.kernel import copy_into, kernel
-from mjworm.core.loop import all_finite, interval_actuator_load, mean_advance_into, mean_of
+from mjworm.core.loop import (
+    all_finite,
+    interval_actuator_load,
+    max_of,
+    mean_advance_into,
+    mean_of,
+)
 
 
 @kernel(inline="always")
@@ -28,16 +34,6 @@ def _clip(value: float, low: float, high: float) -> float:
     if not value <= high:
         value = high
     return value
-
-
-@kernel(inline="always")
-def _max_of(values: np.ndarray) -> float:
-    """``values.max()`` of a 1-D array (NaN if any is NaN)."""
-    result = values[0]
-    for i in range(1, values.shape[0]):
-        if not (result >= values[i] or result != result):
-            result = values[i]
-    return result
 
 
 @kernel
@@ -134,7 +130,8 @@ def rewards_into(x: np.ndarray, mean_before: np.ndarray, duration: float,
     """Each worm's reward (B,) of the control step of ``duration`` s just taken."""
     for b in range(x.shape[0]):
         speed = (mean_of(x[b]) - mean_before[b]) / duration
-        out[b] = reward_value(speed, _max_of(peak_spike[b]), _max_of(peak_actuator[b]),
+        out[b] = reward_value(speed, max_of(peak_spike[b], 1.0),
+                              max_of(peak_actuator[b], 1.0),
                               reference_speed, spike_force_max, actuator_force_max, margin)
 
 
@@ -147,8 +144,8 @@ def info_into(steps: np.ndarray, dt: float, x: np.ndarray, mean_start: np.ndarra
     mean_advance_into(x, mean_start, distance)
     for b in range(x.shape[0]):
         time[b] = steps[b] * dt
-        spike_force[b] = _max_of(peak_spike[b])
-        actuator_force[b] = _max_of(peak_actuator[b])
+        spike_force[b] = max_of(peak_spike[b], 1.0)
+        actuator_force[b] = max_of(peak_actuator[b], 1.0)
 
 
 #: Bits of what :func:`step_outcome_into` returns.
