@@ -98,12 +98,20 @@ class Gears(NamedTuple):
 
 
 @kernel(inline="always")
-def requested_frequency(requested: float, floor: float, n: int, a: int, epsilon: float,
-                        rest_length: float, slope_rad: float, gravity: float) -> float:
-    """Hz, a requested frequency clipped to ``[floor, f_max(a)]`` (no bound off an uphill
-    slope): what a gearbox that follows requests applies at an interval end."""
-    return min(max(requested, floor),
-               gaits.f_max_or_inf(n, a, epsilon, rest_length, slope_rad, gravity))
+def requested_frequency(requested: float, floor: float, f_max: float) -> float:
+    """Hz, a requested frequency clipped to ``[floor, f_max]`` (f_max of the running gait, inf
+    off an uphill slope): what a gearbox that follows requests applies at an interval end."""
+    return min(max(requested, floor), f_max)
+
+
+@kernel(inline="always")
+def clear_loads_into(worm: int, loads: Loads) -> None:
+    """Start worm ``worm``'s interval loads over (an interval's end), in place."""
+    loads.spike_peak[worm] = 0.0
+    loads.interval_time[worm] = 0.0
+    for j in range(loads.actuator_peak.shape[1]):
+        loads.actuator_peak[worm, j] = 0.0
+        loads.actuator_integral[worm, j] = 0.0
 
 
 @kernel(inline="always")
@@ -115,16 +123,12 @@ def follow_request_into(worm: int, schedule: Schedule, loads: Loads, gears: Gear
     a = gears.current_a[worm]
     if schedule.interval[worm] == n - 1 and int(gears.requests[worm, 0]) != a:
         return False
-    frequency = requested_frequency(gears.requests[worm, 1], gears.frequency_floor, n, a,
-                                    gears.epsilon, gears.rest_length, gears.slope_rad[worm],
-                                    gears.gravity)
+    f_max = gaits.f_max_or_inf(n, a, gears.epsilon, gears.rest_length, gears.slope_rad[worm],
+                               gears.gravity)
+    frequency = requested_frequency(gears.requests[worm, 1], gears.frequency_floor, f_max)
     if not frequency > 0:
         return False
-    loads.spike_peak[worm] = 0.0
-    loads.interval_time[worm] = 0.0
-    for j in range(loads.actuator_peak.shape[1]):
-        loads.actuator_peak[worm, j] = 0.0
-        loads.actuator_integral[worm, j] = 0.0
+    clear_loads_into(worm, loads)
     close_interval_into(worm, schedule.interval_start, schedule.frequency,
                         schedule.displacement, schedule.moving, schedule.interval,
                         schedule.periods, schedule.moving_tables, schedule.stroke)
@@ -800,7 +804,7 @@ class ClosedLoop:
                            gravity=scenario.ramp.gravity)
         self._run = CompiledCall(closed_loop_run)
         self._sample = CompiledCall(sample_into)
-        self._settings: dict[int, Settings] = {}  # by record_every
+        self._settings: dict[tuple, Settings] = {}  # by record_every and the modes
         self._no_samples = no_samples(self.batch, self.n)
         # for reset_worm: a new loop of each worm alone, and its rows of the bundles' arrays
         self._fresh: dict[int, tuple[ClosedLoop, list]] = {}
@@ -852,10 +856,14 @@ class ClosedLoop:
         self.gait_changes[worm] = [dict(c, t=c["t"] + t) for c in fresh.gait_changes[0]]
         self.slope_changes[worm] = []
         self.slope_deg[worm] = fresh.slope_deg[0] if slope_deg is None else float(slope_deg)
+        self._slope_deg_changed()
+
+    def _slope_deg_changed(self) -> None:
+        """After :attr:`slope_deg` changed: the radians and the terrain's sine and cosine, in
+        place (the bundles hold these arrays)."""
         np.radians(self.slope_deg, out=self.slope_rad)
-        self.terrain.sin_slope[:] = np.sin(self.slope_rad)
-        if hasattr(self.terrain, "cos_slope"):
-            self.terrain.cos_slope[:] = np.cos(self.slope_rad)
+        np.sin(self.slope_rad, out=self.terrain.sin_slope)
+        np.cos(self.slope_rad, out=self.terrain.cos_slope)
 
     def new_maxima(self) -> Maxima:
         """Maxima to start a run or a window with: zero loads, the current gain."""
@@ -947,14 +955,13 @@ class ClosedLoop:
         sampled and checked here, and it returns there only when the samples' columns are full
         or the check failed. A faulty step raises the engine's error.
         """
-        settings = self._settings.get(record_every)
         track_loads = self.transitions is not None
-        if settings is None or settings.controlled != self.controlled or \
-                settings.track_loads != track_loads or \
-                settings.follow_requests != (self._following and track_loads):
-            settings = self._settings[record_every] = Settings(
+        key = (record_every, self.controlled, track_loads, self._following and track_loads)
+        settings = self._settings.get(key)
+        if settings is None:
+            settings = self._settings[key] = Settings(
                 dt=self.dt, record_every=int(record_every), track_loads=track_loads,
-                controlled=self.controlled, follow_requests=self._following and track_loads)
+                controlled=self.controlled, follow_requests=key[3])
         physics.set_slope(self.slope_rad)
         run = self._run
         if samples is None:
@@ -1047,8 +1054,7 @@ class ClosedLoop:
 
     def _pop_loads(self, worm: int) -> IntervalLoads:
         result = self.interval_loads(worm)
-        for buffer in self.loads:
-            buffer[worm] = 0.0
+        clear_loads_into(worm, self.loads)
         return result
 
     def observe(self, t: float, x: np.ndarray, spike_force: np.ndarray, u: np.ndarray) -> bool:
@@ -1081,9 +1087,7 @@ class ClosedLoop:
                      "mean_distance": float(advance[worm])})
                 index += 1
             self._next_change[worm] = index
-        np.radians(self.slope_deg, out=self.slope_rad)
-        self.terrain.sin_slope[:] = np.sin(self.slope_rad)
-        self.terrain.cos_slope[:] = np.cos(self.slope_rad)
+        self._slope_deg_changed()
         self.terrain.next_change_at[:] = self._change_at[self._next_change]
         return True
 
@@ -1105,7 +1109,5 @@ class ClosedLoop:
         self.slope_deg[worm] = slope_deg
         self.slope_changes[worm].append(
             {"t": float(t), "slope_deg": slope_deg, "mean_distance": float(advance[worm])})
-        np.radians(self.slope_deg, out=self.slope_rad)
-        self.terrain.sin_slope[:] = np.sin(self.slope_rad)
-        self.terrain.cos_slope[:] = np.cos(self.slope_rad)
+        self._slope_deg_changed()
         return True

@@ -787,10 +787,8 @@ class Gearbox:
             shifted = 1 if self.requested_a > self.gait.a else -1
             new_gait = self.box.table[self.requested_a]
             self.gait = new_gait
-        box = self.box
         f = requested_frequency(self.requested_frequency, self.params.frequency_floor,
-                                int(box.n), int(self.gait.a), float(box.epsilon),
-                                float(box.rest_length), float(slope_rad), float(box.gravity))
+                                self.box.f_max(self.gait.a, slope_rad))
         return Decision(frequency=f, gait=new_gait, shifted=shifted)
 
 
