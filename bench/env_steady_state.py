@@ -12,19 +12,17 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-import numpy as np
-
 from mjworm.core.loop import ClosedLoop
 from mjworm.sim import run as runner
 from mjworm.suite import build_environment
+from mjworm.suite.speed import random_actions
 
 
 def main() -> int:
     env = build_environment("worm", "gait")
     steps = round(6.0 / env.control_timestep())
     spec = env.action_spec()
-    actions = np.random.RandomState(0).uniform(spec.minimum, spec.maximum,
-                                               size=(steps, *spec.shape))
+    actions = random_actions(spec.minimum, spec.maximum, spec.shape, steps)  # as the bench
     sc = replace(env.task.scenario, duration=6.0)
 
     def env_steps() -> float:

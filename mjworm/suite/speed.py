@@ -29,14 +29,15 @@ from mjworm.suite import build_environment
 from mjworm.suite.gym import WormEnv, WormVectorEnv
 
 
-def _random_actions(minimum, maximum, shape, steps: int, seed: int = 0) -> np.ndarray:
+def random_actions(minimum, maximum, shape, steps: int, seed: int = 0) -> np.ndarray:
+    """``steps`` actions of ``shape`` drawn uniformly in [minimum, maximum] (seeded)."""
     return np.random.RandomState(seed).uniform(minimum, maximum, size=(steps, *shape))
 
 
 def dm_env_timer(env, steps: int) -> Callable[[], float]:
     """A timer of a dm-control environment: reset, then ``steps`` random actions."""
     spec = env.action_spec()
-    actions = _random_actions(spec.minimum, spec.maximum, spec.shape, steps)
+    actions = random_actions(spec.minimum, spec.maximum, spec.shape, steps)
 
     def run() -> float:
         start = time.perf_counter()
@@ -63,7 +64,7 @@ def gym_timer(env: WormEnv | WormVectorEnv, steps: int) -> Callable[[], float]:
     """A timer of a Gymnasium environment or vector environment: reset, then ``steps``
     random (batched) actions."""
     space = env.action_space
-    actions = _random_actions(space.low, space.high, space.shape, steps).astype(space.dtype)
+    actions = random_actions(space.low, space.high, space.shape, steps).astype(space.dtype)
 
     def run() -> float:
         start = time.perf_counter()
