@@ -19,13 +19,19 @@ TASKS = [task for _, task in suite.ALL_TASKS]
 SHORT = {"time_limit": 0.3}  # s: short episodes (15 gait or 30 force control steps)
 
 
-def test_import_mjworm_registers_one_id_per_task():
+def test_import_mjworm_registers_two_versions_per_task():
     assert mjworm.__version__
     assert _gymnasium.TASKS == tuple(TASKS)
     ids = {gym_id(task) for task in TASKS}
     assert ids == {"mjworm/WormExample1-v0", "mjworm/WormExample2-v0", "mjworm/WormExample3-v0",
                    "mjworm/WormExample4-v0", "mjworm/WormExample5-v0", "mjworm/WormGait-v0"}
-    assert ids <= set(gym.envs.registry)
+    egocentric = {gym_id(task, 1) for task in TASKS}
+    assert egocentric == {i.replace("-v0", "-v1") for i in ids}
+    assert ids | egocentric <= set(gym.envs.registry)
+    for env_id in egocentric:
+        assert gym.envs.registry[env_id].kwargs["egocentric"] is True
+    with pytest.raises(ValueError, match="version = 2"):
+        gym_id("gait", 2)
 
 
 def test_make_passes_task_keywords():
@@ -38,9 +44,12 @@ def test_make_passes_task_keywords():
         gym.make("mjworm/WormExample1-v0", n=1)
 
 
+@pytest.mark.parametrize("version", [0, 1])
 @pytest.mark.parametrize("task", TASKS)
-def test_gymnasium_env_checker_passes(task):
-    env = gym.make(gym_id(task), **SHORT)
+def test_gymnasium_env_checker_passes(task, version):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # "-v0 is out of date"
+        env = gym.make(gym_id(task, version), **SHORT)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
@@ -66,7 +75,8 @@ def test_render_rgb_array_headless_follows_the_worm():
         env.step(np.array([1.0, 1.0], dtype=np.float32))
     assert not np.array_equal(env.render(), first)
     env.close()
-    assert WormEnv("gait").render() is None
+    with pytest.warns(UserWarning, match="without specifying any render mode"):
+        assert WormEnv("gait").render() is None
 
 
 @pytest.mark.parametrize("task", ["example3", "gait"])
@@ -244,4 +254,5 @@ def test_vector_env_renders_one_frame_per_worm():
     frames = env.render()
     assert len(frames) == 2 and all(f.shape == (48, 64, 3) for f in frames)
     env.close()
-    assert WormVectorEnv(1, "example3", **SHORT).render() is None
+    with pytest.warns(UserWarning, match="without specifying any render mode"):
+        assert WormVectorEnv(1, "example3", **SHORT).render() is None

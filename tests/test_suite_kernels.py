@@ -206,10 +206,12 @@ def test_info_arrays_are_numpys():
     steps, x, start = np.array([0, 7, 123456789]), rng.normal(size=(3, 10)), rng.normal(size=3)
     spike, actuator = rng.uniform(0, 150, (3, 10)), rng.uniform(0, 150, (3, 9))
     spike[1, 4] = np.nan
-    out = np.empty((4, 3))
-    kernels.info_into(steps, 1e-3, x, start, spike, actuator, *out)
+    before, episode_slip = x + rng.normal(scale=0.01, size=(3, 10)), rng.uniform(0, 1, (3, 10))
+    out = np.empty((6, 3))
+    kernels.info_into(steps, 1e-3, x, start, spike, actuator, before, episode_slip, *out)
     expected = [steps * 1e-3, x.sum(axis=1) / 10 - start, spike.max(axis=1),
-                actuator.max(axis=1)]
+                actuator.max(axis=1), np.maximum(before - x, 0.0).max(axis=1),
+                episode_slip.max(axis=1)]
     np.testing.assert_array_equal(bits(out), bits(np.array(expected)))
 
 

@@ -14,7 +14,8 @@ HELP = "train a PPO policy on a suite task (needs mjworm[rl]) and compare it wit
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``TASK [--minutes M] [--timesteps T] [--envs B] [--backend B] [--seeds S] [--out DIR]``."""
+    """``TASK [--minutes M] [--timesteps T] [--envs B] [--backend B] [--seeds S] [--egocentric]
+    [--out DIR]``."""
     parser.add_argument("task", nargs="?", default="gait",
                         help="suite task (default gait; the comparison needs the gait task)")
     parser.add_argument("--minutes", type=float, default=45.0,
@@ -29,6 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="evaluation episodes (seeds 1000..), each policy the same starts")
     parser.add_argument("--time-limit", type=float, default=None, metavar="S",
                         help="episode length in s (default the scenario's duration)")
+    parser.add_argument("--egocentric", action="store_true",
+                        help="train on the egocentric observations of the -v1 ids (no time, "
+                             "positions relative to the centre of mass, backward slip)")
     parser.add_argument("--evaluate-only", action="store_true",
                         help="skip the learning; evaluate the model in --out")
     add_out(parser, "folder for the model, curve and table (default runs/train_TASK)",
@@ -42,6 +46,8 @@ def main(args: argparse.Namespace) -> int:
         raise UsageError(f"--seeds = {args.seeds}: must be >= 1")
     train.check_task(args.task)
     task_kwargs = {} if args.time_limit is None else {"time_limit": args.time_limit}
+    if args.egocentric:
+        task_kwargs["egocentric"] = True
     if args.evaluate_only:
         if not (out / train.MODEL_FILE).exists():
             raise UsageError(f"--out {out}: holds no {train.MODEL_FILE} to evaluate")

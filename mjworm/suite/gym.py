@@ -1,8 +1,11 @@
 """Gymnasium environments of the suite: one worm, and many worms in one compiled batch.
 
-``import mjworm`` registers one id per task of :data:`mjworm.suite.ALL_TASKS` (see
+``import mjworm`` registers two ids per task of :data:`mjworm.suite.ALL_TASKS` (see
 :func:`gym_id`): ``mjworm/WormExample1-v0`` ... ``mjworm/WormExample5-v0`` and
-``mjworm/WormGait-v0``. Keyword arguments of ``gymnasium.make`` go to the task::
+``mjworm/WormGait-v0`` observe absolute positions and the time; the ``-v1`` ids the
+egocentric observations (``egocentric=True``: positions relative to the centre of mass, no
+time, each point's backward slip, the interval's phase in the gait task). Keyword arguments
+of ``gymnasium.make`` go to the task::
 
     import gymnasium as gym
     import mjworm  # registers the ids
@@ -16,7 +19,8 @@
   the dm-control observation flattened in spec order (:attr:`WormEnv.observation_slices` names
   the parts), the action the task's normalised action in [-1, 1] (``physical_actions=True``:
   physical units); ``info["physical_action"]`` is the action applied, in N (force tasks) or
-  ``(a, Hz)`` (gait task).
+  ``(a, Hz)`` (gait task). ``backend="ode"`` runs it on the ODE engine (one worm of the
+  vector environment).
 - :class:`WormVectorEnv` is a ``gymnasium.vector.VectorEnv`` of ``num_envs`` worms stepped as
   one batch by one :class:`~mjworm.core.loop.ClosedLoop` on either engine (``backend="ode"``
   or ``"mujoco"``), with the task's own observation, action and reward code
@@ -105,13 +109,32 @@ class _Frames:
             self.renderer = None
 
 
+#: The keys of the info dict of both environments that :func:`_info_arrays` fills, in order.
+INFO_KEYS = ("time", "distance", "peak_spike_force", "peak_actuator_force", "backward_slip",
+             "max_backward_slip")
+
+
 def _info_arrays(worms: Worms) -> np.ndarray:
-    """Each worm's time since its reset, mean advance since its start and peak spike and
-    actuator forces of the last control step, (4, B) (:func:`kernels.info_into`)."""
-    out = np.empty((4, worms.batch))
+    """Each worm's :data:`INFO_KEYS`, (6, B) (:func:`kernels.info_into`): time since its
+    reset (s), mean advance since its start (m), peak spike and actuator forces of the last
+    control step (N), the largest backward slip of a point over that step (m) and the largest
+    drop of a point below its own highest position since the reset (m; ``max_backward_slip``
+    of ``summary.json``). Both slips are 0 on ideal spikes."""
+    out = np.empty((len(INFO_KEYS), worms.batch))
     kernels.info_into(worms.steps, worms.dt, worms.engine.x, worms.loop.mean_start,
-                      worms.peaks.spike_force, worms.peaks.actuator_force, *out)
+                      worms.peaks.spike_force, worms.peaks.actuator_force, worms.x_before,
+                      worms.loop.slip.backward_slip, *out)
     return out
+
+
+def _warn_no_render_mode(env: Any) -> None:
+    """Gymnasium's warning for ``render()`` without a render mode (as its own envs give)."""
+    gymnasium.logger.warn(
+        "You are calling render method without specifying any render mode. You can specify "
+        f"the render_mode at initialization, e.g. gymnasium.make({env.spec.id!r}, "
+        'render_mode="rgb_array")' if getattr(env, "spec", None) is not None else
+        "You are calling render method without specifying any render mode. You can specify "
+        'the render_mode at initialization, e.g. render_mode="rgb_array"')
 
 
 def _sample(worms: Worms, worm: int) -> dict[str, np.ndarray]:
@@ -126,25 +149,51 @@ def _sample(worms: Worms, worm: int) -> dict[str, np.ndarray]:
             "gain": np.array([float(loop.gain[worm])])}
 
 
+BACKENDS = ("mujoco", "ode")
+
+
 class WormEnv(gymnasium.Env):
-    """One worm of a suite task as a ``gymnasium.Env`` (MuJoCo, the dm-control environment).
+    """One worm of a suite task as a ``gymnasium.Env``.
 
     ``task`` is a suite task name; other keyword arguments go to the task (``n``,
-    ``overrides``, ``time_limit``, ``physical_actions``, ``exact_start``, ...), and
-    ``environment_kwargs`` to dm_control's Environment (``control_timestep``,
-    ``n_sub_steps``). ``render_mode="rgb_array"`` renders with mjworm's video renderer
-    (``width`` x ``height``), headless through EGL.
+    ``overrides``, ``ground``, ``time_limit``, ``physical_actions``, ``exact_start``,
+    ``egocentric``, ...), and ``environment_kwargs`` to dm_control's Environment
+    (``control_timestep``, ``n_sub_steps``). ``render_mode="rgb_array"`` renders with mjworm's
+    video renderer (``width`` x ``height``), headless through EGL.
+
+    ``backend="mujoco"`` (the default) steps the dm-control environment (:attr:`dm_env`,
+    :attr:`time_step`); ``backend="ode"`` one worm of :class:`WormVectorEnv` on the ODE
+    engine, the same episodes (bitwise those of the vector environment, to rounding those
+    of MuJoCo) at a fraction of the cost, without ``dm_env`` and ``time_step`` (None).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
-    def __init__(self, task: str = "gait", *, render_mode: str | None = None, width: int = 640,
-                 height: int = 360, environment_kwargs: dict | None = None,
-                 **task_kwargs: Any) -> None:
+    def __init__(self, task: str = "gait", *, backend: str = "mujoco",
+                 render_mode: str | None = None, width: int = 640, height: int = 360,
+                 environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
+        if backend not in BACKENDS:
+            raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
         self.task_name = task
         self.render_mode = render_mode
+        self.backend = backend
+        #: The one-worm vector environment behind ``backend="ode"`` (None on MuJoCo).
+        self.vector: WormVectorEnv | None = None
+        if backend == "ode":
+            self.vector = WormVectorEnv(1, task, backend="ode", render_mode=render_mode,
+                                        width=width, height=height,
+                                        environment_kwargs=environment_kwargs, **task_kwargs)
+            self.dm_env = self.time_step = None
+            self.task = self.vector.task
+            self.scenario = self.vector.scenario
+            self.physical_action_space = self.vector.physical_action_space
+            self.action_space = self.vector.single_action_space
+            self.observation_space = self.vector.single_observation_space
+            self.observation_slices = self.vector.observation_slices
+            self._frames = None
+            return
         self.dm_env = build_environment("worm", task, task_kwargs, environment_kwargs)
         self.task: Crawl = self.dm_env.task
         self.scenario = self.task.scenario
@@ -163,6 +212,9 @@ class WormEnv(gymnasium.Env):
               ) -> tuple[np.ndarray, dict]:
         """A new episode; ``seed`` fixes its random start (the task's random state)."""
         super().reset(seed=seed)
+        if self.vector is not None:
+            observation, info = self.vector.reset(seed=seed)
+            return observation[0], _first(info)
         if seed is not None:
             self.task._random = np.random.RandomState(seed)  # dm_control's Task keeps it here
         self.time_step = self.dm_env.reset()
@@ -170,6 +222,8 @@ class WormEnv(gymnasium.Env):
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         """One control step: observation, reward in [0, 1], terminated, truncated, info."""
+        if self.vector is not None:
+            return self._vector_step(action)
         action = np.asarray(action, dtype=np.float64)
         self.task.physical_action = None
         try:
@@ -184,23 +238,55 @@ class WormEnv(gymnasium.Env):
         return (self.task.flat_observation.copy(), float(step.reward), False,
                 bool(step.last()), self._info())
 
+    def _vector_step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """:meth:`step` on the one-worm vector environment: its row, and at the end of the
+        episode the last observation (the vector environment has already started over)."""
+        if np.iscomplexobj(action):
+            raise ValueError("action must be real numbers")
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"action of shape {action.shape}: must have shape "
+                             f"{self.action_space.shape}")
+        observation, reward, terminated, truncated, info = self.vector.step(action[None])
+        if terminated[0] or truncated[0]:
+            observation = info["final_obs"]
+            info = info["final_info"]
+        return (observation[0].copy(), float(reward[0]), bool(terminated[0]),
+                bool(truncated[0]), _first(info))
+
     def _info(self, **extra: Any) -> dict:
-        time, distance, spike_force, actuator_force = \
-            _info_arrays(self.dm_env.physics.worms)[:, 0].tolist()
-        return {"physical_action": self._last_physical.copy(), "time": time,
-                "distance": distance, "peak_spike_force": spike_force,
-                "peak_actuator_force": actuator_force, **extra}
+        values = _info_arrays(self.dm_env.physics.worms)[:, 0].tolist()
+        return {"physical_action": self._last_physical.copy(),
+                **dict(zip(INFO_KEYS, values, strict=True)), **extra}
 
     def render(self) -> np.ndarray | None:
-        """The current frame (height, width, 3) with ``render_mode="rgb_array"``."""
-        if self._frames is None:
+        """The current frame (height, width, 3) with ``render_mode="rgb_array"``; without a
+        render mode None, with Gymnasium's warning."""
+        if self.render_mode is None:
+            _warn_no_render_mode(self)
             return None
+        if self.vector is not None:
+            return self.vector.render()[0]
         return self._frames.frame(_sample(self.dm_env.physics.worms, 0))
 
     def close(self) -> None:
         """Free the renderer's OpenGL context."""
+        if self.vector is not None:
+            self.vector.close()
         if self._frames is not None:
             self._frames.close()
+
+
+def _first(info: dict) -> dict:
+    """The vector environment's info of its one worm: each array's first element."""
+    out = {}
+    for key, value in info.items():
+        if key.startswith("_") or key in ("final_obs", "final_info"):
+            continue
+        value = value[0]
+        out[key] = value.copy() if isinstance(value, np.ndarray) else \
+            (value.item() if isinstance(value, np.generic) else value)
+    return out
 
 
 class WormVectorEnv(VectorEnv):
@@ -325,14 +411,14 @@ class WormVectorEnv(VectorEnv):
         return actions
 
     def _info(self) -> dict:
-        time, distance, spike_force, actuator_force = _info_arrays(self.worms)
-        return {"physical_action": self._last_physical.copy(), "time": time,
-                "distance": distance, "peak_spike_force": spike_force,
-                "peak_actuator_force": actuator_force}
+        return {"physical_action": self._last_physical.copy(),
+                **dict(zip(INFO_KEYS, _info_arrays(self.worms), strict=True))}
 
     def render(self) -> tuple[np.ndarray, ...] | None:
-        """One frame per worm with ``render_mode="rgb_array"``."""
+        """One frame per worm with ``render_mode="rgb_array"``; without a render mode None,
+        with Gymnasium's warning."""
         if self._frames is None:
+            _warn_no_render_mode(self)
             return None
         return tuple(self._frames.frame(_sample(self.worms, b)) for b in range(self.num_envs))
 

@@ -99,12 +99,13 @@ def mean_positions_into(x: np.ndarray, out: np.ndarray) -> None:
 
 
 @kernel
-def begin_step_into(x: np.ndarray, mean_before: np.ndarray, peak_spike: np.ndarray,
-                    peak_actuator: np.ndarray, peak_gain: np.ndarray, held: np.ndarray,
-                    actuator_force: np.ndarray, hold: bool) -> None:
-    """Before a control step: the mean positions, zero peaks and (``hold``) the held forces
-    as the actuator forces."""
+def begin_step_into(x: np.ndarray, mean_before: np.ndarray, x_before: np.ndarray,
+                    peak_spike: np.ndarray, peak_actuator: np.ndarray, peak_gain: np.ndarray,
+                    held: np.ndarray, actuator_force: np.ndarray, hold: bool) -> None:
+    """Before a control step: the mean positions and positions, zero peaks and (``hold``) the
+    held forces as the actuator forces."""
     mean_positions_into(x, mean_before)
+    copy_into(x, x_before)
     peak_spike[:] = 0.0
     peak_actuator[:] = 0.0
     peak_gain[:] = 0.0
@@ -135,17 +136,35 @@ def rewards_into(x: np.ndarray, mean_before: np.ndarray, duration: float,
                               reference_speed, spike_force_max, actuator_force_max, margin)
 
 
+@kernel(inline="always")
+def backward_slip(before: float, after: float) -> float:
+    """m, how far a point moved back (downhill) over a control step: ``max(0, before -
+    after)``; 0 on ideal spikes, which forbid backward motion."""
+    drop = before - after
+    return drop if drop > 0.0 else 0.0
+
+
 @kernel
 def info_into(steps: np.ndarray, dt: float, x: np.ndarray, mean_start: np.ndarray,
-              peak_spike: np.ndarray, peak_actuator: np.ndarray, time: np.ndarray,
-              distance: np.ndarray, spike_force: np.ndarray, actuator_force: np.ndarray) -> None:
-    """The vector environment's info arrays (B,) each: time since the reset, mean advance
-    since the start and the largest spike and actuator force of the control step."""
+              peak_spike: np.ndarray, peak_actuator: np.ndarray, x_before: np.ndarray,
+              episode_slip: np.ndarray, time: np.ndarray, distance: np.ndarray,
+              spike_force: np.ndarray, actuator_force: np.ndarray, slip: np.ndarray,
+              max_slip: np.ndarray) -> None:
+    """The environments' info arrays (B,) each: time since the reset, mean advance since the
+    start, the largest spike and actuator force of the control step, the largest backward
+    slip of a point over the control step (:func:`backward_slip`) and the largest drop of a
+    point below its own highest position since the reset (``episode_slip``, (B, N))."""
     mean_advance_into(x, mean_start, distance)
     for b in range(x.shape[0]):
         time[b] = steps[b] * dt
         spike_force[b] = max_of(peak_spike[b], 1.0)
         actuator_force[b] = max_of(peak_actuator[b], 1.0)
+        largest = 0.0
+        for i in range(x.shape[1]):
+            largest = max(largest, backward_slip(x_before[b, i], x[b, i]))
+        slip[b] = largest
+        max_slip[b] = max_of(episode_slip[b], 1.0)
+
 
 
 #: Bits of what :func:`step_outcome_into` returns.
@@ -184,17 +203,26 @@ def step_outcome_into(x: np.ndarray, v: np.ndarray, failed: bool, elapsed: np.nd
 @kernel
 def observe_crawl_into(steps: np.ndarray, dt: float, x: np.ndarray, v: np.ndarray,
                        peak_spike: np.ndarray, force: np.ndarray, slope_rad: np.ndarray,
-                       observes_slope: bool, out: np.ndarray) -> int:
+                       observes_slope: bool, egocentric: bool, x_before: np.ndarray,
+                       out: np.ndarray) -> int:
     """The force task's observations of each worm, in spec order, into the rows of ``out``
-    (B, D); returns the number of columns written."""
+    (B, D); returns the number of columns written.
+
+    ``egocentric`` (the ``-v1`` observations): no time, the positions relative to the mean
+    position (the centre of mass), and each point's :func:`backward_slip` over the control
+    step after the actuator forces.
+    """
     n = x.shape[1]
     column = 0
     for b in range(x.shape[0]):
         row = out[b]
-        row[0] = steps[b] * dt
-        column = 1
+        column = 0
+        if not egocentric:
+            row[0] = steps[b] * dt
+            column = 1
+        centre = mean_of(x[b]) if egocentric else 0.0
         for i in range(n):
-            row[column + i] = x[b, i]
+            row[column + i] = x[b, i] - centre if egocentric else x[b, i]
         column += n
         for i in range(n):
             row[column + i] = v[b, i]
@@ -213,6 +241,10 @@ def observe_crawl_into(steps: np.ndarray, dt: float, x: np.ndarray, v: np.ndarra
         for j in range(n - 1):
             row[column + j] = force[b, j]
         column += n - 1
+        if egocentric:
+            for i in range(n):
+                row[column + i] = backward_slip(x_before[b, i], x[b, i])
+            column += n
         if observes_slope:
             row[column] = slope_rad[b]
             column += 1
@@ -221,25 +253,32 @@ def observe_crawl_into(steps: np.ndarray, dt: float, x: np.ndarray, v: np.ndarra
 
 @kernel
 def observe_gait_into(gait_a: np.ndarray, frequency: np.ndarray, interval: np.ndarray,
-                      interval_start: np.ndarray, n: int, last: float, spike_peak: np.ndarray,
-                      actuator_peak: np.ndarray, actuator_integral: np.ndarray,
-                      interval_time: np.ndarray, mean_measure: bool, gain: np.ndarray,
-                      error_norm: np.ndarray, out: np.ndarray, column: int) -> None:
+                      interval_start: np.ndarray, n: int, now: float, last: float,
+                      spike_peak: np.ndarray, actuator_peak: np.ndarray,
+                      actuator_integral: np.ndarray, interval_time: np.ndarray,
+                      mean_measure: bool, gain: np.ndarray, error_norm: np.ndarray,
+                      egocentric: bool, out: np.ndarray, column: int) -> None:
     """The gait task's own observations of each worm, into ``out[:, column:]``.
 
     ``interval_ends`` is whether the running interval has ended by ``last`` (the time of the
     next control step's last physics step); ``interval_loads`` F_Z,act and u_act of eq. 11
     (``mean_measure``: the largest mean |u_j|, 0 before any step; else the largest peak).
+    ``egocentric`` (``-v1``) adds ``interval_phase`` after ``interval``: the fraction of the
+    running interval (of 1/(N f)) elapsed at ``now``, the phase of the gait clock.
     """
     for b in range(gait_a.shape[0]):
         row = out[b]
         row[column] = gait_a[b]
         row[column + 1] = frequency[b]
         row[column + 2] = interval[b]
-        row[column + 3] = 1.0 if interval_ended(last, interval_start[b], frequency[b], n) \
-            else 0.0
-        row[column + 4] = spike_peak[b]
-        row[column + 5] = interval_actuator_load(actuator_peak[b], actuator_integral[b],
-                                                 interval_time[b], mean_measure)
-        row[column + 6] = gain[b]
-        row[column + 7] = error_norm[b]
+        k = column + 3
+        if egocentric:
+            phase = (now - interval_start[b]) * n * frequency[b]
+            row[k] = min(max(phase, 0.0), 1.0)
+            k += 1
+        row[k] = 1.0 if interval_ended(last, interval_start[b], frequency[b], n) else 0.0
+        row[k + 1] = spike_peak[b]
+        row[k + 2] = interval_actuator_load(actuator_peak[b], actuator_integral[b],
+                                            interval_time[b], mean_measure)
+        row[k + 3] = gain[b]
+        row[k + 4] = error_norm[b]

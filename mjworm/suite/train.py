@@ -169,7 +169,8 @@ def train(settings: TrainingSettings, out: Path, task_kwargs: dict | None = None
         model.save(out / MODEL_FILE)
         env.save(str(out / NORMALIZATION_FILE))
         (out / CURVE_FILE).write_text(json.dumps(
-            {"settings": asdict(settings), "task_kwargs": task_kwargs or {}, "curve": curve},
+            {"settings": asdict(settings), "task_kwargs": task_kwargs or {},
+             "integration": asdict(vector.scenario.integration), "curve": curve},
             indent=1) + "\n")
 
     class Progress(BaseCallback):
@@ -284,7 +285,9 @@ def evaluate(folder: Path, seeds: Sequence[int], task_kwargs: dict | None = None
         return model.predict(normalised, deterministic=True)[0][0]
 
     env = WormEnv(task, **kwargs)
-    baseline = WormEnv(task, **{**kwargs, "physical_actions": True})
+    # the paper's transition reads the -v0 observations (time, interval loads): the same
+    # physics and starts, whichever observations the trained policy had
+    baseline = WormEnv(task, **{**kwargs, "physical_actions": True, "egocentric": False})
     paper = TransitionPolicy(baseline.scenario)
     names = ("trained PPO", "paper's TransitionPolicy")
     rows: dict[str, list[Outcome]] = {name: [] for name in names}
@@ -294,7 +297,13 @@ def evaluate(folder: Path, seeds: Sequence[int], task_kwargs: dict | None = None
                                        lambda observation, info: paper(baseline.time_step)))
         report(f"seed {seed}: " + "; ".join(f"{name}: {rows[name][-1]}" for name in names))
     summary = {name: _summary(outcomes) for name, outcomes in rows.items()}
-    result = {"task": task, "task_kwargs": kwargs, "seeds": list(seeds), "summary": summary,
+    trained_at = saved.get("integration")
+    if trained_at is not None and trained_at != asdict(env.scenario.integration):
+        report(f"note: trained at {trained_at}, evaluated at "
+               f"{asdict(env.scenario.integration)}")
+    result = {"task": task, "task_kwargs": kwargs, "seeds": list(seeds),
+              "integration": asdict(env.scenario.integration),
+              "trained_integration": trained_at, "summary": summary,
               "episodes": {name: [asdict(o) for o in outcomes]
                            for name, outcomes in rows.items()}}
     (folder / RESULTS_FILE).write_text(json.dumps(result, indent=1) + "\n")

@@ -51,7 +51,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import mujoco as mj
@@ -66,7 +66,7 @@ from dm_env import specs
 from mjworm.core import gait as gaits
 from mjworm.core.gait import Gait
 from mjworm.core.loop import ClosedLoop, all_finite, requested_frequency, scenario_gait
-from mjworm.core.params import Scenario, WormParams
+from mjworm.core.params import GroundParams, Scenario, WormParams
 from mjworm.core.transition import Decision, GaitTransition, IntervalLoads
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.physics import MujocoPhysics
@@ -91,10 +91,12 @@ def get_model(scenario: Scenario) -> mj.MjModel:
 
 
 def task_scenario(name: str, n: int | None = None, overrides: Sequence[str] = (), *,
-                  slope_deg: float | None = None) -> Scenario:
+                  slope_deg: float | None = None, ground: Any = None) -> Scenario:
     """The scenario ``name`` from ``tasks/`` with ``--set``-style overrides and N mass points.
 
-    ``slope_deg`` (the task keyword) sets the starting slope, as ``ramp.slope_deg=...``.
+    ``slope_deg`` (the task keyword) sets the starting slope, as ``ramp.slope_deg=...``;
+    ``ground`` (the task keyword) the ground under the masses, as the ``[ground]`` table of
+    a scenario file (:func:`task_ground`), after the overrides.
 
     With an ``n`` other than the file's, the starting gait becomes the paper's (or the
     default) gait of ``a' = min(a, n-1)`` resting points, the allowed gaits drop those with
@@ -106,7 +108,26 @@ def task_scenario(name: str, n: int | None = None, overrides: Sequence[str] = ()
         raw = _resized(raw, n)
     if slope_deg is not None:
         raw = {**raw, "ramp": {**raw.get("ramp", {}), "slope_deg": slope_deg}}
+    if ground is not None:
+        raw = {**raw, "ground": {**raw.get("ground", {}), **task_ground(ground)}}
     return scenarios.from_dict(raw)
+
+
+def task_ground(ground: Any) -> dict[str, Any]:
+    """The ``ground`` task keyword as ``[ground]`` entries (:class:`GroundParams`' fields).
+
+    A model name (``"spikes"`` or ``"coulomb"``), a mapping of the fields (``{"model":
+    "coulomb", "mu_forward": 0.1, "mu_backward": 3.0}``) or a :class:`GroundParams`.
+    """
+    if isinstance(ground, GroundParams):
+        return dataclasses.asdict(ground)
+    if isinstance(ground, str):
+        return {"model": ground}
+    if isinstance(ground, Mapping) and all(isinstance(k, str) for k in ground):
+        return dict(ground)
+    raise ParameterError("ground", ground, 'must be "spikes", "coulomb", a mapping of '
+                         '[ground] fields (e.g. {"model": "coulomb", "mu_backward": 3.0}) or '
+                         "a GroundParams")
 
 
 def task_scenario_overrides(overrides: Sequence[str]) -> tuple[str, ...]:
@@ -218,7 +239,8 @@ def _make_force_task(name: str, n: int | None, time_limit: float | None, random:
                      overrides: Sequence[str], environment_kwargs: dict | None,
                      **task_kwargs: Any) -> Environment:
     overrides = (*FORCE_TASK_INTEGRATION, *task_scenario_overrides(overrides))
-    scenario = task_scenario(name, n, overrides, slope_deg=task_kwargs.pop("slope_deg", None))
+    scenario = task_scenario(name, n, overrides, slope_deg=task_kwargs.pop("slope_deg", None),
+                             ground=task_kwargs.pop("ground", None))
     physics = Physics.from_scenario(scenario)
     task = Crawl(scenario, random=random, **task_kwargs)
     return _make_environment(task, physics, time_limit, CONTROL_TIMESTEP, environment_kwargs)
@@ -268,7 +290,8 @@ def example5(n=None, time_limit=None, random=None, overrides=(), environment_kwa
 def gait(n=None, scenario="example3", time_limit=None, random=None, overrides=(),
          environment_kwargs=None, **task_kwargs):
     """Gait-level task: the agent picks (a, f); the adaptive controller tracks the gait."""
-    sc = task_scenario(scenario, n, overrides, slope_deg=task_kwargs.pop("slope_deg", None))
+    sc = task_scenario(scenario, n, overrides, slope_deg=task_kwargs.pop("slope_deg", None),
+                       ground=task_kwargs.pop("ground", None))
     physics = Physics.from_scenario(sc)
     task = GaitSelection(sc, random=random, **task_kwargs)
     return _make_environment(task, physics, time_limit, GAIT_CONTROL_TIMESTEP,
@@ -502,7 +525,7 @@ class Crawl(base.Task):
                  reference_speed: float | None = None,
                  penalty_margin: float = PENALTY_MARGIN, physical_actions: bool = False,
                  exact_start: bool = False, start_noise: float = START_NOISE,
-                 slope_noise_deg: float = SLOPE_NOISE_DEG) -> None:
+                 slope_noise_deg: float = SLOPE_NOISE_DEG, egocentric: bool = False) -> None:
         super().__init__(random=random)
         self.scenario = scenario
         self.n = scenario.worm.n
@@ -514,7 +537,7 @@ class Crawl(base.Task):
         if not (isinstance(penalty_margin, int | float) and penalty_margin > 0):
             raise ParameterError("penalty_margin", penalty_margin, "must be a number > 0")
         for name, value in (("physical_actions", physical_actions),
-                            ("exact_start", exact_start)):
+                            ("exact_start", exact_start), ("egocentric", egocentric)):
             if not isinstance(value, bool):
                 raise ParameterError(name, value, "must be True or False")
         if not (isinstance(start_noise, int | float) and 0 <= start_noise < 0.5):
@@ -527,6 +550,9 @@ class Crawl(base.Task):
         self.penalty_margin = float(penalty_margin)
         self.physical_actions = physical_actions
         self.exact_start = exact_start
+        #: The ``-v1`` observations: translation-invariant (no time, positions relative to
+        #: the centre of mass) with each point's backward slip (:meth:`observation_spec`).
+        self.egocentric = egocentric
         self.start_noise = float(start_noise)
         self.slope_noise_deg = float(slope_noise_deg)
         #: Whether ``slope`` is observed: only where the ramp's slope changes.
@@ -626,7 +652,7 @@ class Crawl(base.Task):
         engine = worms.engine
         column = kernels.observe_crawl_into(
             worms.steps, worms.dt, engine.x, engine.v, worms.peaks.spike_force, worms.force,
-            worms.loop.slope_rad, self.observes_slope, out)
+            worms.loop.slope_rad, self.observes_slope, self.egocentric, worms.x_before, out)
         self._observe_extra_into(worms, out, column)
         return out
 
@@ -691,11 +717,20 @@ class Crawl(base.Task):
         """Nothing: the worm model has no reward-coloured materials."""
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict:
-        """Shapes of :meth:`get_observation` (all float64)."""
+        """Shapes of :meth:`get_observation` (all float64).
+
+        With ``egocentric`` (the ``-v1`` ids) ``time`` is left out, ``relative_positions``
+        (x_i minus the mean position) replace ``positions``, and ``backward_slip`` (N,) follows
+        the actuator forces.
+        """
         n = self.n
-        shapes = {"time": (), "positions": (n,), "velocities": (n,), "link_lengths": (n - 1,),
-                  "link_velocities": (n - 1,), "head_velocity": (), "spike_forces": (n,),
-                  "actuator_forces": (n - 1,)}
+        shapes = {"time": (), "positions": (n,)} if not self.egocentric else \
+            {"relative_positions": (n,)}
+        shapes.update({"velocities": (n,), "link_lengths": (n - 1,),
+                       "link_velocities": (n - 1,), "head_velocity": (), "spike_forces": (n,),
+                       "actuator_forces": (n - 1,)})
+        if self.egocentric:
+            shapes["backward_slip"] = (n,)
         if self.observes_slope:
             shapes["slope"] = ()
         shapes.update(self._extra_shapes())
@@ -707,8 +742,11 @@ class Crawl(base.Task):
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         """Time, state, link lengths and rates, loads of the last control step and slope.
 
-        ``spike_forces`` is each point's peak over the control step; ``actuator_forces`` the
-        forces of its last physics step; ``slope`` (rad) only where the ramp's slope changes.
+        ``spike_forces`` is each point's peak over the control step (on a friction ground the
+        ground force, positive forward); ``actuator_forces`` the forces of its last physics
+        step; ``slope`` (rad) only where the ramp's slope changes. ``egocentric``: see
+        :meth:`observation_spec`; ``backward_slip`` is each point's backward displacement over
+        the control step, ``max(0, x_i(start) - x_i(end))`` in m (0 on ideal spikes).
         """
         names, keys, _, _ = self.observation_layout()
         flat = self.flat_observation = self.observe_flat(physics.worms)[0]
@@ -868,13 +906,15 @@ class GaitSelection(Crawl):
         return physical
 
     def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
-        return {"gait": (), "frequency": (), "interval": (), "interval_ends": (),
+        phase = {"interval_phase": ()} if self.egocentric else {}
+        return {"gait": (), "frequency": (), "interval": (), **phase, "interval_ends": (),
                 "interval_loads": (2,), "gain": (), "error_norm": ()}
 
     def _observe_extra_into(self, worms: Worms, out: np.ndarray, column: int) -> None:
         """The gait, frequency and interval state, after the force task's observations.
 
         ``interval`` is the index p of the running interval within the period (0..N-1),
+        ``interval_phase`` (``egocentric`` only) the fraction of it elapsed (0..1),
         ``interval_ends`` is 1 when it ends during the next control step (so the action of
         this step applies there), ``interval_loads`` holds F_Z,act and u_act of eq. 10-11
         over the running interval so far (:meth:`ClosedLoop.interval_load_arrays`).
@@ -885,6 +925,6 @@ class GaitSelection(Crawl):
         last = (worms.clock + self.control_substeps - 1) * worms.dt
         kernels.observe_gait_into(
             loop.gait_a, schedule.frequency, schedule.interval, schedule.interval_start,
-            schedule.n, last, loads.spike_peak, loads.actuator_peak, loads.actuator_integral,
-            loads.interval_time, loop.load_measure == "mean", loop.gain, loop.error_norm, out,
-            column)
+            schedule.n, worms.clock * worms.dt, last, loads.spike_peak, loads.actuator_peak,
+            loads.actuator_integral, loads.interval_time, loop.load_measure == "mean",
+            loop.gain, loop.error_norm, self.egocentric, out, column)

@@ -40,6 +40,7 @@ class Worms:
                             actuator_force=np.zeros((self.batch, self.n - 1)),
                             gain=np.zeros(self.batch))
         self.mean_before = self.mean_positions()  # m, at the start of the last control step
+        self.x_before = engine.x.copy()  # m, positions at the start of the last control step
         self.attach(loop, builtin_controller)
 
     def attach(self, loop: ClosedLoop, builtin_controller: bool) -> None:
@@ -68,7 +69,8 @@ class Worms:
         """
         loop = self.loop
         peaks = self.peaks
-        kernels.begin_step_into(self.engine.x, self.mean_before, peaks.spike_force,
+        kernels.begin_step_into(self.engine.x, self.mean_before, self.x_before,
+                                peaks.spike_force,
                                 peaks.actuator_force, peaks.gain, self.held_force,
                                 loop.signals.actuator_force, not self.builtin_controller)
         start = self.clock
@@ -100,3 +102,4 @@ class Worms:
         for peak in self.peaks:
             peak[rows] = 0.0
         self.mean_before[rows] = self.mean_positions()[rows]
+        self.x_before[rows] = self.engine.x[rows]
