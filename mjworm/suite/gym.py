@@ -83,8 +83,9 @@ class _Frames:
     the ramp is drawn at the slope the worm is on.
     """
 
-    def __init__(self, scenario: Scenario, width: int, height: int) -> None:
+    def __init__(self, scenario: Scenario, width: int, height: int, label: str) -> None:
         self.scenario = scenario
+        self.label = label
         self.options = video.VideoOptions(width=width, height=height, fps=RENDER_FPS,
                                           speed=1.0)
         self.renderer: video.TrajectoryRenderer | None = None
@@ -97,10 +98,12 @@ class _Frames:
             self.close()
             ramp = dataclasses.replace(self.scenario.ramp, slope_deg=slope, changes=())
             scenario = dataclasses.replace(self.scenario, ramp=ramp)
-            self.renderer = video.TrajectoryRenderer(scenario, sample, self.options)
+            self.renderer = video.TrajectoryRenderer(scenario, sample, self.options,
+                                                     label=self.label)
             self.slope_deg = slope
         self.renderer.trajectory = sample
         self.renderer.t = sample["t"]
+        self.renderer.scheduled = sample.get("scheduled_rest")
         return self.renderer.frame(float(sample["t"][0]))
 
     def close(self) -> None:
@@ -138,15 +141,27 @@ def _warn_no_render_mode(env: Any) -> None:
 
 
 def _sample(worms: Worms, worm: int) -> dict[str, np.ndarray]:
-    """Worm ``worm``'s state as a one-sample trajectory for :class:`_Frames`."""
+    """Worm ``worm``'s state as a one-sample trajectory for :class:`_Frames`: with the
+    built-in controller the points its gait has resting (``scheduled_rest``), else
+    ``forces_from_agent`` (the agent's forces, no gait)."""
     engine, loop = worms.engine, worms.loop
-    return {"t": np.array([worms.time()[worm]]), "x": engine.x[worm][None].copy(),
-            "v": engine.v[worm][None].copy(),
-            "spike_force": engine.spike_force[worm][None].copy(),
-            "slope_deg": np.array([float(loop.slope_deg[worm])]),
-            "gait_a": np.array([int(loop.gait_a[worm])]),
-            "frequency": np.array([float(loop.frequency[worm])]),
-            "gain": np.array([float(loop.gain[worm])])}
+    sample = {"t": np.array([worms.time()[worm]]), "x": engine.x[worm][None].copy(),
+              "v": engine.v[worm][None].copy(),
+              "spike_force": engine.spike_force[worm][None].copy(),
+              "slope_deg": np.array([float(loop.slope_deg[worm])]),
+              "gait_a": np.array([int(loop.gait_a[worm])]),
+              "frequency": np.array([float(loop.frequency[worm])]),
+              "gain": np.array([float(loop.gain[worm])])}
+    if worms.builtin_controller:
+        sample["scheduled_rest"] = (loop.schedule.moving[worm] == 0)[None]
+    else:
+        sample["forces_from_agent"] = np.array([True])
+    return sample
+
+
+def _frame_label(task: str, scenario: Scenario, backend: str) -> str:
+    """The frames' label: the task, the scenario it is based on, and the engine."""
+    return f"worm/{task} task ({scenario.name}) [{backend}]"
 
 
 BACKENDS = ("mujoco", "ode")
@@ -205,7 +220,9 @@ class WormEnv(gymnasium.Env):
         first = self.time_step.observation
         self.action_space, self.observation_space, self.observation_slices = \
             _spaces(self.task, first)
-        self._frames = _Frames(self.scenario, width, height) if render_mode else None
+        self._frames = _Frames(self.scenario, width, height,
+                               _frame_label(task, self.scenario, backend)) \
+            if render_mode else None
         self._last_physical = np.zeros(self.action_space.shape)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None
@@ -331,7 +348,9 @@ class WormVectorEnv(VectorEnv):
         self.elapsed = np.zeros(num_envs, dtype=np.int64)  # control steps of each episode
         self._randoms = [np.random.RandomState() for _ in range(num_envs)]
         self._last_physical = np.zeros((num_envs,) + self.physical_action_space.shape)
-        self._frames = _Frames(self.scenario, width, height) if render_mode else None
+        self._frames = _Frames(self.scenario, width, height,
+                               _frame_label(task, self.scenario, backend)) \
+            if render_mode else None
 
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None
               ) -> tuple[np.ndarray, dict]:

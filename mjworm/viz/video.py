@@ -11,9 +11,14 @@ ODE and MuJoCo runs therefore look the same.
 
 What the picture shows:
 
-- segments green when **resting** on their spike (spike force > 0 or v ~ 0, with a spike drawn
-  into the ramp), orange when **moving**, purple when **sliding back** (on a friction ground,
+- each segment's fill is what the point **does** (the measured state): green when
+  **resting** (spike force > 0 or v ~ 0, with a spike drawn into the ramp), orange when
+  **moving forward**, purple when **sliding back** (on a friction ground,
   ``[ground] model = "coulomb"``: a velocity below ``-1 mm/s``);
+- a white **ring** round a segment marks what the **gait asks**: the point is scheduled to
+  rest in the running interval (:func:`scheduled_rest`, from the reference link lengths the
+  controller tracks), so a ring round an orange or purple fill is a point that should rest
+  and does not;
 - links coloured by strain ``l/l0``: blue compressed, grey at rest length, red stretched (full
   colour at ``l/l0 = 1 -+ epsilon``), and thicker when compressed;
 - the ramp at the current slope: the default camera ``"side"`` is level with the world and
@@ -69,11 +74,13 @@ STRETCHED_RGBA = (0.92, 0.12, 0.12, 1.0)  # link at l/l0 = 1 + epsilon or longer
 SKY_TOP_RGB = (0.36, 0.46, 0.58)  # background at the top of the frame
 SKY_BOTTOM_RGB = (0.13, 0.16, 0.21)  # background at the bottom of the frame
 SPIKE_RGBA = (0.05, 0.25, 0.08, 1.0)  # spike of a resting segment
+SCHEDULED_REST_RGBA = (0.97, 0.97, 0.97, 1.0)  # ring round a segment the gait has resting
 
 RESTING_SPIKE_FORCE = 1e-9  # N, a spike force above this means "resting"
 RESTING_VELOCITY = 1e-3  # m/s, a speed below this (1 mm/s) means "resting"
 ZOOM_TIME = 0.3  # s of video, time constant of the side camera's zoom after a slope change
 LINK_WIDTH = 0.5  # in units of the segment radius, link width at rest length
+RING_RADIUS = 1.7  # in units of the segment radius: the scheduled-rest ring's outer radius
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -195,6 +202,43 @@ def resting(spike_force: np.ndarray, v: np.ndarray) -> np.ndarray:
 def sliding_back(v: np.ndarray) -> np.ndarray:
     """Which segments slide backward (down the ramp) faster than ``RESTING_VELOCITY``."""
     return np.asarray(v) < -RESTING_VELOCITY
+
+
+def measured_rgba(spike_force: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Segment fills (N, 4) of the measured state: resting, moving forward or sliding back."""
+    return np.where(resting(spike_force, v)[:, None], RESTING_RGBA,
+                    np.where(sliding_back(v)[:, None], SLIDING_BACK_RGBA, MOVING_RGBA))
+
+
+#: m, a change of the reference displacement below this says nothing about who moves.
+SCHEDULE_RESOLUTION = 1e-9
+
+
+def scheduled_rest(link_length_ref: np.ndarray, rest_length: float) -> np.ndarray | None:
+    """Which points the gait has resting at each sample (T, N), from the reference link
+    lengths (T, N-1) that the controller tracked; None for fewer than two samples.
+
+    The rest-move wave (eq. 7) moves every moving point by the same advance while the resting
+    ones keep their reference place, so over one sample step the reference displacement of
+    point i relative to point 0, ``-sum_{k<i} (l_ref_k - l0)``, changes by 0 or by the
+    advance (its sign fixed by point 0's role): the points at the lower value rest. A step
+    without motion of the reference (phase 0 or 1 of an interval) keeps the previous mask.
+    """
+    ref = np.asarray(link_length_ref, dtype=float)
+    if ref.ndim != 2 or len(ref) < 2:
+        return None
+    relative = np.concatenate([np.zeros((len(ref), 1)),
+                               -np.cumsum(ref - rest_length, axis=1)], axis=1)
+    change = np.diff(relative, axis=0)
+    change = np.concatenate([change, change[-1:]])  # the last sample: the step before it
+    low, high = change.min(axis=1, keepdims=True), change.max(axis=1, keepdims=True)
+    rest = change <= (low + high) / 2
+    known = (high - low)[:, 0] > SCHEDULE_RESOLUTION
+    if not known.any():
+        return None
+    last = np.maximum.accumulate(np.where(known, np.arange(len(ref)), -1))
+    first = int(np.argmax(known))
+    return rest[np.where(last >= 0, last, first)]
 
 
 def check_trajectory(scenario: Scenario, trajectory: Mapping[str, np.ndarray]) -> None:
@@ -330,6 +374,14 @@ class TrajectoryPose:
         changes = np.flatnonzero(np.diff(tr["slope_deg"]) != 0) + 1
         self._slope_changes = [int(i) for i in changes]
         self._applied_changes = 0
+        #: Which points the gait has resting at each sample (T, N), or None: the trajectory's
+        #: own ``scheduled_rest``, else :func:`scheduled_rest` of its reference link lengths
+        #: (rest-move wave only).
+        self.scheduled: np.ndarray | None = None
+        if "scheduled_rest" in tr:
+            self.scheduled = np.asarray(tr["scheduled_rest"], dtype=bool)
+        elif "link_length_ref" in tr and scenario.gait.reference == "wave":
+            self.scheduled = scheduled_rest(tr["link_length_ref"], scenario.worm.rest_length)
 
     def state(self, t: float) -> dict[str, np.ndarray | float | int]:
         """The recorded state at time t: x interpolated, the rest from the latest sample."""
@@ -342,7 +394,10 @@ class TrajectoryPose:
         return {"index": i, "t": float(t), "x": x, "v": tr["v"][i],
                 "spike_force": tr["spike_force"][i], "slope_deg": float(tr["slope_deg"][i]),
                 "gait_a": int(tr["gait_a"][i]), "frequency": float(tr["frequency"][i]),
-                "gain": float(tr["gain"][i])}
+                "gain": float(tr["gain"][i]),
+                "scheduled_rest": None if self.scheduled is None else self.scheduled[i],
+                "forces_from_agent": bool(np.any(tr["forces_from_agent"]))
+                if "forces_from_agent" in tr else False}
 
     def pose(self, t: float) -> dict:
         """Set the model to the state at time t (``mj_forward`` included); returns the state."""
@@ -461,9 +516,7 @@ class TrajectoryRenderer(TrajectoryPose):
         state = self.pose(t)
         m, d = self.model, self.data
         rest = resting(state["spike_force"], state["v"])
-        m.geom_rgba[self._segment_geoms] = np.where(
-            rest[:, None], RESTING_RGBA,
-            np.where(sliding_back(state["v"])[:, None], SLIDING_BACK_RGBA, MOVING_RGBA))
+        m.geom_rgba[self._segment_geoms] = measured_rgba(state["spike_force"], state["v"])
         x = state["x"]
         l0 = self.scenario.worm.rest_length
         stretch = (x[:-1] - x[1:]) / l0
@@ -474,6 +527,8 @@ class TrajectoryRenderer(TrajectoryPose):
             self._follow(t, state)
         self.renderer.update_scene(d, camera=self.camera)
         self._add_spikes(rest)
+        if state["scheduled_rest"] is not None:
+            self._add_rings(state["scheduled_rest"])
         image = self.renderer.render()
         if self._sky is not None:
             nothing = (image[..., 0] | image[..., 1] | image[..., 2]) == 0
@@ -505,6 +560,31 @@ class TrajectoryRenderer(TrajectoryPose):
             scene.ngeom += 1
 
 
+    def _add_rings(self, scheduled: np.ndarray) -> None:
+        """A ring (a thin disc just behind the segment, seen from the camera) round each
+        segment the gait has resting."""
+        scene, d = self.renderer.scene, self.data
+        eye = np.mean([scene.camera[k].pos for k in range(len(scene.camera))], axis=0)
+        r = self.radius
+        rgba = np.asarray(SCHEDULED_REST_RGBA, dtype=np.float32)
+        for i in np.flatnonzero(scheduled):
+            if scene.ngeom >= scene.maxgeom:
+                return
+            centre = d.xpos[self._segment_bodies[i]]
+            away = centre - eye
+            away /= max(float(np.linalg.norm(away)), 1e-12)
+            geom = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CYLINDER, np.zeros(3), np.zeros(3),
+                                np.eye(3).ravel(), rgba)
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CYLINDER, RING_RADIUS * r,
+                                 centre + 1.02 * r * away, centre + 1.08 * r * away)
+            geom.objtype = mujoco.mjtObj.mjOBJ_UNKNOWN
+            geom.objid = -1
+            geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+            geom.segid = scene.ngeom
+            scene.ngeom += 1
+
+
 class _Overlay:
     """Text (top left) and colour legend (bottom right) drawn on frames with Pillow.
 
@@ -512,9 +592,11 @@ class _Overlay:
     draws the two lines of numbers and blends two small patches.
     """
 
-    LEGEND = ((RESTING_RGBA, "resting (spike)"), (MOVING_RGBA, "moving"),
-              (SLIDING_BACK_RGBA, "sliding back"),
+    LEGEND = ((RESTING_RGBA, "fill: resting"), (MOVING_RGBA, "fill: moving forward"),
+              (SLIDING_BACK_RGBA, "fill: sliding back"),
+              (SCHEDULED_REST_RGBA, "ring: gait says rest"),
               (COMPRESSED_RGBA, "link compressed"), (STRETCHED_RGBA, "link stretched"))
+    RING = SCHEDULED_REST_RGBA
     WIDEST_STATE = {"t": 9999.99, "slope_deg": -88.0, "gait_a": 88, "frequency": 8.888,
                     "gain": 88888.0}
 
@@ -528,7 +610,8 @@ class _Overlay:
             self.font = ImageFont.load_default()
         self.width, self.height = width, height
         self._measure = ImageDraw.Draw(Image.new("RGBA", (1, 1)))
-        widest = [label, *overlay_text(self.WIDEST_STATE).split("\n")]
+        widest = [label, *overlay_text(self.WIDEST_STATE).split("\n"),
+                  *overlay_text({**self.WIDEST_STATE, "forces_from_agent": True}).split("\n")]
         self.panel, draw = self._panel(self._text_width(widest), len(widest), 140)
         draw.text((self.pad, self.pad), label, font=self.font, fill=(255, 255, 255, 255))
         self.legend = _premultiplied(np.asarray(self._legend()))
@@ -549,7 +632,11 @@ class _Overlay:
         for k, (rgba, text) in enumerate(self.LEGEND):
             y = pad + k * self.line
             colour = tuple(round(255 * c) for c in rgba[:3]) + (255,)
-            draw.rectangle([pad, y + 2, pad + s - 4, y + s - 2], fill=colour)
+            if rgba is self.RING:
+                draw.ellipse([pad, y + 1, pad + s - 3, y + s - 2], outline=colour,
+                             width=max(2, s // 6))
+            else:
+                draw.rectangle([pad, y + 2, pad + s - 4, y + s - 2], fill=colour)
             draw.text((2 * pad + s, y), text, font=self.font, fill=(255, 255, 255, 255))
         return panel
 
@@ -582,9 +669,13 @@ def _blend(image: np.ndarray, patch: tuple[np.ndarray, np.ndarray], top: int,
 
 
 def overlay_text(state: Mapping) -> str:
-    """The overlay's lines: time, slope, gait a, frequency f and gain k."""
-    return (f"t = {state['t']:7.2f} s   slope {state['slope_deg']:.0f}\N{DEGREE SIGN}\n"
-            f"gait a = {state['gait_a']}   f = {state['frequency']:.3f} Hz   "
+    """The overlay's lines: time, slope, gait a, frequency f and gain k; where an agent
+    applies the actuator forces (``state["forces_from_agent"]``) no gait runs, and the
+    second line says so."""
+    first = f"t = {state['t']:7.2f} s   slope {state['slope_deg']:.0f}\N{DEGREE SIGN}"
+    if state.get("forces_from_agent"):
+        return f"{first}\nactuator forces from the agent (no gait)"
+    return (f"{first}\ngait a = {state['gait_a']}   f = {state['frequency']:.3f} Hz   "
             f"k = {state['gain']:.0f} N/m")
 
 
