@@ -115,3 +115,32 @@ class Chromium:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python tests/chromium.py URL FILE.png [--wait S] [--size WxH]``: a screenshot of the
+    page once it has drawn (a plain ``chromium --screenshot`` takes it at once, while the
+    page still says "Downloading model 0%")."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument("url")
+    parser.add_argument("file", type=Path)
+    parser.add_argument("--wait", type=float, default=15.0,
+                        help="seconds between opening the page and the screenshot")
+    parser.add_argument("--size", default="1200x800", help="window size, WxH px")
+    args = parser.parse_args(argv)
+    binary = find_chromium()
+    if binary is None:
+        parser.error(f"no Chromium found: {INSTALL_HINT}")
+    width, height = (int(v) for v in args.size.lower().split("x"))
+    with Chromium(binary, width=width, height=height) as browser:
+        browser.open(args.url)
+        time.sleep(args.wait)
+        Image.fromarray(browser.screenshot()).save(args.file)
+    print(args.file)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -31,7 +31,7 @@ from mjworm.viz.video import MOVING_RGBA, RESTING_RGBA
 sys.path.insert(0, str(Path(__file__).parent))
 from chromium import INSTALL_HINT, Chromium, find_chromium  # noqa: E402
 
-URL_LINE = re.compile(r"at (http://\S+/) ")
+URL_LINE = re.compile(r"open (http://\S+/) ")
 
 
 def _short(overrides=()) -> scenario.Scenario:
@@ -77,6 +77,48 @@ def test_pause_resume_restart_and_speed() -> None:
     session.command("start")
     session.tick(0.05)
     assert session.t > 0.0
+
+
+def test_a_closed_page_keeps_the_run_and_a_new_page_starts_it_again(monkeypatch) -> None:
+    """As served: the run waits for a page, stops waiting for more than the page timeout
+    without a sign of the page (not using the run up), and a new page starts it at t = 0."""
+    clock = [1000.0]
+    monkeypatch.setattr(viewer.time, "monotonic", lambda: clock[0])
+    session = viewer.LiveSession(_short(), speed=1.0)
+    session.waiting, session.page_timeout = True, viewer.PAGE_GAP
+    session.tick(0.05)
+    assert session.t == 0.0
+    session.command("start")
+    for _ in range(4):
+        clock[0] += 0.05
+        session.command("alive")
+        session.tick(0.05)
+    t = session.t
+    assert t == pytest.approx(0.2, abs=session.dt)
+    clock[0] += viewer.PAGE_GAP + 0.1  # the page was closed
+    for _ in range(20):
+        session.tick(0.05)
+    assert session.t == t and session.waiting and "closed" in session.status
+    session.command("start")  # a new page
+    assert session.t == 0.0 and not session.waiting
+    session.tick(0.05)
+    assert session.t > 0.0
+
+
+def test_segment_codes_are_the_video_fill_and_the_gait_ring() -> None:
+    v = np.array([0.0, 0.2, -0.2, 0.0])
+    spike = np.array([5.0, 0.0, 0.0, 0.0])
+    codes = viewer.segment_codes(spike, v, np.array([True, False, True, False]))
+    assert codes.tolist() == [viewer.RESTING + viewer.SCHEDULED_REST, viewer.MOVING,
+                              viewer.SLIDING_BACK + viewer.SCHEDULED_REST, viewer.RESTING]
+    session = viewer.LiveSession(_short(), speed=1.0)
+    display = viewer.Display(session.scenario)
+    session.tick(0.5)
+    session.show(display)
+    _, shown = viewer.panel_values(display.data.userdata, session.scenario.worm.n)
+    scheduled = (shown & viewer.SCHEDULED_REST) > 0
+    assert scheduled.sum() == session.loop.gait_a[0]  # the gait's a resting points
+    np.testing.assert_array_equal(scheduled, session.loop.schedule.moving[0] == 0)
 
 
 def test_live_slope_turns_the_streamed_ramp() -> None:

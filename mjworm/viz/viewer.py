@@ -53,10 +53,20 @@ from mjworm.engines.mujoco import model as mjcf
 from mjworm.errors import SimulationDiverged, UsageError
 from mjworm.sim.results import RunResult
 from mjworm.sim.run import DivergenceGuard, make_physics
-from mjworm.viz.video import MOVING_RGBA, RESTING_RGBA, TrajectoryPose, overlay_text, resting
+from mjworm.viz import video
+from mjworm.viz.video import (
+    MOVING_RGBA,
+    RESTING_RGBA,
+    SCHEDULED_REST_RGBA,
+    SLIDING_BACK_RGBA,
+    TrajectoryPose,
+    overlay_text,
+    resting,
+    sliding_back,
+)
 
-#: The numbers the session puts into the display's ``userdata`` (then the segments' resting
-#: flags, one per segment), in this order.
+#: The numbers the session puts into the display's ``userdata`` (then the segments' state
+#: codes, one per segment: :func:`segment_codes`), in this order.
 FIELDS = ("t", "slope_deg", "gait_a", "frequency", "gain", "spike_force_max",
           "actuator_force_max", "paused", "speed", "t_end", "finished")
 _INDEX = {name: i for i, name in enumerate(FIELDS)}
@@ -69,6 +79,27 @@ FRAME_RATE = 60.0  # 1/s, display frames the session advances and streams
 MAX_FRAME_TIME = 0.1  # s of wall time one frame may advance at most (no catch-up spiral)
 SPEED_RANGE = (0.05, 20.0)  # the speed slider's range
 SEGMENT_HALO = 1.08  # radius of the coloured segment spheres, in segment radii
+PAGE_GAP = 2.0  # s of wall time without a panel frame after which the page counts as closed
+HEARTBEAT = 0.25  # s of wall time between the panel's "alive" commands
+RING_RADIUS = 1.6  # radius of the scheduled-rest ring round a segment, in segment radii
+RING_WIDTH = 0.12  # the ring's thickness, in segment radii
+RING_PIECES = 16  # capsules that make the ring (in the plane of the ramp's side view)
+
+#: A segment's state code: the measured state (what the fill shows) plus SCHEDULED_REST
+#: where the gait has the point resting (the ring).
+MOVING, RESTING, SLIDING_BACK, SCHEDULED_REST = 0, 1, 2, 4
+STATE_RGBA = {MOVING: MOVING_RGBA, RESTING: RESTING_RGBA, SLIDING_BACK: SLIDING_BACK_RGBA}
+
+
+def segment_codes(spike_force: np.ndarray, v: np.ndarray,
+                  scheduled: np.ndarray | None) -> np.ndarray:
+    """Each segment's state code (N,): resting, moving or sliding back as the video's fill,
+    plus :data:`SCHEDULED_REST` where the gait has it resting (the video's ring)."""
+    codes = np.where(resting(spike_force, v), RESTING,
+                     np.where(sliding_back(v), SLIDING_BACK, MOVING)).astype(float)
+    if scheduled is not None:
+        codes += SCHEDULED_REST * np.asarray(scheduled, dtype=bool)
+    return codes
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,8 +143,9 @@ class Display:
         mujoco.mj_forward(self.model, self.data)
 
     def show(self, source: mujoco.MjModel, x: np.ndarray, values: Mapping[str, float],
-             rest: np.ndarray) -> None:
-        """Pose the ramp as in ``source`` and the segments at ``x`` (N,); store the overlay."""
+             codes: np.ndarray) -> None:
+        """Pose the ramp as in ``source`` and the segments at ``x`` (N,); store the overlay
+        and the segments' state codes (:func:`segment_codes`)."""
         d, ramp = self.data, source.body("ramp").id
         d.qpos[0:3] = source.body_pos[ramp]
         d.qpos[3:7] = source.body_quat[ramp]
@@ -121,14 +153,15 @@ class Display:
         d.qvel[:] = 0.0
         d.time = float(values["t"])
         d.userdata[:len(FIELDS)] = [float(values[name]) for name in FIELDS]
-        d.userdata[len(FIELDS):] = np.asarray(rest, dtype=float)
+        d.userdata[len(FIELDS):] = np.asarray(codes, dtype=float)
         mujoco.mj_forward(self.model, d)
 
 
 def panel_values(userdata: np.ndarray, n: int) -> tuple[dict[str, float], np.ndarray]:
-    """The overlay numbers and the resting flags (N,) back from a display's ``userdata``."""
+    """The overlay numbers and the segments' state codes (N,) back from a display's
+    ``userdata``."""
     values = {name: float(userdata[i]) for i, name in enumerate(FIELDS)}
-    return values, np.asarray(userdata[len(FIELDS):len(FIELDS) + n]) > 0.5
+    return values, np.rint(userdata[len(FIELDS):len(FIELDS) + n]).astype(int)
 
 
 def loads_text(values: Mapping[str, float]) -> str:
@@ -154,8 +187,13 @@ class Session:
         self.speed = float(speed)
         self.paused = False
         self.finished = False
-        self.waiting = False  # until the first browser page opens (``start``)
+        self.waiting = False  # until a browser page opens (``start``)
+        self.started = False  # whether a page has started the run before
         self.status = ""  # a line for the panel (an error, the end of the run)
+        #: s of wall time without a sign of the page (``alive``) after which the run waits
+        #: for a new page, which restarts it; None: no page to wait for (the native window).
+        self.page_timeout: float | None = None
+        self._page_seen = 0.0
 
     @property
     def t(self) -> float:
@@ -163,7 +201,12 @@ class Session:
         raise NotImplementedError
 
     def tick(self, wall_dt: float) -> None:
-        """Advance by ``wall_dt`` s of wall time times the speed (nothing when paused)."""
+        """Advance by ``wall_dt`` s of wall time times the speed (nothing when paused, or
+        while no page shows the run)."""
+        if self.page_timeout is not None and not self.waiting and \
+                time.monotonic() - self._page_seen > self.page_timeout:
+            self.waiting = True  # the page was closed: keep the run for the next page
+            self.status = "the page was closed: a new page starts the run again"
         if not (self.paused or self.finished or self.waiting):
             self.advance_to(self.t + min(wall_dt, MAX_FRAME_TIME) * self.speed)
 
@@ -177,8 +220,14 @@ class Session:
 
     def command(self, action: str, value: float = 0.0) -> None:
         """Apply a :class:`ViewerCommand`."""
-        if action == "start":
+        if action == "start":  # a page opened: the run starts (again, after an earlier page)
+            if self.started:
+                self.restart()
+            self.started = True
             self.waiting = False
+            self._page_seen = time.monotonic()
+        elif action == "alive":
+            self._page_seen = time.monotonic()
         elif action == "pause":
             self.paused = True
         elif action == "resume":
@@ -262,7 +311,8 @@ class LiveSession(Session):
                        float(np.max(self.maxima.actuator_force, initial=0.0)))
         if self.step >= self.steps:
             self.finished = True
-            self.status = f"end of the run (duration {self.scenario.duration:g} s): Restart"
+            self.status = (f"the run has ended at t = {self.t:g} s (its duration): "
+                           "press Restart (or Resume) to run it again")
 
     def set_slope(self, slope_deg: float) -> None:
         """Put the worm on ``slope_deg`` now: the loop's slope and the engine's ramp."""
@@ -284,9 +334,11 @@ class LiveSession(Session):
                 "speed": self.speed, "t_end": self.t_end, "finished": float(self.finished)}
 
     def show(self, display: Display) -> None:
-        physics = self.physics
+        physics, loop = self.physics, self.loop
+        scheduled = (loop.schedule.moving[0] == 0) \
+            if self.scenario.gait.reference == "wave" else None
         display.show(physics.model, physics.x[0], self.values(),
-                     resting(physics.spike_force[0], physics.v[0]))
+                     segment_codes(physics.spike_force[0], physics.v[0], scheduled))
 
 
 class ReplaySession(Session):
@@ -310,7 +362,8 @@ class ReplaySession(Session):
     def advance_to(self, t: float) -> None:
         self._t = min(max(t, self.t_start), self.t_end)
         self.finished = self._t >= self.t_end
-        self.status = "end of the recording: Restart, or drag the time" if self.finished else ""
+        self.status = (f"the recording has ended at t = {self.t_end:g} s: press Restart, or "
+                       "drag the time") if self.finished else ""
 
     def restart(self) -> None:
         self.paused = False
@@ -334,7 +387,7 @@ class ReplaySession(Session):
     def show(self, display: Display) -> None:
         state = self.pose.pose(self._t)
         display.show(self.pose.model, self.pose.physics.x[0], self.values(),
-                     resting(state["spike_force"], state["v"]))
+                     segment_codes(state["spike_force"], state["v"], state["scheduled_rest"]))
 
 
 def side_camera(model: mujoco.MjModel, scenario: Scenario, camera: mujoco.MjvCamera) -> None:
@@ -364,7 +417,8 @@ class WormPanel(plugin.ViewerPlugin):
         self._time: float | None = None
         self._radius = 0.0
         self._segments: np.ndarray | None = None
-        self._started = False
+        self._last_gui: float | None = None  # wall time of the panel's last frame
+        self._last_alive = 0.0
 
     @messages.handler
     def on_viewer_init(self, event: viewer_protocol.ViewerInitEvent) -> None:
@@ -379,7 +433,10 @@ class WormPanel(plugin.ViewerPlugin):
             self._segments = None
             return
         self._segments = np.array([m.body(f"segment_{i}").id for i in range(self.n)])
+        self._ramp = m.body("ramp").id
         self._radius = float(m.geom_size[m.geom("body_0").id, 0])
+        self._rest_length = self.scenario.worm.rest_length
+        self._epsilon = self.scenario.gait.epsilon
         side_camera(m, self.scenario, self.viewer.camera)
 
     @messages.handler
@@ -394,9 +451,14 @@ class WormPanel(plugin.ViewerPlugin):
         if self._segments is None:
             return
         values, _ = panel_values(self.viewer.data.userdata, self.n)
-        if not self._started:  # the clock starts when the first page draws the panel
-            self._started = True
-            self._send("start")
+        now = time.monotonic()
+        if self._last_gui is None or now - self._last_gui > PAGE_GAP:
+            self._send("start")  # a page draws the panel: the run starts (again) now
+            self._last_alive = now
+        elif now - self._last_alive >= HEARTBEAT:
+            self._send("alive")
+            self._last_alive = now
+        self._last_gui = now
         imgui.SetNextWindowPos(imgui.Vec2(10.0, 10.0), imgui.Cond.FirstUseEver)
         imgui.Begin("mjworm", None, imgui.WindowFlags.AlwaysAutoResize)
         imgui.Text(self.label)
@@ -430,7 +492,9 @@ class WormPanel(plugin.ViewerPlugin):
                                            imgui.SliderFlags.Logarithmic)
         if changed:
             self._send("speed", speed)
-        imgui.TextDisabled("green: resting on the spike, orange: moving")
+        imgui.TextDisabled("fill: green resting, orange moving forward, purple sliding back")
+        imgui.TextDisabled("white ring: the gait has the point resting")
+        imgui.TextDisabled("links: blue compressed, grey at l0, red stretched")
         imgui.End()
 
     @messages.handler
@@ -439,16 +503,44 @@ class WormPanel(plugin.ViewerPlugin):
         if self._segments is not None:
             self._colour_segments(panel_values(self.viewer.data.userdata, self.n)[1])
 
-    def _colour_segments(self, rest: np.ndarray) -> None:
-        """Coloured spheres over the segments, as the video colours them."""
+    def _colour_segments(self, codes: np.ndarray) -> None:
+        """Coloured spheres over the segments (the measured state), a ring round those the
+        gait has resting and the links in their strain colours, as the video draws them."""
         viewer, geoms = self.viewer, []
-        size = np.full(3, SEGMENT_HALO * self._radius)
-        for i, body in enumerate(self._segments):
+        r = self._radius
+        size = np.full(3, SEGMENT_HALO * r)
+        centres = viewer.data.xpos[self._segments]
+        for i, centre in enumerate(centres):
             geom = mujoco.MjvGeom()
-            rgba = np.asarray(RESTING_RGBA if rest[i] else MOVING_RGBA, dtype=np.float32)
-            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, size,
-                                viewer.data.xpos[body], np.eye(3).ravel(), rgba)
+            rgba = np.asarray(STATE_RGBA[int(codes[i]) & ~SCHEDULED_REST], dtype=np.float32)
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, size, centre,
+                                np.eye(3).ravel(), rgba)
             geoms.append(geom)
+        stretch = np.linalg.norm(centres[:-1] - centres[1:], axis=1) / self._rest_length
+        colours = video.strain_rgba(stretch, self._epsilon).astype(np.float32)
+        for j in range(len(stretch)):
+            geom = mujoco.MjvGeom()
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
+                                np.eye(3).ravel(), colours[j])
+            width = video.LINK_WIDTH * r / math.sqrt(max(float(stretch[j]), 0.2)) * 1.1
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, width, centres[j],
+                                 centres[j + 1])
+            geoms.append(geom)
+        ramp = viewer.data.xmat[self._ramp].reshape(3, 3)
+        uphill, normal = ramp[:, 0], ramp[:, 2]  # the ring lies in the side view's plane
+        angles = np.linspace(0.0, 2.0 * math.pi, RING_PIECES + 1)
+        circle = RING_RADIUS * r * (np.cos(angles)[:, None] * uphill
+                                    + np.sin(angles)[:, None] * normal)
+        rgba = np.asarray(SCHEDULED_REST_RGBA, dtype=np.float32)
+        for i in np.flatnonzero(codes & SCHEDULED_REST):
+            points = centres[i] + circle
+            for k in range(RING_PIECES):
+                geom = mujoco.MjvGeom()
+                mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3),
+                                    np.zeros(3), np.eye(3).ravel(), rgba)
+                mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, RING_WIDTH * r,
+                                     points[k], points[k + 1])
+                geoms.append(geom)
         viewer.extra_geoms[:] = geoms
 
 
@@ -495,23 +587,27 @@ def serve_web(session: Session, *, host: str = DEFAULT_HOST, port: int | None = 
                                           http_port=int(port or 0), private=is_loopback(host))
     display = Display(session.scenario)
     session.waiting = True
+    session.page_timeout = PAGE_GAP
     with _bind_errors(port):
         with _bound_to(None if host in ("127.0.0.1", "0.0.0.0", "::") else host):
-            handle = launch_web.launch(config, plugins=[panel, _Commands(session)])
-            try:
-                while not panel.ready.wait(0.05):
-                    if not handle.is_running():
-                        break
-            except BaseException:
-                handle.close()
-                raise
+            with _quiet_banner() as banner:  # mjworm prints its own one line with the URL
+                handle = launch_web.launch(config, plugins=[panel, _Commands(session)])
+                try:  # the viewer starts (and would print its banner) in its own thread
+                    while not panel.ready.wait(0.05):
+                        if not handle.is_running():
+                            break
+                    if handle.is_running():
+                        banner.wait()
+                except BaseException:
+                    handle.close()
+                    raise
         with handle:
             if not handle.is_running() or panel.address is None:
                 return
             shown = "127.0.0.1" if is_loopback(host) else host
             url = url_of(shown, panel.address[1])
-            print(f"mjworm view: {label} at {url} (the clock starts when the page opens; "
-                  "Ctrl-C to stop)", file=out, flush=True)
+            print(f"mjworm view: open {url} ({label}; the run starts when the page opens, "
+                  "a new page starts it again; Ctrl-C to stop)", file=out, flush=True)
             if on_ready is not None:
                 on_ready(url)
             _run_frames(session, display, handle.sync, handle.send_to_viewer,
@@ -538,6 +634,34 @@ def _run_frames(session: Session, display: Display, sync: Callable, send: Callab
             if status.startswith("diverged"):
                 print(f"mjworm view: {status}", file=sys.stderr, flush=True)
         time.sleep(max(0.0, period - (time.perf_counter() - now)))
+
+
+class _quiet_banner:
+    """While open, MuJoCo Studio's web viewer prints no banner of its own (a box with
+    ``localhost`` in terminal escape codes); :func:`serve_web` prints the URL instead.
+    :meth:`wait` waits until the viewer thread has passed the banner."""
+
+    def __init__(self) -> None:
+        self.passed = threading.Event()
+
+    def __enter__(self) -> _quiet_banner:
+        from mujoco.studio import web_viewer  # noqa: PLC0415 -- the module that prints it
+
+        self._module = web_viewer
+        self._original = getattr(web_viewer, "_print_url_banner", None)
+        if self._original is None:
+            self.passed.set()
+        else:
+            web_viewer._print_url_banner = lambda *args, **kwargs: self.passed.set()
+        return self
+
+    def wait(self, timeout: float = 10.0) -> None:
+        """Until the banner would have been printed (at most ``timeout`` s)."""
+        self.passed.wait(timeout)
+
+    def __exit__(self, *exc) -> None:
+        if self._original is not None:
+            self._module._print_url_banner = self._original
 
 
 class _bound_to:
