@@ -9,7 +9,9 @@ lines. The figures, one file each:
 - ``gain_error.png``: gain k(t), and the error norm ||e(t)|| with the lambda tube (Fig. 5b);
 - ``positions.png``: positions x_i(t) (Fig. 5c);
 - ``velocities.png``: velocities v_i(t) (Fig. 6a);
-- ``spike_forces.png``: spike forces F_Z,i(t) with F_Z,max (Fig. 6b);
+- ``spike_forces.png``: spike forces F_Z,i(t) with F_Z,max (Fig. 6b), one panel per point
+  x_0 (head) ... x_{N-1} (tail) on a shared time axis and force scale, so that the points
+  can be told apart (for N > 12 each panel holds a group of neighbouring points);
 - ``actuator_forces.png``: actuator forces u_j(t) with +-u_max and the saturation (Fig. 6c).
 
 The trajectory is sampled every ``record_dt``; the maxima in the titles are the summary's,
@@ -39,6 +41,8 @@ FIGURES = ("gait_frequency.png", "gain_error.png", "positions.png", "velocities.
            "spike_forces.png", "actuator_forces.png")
 DPI = 120
 SIZE = (8.0, 4.2)  # inches
+FACET_HEIGHT = 0.62  # inches per panel of the faceted spike forces
+MAX_FACETS = 12  # panels of the faceted figure at most; more points share panels
 SLOPE_COLOR = "red"
 
 
@@ -69,15 +73,20 @@ def plot_arrays(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
                _actuator_forces)
     paths = []
     for name, draw in zip(FIGURES, drawers, strict=True):
-        figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
+        if draw is _spike_forces:
+            figure, panels = _spike_force_facets(t, trajectory, summary, scenario, title)
+        else:
+            figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
+            axes = figure.add_subplot()
+            draw(axes, t, trajectory, summary, scenario)
+            axes.set_title(f"{title}: {axes.get_title()}", fontsize=10)
+            panels = [axes]
         FigureCanvasAgg(figure)
-        axes = figure.add_subplot()
-        draw(axes, t, trajectory, summary, scenario)
-        _mark_slope_changes(axes, slope_changes)
-        axes.set_xlabel("time t [s]")
-        axes.set_xlim(t[0], t[-1])
-        axes.grid(True, alpha=0.3)
-        axes.set_title(f"{title}: {axes.get_title()}", fontsize=10)
+        for axes in panels:
+            _mark_slope_changes(axes, slope_changes)
+            axes.set_xlim(t[0], t[-1])
+            axes.grid(True, alpha=0.3)
+        panels[-1].set_xlabel("time t [s]")
         path = out / name
         figure.savefig(path)
         paths.append(path)
@@ -169,13 +178,44 @@ def _velocities(axes: Axes, t, trajectory, summary, scenario) -> None:
 
 
 def _spike_forces(axes: Axes, t, trajectory, summary, scenario) -> None:
-    _lines(axes, t, trajectory["spike_force"], "F", 0)
+    """Stands for the faceted figure (:func:`_spike_force_facets`) in the list of drawers."""
+    raise NotImplementedError
+
+
+def facet_groups(n: int, most: int = MAX_FACETS) -> list[list[int]]:
+    """The points of each panel of the faceted spike forces: one each up to ``most`` points,
+    else neighbouring points in ``most`` groups at most (as equal as they come)."""
+    if n <= most:
+        return [[i] for i in range(n)]
+    return [list(group) for group in np.array_split(np.arange(n), most)]
+
+
+def _spike_force_facets(t, trajectory, summary, scenario, title: str
+                        ) -> tuple[Figure, list[Axes]]:
+    """The spike forces, one panel per point (or group of points), shared axes."""
+    forces = np.asarray(trajectory["spike_force"], dtype=float).reshape(len(t), -1)
+    n = forces.shape[1]
+    groups = facet_groups(n)
+    colors = _colors(n)
+    figure = Figure(figsize=(SIZE[0], 1.3 + FACET_HEIGHT * len(groups)), dpi=DPI,
+                    layout="constrained")
+    panels = list(np.atleast_1d(figure.subplots(len(groups), 1, sharex=True, sharey=True)))
     limit = scenario.transition.spike_force_max
-    axes.axhline(limit, color="black", linestyle="--", linewidth=1.0)
-    axes.annotate(f"F_Z,max = {limit:g} N", (t[0], limit), xytext=(4, 3),
-                  textcoords="offset points", fontsize=8)
-    axes.set_ylabel("spike force F_Z,i [N]")
-    axes.set_title(f"spike forces, max {summary.get('max_spike_force', float('nan')):.1f} N")
+    for axes, group in zip(panels, groups, strict=True):
+        for i in group:
+            axes.plot(t, forces[:, i], color=colors[i], linewidth=0.8, label=f"$x_{{{i}}}$")
+        axes.axhline(limit, color="black", linestyle="--", linewidth=0.8)
+        name = f"$x_{{{group[0]}}}$" if len(group) == 1 else \
+            f"$x_{{{group[0]}}}$–$x_{{{group[-1]}}}$"
+        axes.set_ylabel(name, rotation=0, ha="right", va="center", fontsize=9)
+        axes.tick_params(labelsize=7)
+        axes.set_ylim(bottom=min(0.0, float(np.nanmin(forces, initial=0.0))))
+    panels[0].annotate(f"F_Z,max = {limit:g} N (dashed)", (1.0, 1.0),
+                       xycoords="axes fraction", xytext=(-4, 2), textcoords="offset points",
+                       ha="right", va="bottom", fontsize=8)
+    figure.suptitle(f"{title}: spike forces F_Z,i [N] of each point, max "
+                    f"{summary.get('max_spike_force', float('nan')):.1f} N", fontsize=10)
+    return figure, panels
 
 
 def _actuator_forces(axes: Axes, t, trajectory, summary, scenario) -> None:
