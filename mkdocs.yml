@@ -10,6 +10,23 @@ theme:
     - navigation.sections
     - content.code.copy
 
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: sphinx
+            show_source: false
+            show_signature_annotations: true
+            separate_signature: true
+            members_order: source
+            filters: ["!^_"]
+            show_if_no_docstring: false
+            merge_init_into_class: true
+
 markdown_extensions:
   - admonition
   - tables
@@ -43,3 +60,11 @@ nav:
   - Errors and long runs: errors.md
   - Command line: cli.md
   - Design decisions: DESIGN.md
+  - API reference:
+      - api/index.md
+      - Suite and environments: api/suite.md
+      - Runs and scenarios: api/sim.md
+      - Numerics: api/core.md
+      - Engines: api/engines.md
+      - Video, plots and viewer: api/viz.md
+      - Errors: api/errors.md
