@@ -127,3 +127,14 @@ def test_backward_slip_on_a_friction_ground_in_observation_and_info():
     highest = np.maximum.accumulate(x, axis=0)
     assert infos[-1]["max_backward_slip"] >= (highest - x).max() - 1e-12
     assert infos[-1]["max_backward_slip"] >= step_slip.max()
+
+
+def test_make_vec_of_a_v1_id_gives_the_egocentric_batch():
+    envs = gym.make_vec("mjworm/WormGait-v1", num_envs=2,
+                        vectorization_mode="vector_entry_point", **SHORT)
+    single = gym.make("mjworm/WormGait-v1", backend="ode", **SHORT)
+    assert envs.single_observation_space == single.observation_space
+    assert "interval_phase" in envs.unwrapped.observation_slices
+    observation, info = envs.reset(seed=0)
+    assert observation.shape == (2, single.observation_space.shape[0])
+    assert info["backward_slip"].tolist() == [0.0, 0.0]

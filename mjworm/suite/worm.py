@@ -43,7 +43,8 @@ Reward per control step, in [0, 1]::
 with ``v_ref`` the kinematic mean speed (eq. 13) of the fastest gait a = 1 at f_max(1) (eq. 12)
 on the starting slope, ``F_Z,peak`` the largest spike force on any point and ``|u|_peak`` the
 largest actuator force on any link during the step. The spikes forbid backward motion, so the
-advance is never negative.
+advance is never negative; on a friction ground (the ``ground`` task keyword) a backward
+advance gives progress 0.
 """
 
 from __future__ import annotations

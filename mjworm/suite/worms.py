@@ -70,9 +70,9 @@ class Worms:
         loop = self.loop
         peaks = self.peaks
         kernels.begin_step_into(self.engine.x, self.mean_before, self.x_before,
-                                peaks.spike_force,
-                                peaks.actuator_force, peaks.gain, self.held_force,
-                                loop.signals.actuator_force, not self.builtin_controller)
+                                peaks.spike_force, peaks.actuator_force, peaks.gain,
+                                self.held_force, loop.signals.actuator_force,
+                                not self.builtin_controller)
         start = self.clock
         self.clock, _ = loop.advance(self.engine, start, start + nstep, self.peaks)
         kernels.end_step_into(self.steps, self.clock - start, self.force,
