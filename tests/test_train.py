@@ -39,3 +39,31 @@ def test_a_short_training_is_saved_and_evaluated_against_the_paper(tmp_path, cap
     assert all(e["distance"] > 0 for e in paper)
     assert "| trained PPO |" in capsys.readouterr().out
     assert main(["train", "gait", "--timesteps", "1024", "--out", str(out)]) == 2  # no --force
+
+
+@pytest.mark.slow
+def test_an_egocentric_training_is_evaluated_on_its_observations_and_scheme(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "train"
+    assert main(["train", "gait", "--timesteps", "1024", "--envs", "2", "--time-limit", "0.4",
+                 "--seeds", "1", "--egocentric", "--out", str(out)]) == 0
+    saved = json.loads((out / "learning_curve.json").read_text())
+    result = json.loads((out / "evaluation.json").read_text())
+    assert saved["task_kwargs"]["egocentric"] is True
+    assert result["task_kwargs"]["egocentric"] is True
+    assert result["integration"] == result["trained_integration"] == saved["integration"]
+
+
+def test_comparison_plot_draws_each_curve(tmp_path):
+    from matplotlib.image import imread
+
+    from mjworm.suite import train
+
+    curve = [{"steps": 1000 * k, "episode_return": float(k), "mean_reward": 0.1}
+             for k in range(1, 6)]
+    path = tmp_path / "compare.png"
+    train.plot_comparison({"-v0": curve, "-v1": [dict(p, episode_return=None) for p in curve]},
+                          path, title="t")
+    assert imread(path).std() > 0.01
+    assert "egocentric, -v1" in train.curve_title("gait", {"egocentric": True})
+    assert "absolute, -v0" in train.curve_title("gait", {})

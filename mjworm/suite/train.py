@@ -196,8 +196,38 @@ def train(settings: TrainingSettings, out: Path, task_kwargs: dict | None = None
         model.learn(total_timesteps=budget, callback=Progress())
     finally:
         save()
-        plot_curve(curve, out / CURVE_PLOT, title=f"PPO on worm/{settings.task}")
+        plot_curve(curve, out / CURVE_PLOT, title=curve_title(settings.task, task_kwargs))
     return {"curve": curve, "settings": asdict(settings)}
+
+
+def curve_title(task: str, task_kwargs: dict | None) -> str:
+    """The learning curve's title: the task and which observations (-v0 or -v1)."""
+    version = "egocentric, -v1" if (task_kwargs or {}).get("egocentric") else "absolute, -v0"
+    return f"PPO on worm/{task} ({version} observations)"
+
+
+def plot_comparison(curves: dict[str, Sequence[dict]], path: Path, title: str = "") -> None:
+    """Several trainings' episode returns (the mean of the last 100) against the worm steps,
+    one line each (``curves``: label -> learning curve), as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    fig, axes = plt.subplots(figsize=(7, 4), dpi=110)
+    for label, curve in curves.items():
+        points = [(p["steps"] / 1e6, p["episode_return"]) for p in curve
+                  if p["episode_return"] is not None]
+        if points:
+            axes.plot(*zip(*points, strict=True), "o-", ms=2, lw=1, label=label)
+    axes.set_xlabel("worm control steps (millions)")
+    axes.set_ylabel("episode return (mean of the last 100)")
+    axes.set_title(title)
+    axes.grid(alpha=0.3)
+    axes.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
 
 
 def plot_curve(curve: Sequence[dict], path: Path, title: str = "") -> None:
