@@ -380,3 +380,31 @@ def test_overlay_of_agent_forces_names_no_gait() -> None:
     text = render.overlay_text({"t": 1.0, "slope_deg": 30.0, "gait_a": 1, "frequency": 0.147,
                                 "gain": 10.0, "forces_from_agent": True})
     assert "from the agent" in text and "gait a" not in text and "Hz" not in text
+
+
+def test_a_friction_ground_run_shows_points_sliding_back_inside_their_rings() -> None:
+    """Example 3 on Coulomb friction slides back (docs/friction.md): at a sample where a
+    point the gait has resting moves backward, its fill is the sliding-back colour and it
+    has a ring."""
+    from mjworm.sim.scenario import load
+
+    sc = load("example3_coulomb", ["duration=30"])
+    run = runner.simulate(sc, "ode")
+    tr = run.trajectory
+    scheduled = render.scheduled_rest(tr["link_length_ref"], sc.worm.rest_length)
+    slipping = render.sliding_back(tr["v"]) & scheduled
+    assert slipping.any(axis=1).mean() > 0.1  # the schedule's resting points slide back
+    k = int(np.flatnonzero(slipping.any(axis=1))[0])
+    point = int(np.flatnonzero(slipping[k])[0])
+    with render.TrajectoryRenderer(sc, tr, render.VideoOptions()) as r:
+        r.frame(float(tr["t"][k]))
+        scene = r.renderer.scene
+        geoms = [scene.geoms[g] for g in range(scene.ngeom)]
+        fill = next(np.array(g.rgba) for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_GEOM
+                    and g.objid == r.model.geom(f"body_{point}").id)
+        np.testing.assert_allclose(fill, render.SLIDING_BACK_RGBA, atol=1e-6)
+        rings = [np.array(g.pos) for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_UNKNOWN
+                 and np.allclose(g.rgba, render.SCHEDULED_REST_RGBA)]
+        assert len(rings) == scheduled[k].sum()
+        centre = r.data.xpos[r.model.body(f"segment_{point}").id]
+        assert min(np.linalg.norm(ring - centre) for ring in rings) < 2 * r.radius
