@@ -10,6 +10,9 @@ theme:
     - navigation.sections
     - content.code.copy
 
+hooks:
+  - docs_hooks.py  # the API reference: reST roles (:func:`x`) shown as plain code
+
 plugins:
   - search
   - mkdocstrings:
