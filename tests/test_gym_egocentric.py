@@ -138,3 +138,21 @@ def test_make_vec_of_a_v1_id_gives_the_egocentric_batch():
     observation, info = envs.reset(seed=0)
     assert observation.shape == (2, single.observation_space.shape[0])
     assert info["backward_slip"].tolist() == [0.0, 0.0]
+
+
+def test_frames_ring_the_gaits_resting_points_and_name_the_agents_forces():
+    gait = WormEnv("gait", backend="ode", render_mode="rgb_array", width=64, height=48, **SHORT)
+    gait.reset(seed=0)
+    for _ in range(5):
+        gait.step(np.zeros(2, dtype=np.float32))
+    assert gait.render().shape == (48, 64, 3)
+    renderer = gait.vector._frames.renderer
+    loop = gait.vector.worms.loop
+    np.testing.assert_array_equal(renderer.scheduled[0], loop.schedule.moving[0] == 0)
+    assert renderer.scheduled[0].sum() == loop.gait_a[0]
+    assert "worm/gait task (example3) [ode]" == renderer.label
+    force = WormEnv("example1", render_mode="rgb_array", width=64, height=48, **SHORT)
+    force.reset(seed=0)
+    force.render()
+    state = force._frames.renderer.state(0.0)
+    assert state["forces_from_agent"] and state["scheduled_rest"] is None
