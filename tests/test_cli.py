@@ -34,8 +34,8 @@ def _library_modules() -> list[Path]:
 
 
 def test_the_registry_holds_every_command_once() -> None:
-    assert NAMES == ["run", "validate", "rank", "sweep", "plot", "render", "view", "models",
-                     "bench", "train"]
+    assert NAMES == ["run", "validate", "rank", "gaits", "sweep", "plot", "render", "view",
+                     "models", "bench", "train"]
     for command in cli.COMMANDS:
         assert command.HELP and callable(command.add_arguments) and callable(command.main)
 

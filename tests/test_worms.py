@@ -142,9 +142,9 @@ def test_requested_gears_in_the_compiled_loop_equal_the_gearboxes_in_python(back
         loop = env.worms.loop
         calls = python_ends.setdefault(which, [0])
 
-        def counted(worm, t, _original=loop._end_intervals, _calls=calls):
+        def counted(worm, t, x=None, _original=loop._end_intervals, _calls=calls):
             _calls[0] += 1
-            return _original(worm, t)
+            return _original(worm, t, x)
 
         loop._end_intervals = counted
     rng = np.random.default_rng(7)

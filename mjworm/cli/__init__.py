@@ -17,7 +17,19 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from mjworm.cli import bench, models, plot, rank, render, run, sweep, train, validate, view
+from mjworm.cli import (
+    bench,
+    gaits,
+    models,
+    plot,
+    rank,
+    render,
+    run,
+    sweep,
+    train,
+    validate,
+    view,
+)
 from mjworm.cli.options import (
     EXIT_BAD_INPUT,
     EXIT_FAILED,
@@ -29,7 +41,7 @@ from mjworm.cli.run import RESULT_FILES, STREAM_NAME, format_summary
 from mjworm.errors import ParameterError, UsageError
 
 #: Every subcommand, in the order of ``mjworm --help``.
-COMMANDS = (run, validate, rank, sweep, plot, render, view, models, bench, train)
+COMMANDS = (run, validate, rank, gaits, sweep, plot, render, view, models, bench, train)
 
 __all__ = ["COMMANDS", "EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_INTERRUPTED", "RESULT_FILES",
            "STREAM_NAME", "build_parser", "check_output", "format_summary", "main"]

@@ -157,6 +157,13 @@ def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
         f"  gain final / max       {summary['gain_final']:9.1f} / {summary['gain_max']:.1f} N/m",
         f"  gait shifts            {shifts:9d}",
     ]
+    if summary["scenario"]["ground"]["model"] != "spikes":
+        lines.append(f"  max backward slip      {summary['max_backward_slip']:9.3f} m")
+    no_hold = summary.get("no_gait_holds")
+    if no_hold:
+        lines.append(f"  no gait holds          from t = {no_hold['t']:.1f} s on "
+                     f"{no_hold['slope_deg']:g} deg: settled in a = {no_hold['a']}, the "
+                     "least backward")
     for name, path in (paths or {}).items():
         lines.append(f"  {name:<11} {path}")
     return "\n".join(lines)

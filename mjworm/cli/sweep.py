@@ -38,6 +38,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "LocalCluster)")
     parser.add_argument("--workers", type=int, default=None,
                         help="local pool size (default: all cores)")
+    parser.add_argument("--study", choices=sweep.STUDIES, default="run",
+                        help="what runs at each point: the scenario (default), or the "
+                             "fixed-gait study of `mjworm gaits` (every allowed gait at "
+                             "f_max and the transition)")
     add_backend(parser)
     add_out(parser, "output folder (default: runs/sweep_<scenario name>); an interrupted "
                     "sweep resumes there")
@@ -63,7 +67,7 @@ def _sweep(args: argparse.Namespace, out: Path) -> int:
         result = sweep.run_sweep(args.scenario, args.grid, out, base_overrides=args.overrides,
                                  backend=args.backend, executor=args.executor,
                                  scheduler=args.scheduler, workers=args.workers,
-                                 progress=not args.quiet)
+                                 progress=not args.quiet, study=args.study)
     except ImportError as exc:
         raise UsageError(str(exc)) from None
     except KeyboardInterrupt:

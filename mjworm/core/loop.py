@@ -19,6 +19,7 @@ module imports no MuJoCo.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import operator
 from collections.abc import Sequence
@@ -764,7 +765,8 @@ class ClosedLoop:
                                      'the transition needs gait.reference = "wave"')
             self.transitions = [
                 GaitTransition(tp, start=g, epsilon=scenario.gait.epsilon,
-                               rest_length=worm.rest_length, gravity=scenario.ramp.gravity)
+                               rest_length=worm.rest_length, gravity=scenario.ramp.gravity,
+                               ground=scenario.ground)
                 for g in gaits_
             ]
         self.load_measure = tp.load_measure
@@ -921,7 +923,7 @@ class ClosedLoop:
         The control half of a step, for a caller that steps the physics itself (a policy):
         ends the intervals that are over, then :func:`control_into`.
         """
-        self.end_intervals(t)
+        self.end_intervals(t, x)
         control_into(float(t), np.asarray(x, dtype=float), np.asarray(v, dtype=float),
                      self.schedule, self.tracker, self.signals, self.dt)
         return self.signals.actuator_force
@@ -973,7 +975,7 @@ class ClosedLoop:
                 settings, self.schedule, self.tracker, self.signals, self.loads, maxima,
                 self.terrain, self.slip, samples, self.gears)
             if reason == _INTERVAL:
-                self.end_intervals(step * self.dt)
+                self.end_intervals(step * self.dt, physics.x)
             elif reason == _SLOPE:
                 if self.update_slope(step * self.dt, physics.x):
                     physics.set_slope(self.slope_rad)
@@ -1010,14 +1012,18 @@ class ClosedLoop:
         self.gears = self.gears._replace(requests=requests)
         self._following = True
 
-    def end_intervals(self, t: float) -> None:
-        """End every interval that is over at time ``t``: eq. 10 and the gear shifts."""
+    def end_intervals(self, t: float, x: np.ndarray | None = None) -> None:
+        """End every interval that is over at time ``t``: eq. 10 and the gear shifts.
+
+        ``x`` (B, N) are the positions at ``t``, which the slip rules of a friction ground
+        read (:mod:`mjworm.core.slip`); without them those rules wait.
+        """
         ended = self.reference.ended(t)
         if ended.any():
             for worm in np.flatnonzero(ended):
-                self._end_intervals(int(worm), t)
+                self._end_intervals(int(worm), t, x)
 
-    def _end_intervals(self, worm: int, t: float) -> None:
+    def _end_intervals(self, worm: int, t: float, x: np.ndarray | None = None) -> None:
         schedule = self.reference
         while schedule.ended(t)[worm]:
             frequency = float(schedule.frequency[worm])
@@ -1026,6 +1032,8 @@ class ClosedLoop:
                 schedule.close_interval(worm)
                 continue
             loads = self._pop_loads(worm)
+            if x is not None and getattr(self.transitions[worm], "slip", None) is not None:
+                loads = dataclasses.replace(loads, mean_position=float(np.mean(x[worm])))
             decision = self.transitions[worm].decide(
                 frequency, loads, float(self.slope_rad[worm]), period_end)
             boundary = float(schedule.interval_end()[worm])

@@ -222,6 +222,12 @@ class TransitionParams:
     actuator_limit: float | None = None  # fraction of u_max the actuators saturate at (Ex. 4)
     load_measure: LoadMeasure = "peak"  # u_act from the interval "peak" |u_j| or "mean" u_j
     frequency_floor: float = 0.01  # Hz, lowest frequency, so that a period always ends
+    # On a Coulomb ground (ground.model = "coulomb") the gears follow slip (mjworm.core.slip,
+    # docs/transition.md); on the spikes these four settings change nothing.
+    slip_rules: bool = True  # the slip-aware gear choice on a Coulomb ground
+    hold_margin: float = 1.25  # -, factor on the quasi-static load of the holding condition
+    speed_margin: float = 0.05  # -, share by which a neighbour gait must be measured faster
+    settle_periods: int = 1  # periods in a new gait before its speed is measured
 
     def __post_init__(self) -> None:
         if not isinstance(self.enabled, bool):
@@ -265,6 +271,16 @@ class TransitionParams:
             _check_positive("transition", name, getattr(self, name))
         if self.actuator_limit is not None:
             _check_positive("transition", "actuator_limit", self.actuator_limit)
+        if not isinstance(self.slip_rules, bool):
+            raise ParameterError("transition.slip_rules", self.slip_rules,
+                                 "must be true or false")
+        _check_number("transition", "hold_margin", self.hold_margin)
+        if not self.hold_margin >= 1:
+            raise ParameterError("transition.hold_margin", self.hold_margin,
+                                 "must be >= 1: the holding condition is necessary, a margin "
+                                 "below 1 would jump into gaits that slip")
+        _check_nonnegative("transition", "speed_margin", self.speed_margin)
+        _check_int("transition", "settle_periods", self.settle_periods, 0)
         if self.load_measure not in ("peak", "mean"):
             raise ParameterError(
                 "transition.load_measure", self.load_measure, 'must be "peak" or "mean"'

@@ -20,12 +20,14 @@ module imports no MuJoCo.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
 from mjworm.core import gait as gaits
 from mjworm.core.gait import Gait
-from mjworm.core.params import TransitionParams
+from mjworm.core.params import GroundParams, TransitionParams
+from mjworm.core.slip import SlipRules
 from mjworm.errors import ParameterError
 
 
@@ -35,6 +37,8 @@ class IntervalLoads:
 
     spike_force: float  # N, largest spike force on any point during the interval (F_Z,act)
     actuator_force: float  # N, u_act: largest interval-mean u_j ("mean") or peak |u_j| ("peak")
+    mean_position: float = math.nan  # m, the worm's mean position at the interval's end (the
+    # slip rules' measure of progress on a friction ground; NaN: not observed, rules off)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -56,7 +60,8 @@ class GaitTransition:
     """
 
     def __init__(self, params: TransitionParams, *, start: Gait, epsilon: float,
-                 rest_length: float, gravity: float) -> None:
+                 rest_length: float, gravity: float, ground: GroundParams | None = None
+                 ) -> None:
         self.params = params
         self.n = start.n
         self.epsilon = epsilon
@@ -75,6 +80,21 @@ class GaitTransition:
         self.table = {a: table.get(a) or gaits.default_gait(self.n, a) for a in self.allowed}
         self.table[start.a] = start
         self.gait = start
+        #: The slip-aware gear choice (:mod:`mjworm.core.slip`) on a Coulomb ground, else None.
+        self.slip: SlipRules | None = None
+        if ground is not None and ground.model == "coulomb" and params.slip_rules:
+            self.slip = SlipRules(n=self.n, allowed=self.allowed, ground=ground,
+                                  hold_margin=params.hold_margin,
+                                  speed_margin=params.speed_margin,
+                                  settle_periods=params.settle_periods)
+
+    def __copy__(self) -> GaitTransition:
+        """A gearbox in the same state whose slip memory is its own (``copy.copy``)."""
+        clone = object.__new__(type(self))
+        clone.__dict__.update(self.__dict__)
+        if self.slip is not None:
+            clone.slip = copy.deepcopy(self.slip)
+        return clone
 
     def f_max(self, a: int, slope_rad: float) -> float:
         """Hz, f_max(a) of eq. 12 on the given slope; inf where the slope has none."""
@@ -118,14 +138,28 @@ class GaitTransition:
         The shift test uses the frequency just updated by eq. 10 from the last interval.
         """
         new = self.frequency_update(frequency, loads, slope_rad)
+        slip = self.slip if self.slip is not None and not math.isnan(loads.mean_position) \
+            else None
+        if slip is not None:
+            slip.interval_end(1.0 / (self.n * frequency))
         if not period_end or math.sin(slope_rad) <= 0:
+            if slip is not None and period_end:
+                slip.start(loads.mean_position, slope_rad)
             return Decision(frequency=new, gait=None, shifted=0)
         a = self.gait.a
         faster = self.faster(a)
-        if faster is not None and new >= self.f_max(a, slope_rad) * (1.0 - 1e-12):
-            return self._shift(faster, new, -1, slope_rad)
+        upshift = faster is not None and new >= self.f_max(a, slope_rad) * (1.0 - 1e-12)
         slower = self.slower(a)
-        if slower is not None and new <= self.f_min(a, slope_rad):
+        downshift = not upshift and slower is not None and new <= self.f_min(a, slope_rad)
+        if slip is not None:
+            target = slip.period_end(a, loads.mean_position, slope_rad, upshift=upshift,
+                                     downshift=downshift)
+            if target is None:
+                return Decision(frequency=new, gait=None, shifted=0)
+            return self._shift(target, new, -1 if target < a else 1, slope_rad)
+        if upshift:
+            return self._shift(faster, new, -1, slope_rad)
+        if downshift:
             return self._shift(slower, new, +1, slope_rad)
         return Decision(frequency=new, gait=None, shifted=0)
 

@@ -111,11 +111,26 @@ def summarize(scenario: Scenario, backend: str, loop: ClosedLoop, physics: Physi
         "max_backward_slip": float(np.max(loop.slip.backward_slip[worm])),
         "gain_final": float(at.gain[worm]),
         "gain_max": float(at.maxima.gain[worm]),
+        # on a friction ground: from when no allowed gait held (mjworm.core.slip), else None
+        "no_gait_holds": _no_gait_holds(loop, worm, until),
         "gait_changes": [c for c in loop.gait_changes[worm] if c["t"] <= until],
         "slope_changes": [c for c in loop.slope_changes[worm] if c["t"] <= until],
         "wall_time_s": wall_time,
         "scenario": to_dict(scenario),
     }
+
+
+def _no_gait_holds(loop: ClosedLoop, worm: int, until: float) -> dict[str, Any] | None:
+    """``{"t", "slope_deg", "a"}``: when the slip rules found that no allowed gait holds, on
+    which slope, and the gait they settled in; None where every slope had one that holds."""
+    if loop.transitions is None:
+        return None
+    box = loop.transitions[worm]
+    slip = getattr(box, "slip", None)  # the gait task's gearboxes have no slip rules
+    if slip is None or slip.no_hold_since is None or slip.no_hold_since > until:
+        return None
+    return {"t": float(slip.no_hold_since), "slope_deg": float(slip.no_hold_slope_deg),
+            "a": int(box.gait.a)}
 
 
 def write_outputs(result: RunResult, out_dir: str | os.PathLike) -> dict[str, Path]:

@@ -1,6 +1,8 @@
 """Parameter sweeps: a scenario over the cartesian product of ``--grid KEY=V1,V2,...`` overrides.
 
-Every grid point is validated before anything runs (a bad value raises a
+With ``study = "gaits"`` each point runs the fixed-gait study of :mod:`mjworm.studies.gaits`
+instead (every allowed gait at its f_max, and the transition, on each slope), whose flat
+summary fills the row. Every grid point is validated before anything runs (a bad value raises a
 :class:`~mjworm.sim.scenario.ScenarioError` naming the key and the value). Each point runs through
 :func:`mjworm.sim.run.simulate` (no trajectory), on a local process pool over all cores or on a
 dask.distributed cluster. As soon as a run finishes, the main process writes its summary to
@@ -103,15 +105,19 @@ def parse_grid(option: str) -> GridAxis:
     return GridAxis(key=key, texts=tuple(texts), values=values)
 
 
-def run_id(scenario: Scenario, backend: str) -> str:
-    """A stable id of a run: a hash of its resolved scenario and its backend."""
-    canonical = json.dumps({"scenario": to_dict(scenario), "backend": backend},
-                           sort_keys=True, separators=(",", ":"))
+def run_id(scenario: Scenario, backend: str, study: str = "run") -> str:
+    """A stable id of a run: a hash of its resolved scenario, its backend and (for another
+    study than a run) the study."""
+    key: dict[str, Any] = {"scenario": to_dict(scenario), "backend": backend}
+    if study != "run":
+        key["study"] = study
+    canonical = json.dumps(key, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode()).hexdigest()[:16]
 
 
 def grid_points(scenario: str | os.PathLike, axes: Sequence[GridAxis],
-                base_overrides: Sequence[str] = (), backend: str = "ode") -> list[SweepPoint]:
+                base_overrides: Sequence[str] = (), backend: str = "ode",
+                study: str = "run") -> list[SweepPoint]:
     """Every point of the grid (first axis slowest), each scenario loaded and validated.
 
     Raises :class:`ScenarioError` naming the key and value of the first bad point.
@@ -135,7 +141,7 @@ def grid_points(scenario: str | os.PathLike, axes: Sequence[GridAxis],
         overrides = tuple((axis.key, value) for axis, (_, value) in zip(axes, combo,
                                                                           strict=True))
         points.append(SweepPoint(index=index, overrides=overrides, assignments=assignments,
-                                 scenario=sc, run_id=run_id(sc, backend)))
+                                 scenario=sc, run_id=run_id(sc, backend, study)))
     return points
 
 
@@ -143,8 +149,18 @@ class RunInterrupted(Exception):
     """A run of the sweep was interrupted (Ctrl-C in a worker)."""
 
 
-def run_point(sc: Scenario, backend: str) -> dict[str, Any]:
-    """Simulate one grid point without a trajectory; its summary.json fields."""
+#: What a sweep runs at each grid point: the scenario (``"run"``, its summary.json), or the
+#: fixed-gait study of :mod:`mjworm.studies.gaits` (``"gaits"``, its flat summary).
+STUDIES = ("run", "gaits")
+
+
+def run_point(sc: Scenario, backend: str, study: str = "run") -> dict[str, Any]:
+    """Simulate one grid point without a trajectory; its summary.json fields (``"run"``) or
+    the fixed-gait study's flat summary (``"gaits"``)."""
+    if study == "gaits":
+        from mjworm.studies import gaits  # the study's own imports only where it runs
+
+        return gaits.study(sc, backend).flat_summary()
     result = runner.simulate(sc, backend, record=False)
     if result.interrupted:
         raise RunInterrupted(f"{sc.name}: interrupted at t = {result.summary['t_end']:.3f} s")
@@ -285,23 +301,28 @@ ResultHook = Callable[[SweepPoint, dict[str, Any]], None]
 def run_sweep(scenario: str | os.PathLike, grid: Sequence[str | GridAxis], out: str | Path, *,
               base_overrides: Sequence[str] = (), backend: str = "ode",
               executor: str = "local", scheduler: Any = None, workers: int | None = None,
-              progress: bool = False, on_result: ResultHook | None = None) -> SweepResult:
+              progress: bool = False, on_result: ResultHook | None = None,
+              study: str = "run") -> SweepResult:
     """Run (or resume) a sweep and write its table; see the module docstring.
 
     ``scheduler`` (dask only) is an address, a ``dask.distributed.Client`` or a cluster; none
     starts a LocalCluster. ``workers`` sizes the local pool (default: all cores).
     ``on_result(point, summary)`` is called in this process after each run is persisted.
+    ``study`` is what runs at each point (:data:`STUDIES`).
     """
+    if study not in STUDIES:
+        raise ScenarioError("--study", study, f"must be one of {', '.join(STUDIES)}")
     if executor not in EXECUTORS:
         raise ScenarioError("--executor", executor, f"must be one of {', '.join(EXECUTORS)}")
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ScenarioError("--workers", workers, "must be an integer >= 1")
     axes = [axis if isinstance(axis, GridAxis) else parse_grid(axis) for axis in grid]
-    points = grid_points(scenario, axes, base_overrides, backend)
+    points = grid_points(scenario, axes, base_overrides, backend, study)
     out = Path(out)
     _check_backend(backend)
     _atomic_json(out / MANIFEST, {
         "scenario": str(scenario), "base_overrides": list(base_overrides), "backend": backend,
+        "study": study,
         "grid": {a.key: list(a.texts) for a in axes},
         "runs": [{"run": p.index, "id": p.run_id, "overrides": dict(p.overrides)}
                  for p in points]})
@@ -323,8 +344,8 @@ def run_sweep(scenario: str | os.PathLike, grid: Sequence[str | GridAxis], out: 
                 on_result(point, summary)
 
         if pending:
-            runs = _run_local(pending, backend, workers) if executor == "local" \
-                else _run_dask(pending, backend, scheduler)
+            runs = _run_local(pending, backend, workers, study) if executor == "local" \
+                else _run_dask(pending, backend, scheduler, study)
             with contextlib.closing(runs):
                 for point, summary in runs:
                     finished(point, summary)
@@ -347,14 +368,14 @@ def _progress(total: int, done: int, enabled: bool) -> Any:
                 disable=None if enabled else True, file=sys.stderr)
 
 
-def _run_local(points: Sequence[SweepPoint], backend: str, workers: int | None
-               ) -> Iterator[tuple[SweepPoint, dict[str, Any]]]:
+def _run_local(points: Sequence[SweepPoint], backend: str, workers: int | None,
+               study: str = "run") -> Iterator[tuple[SweepPoint, dict[str, Any]]]:
     """Yield (point, summary) as runs finish on a process pool over all cores."""
     workers = workers or os.cpu_count() or 1
     pool = ProcessPoolExecutor(max_workers=min(workers, len(points)),
                                mp_context=multiprocessing.get_context("spawn"))
     try:
-        futures = {pool.submit(run_point, p.scenario, backend): p for p in points}
+        futures = {pool.submit(run_point, p.scenario, backend, study): p for p in points}
         for future in as_completed(futures):
             yield futures[future], _result(future.result)
     finally:
@@ -390,8 +411,8 @@ def dask_client(scheduler: Any = None) -> tuple[Any, Callable[[], None]]:
     return client, client.close
 
 
-def _run_dask(points: Sequence[SweepPoint], backend: str, scheduler: Any
-              ) -> Iterator[tuple[SweepPoint, dict[str, Any]]]:
+def _run_dask(points: Sequence[SweepPoint], backend: str, scheduler: Any,
+              study: str = "run") -> Iterator[tuple[SweepPoint, dict[str, Any]]]:
     """Yield (point, summary) as runs finish on a dask.distributed cluster."""
     from dask.distributed import as_completed as completed
 
@@ -399,7 +420,7 @@ def _run_dask(points: Sequence[SweepPoint], backend: str, scheduler: Any
     futures = {}
     try:
         for p in points:
-            future = client.submit(run_point, p.scenario, backend, pure=False,
+            future = client.submit(run_point, p.scenario, backend, study, pure=False,
                                    key=f"mjworm-sweep-{p.run_id}")
             futures[future.key] = (future, p)
         for future in completed([f for f, _ in futures.values()]):

@@ -7,7 +7,9 @@ timestep equal to the scenario's dt it repeats the runner's loop call for call.
 
 :class:`TransitionPolicy` is the baseline of the ``gait`` task: the paper's frequency control
 and gear shifting (:class:`mjworm.core.transition.GaitTransition`) decides (a, f) from the running
-interval's loads whenever the observation says an interval ends during the next control step.
+interval's loads whenever the observation says an interval ends during the next control step;
+on a friction ground it is the slip-aware transition (:mod:`mjworm.core.slip`), which reads the
+mean of the observed positions.
 
 Both are callables ``policy(time_step) -> action``; reset happens on a FIRST time step.
 """
@@ -62,7 +64,7 @@ class TransitionPolicy:
         self.transition = GaitTransition(sc.transition, start=scenario_gait(sc),
                                          epsilon=sc.gait.epsilon,
                                          rest_length=sc.worm.rest_length,
-                                         gravity=sc.ramp.gravity)
+                                         gravity=sc.ramp.gravity, ground=sc.ground)
 
     def __call__(self, time_step: dm_env.TimeStep) -> np.ndarray:
         """``(a, f)``: the current gait and frequency, or the transition's decision."""
@@ -72,7 +74,11 @@ class TransitionPolicy:
         frequency = float(obs["frequency"])
         if obs["interval_ends"] > 0.5:
             spike, actuator = obs["interval_loads"]
-            loads = IntervalLoads(spike_force=float(spike), actuator_force=float(actuator))
+            # the mean position, where observed, lets the slip rules of a friction ground
+            # measure progress (mjworm.core.slip)
+            mean = float(np.mean(obs["positions"])) if "positions" in obs else math.nan
+            loads = IntervalLoads(spike_force=float(spike), actuator_force=float(actuator),
+                                  mean_position=mean)
             period_end = int(obs["interval"]) == self.scenario.worm.n - 1
             slope = float(obs["slope"]) if "slope" in obs else self.start_slope
             decision = self.transition.decide(frequency, loads, slope, period_end)

@@ -1,0 +1,65 @@
+"""``mjworm gaits``: every allowed gait at its f_max on a scenario's ground, and the transition."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from mjworm.cli.options import (
+    EXIT_FAILED,
+    add_backend,
+    add_out,
+    add_quiet,
+    add_scenario,
+    check_output,
+    lock_folder,
+    print_error,
+)
+from mjworm.cli.rank import parse_list
+from mjworm.errors import SimulationDiverged
+from mjworm.sim import scenario
+from mjworm.studies import gaits
+
+NAME = "gaits"
+HELP = "run every allowed gait at its f_max on the scenario's ground: the best fixed gait"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``mjworm gaits``."""
+    add_scenario(parser)
+    add_backend(parser, default="ode")
+    parser.add_argument("--slope", default=None, metavar="DEG1,DEG2,...",
+                        help="constant slopes to study (default: the scenario's start slope "
+                             "and those of its ramp.changes)")
+    parser.add_argument("--window", type=float, default=gaits.DEFAULT_WINDOW, metavar="S",
+                        help=f"speed over the last S seconds (default {gaits.DEFAULT_WINDOW:g})")
+    add_out(parser, "output folder for gaits.csv and gaits.json (default: "
+                    "runs/<scenario name>_gaits)", force="replace an existing study")
+    add_quiet(parser)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the study, print the table, write CSV and JSON."""
+    sc = scenario.load(args.scenario, args.overrides)
+    slopes = parse_list(args.slope, float, "--slope") if args.slope is not None else None
+    gaits.check_window(sc, args.window)
+    out = args.out if args.out is not None else Path("runs") / f"{sc.name}_gaits"
+    check_output(out, gaits.STUDY_FILES, args.force)
+    with lock_folder(out):
+        check_output(out, gaits.STUDY_FILES, args.force)
+        try:
+            result = gaits.study(sc, args.backend, slopes=slopes, window=args.window)
+        except SimulationDiverged as exc:
+            print_error(f"a run of the study diverged: {exc}; nothing was written "
+                        "(a smaller integration.dt may help)")
+            return EXIT_FAILED
+        try:
+            paths = gaits.write_study(result, out)
+        except OSError as exc:
+            print_error(f"writing the study to {out} failed ({exc.strerror or exc})")
+            return EXIT_FAILED
+    if not args.quiet:
+        print(gaits.format_study(result))
+        for name, path in paths.items():
+            print(f"  {name:<5} {path}")
+    return 0
