@@ -223,11 +223,13 @@ class TransitionParams:
     load_measure: LoadMeasure = "peak"  # u_act from the interval "peak" |u_j| or "mean" u_j
     frequency_floor: float = 0.01  # Hz, lowest frequency, so that a period always ends
     # On a Coulomb ground (ground.model = "coulomb") the gears follow slip (mjworm.core.slip,
-    # docs/transition.md); on the spikes these four settings change nothing.
+    # docs/transition.md); on the spikes these five settings change nothing.
     slip_rules: bool = True  # the slip-aware gear choice on a Coulomb ground
     hold_margin: float = 1.25  # -, factor on the quasi-static load of the holding condition
     speed_margin: float = 0.05  # -, share by which a neighbour gait must be measured faster
     settle_periods: int = 1  # periods in a new gait before its speed is measured
+    explore_efficiency: float = 0.9  # -, share of its eq. 13 speed a gait must reach before
+    # a faster one is explored
 
     def __post_init__(self) -> None:
         if not isinstance(self.enabled, bool):
@@ -281,6 +283,7 @@ class TransitionParams:
                                  "below 1 would jump into gaits that slip")
         _check_nonnegative("transition", "speed_margin", self.speed_margin)
         _check_int("transition", "settle_periods", self.settle_periods, 0)
+        _check_nonnegative("transition", "explore_efficiency", self.explore_efficiency)
         if self.load_measure not in ("peak", "mean"):
             raise ParameterError(
                 "transition.load_measure", self.load_measure, 'must be "peak" or "mean"'

@@ -17,9 +17,12 @@ friction ground"):
   the gait's measured speed on this slope (after ``settle_periods`` periods in the gait).
 - **Memory per slope.** A gait that slipped, and every faster one, is not tried again on that
   slope; a gait measured slower than its slower neighbour is not shifted up into again.
-- **Search.** From the measured gait the worm explores an unmeasured neighbour (the faster one
-  first, when eq. 10 asks for an upshift), and moves to the neighbour that was measured faster:
-  a hill climb on the measured speed, which ends in the fastest gait that holds.
+- **Search.** From the measured gait the worm explores an unmeasured neighbour, and moves to
+  the neighbour that was measured faster: a hill climb on the measured speed, which ends in
+  the fastest gait that holds. The slower neighbour is explored first, where its eq. 13 speed
+  at f_max could beat the measured speed; the faster one only when eq. 10 asks for an upshift
+  and the gait reaches ``explore_efficiency`` of its eq. 13 speed (one that already loses more
+  to slip will lose more with fewer resting points).
 - **No gait holds.** When every allowed gait is predicted or measured to slip, the worm settles
   in the measured gait that loses least (the slowest allowed gait without a measurement) and
   stays there: :attr:`SlipRules.no_hold_since` records from when.
@@ -31,6 +34,7 @@ prediction; the search itself uses measured progress. This module imports no MuJ
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from mjworm.core.params import GroundParams
@@ -62,6 +66,7 @@ class SlopeMemory:
     slipped: set[int] = field(default_factory=set)  # predicted or measured to slip
     slower: set[int] = field(default_factory=set)  # measured slower than its slower neighbour
     no_hold: bool = False  # every allowed gait slips here
+    settled: int | None = None  # the gait chosen where none holds, kept (no hunting)
 
 
 @dataclass
@@ -78,6 +83,11 @@ class SlipRules:
     hold_margin: float  # -, on the quasi-static load: the gait a slope is entered with
     speed_margin: float  # -, relative: how much faster a neighbour must be measured
     settle_periods: int  # periods in a gait before its speed is measured
+    explore_efficiency: float = 0.9  # -, of the eq. 13 speed: the least a gait must reach
+    # before the faster neighbour is explored
+    top_speed: Callable[[int, float], float] | None = None  # m/s, gait a's eq. 13 speed at
+    # f_max on a slope (rad): an unmeasured slower gait that cannot beat the measured one by
+    # speed_margin even at that speed is not explored
     memories: dict[float, SlopeMemory] = field(default_factory=dict)  # by slope (rad)
     slope_rad: float = math.nan  # rad, the slope of the running period's memory
     period_start_position: float = math.nan  # m, mean position at the running period's start
@@ -145,11 +155,12 @@ class SlipRules:
         """Every gait slips here: the measured gait that loses least (else the slowest)."""
         if self.no_hold_since is None:
             self.no_hold_since = self.time
-            self.no_hold_slope_deg = math.degrees(slope_rad)
+            self.no_hold_slope_deg = round(math.degrees(slope_rad), 9)
         memory.no_hold = True
-        if memory.speed:
-            return max(memory.speed, key=lambda b: (memory.speed[b], b))
-        return self.allowed[-1]
+        if memory.settled is None:
+            memory.settled = max(memory.speed, key=lambda b: (memory.speed[b], b)) \
+                if memory.speed else self.allowed[-1]
+        return memory.settled
 
     def _enter(self, a: int, memory: SlopeMemory, slope_rad: float) -> int | None:
         """The first period end on a slope: the best gait measured there before, else the
@@ -187,8 +198,12 @@ class SlipRules:
             and faster not in memory.slower
         if usable and memory.speed.get(faster, -math.inf) - speed > margin:
             return faster
-        if usable and upshift and faster not in memory.speed:
-            return faster  # explore the faster neighbour
-        if slower is not None and slower not in memory.speed:
-            return slower  # explore the slower neighbour
+        if slower is not None and slower not in memory.speed and \
+                (self.top_speed is None
+                 or self.top_speed(slower, slope_rad) > speed + margin):
+            return slower  # explore the slower neighbour, which may be faster
+        if usable and upshift and faster not in memory.speed and (
+                self.top_speed is None
+                or speed >= self.explore_efficiency * self.top_speed(a, slope_rad)):
+            return faster  # explore the faster neighbour: this gait hardly slips
         return None

@@ -86,7 +86,9 @@ class GaitTransition:
             self.slip = SlipRules(n=self.n, allowed=self.allowed, ground=ground,
                                   hold_margin=params.hold_margin,
                                   speed_margin=params.speed_margin,
-                                  settle_periods=params.settle_periods)
+                                  settle_periods=params.settle_periods,
+                                  explore_efficiency=params.explore_efficiency,
+                                  top_speed=self.top_speed)
 
     def __copy__(self) -> GaitTransition:
         """A gearbox in the same state whose slip memory is its own (``copy.copy``)."""
@@ -100,6 +102,11 @@ class GaitTransition:
         """Hz, f_max(a) of eq. 12 on the given slope; inf where the slope has none."""
         return gaits.f_max_or_inf(int(self.n), int(a), float(self.epsilon),
                                   float(self.rest_length), float(slope_rad), float(self.gravity))
+
+    def top_speed(self, a: int, slope_rad: float) -> float:
+        """m/s, gait a's mean reference velocity (eq. 13) at its f_max on the given slope."""
+        return gaits.mean_velocity(self.n, a, self.epsilon, self.rest_length,
+                                   self.f_max(a, slope_rad))
 
     def frequency_update(self, frequency: float, loads: IntervalLoads, slope_rad: float) -> float:
         """Hz, eq. 10 from the interval's loads, clipped to [floor, f_max(a)]."""

@@ -93,3 +93,59 @@ def plot_friction_map(table: str | Path, out: str | Path, *, n: int, a: int,
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     return path
+
+
+RULES_KEY = "transition.slip_rules"
+
+
+def _truth(text: str) -> bool:
+    return str(text).strip().lower() in ("true", "1")
+
+
+def plot_transition_map(table: str | Path, out: str | Path) -> Path:
+    """The transition's speed over the best fixed gait's, over (mu_backward, slope); a PNG.
+
+    ``table`` is the ``sweep.csv`` of ``mjworm sweep --study gaits`` over
+    ``ground.mu_backward``, ``ramp.slope_deg`` and ``transition.slip_rules`` (false: the
+    paper's rules of eq. 10-15 alone; true: the slip-aware rules): one panel for each. A cell
+    reads the transition's speed over the last window divided by the best fixed gait's, and
+    the gait it ended in; where no fixed gait holds it says so.
+    """
+    rows = read_table(table)
+    keys = (MU_KEY, SLOPE_KEY, RULES_KEY)
+    if not rows or any(key not in rows[0] for key in keys):
+        raise ValueError(f"{table}: needs the sweep columns {', '.join(keys)}")
+    mus = sorted({float(r[MU_KEY]) for r in rows})
+    slopes = sorted({float(r[SLOPE_KEY]) for r in rows})
+    fig = Figure(figsize=(12, 4.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, 2)
+    image = None
+    for ax, rules in zip(axes, (False, True), strict=True):
+        ratio = np.full((len(slopes), len(mus)), np.nan)
+        labels = {}
+        for r in rows:
+            if _truth(r[RULES_KEY]) != rules or r.get("error"):
+                continue
+            i, j = slopes.index(float(r[SLOPE_KEY])), mus.index(float(r[MU_KEY]))
+            if not r.get("best_a"):
+                labels[i, j] = "no gait\nholds"
+                continue
+            ratio[i, j] = float(r["transition_relative_speed"])
+            labels[i, j] = f"{ratio[i, j]:.2f}\na={r['transition_a']}"
+        image = ax.imshow(np.clip(ratio, -1.0, 1.1), origin="lower", aspect="auto",
+                          cmap="RdYlGn", vmin=-1.0, vmax=1.1,
+                          extent=(-0.5, len(mus) - 0.5, -0.5, len(slopes) - 0.5))
+        for (i, j), text in labels.items():
+            ax.text(j, i, text, ha="center", va="center", fontsize=7)
+        ax.set_xticks(np.arange(len(mus)), [f"{m:g}" for m in mus])
+        ax.set_yticks(np.arange(len(slopes)), [f"{s:g}" for s in slopes])
+        ax.set_xlabel(r"$\mu_{backward}$")
+        ax.set_ylabel(r"slope $\alpha$ [deg]")
+        ax.set_title("slip-aware transition (transition.slip_rules = true)" if rules else
+                     "the paper's rules alone (eq. 10-15, slip_rules = false)", fontsize=10)
+    fig.colorbar(image, ax=axes, label="transition speed / best fixed gait's (last 20 s)")
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    return path
