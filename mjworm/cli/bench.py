@@ -16,13 +16,14 @@ HELP = "measure speed against raw mj_step and a plain loop"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``[--quick] [--repeats R] [--no-render] [--out FILE.json]``."""
+    """``[--quick] [--repeats R] [--no-render] [--out FILE.json [--force]]``."""
     parser.add_argument("--quick", action="store_true", help="shorter runs (about a minute)")
     parser.add_argument("--repeats", type=int, default=3, help="rounds of measurements")
     parser.add_argument("--no-render", action="store_true", help="skip the rendering benchmark")
     parser.add_argument("--environments", action="store_true",
                         help="only the learning environments against the runner (minutes)")
-    add_out(parser, "also write the results as JSON", metavar="FILE.json")
+    add_out(parser, "also write the results as JSON (an existing file needs --force)",
+            force="replace an existing --out file", metavar="FILE.json")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -30,7 +31,7 @@ def main(args: argparse.Namespace) -> int:
     if args.repeats < 1:
         raise UsageError(f"--repeats = {args.repeats}: must be >= 1")
     if args.out is not None:  # before the benchmarks run, not after
-        check_writable_file(args.out, "--out", suffixes=(".json",))
+        check_writable_file(args.out, "--out", force=args.force, suffixes=(".json",))
 
     def report(text: str) -> None:
         print(text, flush=True)

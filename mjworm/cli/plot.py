@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mjworm.cli.options import add_out
+from mjworm.cli.options import add_out, check_writable_file
 from mjworm.errors import UsageError
+from mjworm.sim.results import read_run
 from mjworm.viz import plots
 
 NAME = "plot"
@@ -16,15 +17,22 @@ HELP = "re-draw the figures of a finished run"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``RUN_DIR [--out DIR]``."""
     parser.add_argument("run_dir", type=Path, help="folder with summary.json and trajectory.npz")
-    add_out(parser, "figure folder (default: RUN_DIR)")
+    add_out(parser, "figure folder (default: RUN_DIR); its figures are re-drawn in place")
 
 
 def main(args: argparse.Namespace) -> int:
-    """Re-draw the figures of a finished run and print their paths."""
+    """Re-draw the figures of a finished run and print their paths.
+
+    The run is read (and checked) first; then every figure path is checked as ``run`` checks
+    its outputs: the folder writable (created if needed), no figure name taken by a folder.
+    """
     try:
-        paths = plots.plot_saved(args.run_dir, args.out)
+        summary, trajectory, scenario = read_run(args.run_dir)
     except FileNotFoundError as exc:
         raise UsageError(str(exc)) from None
-    for path in paths:
+    out = args.run_dir if args.out is None else args.out
+    for name in plots.FIGURES:  # every output is checked before the first figure
+        check_writable_file(out / name, "--out" if args.out is not None else "RUN_DIR")
+    for path in plots.plot_arrays(trajectory, summary, scenario, out):
         print(path)
     return 0

@@ -9,6 +9,8 @@ import signal
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from mjworm.cli.options import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -36,7 +38,7 @@ HELP = "simulate a scenario and write summary.json, trajectory.npz"
 #: The files of a result in an output folder; the stream folder exists only while a run is
 #: going, or after it was killed (read it with :func:`mjworm.sim.run.read_stream`).
 RESULT_FILES = ("summary.json", "trajectory.npz")
-STREAM_NAME = "trajectory.stream"
+STREAM_NAME = results.STREAM_NAME
 
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+=,-]*")
 
@@ -71,8 +73,85 @@ class _Terminated(KeyboardInterrupt):
     """SIGTERM, handled like Ctrl-C: the run stops and saves what it computed."""
 
 
-def _on_sigterm(signum: int, frame: object) -> None:
-    raise _Terminated
+class _Signals:
+    """Ctrl-C and SIGTERM during ``mjworm run``: each raises KeyboardInterrupt while
+    :attr:`armed` (the simulation, the assembly of trajectory.npz), and is only counted
+    otherwise (the few milliseconds that write summary.json), so that however often the run
+    is interrupted, it leaves a readable result or says exactly where it is."""
+
+    def __init__(self) -> None:
+        self.armed = True
+        self.count = 0
+        self.previous: dict[int, object] = {}
+
+    def __enter__(self) -> _Signals:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            self.previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: object) -> None:
+        self.count += 1
+        if self.armed:
+            raise _Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+
+    def __exit__(self, *exc_info: object) -> None:
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+
+
+#: An interrupted run assembles trajectory.npz only from a stream of at most this many bytes
+#: (a few seconds of compression); a longer one keeps its samples in trajectory.stream/, which
+#: ``mjworm plot``, ``render`` and ``view`` read as they read trajectory.npz.
+PROMPT_ASSEMBLY_BYTES = 32 * 2**20
+
+
+def fresh_partial(out: Path) -> Path:
+    """The folder for a partial result beside the result in ``out``: ``partial``, or
+    ``partial-2``, ``partial-3``, ... when the earlier ones hold an earlier partial result
+    (which is kept)."""
+    k = 1
+    while True:
+        folder = out / (PARTIAL_NAME if k == 1 else f"{PARTIAL_NAME}-{k}")
+        if not folder.exists() or not any(folder.iterdir()):
+            return folder
+        k += 1
+
+
+def _save(result: runner.RunResult, out: Path, stream: Path, previous_result: bool,
+          signals: _Signals) -> tuple[dict[str, Path], Path, str]:
+    """Write the result: ``(paths, folder, note)``.
+
+    A complete run replaces the result in ``out``; an incomplete one goes to ``out`` when
+    there is none, else to a :func:`fresh_partial` folder. trajectory.npz is assembled from
+    the stream unless the run was interrupted with more than :data:`PROMPT_ASSEMBLY_BYTES`
+    of samples, or a signal interrupts the assembly: then summary.json is written beside the
+    stream folder, moved into the result's folder, and ``note`` says so.
+    """
+    complete = not (result.error or result.interrupted)
+    target = out if complete or not previous_result else fresh_partial(out)
+    size = sum(np.asarray(a).nbytes for a in result.trajectory.values())
+    note = ""
+    if result.interrupted and size > PROMPT_ASSEMBLY_BYTES:
+        note = (f"trajectory.npz is not assembled from {size / 2**20:.0f} MiB of samples, "
+                "so that the run ends at once")
+    else:
+        try:
+            signals.armed = True
+            return results.write_outputs(result, target), target, ""
+        except KeyboardInterrupt:
+            note = "interrupted again while trajectory.npz was assembled"
+        finally:
+            signals.armed = False
+    if target == out and previous_result:  # the old result stays: this one is incomplete
+        target = fresh_partial(out)
+    summary = {**result.summary, "trajectory": STREAM_NAME}
+    paths = results.write_summary(summary, target)
+    if stream.resolve() != (target / STREAM_NAME).resolve():
+        stream.replace(target / STREAM_NAME)
+    paths["trajectory"] = target / STREAM_NAME
+    return paths, target, (f"{note}; the samples are in {target / STREAM_NAME} (mjworm plot, "
+                           "render and view read it; in Python "
+                           "mjworm.sim.recording.read_stream)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -100,36 +179,38 @@ def _run_locked(args: argparse.Namespace, sc: scenario.Scenario, out: Path) -> i
     """The run into the output folder this process holds."""
     stream = _prepare_output(out, args.force)
     previous_result = any((out / name).exists() for name in RESULT_FILES)
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
+    with _Signals() as signals:
         with progress_bar(sc.duration, f"{sc.name} [{args.backend}]") as bar:
             def advance(t: float) -> None:
                 bar.update(t - bar.n)
 
             result = runner.simulate(sc, args.backend, stream_dir=stream,
                                      progress=None if args.quiet else advance)
-        complete = not (result.error or result.interrupted)
-        # --force replaces a complete result only by a complete one
-        target = out if complete or not previous_result else out / PARTIAL_NAME
+        signals.armed = False  # from here a signal is counted, and acted on when saved
+        target = out
         try:
-            paths = results.write_outputs(result, target)
+            paths, target, note = _save(result, out, stream, previous_result, signals)
         except OSError as exc:
             print_error(f"writing the results to {target} failed "
                         f"({exc.strerror or exc}); the samples computed are in {stream}")
             return EXIT_FAILED
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    shutil.rmtree(stream, ignore_errors=True)
+        interrupted_late = signals.count > int(result.interrupted)
+    if not note:
+        shutil.rmtree(stream, ignore_errors=True)
     if not args.quiet:
         print(format_summary(result.summary, paths))
-    saved = (f"what was computed is saved in {target}" if target == out else
+    kept = out / RESULT_FILES[0] if target != out else None
+    saved = (f"what was computed is saved in {target}" if kept is None else
              f"the previous result in {out} is kept; what was computed is saved in {target}")
+    if note:
+        saved += f" ({note})"
     if result.error:
         print_error(f"{result.error}; {saved}")
         return EXIT_FAILED
-    if result.interrupted:
-        print(f"mjworm: interrupted at t = {result.summary['t_end']:.3f} s; {saved}",
-              file=sys.stderr)
+    if result.interrupted or interrupted_late:
+        when = (f"at t = {result.summary['t_end']:.3f} s" if result.interrupted
+                else "while saving the finished run")
+        print(f"mjworm: interrupted {when}; {saved}", file=sys.stderr)
         return EXIT_INTERRUPTED
     if args.plots:
         for path in plots.plot_run(result, out):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,7 +15,7 @@ from mjworm.core.loop import ClosedLoop, Maxima, Physics
 from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError, UsageError
 from mjworm.sim.files import atomic_write_all
-from mjworm.sim.recording import TRAJECTORY_FIELDS
+from mjworm.sim.recording import TRAJECTORY_FIELDS, read_stream
 from mjworm.sim.scenario import from_dict, to_dict
 
 
@@ -131,6 +132,19 @@ def write_outputs(result: RunResult, out_dir: str | os.PathLike) -> dict[str, Pa
     return {"summary": summary_path, "trajectory": trajectory_path}
 
 
+def write_summary(summary: dict[str, Any], out_dir: str | os.PathLike) -> dict[str, Path]:
+    """Write ``summary.json`` alone into ``out_dir`` (atomically), e.g. beside the
+    ``trajectory.stream/`` folder of a run interrupted while its trajectory was assembled."""
+    path = Path(out_dir) / "summary.json"
+    text = json.dumps(summary, indent=2, allow_nan=True)
+    atomic_write_all([(path, lambda f: f.write(text + "\n"), "w")])
+    return {"summary": path}
+
+
+#: The folder of streamed samples that stands in for trajectory.npz when a run was stopped
+#: before it could assemble them (:func:`mjworm.sim.recording.read_stream` reads it).
+STREAM_NAME = "trajectory.stream"
+
 #: The summary.json fields a run folder must have to be read back.
 SUMMARY_FIELDS = ("name", "backend", "t_end", "scenario")
 
@@ -141,13 +155,20 @@ def read_run(folder: str | os.PathLike) -> tuple[dict[str, Any], dict[str, np.nd
 
     Raises FileNotFoundError for a missing file, and UsageError (one line naming the file)
     for a corrupt or truncated one, or a trajectory whose arrays disagree in length or with
-    the N of the summary's scenario (a summary and a trajectory of different runs).
+    the N of the summary's scenario (a summary and a trajectory of different runs), or which
+    is not finite up to the summary's ``t_end`` (a diverged run's samples after its last finite
+    instant may be NaN). Without trajectory.npz, a :data:`STREAM_NAME` folder beside the
+    summary (a run stopped before it assembled its samples) is read instead.
     """
     run = Path(folder)
     summary_path, trajectory_path = run / "summary.json", run / "trajectory.npz"
+    if not trajectory_path.exists() and (run / STREAM_NAME).is_dir() and summary_path.is_file():
+        trajectory_path = run / STREAM_NAME
     for path in (summary_path, trajectory_path):
-        if not path.is_file():
+        if not path.exists():
             raise FileNotFoundError(f"{path}: no such file; is {run} the --out of a run?")
+        if path.suffix != ".stream" and not path.is_file():
+            raise UsageError(f"{path}: is not a file")
     try:
         summary = json.loads(summary_path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError) as exc:
@@ -160,12 +181,16 @@ def read_run(folder: str | os.PathLike) -> tuple[dict[str, Any], dict[str, np.nd
     except ParameterError as exc:
         raise UsageError(f"{summary_path}: its scenario is not valid ({exc})") from None
     try:
-        with np.load(trajectory_path, allow_pickle=False) as data:
-            trajectory = {key: np.asarray(data[key]) for key in data.files}
+        if trajectory_path.suffix == ".stream":
+            trajectory = read_stream(trajectory_path)
+        else:
+            with np.load(trajectory_path, allow_pickle=False) as data:
+                trajectory = {key: np.asarray(data[key]) for key in data.files}
     except Exception as exc:  # noqa: BLE001 -- a corrupt archive raises zlib, zip, numpy errors
         raise UsageError(f"{trajectory_path}: not a readable trajectory ({_one_line(exc)})"
                          ) from None
-    problem = trajectory_problem(trajectory, scenario.worm.n)
+    problem = trajectory_problem(trajectory, scenario.worm.n) or nonfinite_problem(
+        trajectory, summary["t_end"])
     if problem:
         raise UsageError(f"{trajectory_path}: {problem}")
     return summary, trajectory, scenario
@@ -191,6 +216,24 @@ def trajectory_problem(trajectory: dict[str, np.ndarray], n: int) -> str:
         if value.shape != expected or not np.issubdtype(value.dtype, np.number):
             return (f"{key} has shape {value.shape} and type {value.dtype}, expected "
                     f"{expected} numbers (one worm of N = {n}, {len(t)} samples)")
+    return ""
+
+
+def nonfinite_problem(trajectory: dict[str, np.ndarray], t_end: Any) -> str:
+    """What is not finite in a (well-formed) trajectory up to ``t_end``, the last instant its
+    run found finite ('' if nothing): a run's samples are finite up to there, so a NaN there
+    is a damaged file, which would draw as a blank figure or video."""
+    if isinstance(t_end, bool) or not isinstance(t_end, int | float) \
+            or not math.isfinite(t_end):
+        return f"its summary's t_end = {t_end!r} is not a finite time"
+    t = np.asarray(trajectory["t"], dtype=float)
+    upto = int(np.searchsorted(t, float(t_end) * (1 + 1e-12) + 1e-12, side="right"))
+    for key in TRAJECTORY_FIELDS:
+        value = np.asarray(trajectory[key])[:upto]
+        if value.size and not np.all(np.isfinite(value)):
+            bad = np.flatnonzero(~np.isfinite(value).reshape(len(value), -1).all(axis=1))[0]
+            return (f"{key} is not finite at t = {t[bad]:.6g} s (sample {bad}), before the "
+                    f"run's last finite instant t_end = {t_end:.6g} s: nothing to draw there")
     return ""
 
 

@@ -32,6 +32,7 @@ from matplotlib.figure import Figure
 
 from mjworm.core import gait as gaits
 from mjworm.core.params import Scenario
+from mjworm.sim.files import atomic_write
 from mjworm.sim.results import read_run
 
 #: The files :func:`plot_run` writes, in order.
@@ -79,7 +80,7 @@ def plot_arrays(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
         axes.grid(True, alpha=0.3)
         axes.set_title(f"{title}: {axes.get_title()}", fontsize=10)
         path = out / name
-        figure.savefig(path)
+        atomic_write(path, lambda f, figure=figure: figure.savefig(f, format="png"))
         paths.append(path)
     return paths
 

@@ -1,0 +1,132 @@
+"""Issue 25, "nothing written is lost": every subcommand checks what it writes before the
+work, a partial result never replaces an earlier one, and a run interrupted any number of
+times (also while it saves) leaves a readable result, quickly."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from mjworm import cli
+from mjworm.cli import run as run_command
+from mjworm.sim import recording, results
+from mjworm.sim import run as runner
+from mjworm.viz import plots
+from tests.test_promises import SHORT, assert_one_line, interrupt_at, run_cli
+
+
+@pytest.fixture
+def finished(tmp_path):
+    out = tmp_path / "run"
+    assert run_cli("run", "example1", *SHORT, "--set", "duration=1", "--out", str(out))[0] == 0
+    return out
+
+
+def _interrupted(monkeypatch, t_stop: float = 0.3) -> None:
+    simulate = runner.simulate
+
+    def interrupted(sc, backend, **kwargs):
+        return simulate(sc, backend, **{**kwargs, "progress": interrupt_at(t_stop)})
+
+    monkeypatch.setattr(runner, "simulate", interrupted)
+
+
+def test_bench_refuses_to_replace_a_file_without_force(finished, monkeypatch) -> None:
+    from mjworm.studies import bench
+    monkeypatch.setattr(bench, "measure", lambda **kw: pytest.fail("measured before checking"))
+    before = (finished / "summary.json").read_bytes()
+    code, err = run_cli("bench", "--quick", "--out", str(finished / "summary.json"))
+    assert_one_line(code, err, "--out", "summary.json", "--force")
+    assert (finished / "summary.json").read_bytes() == before
+
+
+@pytest.mark.parametrize("where", ["readonly", "file", "figure_folder"])
+def test_plot_checks_where_it_writes(finished, tmp_path, where) -> None:
+    if where == "readonly":
+        out = tmp_path / "ro"
+        out.mkdir()
+        out.chmod(0o500)
+        if os.access(out, os.W_OK):  # root writes anywhere
+            pytest.skip("running as root")
+    elif where == "file":
+        out = tmp_path / "afile"
+        out.write_text("x")
+    else:
+        out = tmp_path / "figs"
+        (out / plots.FIGURES[2]).mkdir(parents=True)
+    code, err = run_cli("plot", str(finished), "--out", str(out))
+    assert_one_line(code, err, "--out", str(out))
+    assert not [p for p in tmp_path.rglob("*.png") if p.is_file()]
+
+
+def test_a_second_partial_result_does_not_replace_the_first(finished, monkeypatch) -> None:
+    _interrupted(monkeypatch)
+    args = ("run", "example1", *SHORT, "--set", "duration=30", "--out", str(finished), "--force")
+    assert run_cli(*args)[0] == cli.EXIT_INTERRUPTED
+    first = (finished / "partial" / "summary.json").read_bytes()
+    code, err = run_cli(*args)
+    assert_one_line(code, err, "interrupted", str(finished / "partial-2"), exit_code=130)
+    assert (finished / "partial" / "summary.json").read_bytes() == first
+
+
+@pytest.mark.parametrize("previous", [False, True], ids=["fresh", "forced"])
+def test_a_second_interrupt_while_saving_leaves_a_readable_result(finished, tmp_path,
+                                                                  monkeypatch, previous) -> None:
+    """Ctrl-C while trajectory.npz is assembled: summary.json and the stream are kept, the
+    message names the stream, and plot reads the folder."""
+    _interrupted(monkeypatch)
+    write = results.write_outputs
+
+    def interrupted_write(result, target):
+        os.kill(os.getpid(), signal.SIGINT)  # the second Ctrl-C, during the assembly
+        return write(result, target)
+
+    monkeypatch.setattr(results, "write_outputs", interrupted_write)
+    out = finished if previous else tmp_path / "fresh"
+    before = (finished / "summary.json").read_bytes()
+    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=30", "--out", str(out),
+                        "--force")
+    where = out / "partial" if previous else out
+    assert_one_line(code, err, "interrupted", str(where / cli.STREAM_NAME), exit_code=130)
+    summary = json.loads((where / "summary.json").read_text())
+    samples = recording.read_stream(where / cli.STREAM_NAME)
+    assert summary["interrupted"] and samples["t"][-1] == summary["t_end"]
+    assert (finished / "summary.json").read_bytes() == before
+    read_summary, trajectory, _ = results.read_run(where)
+    assert np.array_equal(trajectory["x"], samples["x"])
+    assert run_cli("plot", str(where))[0] == 0
+
+
+def test_a_completed_run_interrupted_while_saving_keeps_the_old_result(finished,
+                                                                      monkeypatch) -> None:
+    write = results.write_outputs
+
+    def interrupted_write(result, target):
+        os.kill(os.getpid(), signal.SIGTERM)
+        return write(result, target)
+
+    monkeypatch.setattr(results, "write_outputs", interrupted_write)
+    before = {name: (finished / name).read_bytes() for name in cli.RESULT_FILES}
+    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=0.5", "--out",
+                        str(finished), "--force")
+    assert_one_line(code, err, "while saving", str(finished / "partial"), exit_code=130)
+    assert {name: (finished / name).read_bytes() for name in cli.RESULT_FILES} == before
+    assert results.read_run(finished / "partial")[0]["t_end"] == pytest.approx(0.5)
+
+
+def test_a_long_interrupted_run_does_not_assemble_its_samples(tmp_path, monkeypatch) -> None:
+    """Above PROMPT_ASSEMBLY_BYTES the samples stay streamed: nothing is compressed."""
+    _interrupted(monkeypatch)
+    monkeypatch.setattr(run_command, "PROMPT_ASSEMBLY_BYTES", 0)
+    monkeypatch.setattr(results, "write_outputs", lambda *a: pytest.fail("assembled"))
+    out = tmp_path / "out"
+    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=30", "--out", str(out))
+    assert_one_line(code, err, "not assembled", str(out / cli.STREAM_NAME), exit_code=130)
+    summary, trajectory, _ = results.read_run(out)
+    assert summary["interrupted"] and trajectory["t"][-1] == summary["t_end"]
+    # the stream counts as a result: a new run refuses to replace it without --force
+    assert run_cli("run", "example1", *SHORT, "--out", str(out))[0] == 2
