@@ -27,10 +27,13 @@ IMPLICIT_STEPS = (2e-4, 5e-4, 1e-3, 1.25e-3, 1.6e-3, 2e-3, 4e-3, 1e-2, 2e-2, 4e-
 REFERENCE_STEP = 2.5e-5
 
 
-def overrides(scheme: str, dt: float) -> list[str]:
+def overrides(scheme: str, dt: float, name: str = "example1") -> list[str]:
     record = max(1, round(0.01 / dt)) * dt  # about 0.01 s, a whole number of steps
+    # the whole number of steps at or after the scenario's duration (which must be a multiple
+    # of dt), as the runner rounded it before
+    duration = math.ceil(float(scenario.load_raw(name)["duration"]) / dt - 1e-9) * dt
     return [f'integration.scheme="{scheme}"', f"integration.dt={dt!r}",
-            f"integration.record_dt={record!r}"]
+            f"integration.record_dt={record!r}", f"duration={duration!r}"]
 
 
 def example1_numbers(scheme: str, dt: float) -> dict:
@@ -47,7 +50,7 @@ def example1_numbers(scheme: str, dt: float) -> dict:
 
 def timeline_shift(k: int, scheme: str, dt: float, reference: list[dict]) -> dict:
     try:
-        sc = scenario.load(f"example{k}", overrides(scheme, dt))
+        sc = scenario.load(f"example{k}", overrides(scheme, dt, f"example{k}"))
     except ParameterError as exc:  # the load-time check refuses the step for this example
         return {"same_gaits": False, "max_shift_s": math.nan, "refused": str(exc)}
     s = runner.simulate(sc, "ode", record=False).summary
@@ -64,7 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     start = time.perf_counter()
     reference = example1_numbers("explicit", REFERENCE_STEP)
-    timelines = {k: runner.simulate(scenario.load(f"example{k}", overrides("explicit", 2e-4)),
+    timelines = {k: runner.simulate(scenario.load(f"example{k}",
+                                                  overrides("explicit", 2e-4, f"example{k}")),
                                     "ode", record=False).summary["gait_changes"]
                  for k in (2, 3, 4, 5)}
     sc = scenario.load("example1")

@@ -7,10 +7,13 @@ raises :class:`SimulationDiverged`, which says when and what.
 
 from __future__ import annotations
 
+import re
+
 
 def short_repr(value: object, limit: int = 80) -> str:
-    """``repr(value)`` on one line, cut to about ``limit`` characters."""
-    text = repr(value)
+    """``repr(value)`` on one line (a multi-line repr, e.g. of an array, joined at its line
+    breaks), cut to about ``limit`` characters."""
+    text = re.sub(r"\s*\n\s*", " ", repr(value))
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 

@@ -209,7 +209,7 @@ def test_run_stops_when_the_gain_passes_the_bound(example1, tmp_path, monkeypatc
     the run stops there, and without the check the state really blows up."""
     from dataclasses import replace
 
-    sc = replace(example1, duration=40.0,
+    sc = replace(example1, duration=39.9,  # 57000 steps: a duration is a multiple of dt
                  integration=replace(example1.integration, dt=7e-4, record_dt=0.014,
                                      scheme="explicit"))
     scenario.check(sc)

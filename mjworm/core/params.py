@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from mjworm.errors import ParameterError
+from mjworm.errors import ParameterError, short_repr
 
 GRAVITY = 9.806  # m/s^2, the paper's value of g
 
@@ -552,3 +552,13 @@ class Scenario:
                 raise ParameterError("ground.solver", self.ground.solver,
                                      "is MuJoCo's own contact, outside the implicit "
                                      f'integration.scheme; {fix}')
+
+
+def checked_scenario(value: object, name: str = "scenario") -> Scenario:
+    """``value`` if it is a :class:`Scenario`; else a TypeError naming ``name`` and saying
+    how to get one (the entry points that take a scenario call this first)."""
+    if not isinstance(value, Scenario):
+        raise TypeError(f"{name} = {short_repr(value)}: must be a mjworm.Scenario, e.g. "
+                        "mjworm.load_scenario('example1') (a name or path is loaded by "
+                        "load_scenario, not here)")
+    return value

@@ -20,7 +20,7 @@ import numpy as np
 
 from mjworm.core.gait import Gait
 from mjworm.core.loop import ClosedLoop, Physics, Samples, StopReason, new_samples
-from mjworm.core.params import Scenario, max_stable_dt, max_stable_gain
+from mjworm.core.params import Scenario, checked_scenario, max_stable_dt, max_stable_gain
 from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.engines.ode import OdePhysics
 from mjworm.errors import SimulationDiverged
@@ -283,6 +283,19 @@ def simulate(scenario: Scenario, backend: str = "ode", *,
     computed (to a temporary folder if None, removed at the end); the returned arrays are
     mapped from those files, so memory stays bounded however long the run.
     """
+    checked_scenario(scenario)
+    if backend not in BACKENDS:
+        raise ValueError(f"backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress = {progress!r}: must be None or a callable of t (s)")
+    if not isinstance(record, bool):
+        raise TypeError(f"record = {record!r}: must be True or False")
+    if stream_dir is not None and not isinstance(stream_dir, str | os.PathLike):
+        raise TypeError(f"stream_dir = {stream_dir!r}: must be None or a path")
+    if gaits is not None and (isinstance(gaits, str | bytes) or not all(
+            isinstance(g, Gait) for g in gaits)):
+        raise TypeError(f"gaits = {gaits!r}: must be None or a sequence of mjworm.core.gait.Gait")
+    step_count(scenario)  # a duration that is no whole number of steps, before any work
     loop = ClosedLoop(scenario, gaits)
     physics = make_physics(scenario, backend, loop.initial_positions())
     dt = scenario.integration.dt

@@ -32,6 +32,7 @@ import stat
 import tomllib
 import types
 import typing
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -51,7 +52,7 @@ from mjworm.core.params import (
     expected_gain,
     max_stable_dt,
 )
-from mjworm.errors import ParameterError, ScenarioError
+from mjworm.errors import ParameterError, ScenarioError, short_repr
 
 #: The scenario's tables and the dataclass behind each.
 SECTIONS: dict[str, type] = {
@@ -386,14 +387,21 @@ MAX_STEPS = 2**53
 
 
 def step_count(scenario: Scenario) -> int:
-    """The number of steps of the scenario's run; a ParameterError if it is absurdly many."""
+    """The number of steps of the scenario's run; a ParameterError if it is absurdly many,
+    or if ``duration`` is not a whole number of steps (within rounding)."""
     dt = scenario.integration.dt
     count = scenario.duration / dt
     if not count < MAX_STEPS:
         raise ParameterError("duration", scenario.duration,
                              f"is {count:.3g} steps of integration.dt = {dt:g} s, more than "
                              f"2^53 = {MAX_STEPS:.3g}, the most a run counts exactly")
-    return int(math.ceil(count - 1e-9))
+    steps = round(count)
+    if abs(count - steps) > 1e-9 * max(1.0, count):  # never rounded silently, as record_dt
+        below, above = math.floor(count) * dt, math.ceil(count) * dt
+        raise ParameterError("duration", scenario.duration,
+                             f"must be a multiple of integration.dt = {dt:g} s, "
+                             f"e.g. {below:.10g} or {above:.10g}")
+    return int(steps)
 
 
 def check(scenario: Scenario) -> None:
@@ -527,8 +535,83 @@ def _check_time_step(scenario: Scenario) -> None:
 
 def load(name_or_path: str | os.PathLike, overrides: list[str] | tuple[str, ...] = ()
          ) -> Scenario:
-    """Load a scenario by path or ``tasks/`` name, apply ``--set`` overrides, validate."""
-    return from_dict(apply_overrides(load_raw(name_or_path), list(overrides)))
+    """Load a scenario by path or ``tasks/`` name, apply ``--set`` overrides, validate.
+
+    ``name_or_path`` is a str or path, ``overrides`` a list of ``"KEY=VALUE"`` strings (a
+    single string is refused, not read letter by letter).
+    """
+    return from_input(load_raw(checked_name(name_or_path)), checked_overrides(overrides))
+
+
+def from_input(raw: dict[str, Any], overrides: Sequence[str] = ()) -> Scenario:
+    """:func:`from_dict` of what a user wrote (a scenario file and its ``--set`` overrides):
+    also refuses what a written scenario must not say (:func:`check_written`)."""
+    raw = apply_overrides(raw, list(overrides))
+    check_written(raw)
+    return from_dict(raw)
+
+
+def check_written(raw: dict[str, Any]) -> None:
+    """What a scenario written by a user must not say, though :func:`to_dict` may write it:
+    ``transition.gaits = []`` (leave the key out for all gaits)."""
+    transition = raw.get("transition") if isinstance(raw, dict) else None
+    if isinstance(transition, dict) and transition.get("gaits", None) == []:
+        raise ScenarioError("transition.gaits", [],
+                            "list at least one gait, or leave it out for all")
+
+
+def checked_name(name_or_path: Any) -> str | os.PathLike:
+    """A scenario name or path: a str or ``os.PathLike``; a TypeError naming it if not."""
+    if isinstance(name_or_path, bytes) or not isinstance(name_or_path, str | os.PathLike):
+        raise TypeError(f"scenario = {short_repr(name_or_path)}: must be the name of a "
+                        "scenario in tasks/ or a path (a str or pathlib.Path)")
+    return name_or_path
+
+
+def checked_overrides(overrides: Any, name: str = "overrides") -> list[str]:
+    """``overrides`` as a list of ``"KEY=VALUE"`` strings (None: none); a ParameterError
+    naming ``name`` for a single string (it would be read letter by letter), or a
+    non-string item."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, str | bytes) or not isinstance(overrides, list | tuple) \
+            or not all(isinstance(o, str) for o in overrides):
+        raise ParameterError(name, overrides,
+                             'must be a list of "KEY=VALUE" strings, e.g. ["duration=10"]')
+    return list(overrides)
+
+
+def check_override(base: dict[str, Any], key: str, value: Any, *, alone: bool = True
+                   ) -> None:
+    """Check one ``KEY=VALUE`` over the scenario ``base`` (a raw dict) as far as it can be
+    checked by itself: the key is known and the value of its type (and finite); when
+    ``alone`` (no other key of its section varies with it), also its section, as ``base``
+    has it, with the value. A ScenarioError naming the key and the value if not
+    (:mod:`mjworm.studies.sweep` checks each grid value so, before it expands the grid)."""
+    section, _, name = key.partition(".")
+    if not name:
+        if key not in TOP_LEVEL:
+            raise _unknown(key, list(TOP_LEVEL) + list(SECTIONS), value)
+        _check_type(key, value, float if key == "duration" else str)
+        return
+    if section not in SECTIONS:
+        unknown = _unknown(section, list(TOP_LEVEL) + list(SECTIONS), value)
+        raise ScenarioError(key, value, unknown.reason.replace("unknown key", "unknown table"))
+    if "." in name:
+        raise ScenarioError(key, value, f"{section}.{name.split('.')[0]} is not a table")
+    check_written({section: {name: value}})
+    table = base.get(section, {})
+    try:
+        _section(section, {**(table if isinstance(table, dict) and alone else {}),
+                           name: value})
+    except ScenarioError as exc:
+        if alone or exc.reason.startswith(_TYPE_REASONS):
+            raise
+
+
+#: How :func:`_check_type` begins the reason of a value of the wrong type.
+_TYPE_REASONS = ("must be a", "must be true", "must be finite", "unknown key", "is too large",
+                 "must be absent", "must be '", "must be \"")
 
 
 def to_dict(scenario: Scenario) -> dict[str, Any]:

@@ -20,6 +20,7 @@ the end-to-end runs take each scenario's own (implicit, 1e-3 s) step. What is me
 
 from __future__ import annotations
 
+import math
 import os
 import platform
 import time
@@ -269,7 +270,7 @@ def measure_scaling(quick: bool, repeats: int) -> dict:
     for n in (4, 10, 30, 100):
         sc = _scenario(duration, (*EXPLICIT, f"worm.n={n}", "integration.dt=1e-6"))
         stable = params.max_stable_dt(sc.worm, sc.controller, params.expected_gain(sc))
-        dt = min(2e-4, 0.5 * stable)
+        dt = duration / math.ceil(duration / min(2e-4, 0.5 * stable))  # a whole number of steps
         sc = _scenario(duration, (*EXPLICIT, f"worm.n={n}", f"integration.dt={dt!r}",
                                   f"integration.record_dt={dt * 50!r}"))
         steps = round(duration / dt)

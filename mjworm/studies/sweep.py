@@ -35,7 +35,16 @@ from mjworm.core.params import Scenario
 from mjworm.errors import ScenarioError
 from mjworm.sim import run as runner
 from mjworm.sim.files import atomic_write
-from mjworm.sim.scenario import load, parse_override, to_dict
+from mjworm.sim.scenario import (
+    apply_overrides,
+    check_override,
+    checked_name,
+    checked_overrides,
+    from_input,
+    load_raw,
+    parse_override,
+    to_dict,
+)
 
 EXECUTORS = ("local", "dask")
 RUNS_DIR = "runs"
@@ -114,20 +123,35 @@ def grid_points(scenario: str | os.PathLike, axes: Sequence[GridAxis],
                 base_overrides: Sequence[str] = (), backend: str = "ode") -> list[SweepPoint]:
     """Every point of the grid (first axis slowest), each scenario loaded and validated.
 
-    Raises :class:`ScenarioError` naming the key and value of the first bad point.
+    Each axis's values are checked once first (:func:`mjworm.sim.scenario.check_override`),
+    so that a value bad by itself is reported at once however large the grid; then every
+    point is loaded. Raises :class:`ScenarioError` naming the key and value of the first bad
+    value, or point.
     """
     keys = [axis.key for axis in axes]
     duplicates = sorted({k for k in keys if keys.count(k) > 1})
     if duplicates:
         raise ScenarioError("--grid", duplicates[0], "is given twice; list all its values in "
                             "one --grid")
+    base_overrides = checked_overrides(base_overrides, "base_overrides")
+    raw = load_raw(checked_name(scenario))  # the file is read once
+    base = apply_overrides(raw, base_overrides)
+    sections = [axis.key.partition(".")[0] if "." in axis.key else "" for axis in axes]
+    for axis, section in zip(axes, sections, strict=True):  # each value once, then the product
+        alone = sections.count(section) == 1
+        for text, value in zip(axis.texts, axis.values, strict=True):
+            try:
+                check_override(base, axis.key, value, alone=alone)
+            except ScenarioError as exc:
+                raise ScenarioError(exc.key, exc.value,
+                                    f"{exc.reason} (--grid {axis.key}={text})") from None
     points = []
     combos = itertools.product(*[list(zip(a.texts, a.values, strict=True)) for a in axes])
     for index, combo in enumerate(combos):
         assignments = tuple(base_overrides) + tuple(
             f"{axis.key}={text}" for axis, (text, _) in zip(axes, combo, strict=True))
         try:
-            sc = load(scenario, assignments)
+            sc = from_input(raw, assignments)
         except ScenarioError as exc:
             point = ", ".join(f"{a.key}={t}" for a, (t, _) in zip(axes, combo, strict=True))
             raise ScenarioError(exc.key, exc.value,

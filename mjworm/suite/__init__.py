@@ -12,7 +12,11 @@ See :mod:`mjworm.suite.worm` for the tasks, observations and reward, and
 from __future__ import annotations
 
 import collections
+from collections.abc import Mapping
 
+import numpy as np
+
+from mjworm.errors import ParameterError, short_repr
 from mjworm.suite import worm
 from mjworm.suite.policies import PaperPolicy, TransitionPolicy
 
@@ -72,7 +76,17 @@ def build_environment(domain_name: str, task_name: str, task_kwargs: dict | None
     if task_name not in domain.SUITE:
         raise ValueError(f"task_name = {task_name!r}: no such task in domain {domain_name!r}; "
                          f"known: {', '.join(domain.SUITE)}")
+    for name, value in (("task_kwargs", task_kwargs), ("environment_kwargs", environment_kwargs)):
+        if value is not None and not isinstance(value, Mapping):
+            raise TypeError(f"{name} = {short_repr(value)}: must be a dict of keyword "
+                            "arguments, e.g. {'n': 7}")
     task_kwargs = dict(task_kwargs or {})
+    random = task_kwargs.get("random")
+    if not (random is None or isinstance(random, np.random.RandomState)
+            or isinstance(random, int | np.integer) and not isinstance(random, bool)
+            and 0 <= random < 2**32):
+        raise ParameterError("random", random, "must be None, a seed (an integer in "
+                             "[0, 2**32)) or a numpy.random.RandomState")
     if environment_kwargs is not None:
         task_kwargs["environment_kwargs"] = environment_kwargs
     return domain.SUITE[task_name](**task_kwargs)

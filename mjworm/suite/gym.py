@@ -31,23 +31,24 @@ a MuJoCo step that fails) ends its episode as terminated, with ``info["diverged"
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Sequence
 from typing import Any
 
 import gymnasium
 import numpy as np
 from dm_control.rl import control
+from dm_env import specs
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mjworm._gymnasium import gym_id, register_envs
-from mjworm.core.loop import all_finite
 from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim.run import make_physics
 from mjworm.suite import build_environment, kernels
-from mjworm.suite.worm import Crawl
+from mjworm.suite.worm import Crawl, checked_action
 from mjworm.suite.worms import Worms
 from mjworm.viz import video
 
@@ -126,7 +127,85 @@ def _sample(worms: Worms, worm: int) -> dict[str, np.ndarray]:
             "gain": np.array([float(loop.gain[worm])])}
 
 
-class WormEnv(gymnasium.Env):
+class _NotCopyable:
+    """Copies and pickles refused with a clear TypeError: an environment holds a MuJoCo
+    model and data, compiled state and (with rendering) an OpenGL context, which do not copy
+    faithfully (dm_control's and Gymnasium's MuJoCo environments do not promise it either).
+    Build another with ``gymnasium.make(env.spec)`` (or the same keyword arguments) and
+    ``reset(seed=...)`` it; to run worms in parallel, use :class:`WormVectorEnv`."""
+
+    def _refuse(self, what: str) -> TypeError:
+        return TypeError(f"{type(self).__name__} cannot be {what}: it holds a MuJoCo "
+                         "physics and compiled state; build another with "
+                         "gymnasium.make(env.spec) and reset it with the same seed")
+
+    def __copy__(self) -> None:
+        raise self._refuse("copied")
+
+    def __deepcopy__(self, memo: dict) -> None:
+        raise self._refuse("copied")
+
+    def __reduce_ex__(self, protocol: object) -> None:
+        raise self._refuse("pickled")
+
+
+#: Bytes a worm of N = 10 of :class:`WormVectorEnv` holds after its first reset (about
+#: 30 KiB measured), with a margin; scaled by N / 10 for other sizes.
+VECTOR_ENV_BYTES_PER_WORM = 64 * 2**10
+
+
+def available_memory() -> int | None:
+    """Bytes the machine can still give this process (MemAvailable), or None if unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def check_num_envs(num_envs: object, n: int) -> int:
+    """``num_envs`` an integer >= 1 that the machine's memory can hold (worms of N points);
+    a ParameterError naming it if not."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) \
+            or num_envs < 1:
+        raise ParameterError("num_envs", num_envs, "must be an integer >= 1")
+    needed = int(num_envs) * VECTOR_ENV_BYTES_PER_WORM * max(1.0, n / 10)
+    available = available_memory()
+    if available is not None and needed > available:
+        raise ParameterError("num_envs", num_envs,
+                             f"needs about {needed / 2**30:.1f} GiB for worms of N = {n}, "
+                             f"more than the {available / 2**30:.1f} GiB this machine has "
+                             f"free; at most about "
+                             f"{int(available / (needed / num_envs))} here")
+    return int(num_envs)
+
+
+def check_seed(seed: object, num_envs: int) -> list[int] | None:
+    """Each worm's seed for ``reset(seed=...)``: None; one integer s in [0, 2**32), which
+    gives worm b the seed ``(s + b) mod 2**32``; or ``num_envs`` such integers. A
+    ParameterError naming ``seed`` if not."""
+    def valid(value: object) -> bool:
+        return isinstance(value, int | np.integer) and not isinstance(value, bool) \
+            and 0 <= value < 2**32
+
+    if seed is None:
+        return None
+    if valid(seed):
+        return [(int(seed) + b) % 2**32 for b in range(num_envs)]
+    if isinstance(seed, str | bytes) or not isinstance(seed, Sequence | np.ndarray) \
+            or len(seed) != num_envs or not all(valid(s) for s in seed):
+        raise ParameterError("seed", seed, f"must be None, an integer in [0, 2**32), or "
+                             f"{num_envs} such integers (one per worm)")
+    return [int(s) for s in seed]
+
+
+class WormEnv(_NotCopyable, gymnasium.Env):
     """One worm of a suite task as a ``gymnasium.Env`` (MuJoCo, the dm-control environment).
 
     ``task`` is a suite task name; other keyword arguments go to the task (``n``,
@@ -158,26 +237,40 @@ class WormEnv(gymnasium.Env):
             _spaces(self.task, first)
         self._frames = _Frames(self.scenario, width, height) if render_mode else None
         self._last_physical = np.zeros(self.action_space.shape)
+        self._ended = False  # the episode ended: a step needs a reset first
 
     def reset(self, *, seed: int | None = None, options: dict | None = None
               ) -> tuple[np.ndarray, dict]:
         """A new episode; ``seed`` fixes its random start (the task's random state)."""
+        if seed is not None:
+            check_seed(seed, 1)
         super().reset(seed=seed)
         if seed is not None:
             self.task._random = np.random.RandomState(seed)  # dm_control's Task keeps it here
         self.time_step = self.dm_env.reset()
+        self._ended = False
         return self.task.flat_observation.copy(), self._info()
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
-        """One control step: observation, reward in [0, 1], terminated, truncated, info."""
-        action = np.asarray(action, dtype=np.float64)
+        """One control step: observation, reward in [0, 1], terminated, truncated, info.
+
+        The action is checked as the suite checks it (an array of real, finite numbers of
+        the action's shape; a complex one is refused). After an episode ended (terminated or
+        truncated) a step raises ``gymnasium.error.ResetNeeded``: call :meth:`reset`.
+        """
+        if self._ended:
+            raise gymnasium.error.ResetNeeded(
+                "step after the episode ended (terminated or truncated): call reset() first")
+        action = checked_action(action, self.task.action_spec())
         self.task.physical_action = None
         try:
             step = self.time_step = self.dm_env.step(action)
         except control.PhysicsError as exc:
             self.task.get_observation(self.dm_env.physics)
             observation = self.task.flat_observation.copy()
+            self._ended = True
             return observation, 0.0, True, False, self._info(diverged=str(exc))
+        self._ended = bool(step.last())
         physical = self.task.physical_action  # None if dm_control reset instead of a step
         self._last_physical = self.task.to_physical(action) if physical is None else physical
         # the flat observation behind step.observation (that of the reset after a last step)
@@ -203,7 +296,7 @@ class WormEnv(gymnasium.Env):
             self._frames.close()
 
 
-class WormVectorEnv(VectorEnv):
+class WormVectorEnv(_NotCopyable, VectorEnv):
     """``num_envs`` worms of a suite task, stepped as one compiled batch on ``backend``.
 
     Observations, actions, rewards and episode lengths are those of :class:`WormEnv` for the
@@ -217,14 +310,14 @@ class WormVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 8, task: str = "gait", *, backend: str = "ode",
                  render_mode: str | None = None, width: int = 320, height: int = 180,
                  environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ParameterError("num_envs", num_envs, "must be an integer >= 1")
+        check_num_envs(num_envs, 2)  # its type, before anything is built
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
         template = build_environment("worm", task, task_kwargs, environment_kwargs)
         self.task_name = task
         self.task: Crawl = template.task
         self.scenario = self.task.scenario
+        num_envs = check_num_envs(num_envs, self.scenario.worm.n)  # the memory it needs
         self.backend = backend
         self.num_envs = num_envs
         self.render_mode = render_mode
@@ -251,14 +344,13 @@ class WormVectorEnv(VectorEnv):
               ) -> tuple[np.ndarray, dict]:
         """New episodes for every worm (or those of ``options["reset_mask"]``).
 
-        ``seed=s`` seeds worm b with ``s + b``; a sequence gives each worm its seed.
+        ``seed=s`` (an integer in [0, 2**32)) seeds worm b with ``(s + b) mod 2**32``; a
+        sequence gives each worm its seed (:func:`check_seed`).
         """
-        super().reset(seed=seed if isinstance(seed, int | None) else None)
-        if seed is not None:
-            seeds = [seed + b for b in range(self.num_envs)] if isinstance(seed, int) \
-                else list(seed)
-            if len(seeds) != self.num_envs:
-                raise ParameterError("seed", seed, f"must be one int or {self.num_envs} ints")
+        seeds = check_seed(seed, self.num_envs)
+        super().reset(seed=int(seed) if seeds is not None and not isinstance(
+            seed, Sequence | np.ndarray) else None)
+        if seeds is not None:
             for random, worm_seed in zip(self._randoms, seeds, strict=True):
                 random.seed(worm_seed)  # as RandomState(worm_seed), 60 times faster
         mask = np.ones(self.num_envs, dtype=bool)
@@ -314,15 +406,9 @@ class WormVectorEnv(VectorEnv):
 
     def _checked_actions(self, actions) -> np.ndarray:
         """The actions as floats (B, A); a complex, misshapen or non-finite one raises."""
-        if np.iscomplexobj(actions):
-            raise ValueError("actions must be real numbers")
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != self.action_space.shape:
-            raise ValueError(f"actions of shape {actions.shape}: must have shape "
-                             f"{self.action_space.shape} (num_envs, action size)")
-        if not all_finite(actions):
-            raise ValueError("actions must be finite")
-        return actions
+        spec = specs.Array(self.action_space.shape, np.float64,
+                           name="actions (num_envs, action size)")
+        return checked_action(actions, spec, "actions")
 
     def _info(self) -> dict:
         time, distance, spike_force, actuator_force = _info_arrays(self.worms)

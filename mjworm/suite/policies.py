@@ -20,7 +20,7 @@ import dm_env
 import numpy as np
 
 from mjworm.core.loop import ClosedLoop, scenario_gait
-from mjworm.core.params import Scenario
+from mjworm.core.params import Scenario, checked_scenario
 from mjworm.core.transition import GaitTransition, IntervalLoads
 
 
@@ -28,7 +28,7 @@ class PaperPolicy:
     """The paper's controller (with the transition where enabled) as a force-task policy."""
 
     def __init__(self, scenario: Scenario) -> None:
-        self.scenario = scenario
+        self.scenario = checked_scenario(scenario)
         self.loop = ClosedLoop(scenario)
 
     def reset(self) -> None:
@@ -52,7 +52,7 @@ class TransitionPolicy:
     """The paper's gait transition as the baseline policy of the ``gait`` task."""
 
     def __init__(self, scenario: Scenario) -> None:
-        self.scenario = scenario
+        self.scenario = checked_scenario(scenario)
         self.reset()
 
     def reset(self) -> None:

@@ -70,7 +70,7 @@ from mjworm.core.params import Scenario, WormParams
 from mjworm.core.transition import Decision, GaitTransition, IntervalLoads
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.physics import MujocoPhysics
-from mjworm.errors import ParameterError, SimulationDiverged
+from mjworm.errors import ParameterError, SimulationDiverged, short_repr
 from mjworm.sim import scenario as scenarios
 from mjworm.suite import kernels
 from mjworm.suite.worms import Worms
@@ -100,8 +100,16 @@ def task_scenario(name: str, n: int | None = None, overrides: Sequence[str] = ()
     default) gait of ``a' = min(a, n-1)`` resting points, the allowed gaits drop those with
     ``a >= n``, and a gait table is dropped.
     """
-    raw = scenarios.apply_overrides(scenarios.load_raw(name),
+    raw = scenarios.apply_overrides(scenarios.load_raw(scenarios.checked_name(name)),
                                     list(task_scenario_overrides(overrides)))
+    scenarios.check_written(raw)
+    for override in overrides:  # a keyword and an override of one key must agree
+        key, value = scenarios.parse_override(override)
+        given = {"worm.n": n, "ramp.slope_deg": slope_deg}.get(key)
+        if given is not None and value != given:
+            keyword = "n" if key == "worm.n" else "slope_deg"
+            raise ParameterError(keyword, given, f"contradicts overrides {override!r}; give "
+                                 f"one of the two")
     if n is not None:
         raw = _resized(raw, n)
     if slope_deg is not None:
@@ -460,8 +468,10 @@ def crawl_reward(speed, spike_force, actuator_force, *, reference_speed: float,
     return out[()]
 
 
-def _checked_action(action: Any, spec: specs.BoundedArray) -> np.ndarray:
-    """The action as a float array of the spec's shape; a bad one raises naming it."""
+def checked_action(action: Any, spec: specs.Array, name: str = "action") -> np.ndarray:
+    """The action as a float array of the spec's shape; a bad one (complex, not numbers,
+    misshapen, not finite) raises a ValueError naming it. The suite's tasks, :class:`WormEnv`
+    and :class:`WormVectorEnv` (:mod:`mjworm.suite.gym`) all check their actions here."""
     if type(action) is np.ndarray and action.dtype == np.float64 \
             and action.shape == spec.shape:  # the usual case, checked at once
         value = action
@@ -471,11 +481,13 @@ def _checked_action(action: Any, spec: specs.BoundedArray) -> np.ndarray:
                 raise TypeError
             value = np.asarray(action, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError(f"action = {action!r}: must be an array of real numbers") from None
+            raise ValueError(f"{name} = {short_repr(action)}: must be an array of real "
+                             "numbers") from None
         if value.shape != spec.shape:
-            raise ValueError(f"action = {action!r}: must have shape {spec.shape} ({spec.name})")
+            raise ValueError(f"{name} = {short_repr(action)}: must have shape {spec.shape} "
+                             f"({spec.name})")
     if not all_finite(value):
-        raise ValueError(f"action = {action!r}: must be finite")
+        raise ValueError(f"{name} = {short_repr(action)}: must be finite")
     return value
 
 
@@ -684,7 +696,7 @@ class Crawl(base.Task):
 
     def before_step(self, action, physics: Physics) -> None:
         """Apply the action (checked, clipped to the spec) over the control step."""
-        action = _checked_action(action, self.action_spec(physics))
+        action = checked_action(action, self.action_spec(physics))
         self.physical_action = self.apply_actions(action[None, :], physics.worms)[0]
 
     def after_step(self, physics: Physics) -> None:

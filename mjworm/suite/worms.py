@@ -12,6 +12,7 @@ and (in the gait task) the controller and the interval ends run compiled, as in 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -89,10 +90,29 @@ class Worms:
         """:meth:`reset_worm` of each worm of ``worms`` at its row of x0 (k, N) and its slope."""
         x0 = np.asarray(x0, dtype=float)
         t = self.clock * self.dt
-        for worm, start, slope in zip(worms, x0, slope_deg, strict=True):
-            self.loop.reset_worm(int(worm), start, t, slope)
-            self.engine.reset_worm(int(worm), start)
-        self.engine.set_slope(self.loop.slope_rad)
+        loop = self.loop
+        # ClosedLoop.reset_worm ends by updating every worm's slope radians, sine and cosine
+        # (O(B)): for k worms at once that is done once, after them, so that a reset of the
+        # whole batch costs O(B), not O(B^2) (at B = 10^5 the difference is minutes)
+        # and the fresh loop a worm is reset from (which reset_worm keeps and only reads) is
+        # built once per start (gait, frequency), not once per worm
+        gaits, frequencies = loop._starts  # noqa: SLF001
+        fresh = loop._fresh  # noqa: SLF001
+        shared: dict[tuple, Any] = {}
+        loop._slope_deg_changed = _nothing  # noqa: SLF001 -- shadows the method, see above
+        try:
+            for worm, start, slope in zip(worms, x0, slope_deg, strict=True):
+                worm = int(worm)
+                key = (gaits[worm], frequencies[worm])
+                if worm not in fresh and key in shared:
+                    fresh[worm] = shared[key]
+                loop.reset_worm(worm, start, t, slope)
+                shared.setdefault(key, fresh[worm])
+                self.engine.reset_worm(worm, start)
+        finally:
+            del loop._slope_deg_changed
+            loop._slope_deg_changed()  # noqa: SLF001
+        self.engine.set_slope(loop.slope_rad)
         rows = np.asarray(worms, dtype=np.int64)
         self.steps[rows] = 0
         self.held_force[rows] = 0.0
@@ -100,3 +120,8 @@ class Worms:
         for peak in self.peaks:
             peak[rows] = 0.0
         self.mean_before[rows] = self.mean_positions()[rows]
+
+
+def _nothing() -> None:
+    """Stands in for :meth:`ClosedLoop._slope_deg_changed` while :meth:`Worms.reset_worms`
+    resets many worms."""

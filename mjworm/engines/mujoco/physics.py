@@ -370,12 +370,16 @@ class MujocoPhysics:
         """Put worm ``worm`` back at rest at positions x0 (N,), its ramp as built; the others
         untouched."""
         shape = (self.batch, self.n)
+        # every joint of the worm (two per mass with ground.solver = "contact": the slide
+        # along the ramp and the one off it) back as built, then its positions x0
+        self.data.qpos.reshape(self.batch, -1)[worm] = self.model.qpos0.reshape(
+            self.batch, -1)[worm]
         self.x[worm] = x0
-        self.v[worm] = 0.0
+        self.data.qvel.reshape(self.batch, -1)[worm] = 0.0
         self.spike_force[worm] = 0.0
         self.data.ctrl.reshape(self.batch, self.n - 1)[worm] = 0.0
         for name in ("qacc", "qacc_warmstart", "qfrc_applied"):
-            getattr(self.data, name).reshape(shape)[worm] = 0.0
+            getattr(self.data, name).reshape(self.batch, -1)[worm] = 0.0
         if self.mode == "ratchet":
             self.model.jnt_range[:, 0].reshape(shape)[worm] = x0
         pos, quat, slope = self._initial_ramps
