@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import signal
+import socket
 from pathlib import Path
 
 from mjworm.cli.options import add_scenario
@@ -39,12 +40,34 @@ def _on_sigterm(signum: int, frame: object) -> None:
     raise _Terminated
 
 
+def check_host(host: str) -> None:
+    """``--host`` must name an address of this machine: resolvable, and one a socket can be
+    bound to; a UsageError naming the host if not (rather than "every port is in use")."""
+    try:
+        infos = socket.getaddrinfo(host or None, 0, type=socket.SOCK_STREAM,
+                                   flags=socket.AI_PASSIVE)
+    except (socket.gaierror, UnicodeError, ValueError) as exc:
+        raise UsageError(f"--host {host}: not an address or a known host name "
+                         f"({getattr(exc, 'strerror', None) or exc})") from None
+    problem: OSError | None = None
+    for family, kind, proto, _, address in infos:
+        try:
+            with socket.socket(family, kind, proto) as probe:
+                probe.bind(address)
+            return
+        except OSError as exc:
+            problem = exc
+    raise UsageError(f"--host {host}: not an address of this machine to listen on "
+                     f"({getattr(problem, 'strerror', None) or problem})")
+
+
 def main(args: argparse.Namespace) -> int:
     """Serve the live run (or the replay) until Ctrl-C; exit code 130 then."""
     if not (math.isfinite(args.speed) and args.speed > 0):
         raise UsageError(f"--speed {args.speed}: must be a number > 0")
     if args.port is not None and not 1 <= args.port <= 65535:
         raise UsageError(f"--port {args.port}: must be a port number in 1-65535")
+    check_host(args.host)
     try:  # MuJoCo Studio comes with MuJoCo 4.1; mjworm itself runs on 3.3 too
         from mjworm.viz import viewer  # noqa: PLC0415 -- optional dependency
     except ImportError as exc:

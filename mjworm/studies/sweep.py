@@ -32,7 +32,7 @@ from typing import Any
 from tqdm import tqdm
 
 from mjworm.core.params import Scenario
-from mjworm.errors import ScenarioError
+from mjworm.errors import ParameterError, ScenarioError, short_repr
 from mjworm.sim import run as runner
 from mjworm.sim.files import atomic_write
 from mjworm.sim.scenario import (
@@ -47,6 +47,8 @@ from mjworm.sim.scenario import (
 )
 
 EXECUTORS = ("local", "dask")
+#: s, how long a dask scheduler address may take to answer before the sweep gives up
+SCHEDULER_TIMEOUT = 10.0
 RUNS_DIR = "runs"
 TABLE_CSV = "sweep.csv"
 TABLE_PARQUET = "sweep.parquet"
@@ -410,7 +412,20 @@ def dask_client(scheduler: Any = None) -> tuple[Any, Callable[[], None]]:
             cluster.close()
 
         return client, close
-    client = Client(scheduler)
+    if not isinstance(scheduler, str):  # a cluster object (LocalCluster, ...)
+        if not hasattr(scheduler, "scheduler_address"):
+            raise ParameterError("scheduler", scheduler, "must be an address such as "
+                                 "tcp://host:8786, a dask.distributed Client or a cluster")
+        scheduler_text = scheduler.scheduler_address
+    else:
+        scheduler_text = scheduler
+    try:
+        client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:  # unreachable, malformed
+        reason = short_repr(" ".join(str(exc).split()) or type(exc).__name__, 160)[1:-1]
+        what = ("is not a dask scheduler address" if isinstance(exc, ValueError | TypeError)
+                else f"no dask scheduler answered there within {SCHEDULER_TIMEOUT:g} s")
+        raise ParameterError("scheduler", scheduler_text, f"{what} ({reason})") from None
     return client, client.close
 
 

@@ -1,0 +1,153 @@
+"""Issue 25, "a result is what was asked, or an error", and "an interrupt ends the program
+promptly" for the sweep's validation: nothing is rounded, widened or drawn blank silently."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mjworm import cli
+from mjworm.errors import ParameterError, ScenarioError
+from mjworm.sim import results, scenario
+from mjworm.sim import run as runner
+from mjworm.studies import sweep
+from tests.test_promises import SHORT, assert_one_line, run_cli
+
+
+@settings(max_examples=60, deadline=None)
+@given(steps=st.integers(1, 10**7), dt=st.sampled_from([1e-3, 2e-4, 6.5e-4, 7e-4, 0.01]),
+       offset=st.floats(0.01, 0.99))
+def test_a_duration_between_two_steps_is_refused(steps, dt, offset) -> None:
+    sc = scenario.load("example1")
+    sc = replace(sc, integration=replace(sc.integration, dt=dt, record_dt=dt),
+                 duration=(steps + offset) * dt)
+    with pytest.raises(ParameterError, match=r"^duration = .*multiple of integration.dt"):
+        scenario.step_count(sc)
+    exact = replace(sc, duration=steps * dt)  # a whole number of steps, within rounding
+    assert scenario.step_count(exact) == steps
+
+
+def test_the_cli_refuses_1_0005_s_at_1_ms() -> None:
+    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=1.0005")
+    assert_one_line(code, err, "duration = 1.0005", "integration.dt = 0.001", "1.001")
+
+
+def test_every_bundled_scenario_is_a_whole_number_of_steps() -> None:
+    for name in scenario.list_tasks():
+        sc = scenario.load(name)
+        assert scenario.step_count(sc) * sc.integration.dt == pytest.approx(sc.duration)
+
+
+def test_an_empty_gait_list_is_refused_where_a_user_writes_it(tmp_path) -> None:
+    code, err = run_cli("run", "example3", *SHORT, "--set", "transition.gaits=[]")
+    assert_one_line(code, err, "transition.gaits = []", "at least one gait", "leave it out")
+    path = tmp_path / "s.toml"
+    path.write_text("[transition]\nenabled = true\ngaits = []\n")
+    with pytest.raises(ScenarioError, match=r"^transition.gaits = \[\]"):
+        scenario.load(path)
+    # what to_dict writes (an empty list for "all") still reads back, e.g. from a summary
+    sc = scenario.load("example1")
+    assert scenario.to_dict(sc)["transition"]["gaits"] == []
+    assert scenario.from_dict(scenario.to_dict(sc)) == sc
+
+
+def _nan_run(folder, how: str) -> None:
+    with np.load(folder / "trajectory.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    if how == "all":
+        for key in arrays:
+            if key != "t":
+                arrays[key] = np.full_like(arrays[key], np.nan, dtype=float)
+    else:  # one value, in the middle of the run
+        arrays["v"] = arrays["v"].astype(float)
+        arrays["v"][len(arrays["v"]) // 2, 1] = np.nan
+    np.savez(folder / "trajectory.npz", **arrays)
+
+
+@pytest.fixture
+def finished(tmp_path):
+    out = tmp_path / "run"
+    assert run_cli("run", "example1", *SHORT, "--set", "duration=1", "--out", str(out))[0] == 0
+    return out
+
+
+@pytest.mark.parametrize("how", ["all", "one"])
+@pytest.mark.parametrize("command", ["plot", "render", "view"])
+def test_a_trajectory_not_finite_is_refused_not_drawn_blank(finished, tmp_path, how,
+                                                            command) -> None:
+    _nan_run(finished, how)
+    argv = {"plot": ["plot", str(finished)],
+            "render": ["render", str(finished), str(tmp_path / "v.mp4")],
+            "view": ["view", str(finished), "--port", "1"]}[command]
+    if command == "view":
+        pytest.importorskip("mujoco.studio", reason="needs MuJoCo Studio")
+    code, err = run_cli(*argv)
+    assert_one_line(code, err, "trajectory.npz", "not finite")
+    assert not list(tmp_path.rglob("*.png")) and not (tmp_path / "v.mp4").exists()
+
+
+def test_a_diverged_run_still_reads_back(tmp_path) -> None:
+    """Samples after the last finite instant (a diverged run's) may be NaN."""
+    from tests.test_promises import DIVERGING_SET
+    out = tmp_path / "diverged"
+    code, _ = run_cli("run", "example1", *SHORT, *DIVERGING_SET, "--set", "duration=5",
+                      "--out", str(out))
+    assert code == cli.EXIT_FAILED
+    summary, trajectory, _ = results.read_run(out)
+    assert "error" in summary
+    assert results.nonfinite_problem(trajectory, summary["t_end"]) == ""
+    assert results.nonfinite_problem(trajectory, math.nan) != ""
+
+
+@pytest.mark.parametrize(("host", "words"), [
+    ("999.1.1.1", ["--host 999.1.1.1", "not an address"]),
+    ("no-such-host.invalid", ["--host no-such-host.invalid", "not an address"]),
+    ("192.0.2.1", ["--host 192.0.2.1", "not an address of this machine"]),
+])
+def test_view_names_a_bad_host(host, words) -> None:
+    code, err = run_cli("view", "example1", "--host", host)
+    assert_one_line(code, err, *words)
+    assert "in use" not in err
+
+
+def test_a_bad_grid_value_is_found_before_the_product(monkeypatch) -> None:
+    """A 300 x 300 grid whose bad value is last: no point is loaded before the report."""
+    monkeypatch.setattr(sweep, "from_input", lambda *a: pytest.fail("expanded the product"))
+    good = ",".join(f"{20 + 0.01 * i:.2f}" for i in range(300))
+    bad = ",".join(f"{1 + 0.01 * i:.2f}" for i in range(299)) + ",-1"
+    axes = [sweep.parse_grid(f"ramp.slope_deg={good}"), sweep.parse_grid(f"worm.mass={bad}")]
+    with pytest.raises(ScenarioError, match=r"^worm.mass = -1.0: .*\(--grid worm.mass=-1\)"):
+        sweep.grid_points("example1", axes)
+
+
+@pytest.mark.parametrize(("grid", "key"), [
+    (["worm.n=4,abc"], "worm.n"), (["transition.gaits=[]"], "transition.gaits"),
+    (["worm.nn=3"], "worm.nn"), (["wrm.n=3"], "wrm.n"), (["gait.direction=l,x"],
+                                                          "gait.direction"),
+    (["integration.dt=1e-3,-1"], "integration.dt"), (["duration=1,abc"], "duration"),
+])
+def test_each_bad_grid_value_is_named(monkeypatch, grid, key) -> None:
+    monkeypatch.setattr(sweep, "from_input", lambda *a: pytest.fail("expanded the product"))
+    with pytest.raises(ScenarioError, match=rf"^{key} = "):
+        sweep.grid_points("example1", [sweep.parse_grid(g) for g in grid])
+
+
+def test_values_right_only_together_are_not_refused_early() -> None:
+    """gait.a = 2 needs a start of two points: valid with the other axis, so only the
+    product decides (and it refuses just the combinations that are wrong)."""
+    axes = [sweep.parse_grid("gait.a=1,2"), sweep.parse_grid("gait.start=[1],[1,2]")]
+    with pytest.raises(ScenarioError, match=r"grid point gait.a=1, gait.start=\[1,2\]"):
+        sweep.grid_points("example1", axes)
+    axes = [sweep.parse_grid("worm.n=4,7"), sweep.parse_grid("integration.dt=1e-3,5e-4")]
+    points = sweep.grid_points("example1", axes, ["gait.a=1", "gait.start=[0]"])
+    assert len(points) == 4
+
+
+def test_simulate_refuses_a_bad_backend_before_any_work() -> None:
+    with pytest.raises(ValueError, match="^backend = 'bullet'"):
+        runner.simulate(scenario.load("example1"), "bullet")
