@@ -22,7 +22,8 @@
   or ``"mujoco"``), with the task's own observation, action and reward code
   (:class:`mjworm.suite.worms.Worms`). It resets a finished worm in the same step
   (``AutoresetMode.SAME_STEP``: the last observation is in ``info["final_obs"]``). Worm b of
-  ``reset(seed=s)`` runs the episode of a single environment reset with ``seed=s + b``.
+  ``reset(seed=s)`` runs the episode of a single environment reset with
+  ``seed=(s + b) mod 2**32``.
 
 Episodes end by truncation at the task's time limit; a worm whose state turns non-finite (or
 a MuJoCo step that fails) ends its episode as terminated, with ``info["diverged"]``.
