@@ -34,12 +34,23 @@ from typing import Any
 from tqdm import tqdm
 
 from mjworm.core.params import Scenario
-from mjworm.errors import ScenarioError
+from mjworm.errors import ParameterError, ScenarioError, short_repr
 from mjworm.sim import run as runner
 from mjworm.sim.files import atomic_write
-from mjworm.sim.scenario import load, parse_override, to_dict
+from mjworm.sim.scenario import (
+    apply_overrides,
+    check_override,
+    checked_name,
+    checked_overrides,
+    from_input,
+    load_raw,
+    parse_override,
+    to_dict,
+)
 
 EXECUTORS = ("local", "dask")
+#: s, how long a dask scheduler address may take to answer before the sweep gives up
+SCHEDULER_TIMEOUT = 10.0
 RUNS_DIR = "runs"
 TABLE_CSV = "sweep.csv"
 TABLE_PARQUET = "sweep.parquet"
@@ -120,20 +131,35 @@ def grid_points(scenario: str | os.PathLike, axes: Sequence[GridAxis],
                 study: str = "run") -> list[SweepPoint]:
     """Every point of the grid (first axis slowest), each scenario loaded and validated.
 
-    Raises :class:`ScenarioError` naming the key and value of the first bad point.
+    Each axis's values are checked once first (:func:`mjworm.sim.scenario.check_override`),
+    so that a value bad by itself is reported at once however large the grid; then every
+    point is loaded. Raises :class:`ScenarioError` naming the key and value of the first bad
+    value, or point.
     """
     keys = [axis.key for axis in axes]
     duplicates = sorted({k for k in keys if keys.count(k) > 1})
     if duplicates:
         raise ScenarioError("--grid", duplicates[0], "is given twice; list all its values in "
                             "one --grid")
+    base_overrides = checked_overrides(base_overrides, "base_overrides")
+    raw = load_raw(checked_name(scenario))  # the file is read once
+    base = apply_overrides(raw, base_overrides)
+    sections = [axis.key.partition(".")[0] if "." in axis.key else "" for axis in axes]
+    for axis, section in zip(axes, sections, strict=True):  # each value once, then the product
+        alone = sections.count(section) == 1
+        for text, value in zip(axis.texts, axis.values, strict=True):
+            try:
+                check_override(base, axis.key, value, alone=alone)
+            except ScenarioError as exc:
+                raise ScenarioError(exc.key, exc.value,
+                                    f"{exc.reason} (--grid {axis.key}={text})") from None
     points = []
     combos = itertools.product(*[list(zip(a.texts, a.values, strict=True)) for a in axes])
     for index, combo in enumerate(combos):
         assignments = tuple(base_overrides) + tuple(
             f"{axis.key}={text}" for axis, (text, _) in zip(axes, combo, strict=True))
         try:
-            sc = load(scenario, assignments)
+            sc = from_input(raw, assignments)
         except ScenarioError as exc:
             point = ", ".join(f"{a.key}={t}" for a, (t, _) in zip(axes, combo, strict=True))
             raise ScenarioError(exc.key, exc.value,
@@ -407,7 +433,20 @@ def dask_client(scheduler: Any = None) -> tuple[Any, Callable[[], None]]:
             cluster.close()
 
         return client, close
-    client = Client(scheduler)
+    if not isinstance(scheduler, str):  # a cluster object (LocalCluster, ...)
+        if not hasattr(scheduler, "scheduler_address"):
+            raise ParameterError("scheduler", scheduler, "must be an address such as "
+                                 "tcp://host:8786, a dask.distributed Client or a cluster")
+        scheduler_text = scheduler.scheduler_address
+    else:
+        scheduler_text = scheduler
+    try:
+        client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:  # unreachable, malformed
+        reason = short_repr(" ".join(str(exc).split()) or type(exc).__name__, 160)[1:-1]
+        what = ("is not a dask scheduler address" if isinstance(exc, ValueError | TypeError)
+                else f"no dask scheduler answered there within {SCHEDULER_TIMEOUT:g} s")
+        raise ParameterError("scheduler", scheduler_text, f"{what} ({reason})") from None
     return client, client.close
 
 
