@@ -39,16 +39,31 @@ def test_existing_result_is_not_replaced_without_force(tmp_path, capsys):
     assert cli.main(["run", "example1", *SHORT, "--out", str(out)]) == 0
     before = snapshot(out)
     assert set(before) == {"summary.json", "trajectory.npz"}
+    assert sorted(p.name for p in out.iterdir()) == sorted(before)  # the lock file is gone
     code = cli.main(["run", "example1", *SHORT, "--set", "duration=1", "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 2 and "--force" in err and "summary.json" in err
     assert len(err.strip().splitlines()) == 1
-    assert snapshot(out) == before
+    assert snapshot(out) == before and not (out / LOCK_NAME).exists()
     assert cli.main(["run", "example1", *SHORT, "--set", "duration=1", "--out", str(out),
                      "--force"]) == 0
+    assert not (out / LOCK_NAME).exists()
     assert json.loads((out / "summary.json").read_text())["t_end"] == pytest.approx(1.0)
     assert np.load(out / "trajectory.npz")["t"][-1] == pytest.approx(1.0)
     assert not (out / cli.STREAM_NAME).exists()
+
+
+def test_the_lock_file_goes_when_the_run_ends(tmp_path):
+    """A folder's lock file exists while a run holds it; one a killed run left is taken."""
+    from mjworm.cli.options import lock_folder
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / LOCK_NAME).write_bytes(b"")  # as a killed run leaves it: free
+    with lock_folder(out):
+        assert (out / LOCK_NAME).exists()
+        (out / "result").write_text("x")
+    assert sorted(p.name for p in out.iterdir()) == ["result"]
 
 
 def test_out_must_be_a_writable_folder(tmp_path, capsys):

@@ -110,24 +110,28 @@ LOCK_NAME = ".mjworm.lock"
 @contextlib.contextmanager
 def lock_folder(folder: Path, flag: str = "--out") -> Iterator[None]:
     """Hold ``folder`` for this process: a second mjworm writing there is refused at once
-    with a UsageError (a lock file, :data:`LOCK_NAME`, held through filelock)."""
+    with a UsageError (a lock file, :data:`LOCK_NAME`, held through filelock and removed
+    when the run ends)."""
     created = not folder.exists()
     check_writable_folder(folder, flag)
-    lock = filelock.FileLock(folder / LOCK_NAME, timeout=0)
-    try:
-        lock.acquire()
-    except filelock.Timeout:
-        raise UsageError(f"{flag} {folder}: another mjworm run is writing there (it holds "
-                         f"{folder / LOCK_NAME}); wait for it, or use another {flag}") from None
+    path = folder / LOCK_NAME
+    lock = filelock.FileLock(path, timeout=0)
+    while True:
+        try:
+            lock.acquire()
+        except filelock.Timeout:
+            raise UsageError(f"{flag} {folder}: another mjworm run is writing there (it holds "
+                             f"{path}); wait for it, or use another {flag}") from None
+        if path.exists():
+            break
+        lock.release()  # a run that ended removed the file we opened: lock the new one
     try:
         yield
     finally:
-        if created and [p.name for p in folder.iterdir()] == [LOCK_NAME]:
-            (folder / LOCK_NAME).unlink()  # nothing was written: leave no empty folder
-            lock.release()
-            folder.rmdir()
-        else:
-            lock.release()
+        path.unlink(missing_ok=True)  # while still held, so no other run holds a removed file
+        lock.release()
+        if created and not any(folder.iterdir()):
+            folder.rmdir()  # nothing was written: leave no empty folder
 
 
 def add_threads(parser: argparse.ArgumentParser, help_text: str) -> None:
