@@ -50,6 +50,7 @@ wheel-check: setup
 	$(BIN)/python -m pip wheel --quiet --no-deps -w "$$tmp/dist" .; \
 	rm -rf build; \
 	wheel=$$(ls "$$tmp"/dist/mjworm-*.whl); echo "make wheel-check: built $$(basename $$wheel)"; \
+	$(BIN)/python -c 'import sys, zipfile; sys.exit(None if any(n.endswith(".dist-info/licenses/LICENSE") for n in zipfile.ZipFile(sys.argv[1]).namelist()) else "make wheel-check: the wheel carries no LICENSE")' "$$wheel"; \
 	$(PYTHON) -m venv "$$tmp/venv"; \
 	"$$tmp/venv/bin/python" -m pip install --quiet "$$wheel"; \
 	echo "make wheel-check: installed in $$(( $$(date +%s) - start )) s"; \

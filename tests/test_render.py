@@ -323,3 +323,18 @@ def test_headless_without_mujoco_gl(tmp_path) -> None:
     assert done.returncode == 0, done.stderr
     gl, std = done.stdout.split()
     assert gl == "egl" and float(std) > 10.0
+
+
+def test_importing_the_video_module_lets_mediapy_read_videos(tmp_path) -> None:
+    """A program that imports mjworm.viz.video reads an mp4 with mediapy, with no ffmpeg on
+    PATH (docs/video.md)."""
+    script = ("import sys, numpy as np, mediapy\n"
+              "import mjworm.viz.video\n"
+              "path = sys.argv[1]\n"
+              "mediapy.write_video(path, np.zeros((3, 16, 16, 3), np.uint8), fps=10)\n"
+              "print(mediapy.read_video(path).shape)\n")
+    env = {**os.environ, "PATH": str(tmp_path)}  # no ffmpeg on PATH
+    done = subprocess.run([sys.executable, "-c", script, str(tmp_path / "v.mp4")], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "(3, 16, 16, 3)"

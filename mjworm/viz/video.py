@@ -141,6 +141,9 @@ def use_bundled_ffmpeg() -> str:
     return exe
 
 
+use_bundled_ffmpeg()  # on import: mediapy.read_video works in the importing program as well
+
+
 def auto_speed(duration: float, max_video: float = AUTO_SPEED_MAX_VIDEO) -> float:
     """Playback speed for a run of ``duration`` s: 1, or the next of 2, 2.5, 4, 5, 8, 10, ...
     times a power of ten that keeps the video within ``max_video`` s."""
