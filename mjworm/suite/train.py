@@ -42,7 +42,8 @@ def _require_sb3():
         import torch
     except ImportError as exc:
         raise UsageError("training needs Stable-Baselines3 and torch: "
-                         "pip install 'mjworm[rl]'") from exc
+                         "pip install torch --index-url https://download.pytorch.org/whl/cpu, "
+                         "then pip install 'mjworm[rl]' (docs/learning.md)") from exc
     return stable_baselines3, torch
 
 
