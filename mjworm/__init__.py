@@ -14,25 +14,55 @@ if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY") \
     # dm_control are imported, since both read it then.
     _os.environ["MUJOCO_GL"] = "egl"
 
-from mjworm._gymnasium import register_envs as _register_gymnasium_envs  # noqa: E402
-from mjworm.core.params import (
-    ControllerParams,
-    GaitParams,
-    IntegrationParams,
-    RampParams,
-    Scenario,
-    SlopeChange,
-    SpikeParams,
-    TransitionParams,
-    WormParams,
-)
-from mjworm.errors import ParameterError  # noqa: E402
-from mjworm.sim.run import simulate  # noqa: E402
-from mjworm.sim.scenario import load as load_scenario  # noqa: E402
+from importlib import import_module as _import_module  # noqa: E402
+from typing import TYPE_CHECKING  # noqa: E402
 
-_register_gymnasium_envs()  # mjworm/WormGait-v0, ...: gymnasium.make builds them lazily
+from mjworm._gymnasium import register_envs_when_imported as _register_gym_ids  # noqa: E402
+from mjworm.errors import ParameterError  # noqa: E402
 
 __version__ = "0.1.0"
+
+#: What ``mjworm.NAME`` loads on first use: ``import mjworm`` (and so ``mjworm --help``)
+#: stays light, and numba, MuJoCo and the kernels load with the first simulation.
+_LAZY = {
+    **dict.fromkeys(("ControllerParams", "GaitParams", "IntegrationParams", "RampParams",
+                     "Scenario", "SlopeChange", "SpikeParams", "TransitionParams",
+                     "WormParams"), ("mjworm.core.params", None)),
+    "simulate": ("mjworm.sim.run", None),
+    "load_scenario": ("mjworm.sim.scenario", "load"),
+}
+
+if TYPE_CHECKING:
+    from mjworm.core.params import (
+        ControllerParams,
+        GaitParams,
+        IntegrationParams,
+        RampParams,
+        Scenario,
+        SlopeChange,
+        SpikeParams,
+        TransitionParams,
+        WormParams,
+    )
+    from mjworm.sim.run import simulate
+    from mjworm.sim.scenario import load as load_scenario
+
+
+def __getattr__(name: str) -> object:
+    """``mjworm.simulate``, ``mjworm.Scenario``, ...: imported on first use."""
+    if name not in _LAZY:
+        raise AttributeError(f"module 'mjworm' has no attribute {name!r}")
+    module, attribute = _LAZY[name]
+    value = getattr(_import_module(module), attribute or name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
+
+_register_gym_ids()  # mjworm/WormGait-v0, ...: at once, or when gymnasium is imported
 
 __all__ = [
     "ControllerParams",

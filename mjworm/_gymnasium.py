@@ -2,9 +2,16 @@
 
 Gymnasium 1.x no longer loads ``gymnasium.envs`` entry points, so ``import mjworm`` registers
 the ids; ``gymnasium.make`` then imports :mod:`mjworm.suite.gym` to build an environment.
+``import mjworm`` does not import gymnasium itself (about 0.2 s, most of ``mjworm --help``): if
+gymnasium is not imported yet, the ids are registered the moment its registry module is.
 """
 
 from __future__ import annotations
+
+import importlib.abc
+import importlib.machinery
+import sys
+from types import ModuleType
 
 #: The suite's tasks (``mjworm.suite.ALL_TASKS``; tests/test_gym.py checks the two agree).
 TASKS = ("example1", "example2", "example3", "example4", "example5", "gait")
@@ -27,3 +34,48 @@ def register_envs() -> None:
         if env_id not in registry:
             register(env_id, entry_point="mjworm.suite.gym:WormEnv", kwargs={"task": task},
                      vector_entry_point="mjworm.suite.gym:WormVectorEnv")
+
+
+#: The module whose import registers the ids, when gymnasium was not imported before mjworm.
+REGISTRY_MODULE = "gymnasium.envs.registration"
+
+
+def register_envs_when_imported() -> None:
+    """Register the ids now if gymnasium is imported, else as soon as it is."""
+    if REGISTRY_MODULE in sys.modules:
+        register_envs()
+    elif not any(isinstance(finder, _RegisterOnImport) for finder in sys.meta_path):
+        sys.meta_path.insert(0, _RegisterOnImport())
+
+
+class _RegisterOnImport(importlib.abc.MetaPathFinder):
+    """Finds gymnasium's registry module with the other finders and registers the ids right
+    after it has run; then leaves ``sys.meta_path``."""
+
+    def find_spec(self, name: str, path=None, target=None) -> importlib.machinery.ModuleSpec | None:
+        if name != REGISTRY_MODULE:
+            return None
+        sys.meta_path.remove(self)
+        for finder in sys.meta_path:
+            spec = finder.find_spec(name, path, target) if hasattr(finder, "find_spec") else None
+            if spec is not None and spec.loader is not None:
+                spec.loader = _ThenRegister(spec.loader)
+                return spec
+        return None
+
+
+class _ThenRegister(importlib.abc.Loader):
+    """A module's own loader, and :func:`register_envs` once the module has run."""
+
+    def __init__(self, loader: importlib.abc.Loader) -> None:
+        self.loader = loader
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType | None:
+        return self.loader.create_module(spec)
+
+    def exec_module(self, module: ModuleType) -> None:
+        self.loader.exec_module(module)
+        register_envs()
+
+    def __getattr__(self, name: str):  # get_source, get_filename, ...: the module's loader's
+        return getattr(self.loader, name)

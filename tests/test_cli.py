@@ -59,6 +59,54 @@ def test_no_or_unknown_command_is_bad_input(capsys: pytest.CaptureFixture) -> No
     assert "invalid choice: 'fly'" in capsys.readouterr().err
 
 
+#: What ``mjworm --help`` and ``--version`` must not load: each costs tenths of a second.
+HEAVY = ("numpy", "numba", "llvmlite", "mujoco", "dm_control", "matplotlib", "mediapy",
+         "gymnasium", "scipy", "PIL", "torch", "filelock")
+
+
+def _loaded_after(argv: list[str]) -> tuple[str, list[str]]:
+    """stdout of ``mjworm ARGV`` in a fresh interpreter, and the heavy packages it loaded."""
+    script = ("import sys, contextlib, io\n"
+              "from mjworm import cli\n"
+              "out = io.StringIO()\n"
+              "with contextlib.redirect_stdout(out):\n"
+              f"    code = cli.main({argv!r})\n"
+              "assert code == 0, code\n"
+              "print(out.getvalue())\n"
+              f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})))\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          check=False)
+    assert done.returncode == 0, done.stderr
+    *text, loaded = done.stdout.rstrip("\n").split("\n")
+    return "\n".join(text), eval(loaded)  # noqa: S307 -- a list of names printed above
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["--version"], ["run", "--help"],
+                                  ["render", "--help"], ["train", "--help"]])
+def test_help_and_version_load_no_library(argv: list[str]) -> None:
+    """``mjworm --help`` lists the subcommands without importing what they use."""
+    text, loaded = _loaded_after(argv)
+    assert loaded == []
+    assert text.startswith("mjworm 0.1.0" if argv == ["--version"] else "usage: mjworm")
+
+
+def test_version_is_the_package_version(capsys: pytest.CaptureFixture) -> None:
+    import mjworm
+
+    assert cli.main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"mjworm {mjworm.__version__}"
+
+
+def test_import_mjworm_registers_the_gymnasium_ids_in_either_order() -> None:
+    for first in ("import mjworm; import gymnasium", "import gymnasium; import mjworm"):
+        script = (f"{first}\n"
+                  "print(gymnasium.spec('mjworm/WormGait-v0').entry_point)")
+        done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                              check=False)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.strip() == "mjworm.suite.gym:WormEnv", first
+
+
 def test_python_dash_m_mjworm_runs_the_command_line() -> None:
     done = subprocess.run([sys.executable, "-m", "mjworm", "models", "--help"],
                           capture_output=True, text=True, check=False)

@@ -2,8 +2,10 @@
 
 Each module in :data:`COMMANDS` has ``NAME``, ``HELP``, ``add_arguments(parser)`` and
 ``main(args) -> int``; the options several share are declared once in
-:mod:`mjworm.cli.options`. Bad input exits with code 2 and a one-line message that names the
-key and the value; no traceback.
+:mod:`mjworm.cli.options`. A module imports the library it uses inside ``add_arguments`` and
+``main``, so that ``mjworm --help`` loads none of it (numba, MuJoCo, matplotlib, ...), and
+``mjworm COMMAND`` only what COMMAND needs (``tests/test_cli.py`` checks both). Bad input
+exits with code 2 and a one-line message that names the key and the value; no traceback.
 
 Exit codes: 0 done; 1 (:data:`EXIT_FAILED`) the run failed (it diverged, or its results could
 not be written; what was computed is saved); 2 (:data:`EXIT_BAD_INPUT`) bad input (scenario,
@@ -17,6 +19,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from mjworm import __version__
 from mjworm.cli import bench, models, plot, rank, render, run, sweep, train, validate, view
 from mjworm.cli.options import (
     EXIT_BAD_INPUT,
@@ -35,21 +38,30 @@ __all__ = ["COMMANDS", "EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_INTERRUPTED", "RES
            "STREAM_NAME", "build_parser", "check_output", "format_summary", "main"]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every subcommand; the options of ``command`` only, if given
+    (the others are listed by name and help, without loading what they import)."""
     parser = argparse.ArgumentParser(
         prog="mjworm", description="Worm-like crawling robots on MuJoCo (Kraeml & Behn).")
+    parser.add_argument("--version", action="version", version=f"mjworm {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in COMMANDS:
-        subparser = sub.add_parser(command.NAME, help=command.HELP, description=command.HELP)
-        command.add_arguments(subparser)
-        subparser.set_defaults(handler=command.main)
+    for module in COMMANDS:
+        subparser = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
+        if command is None or command == module.NAME:
+            module.add_arguments(subparser)
+        subparser.set_defaults(handler=module.main)
     return parser
+
+
+def _command_in(argv: Sequence[str]) -> str:
+    """The subcommand ``argv`` names (its first word that is not an option), or ''."""
+    return next((word for word in argv if not word.startswith("-")), "")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``mjworm`` console script."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command_in(argv))
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse has printed its message (or the help)

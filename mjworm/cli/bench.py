@@ -7,9 +7,6 @@ import json
 
 from mjworm.cli.options import add_out, check_writable_file
 from mjworm.errors import UsageError
-from mjworm.sim.files import atomic_write
-from mjworm.studies import bench
-from mjworm.suite import speed
 
 NAME = "bench"
 HELP = "measure speed against raw mj_step and a plain loop"
@@ -27,6 +24,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run the benchmarks and print the tables."""
+    from mjworm.sim.files import atomic_write
+    from mjworm.studies import bench
+    from mjworm.suite import speed
+
     if args.repeats < 1:
         raise UsageError(f"--repeats = {args.repeats}: must be >= 1")
     if args.out is not None:  # before the benchmarks run, not after

@@ -6,7 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from mjworm.engines.mujoco import model
 from mjworm.errors import UsageError
 
 NAME = "models"
@@ -16,6 +15,8 @@ DEFAULT_DIR = Path("models")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``[--write DIR] [--n N]``."""
+    from mjworm.engines.mujoco import model
+
     sizes = ", ".join(map(str, model.SCENE_SIZES))
     parser.add_argument("--write", type=Path, default=None, metavar="DIR",
                         help=f"write worm_n{{N}}.xml for N = {sizes} into DIR "
@@ -26,6 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Write the scenes (and print their paths), or print the scene of ``--n``."""
+    from mjworm.engines.mujoco import model
+
     if args.n is not None and args.write is None:
         sys.stdout.write(model.scene_xml(args.n))
         return 0

@@ -9,10 +9,8 @@ import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-import filelock
-
 from mjworm.errors import UsageError, one_line
-from mjworm.sim.run import BACKENDS, DEFAULT_BACKEND
+from mjworm.sim import BACKENDS, DEFAULT_BACKEND
 
 
 def print_error(message: object) -> None:
@@ -112,6 +110,8 @@ def lock_folder(folder: Path, flag: str = "--out") -> Iterator[None]:
     """Hold ``folder`` for this process: a second mjworm writing there is refused at once
     with a UsageError (a lock file, :data:`LOCK_NAME`, held through filelock and removed
     when the run ends)."""
+    import filelock  # here, not at the top: it costs mjworm --help 0.1 s
+
     created = not folder.exists()
     check_writable_folder(folder, flag)
     path = folder / LOCK_NAME

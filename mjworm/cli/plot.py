@@ -7,7 +7,6 @@ from pathlib import Path
 
 from mjworm.cli.options import add_out
 from mjworm.errors import UsageError
-from mjworm.viz import plots
 
 NAME = "plot"
 HELP = "re-draw the figures of a finished run"
@@ -21,6 +20,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Re-draw the figures of a finished run and print their paths."""
+    from mjworm.viz import plots
+
     try:
         paths = plots.plot_saved(args.run_dir, args.out)
     except FileNotFoundError as exc:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mjworm.cli.options import (
     EXIT_FAILED,
@@ -16,10 +17,11 @@ from mjworm.cli.options import (
     lock_folder,
     print_error,
 )
-from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError, SimulationDiverged, UsageError
-from mjworm.sim.progress import progress_bar
-from mjworm.studies import ranking
+
+if TYPE_CHECKING:
+    from mjworm.core.params import Scenario
+    from mjworm.studies.ranking import RankingParams
 
 NAME = "rank"
 HELP = "rank every gait by the weighting function (eq. 8-9)"
@@ -41,6 +43,8 @@ def parse_list(text: str, kind: type, option: str) -> list:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``mjworm rank``."""
+    from mjworm.studies import ranking
+
     base = ranking.BASE_SCENARIO
     parser.add_argument("--n", type=int, required=True, help="number of mass points N")
     parser.add_argument("--scenario", default=base,
@@ -67,6 +71,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Simulate, rank, print the best gaits, write CSV and JSON."""
+    from mjworm.studies import ranking
+
     weights = parse_list(args.weights, float, "--weights")
     if len(weights) != 3:
         raise ParameterError("--weights", args.weights, "must be three numbers w1,w2,w3")
@@ -85,8 +91,11 @@ def main(args: argparse.Namespace) -> int:
         return _rank(args, sc, params, a_values, gait_list, out)
 
 
-def _rank(args: argparse.Namespace, sc: Scenario, params: ranking.RankingParams,
+def _rank(args: argparse.Namespace, sc: Scenario, params: RankingParams,
           a_values: list[int] | None, gait_list: list, out: Path) -> int:
+    from mjworm.sim.progress import progress_bar
+    from mjworm.studies import ranking
+
     label = f"rank N={args.n}: {len(gait_list)} gaits [{args.backend}]"
     try:
         with progress_bar(sc.duration, label) as bar:

@@ -7,7 +7,6 @@ from pathlib import Path
 
 from mjworm.cli.options import add_video, check_writable_file, path_argument
 from mjworm.errors import UsageError
-from mjworm.viz import video
 
 NAME = "render"
 HELP = "render a finished run to a video (or stills)"
@@ -30,6 +29,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Render the run folder: the stills, then the video; print what was written."""
+    from mjworm.viz import video
+
     if args.video is None and not args.still:
         raise UsageError("render: nothing to do; give a VIDEO file, or --still T PNG")
     try:

@@ -8,6 +8,7 @@ import shutil
 import signal
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mjworm.cli.options import (
     EXIT_FAILED,
@@ -24,11 +25,9 @@ from mjworm.cli.options import (
     print_error,
 )
 from mjworm.errors import UsageError
-from mjworm.sim import results, scenario
-from mjworm.sim import run as runner
-from mjworm.sim.progress import progress_bar
-from mjworm.viz import plots
-from mjworm.viz import video as render
+
+if TYPE_CHECKING:
+    from mjworm.core.params import Scenario
 
 NAME = "run"
 HELP = "simulate a scenario and write summary.json, trajectory.npz"
@@ -77,6 +76,9 @@ def _on_sigterm(signum: int, frame: object) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Simulate, write the outputs, print a short summary."""
+    from mjworm.sim import scenario
+    from mjworm.viz import video as render
+
     sc = scenario.load(args.scenario, args.overrides)
     if args.out is None and not _SAFE_NAME.fullmatch(sc.name):
         raise UsageError(f"name = {sc.name!r}: not usable as a folder name under runs/; "
@@ -96,8 +98,14 @@ def main(args: argparse.Namespace) -> int:
         return _run_locked(args, sc, out)
 
 
-def _run_locked(args: argparse.Namespace, sc: scenario.Scenario, out: Path) -> int:
+def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
     """The run into the output folder this process holds."""
+    from mjworm.sim import results
+    from mjworm.sim import run as runner
+    from mjworm.sim.progress import progress_bar
+    from mjworm.viz import plots
+    from mjworm.viz import video as render
+
     stream = _prepare_output(out, args.force)
     previous_result = any((out / name).exists() for name in RESULT_FILES)
     previous = signal.signal(signal.SIGTERM, _on_sigterm)

@@ -17,8 +17,6 @@ from mjworm.cli.options import (
     print_error,
 )
 from mjworm.errors import UsageError
-from mjworm.sim import scenario
-from mjworm.studies import sweep
 
 NAME = "sweep"
 HELP = "run a scenario over a grid of overrides"
@@ -26,6 +24,8 @@ HELP = "run a scenario over a grid of overrides"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``mjworm sweep``."""
+    from mjworm.studies import sweep
+
     add_scenario(parser)
     parser.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
                         help="a swept key and its values in TOML syntax (repeatable: the "
@@ -46,6 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run or resume the sweep, write the table, print where it is."""
+    from mjworm.sim import scenario
+
     if not args.grid:
         raise UsageError("sweep: give at least one --grid KEY=V1,V2,...")
     if args.scheduler is not None and args.executor != "dask":
@@ -59,6 +61,8 @@ def main(args: argparse.Namespace) -> int:
 
 def _sweep(args: argparse.Namespace, out: Path) -> int:
     """The sweep into the output folder this process holds."""
+    from mjworm.studies import sweep
+
     try:
         result = sweep.run_sweep(args.scenario, args.grid, out, base_overrides=args.overrides,
                                  backend=args.backend, executor=args.executor,

@@ -7,7 +7,6 @@ from pathlib import Path
 
 from mjworm.cli.options import add_out, check_output
 from mjworm.errors import UsageError
-from mjworm.suite import train
 
 NAME = "train"
 HELP = "train a PPO policy on a suite task (needs mjworm[rl]) and compare it with the paper's"
@@ -37,6 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Train (unless --evaluate-only), evaluate and print the table."""
+    from mjworm.suite import train
+
     out = args.out or Path("runs") / f"train_{args.task}"
     if args.seeds < 1:
         raise UsageError(f"--seeds = {args.seeds}: must be >= 1")

@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 
 from mjworm.cli.options import EXIT_FAILED, add_scenario
-from mjworm.sim import scenario
-from mjworm.studies import validate
 
 NAME = "validate"
 HELP = "run both backends and compare them"
@@ -19,6 +17,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run the comparison, print the table; 0 if it passes, 1 if not."""
+    from mjworm.sim import scenario
+    from mjworm.studies import validate
+
     sc = scenario.load(args.scenario, args.overrides)
     report = validate.compare(sc)
     print(validate.format_report(report))

@@ -9,8 +9,6 @@ from pathlib import Path
 
 from mjworm.cli.options import add_scenario
 from mjworm.errors import UsageError
-from mjworm.sim import scenario
-from mjworm.viz import video
 
 NAME = "view"
 HELP = "watch a scenario live in the browser (MuJoCo Studio), or replay a run folder"
@@ -41,6 +39,9 @@ def _on_sigterm(signum: int, frame: object) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Serve the live run (or the replay) until Ctrl-C; exit code 130 then."""
+    from mjworm.sim import scenario
+    from mjworm.viz import video
+
     if not (math.isfinite(args.speed) and args.speed > 0):
         raise UsageError(f"--speed {args.speed}: must be a number > 0")
     if args.port is not None and not 1 <= args.port <= 65535:

@@ -24,12 +24,10 @@ from mjworm.core.params import Scenario, max_stable_dt, max_stable_gain
 from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.engines.ode import OdePhysics
 from mjworm.errors import SimulationDiverged
+from mjworm.sim import BACKENDS
 from mjworm.sim.recording import Recorder
 from mjworm.sim.results import Instant, RunResult, RunStats, summarize
 from mjworm.sim.scenario import step_count, to_dict
-
-BACKENDS = ("mujoco", "ode")
-DEFAULT_BACKEND = "mujoco"
 
 
 def make_physics(scenario: Scenario, backend: str, x0: np.ndarray) -> Physics:
