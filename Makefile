@@ -9,7 +9,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 DOCS_STAMP := $(VENV)/.docs-stamp
 
-.PHONY: setup test test-fast lint docs wheel-check example bench models clean
+.PHONY: setup browser test test-fast lint docs wheel-check example bench models clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,8 +23,31 @@ lint: setup
 	$(BIN)/ruff check mjworm tests bench
 	$(BIN)/lint-imports
 
+# The viewer's browser tests (tests/test_viewer.py, part of `make test`) need a headless
+# Chromium: $$MJWORM_CHROMIUM if set, else one on PATH, else Debian's chromium, installed here
+# with apt-get (as root, or through sudo). Without apt-get it says what to install.
+CHROMIUM_NAMES := chromium chromium-browser google-chrome google-chrome-stable
+
+browser:
+	@set -eu; \
+	if [ -n "$${MJWORM_CHROMIUM:-}" ]; then \
+	    [ -f "$$MJWORM_CHROMIUM" ] && [ -x "$$MJWORM_CHROMIUM" ] && exit 0; \
+	    echo "make browser: MJWORM_CHROMIUM=$$MJWORM_CHROMIUM is not a browser; unset it, and make finds or installs Chromium" >&2; \
+	    exit 1; \
+	fi; \
+	for name in $(CHROMIUM_NAMES); do command -v $$name >/dev/null 2>&1 && exit 0; done; \
+	if ! command -v apt-get >/dev/null 2>&1; then \
+	    echo "make browser: no Chromium on PATH (tried $(CHROMIUM_NAMES)) and no apt-get to install one; install Chromium, or set MJWORM_CHROMIUM to its path" >&2; \
+	    exit 1; \
+	fi; \
+	sudo=""; [ "$$(id -u)" -eq 0 ] || sudo="sudo"; \
+	echo "make browser: installing Debian's chromium for the browser tests (apt-get install chromium)"; \
+	$$sudo apt-get update -qq >/dev/null; \
+	DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq chromium >/dev/null; \
+	command -v chromium >/dev/null
+
 # pytest exits with 5 when it collects no test: a failure here, with a message.
-test: setup lint
+test: setup lint browser
 	@$(BIN)/python -m pytest -q; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests: that is a failure" >&2; fi; \
 	exit $$rc

@@ -25,8 +25,8 @@ from PIL import Image
 from websockets.sync.client import connect
 
 CANDIDATES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
-INSTALL_HINT = ("install Debian's chromium (apt-get update && apt-get install -y chromium); "
-                ".ci/run does that when it is missing")
+INSTALL_HINT = ("run `make browser` (it finds one, or installs Debian's chromium with apt-get), "
+                "or set MJWORM_CHROMIUM to a Chromium binary")
 
 
 def find_chromium() -> str | None:

@@ -1,8 +1,8 @@
 """``mjworm view``: the live session on the one step pipeline, the replay, the streamed pose,
 the command line, and the page in a real browser (headless Chromium).
 
-The browser tests need Debian's chromium (``.ci/run`` installs it); without it they FAIL and
-say so, they are not skipped.
+The browser tests need a Chromium (``make test`` finds one or installs Debian's chromium,
+through ``make browser``); without it they FAIL and say so, they are not skipped.
 """
 
 from __future__ import annotations
