@@ -17,8 +17,6 @@ from mjworm.cli.options import (
 )
 from mjworm.cli.rank import parse_list
 from mjworm.errors import SimulationDiverged
-from mjworm.sim import scenario
-from mjworm.studies import gaits
 
 NAME = "gaits"
 HELP = "run every allowed gait at its f_max on the scenario's ground: the best fixed gait"
@@ -26,6 +24,8 @@ HELP = "run every allowed gait at its f_max on the scenario's ground: the best f
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``mjworm gaits``."""
+    from mjworm.studies import gaits
+
     add_scenario(parser)
     add_backend(parser, default="ode")
     parser.add_argument("--slope", default=None, metavar="DEG1,DEG2,...",
@@ -40,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run the study, print the table, write CSV and JSON."""
+    from mjworm.sim import scenario
+    from mjworm.studies import gaits
+
     sc = scenario.load(args.scenario, args.overrides)
     slopes = parse_list(args.slope, float, "--slope") if args.slope is not None else None
     gaits.check_window(sc, args.window)

@@ -7,8 +7,6 @@ from pathlib import Path
 
 from mjworm.cli.options import add_out, check_writable_file
 from mjworm.errors import UsageError
-from mjworm.sim.results import read_run
-from mjworm.viz import plots
 
 NAME = "plot"
 HELP = "re-draw the figures of a finished run"
@@ -26,6 +24,9 @@ def main(args: argparse.Namespace) -> int:
     The run is read (and checked) first; then every figure path is checked as ``run`` checks
     its outputs: the folder writable (created if needed), no figure name taken by a folder.
     """
+    from mjworm.sim.results import read_run
+    from mjworm.viz import plots
+
     try:
         summary, trajectory, scenario = read_run(args.run_dir)
     except FileNotFoundError as exc:

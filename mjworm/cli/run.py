@@ -8,8 +8,7 @@ import shutil
 import signal
 import sys
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from mjworm.cli.options import (
     EXIT_FAILED,
@@ -26,11 +25,10 @@ from mjworm.cli.options import (
     print_error,
 )
 from mjworm.errors import UsageError
-from mjworm.sim import results, scenario
-from mjworm.sim import run as runner
-from mjworm.sim.progress import progress_bar
-from mjworm.viz import plots
-from mjworm.viz import video as render
+
+if TYPE_CHECKING:
+    from mjworm.core.params import Scenario
+    from mjworm.sim import run as runner
 
 NAME = "run"
 HELP = "simulate a scenario and write summary.json, trajectory.npz"
@@ -38,7 +36,7 @@ HELP = "simulate a scenario and write summary.json, trajectory.npz"
 #: The files of a result in an output folder; the stream folder exists only while a run is
 #: going, or after it was killed (read it with :func:`mjworm.sim.run.read_stream`).
 RESULT_FILES = ("summary.json", "trajectory.npz")
-STREAM_NAME = results.STREAM_NAME
+STREAM_NAME = "trajectory.stream"  # mjworm.sim.results.STREAM_NAME, kept here for a light import
 
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+=,-]*")
 
@@ -127,6 +125,10 @@ def _save(result: runner.RunResult, out: Path, stream: Path, previous_result: bo
     of samples, or a signal interrupts the assembly: then summary.json is written beside the
     stream folder, moved into the result's folder, and ``note`` says so.
     """
+    import numpy as np
+
+    from mjworm.sim import results
+
     complete = not (result.error or result.interrupted)
     target = out if complete or not previous_result else fresh_partial(out)
     size = sum(np.asarray(a).nbytes for a in result.trajectory.values())
@@ -156,6 +158,9 @@ def _save(result: runner.RunResult, out: Path, stream: Path, previous_result: bo
 
 def main(args: argparse.Namespace) -> int:
     """Simulate, write the outputs, print a short summary."""
+    from mjworm.sim import scenario
+    from mjworm.viz import video as render
+
     sc = scenario.load(args.scenario, args.overrides)
     if args.out is None and not _SAFE_NAME.fullmatch(sc.name):
         raise UsageError(f"name = {sc.name!r}: not usable as a folder name under runs/; "
@@ -175,8 +180,13 @@ def main(args: argparse.Namespace) -> int:
         return _run_locked(args, sc, out)
 
 
-def _run_locked(args: argparse.Namespace, sc: scenario.Scenario, out: Path) -> int:
+def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
     """The run into the output folder this process holds."""
+    from mjworm.sim import run as runner
+    from mjworm.sim.progress import progress_bar
+    from mjworm.viz import plots
+    from mjworm.viz import video as render
+
     stream = _prepare_output(out, args.force)
     previous_result = any((out / name).exists() for name in RESULT_FILES)
     with _Signals() as signals:
