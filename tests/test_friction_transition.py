@@ -119,7 +119,8 @@ def test_on_spikes_the_slip_settings_change_nothing() -> None:
 
 
 @pytest.mark.slow
-def test_the_gait_tasks_transition_policy_is_slip_aware() -> None:
+@pytest.mark.parametrize("egocentric", [False, True], ids=["v0", "v1"])
+def test_the_gait_tasks_transition_policy_is_slip_aware(egocentric: bool) -> None:
     from mjworm import suite
 
     overrides = ["duration=50", 'ground.model="coulomb"', "ground.mu_forward=0.1",
@@ -127,14 +128,16 @@ def test_the_gait_tasks_transition_policy_is_slip_aware() -> None:
     env = suite.load("worm", "gait", task_kwargs={"scenario": "example2",
                                                   "overrides": overrides,
                                                   "physical_actions": True,
-                                                  "exact_start": True})
+                                                  "exact_start": True,
+                                                  "egocentric": egocentric})
     policy = suite.TransitionPolicy(worm.task_scenario("example2", overrides=overrides))
     step = env.reset()
     while not step.last():
         step = env.step(policy(step))
     # the paper's rules alone end in a = 1 and slide back; with slip, a gait that holds
     assert policy.transition.slip is not None
-    assert policy.transition.gait.a >= 5
+    assert policy.transition.slip.no_hold_since is None  # it measured progress
+    assert policy.transition.gait.a in (6, 7, 8)  # the fastest holding gaits (mjworm gaits)
     assert env.physics.head_position() > 2.0
 
 

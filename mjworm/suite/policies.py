@@ -9,7 +9,8 @@ timestep equal to the scenario's dt it repeats the runner's loop call for call.
 and gear shifting (:class:`mjworm.core.transition.GaitTransition`) decides (a, f) from the running
 interval's loads whenever the observation says an interval ends during the next control step;
 on a friction ground it is the slip-aware transition (:mod:`mjworm.core.slip`), which reads the
-mean of the observed positions.
+mean of the observed positions, or where they are egocentric (the ``-v1`` observations) the
+mean velocity integrated over the control steps.
 
 Both are callables ``policy(time_step) -> action``; reset happens on a FIRST time step.
 """
@@ -24,6 +25,8 @@ import numpy as np
 from mjworm.core.loop import ClosedLoop, scenario_gait
 from mjworm.core.params import Scenario, checked_scenario
 from mjworm.core.transition import GaitTransition, IntervalLoads
+from mjworm.errors import ParameterError
+from mjworm.suite.worm import GAIT_CONTROL_TIMESTEP
 
 
 class PaperPolicy:
@@ -53,13 +56,21 @@ class PaperPolicy:
 class TransitionPolicy:
     """The paper's gait transition as the baseline policy of the ``gait`` task."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, control_timestep: float = GAIT_CONTROL_TIMESTEP
+                 ) -> None:
         self.scenario = checked_scenario(scenario)
+        if not (isinstance(control_timestep, int | float) and control_timestep > 0):
+            raise ParameterError("control_timestep", control_timestep, "must be a number > 0 s")
+        #: s, the environment's control step: the odometer's step where positions are not
+        #: observed (the egocentric ``-v1`` observations)
+        self.control_timestep = float(control_timestep)
         self.reset()
 
     def reset(self) -> None:
         """Start over in the scenario's starting gait."""
         sc = self.scenario
+        self.odometer = 0.0  # m, the mean position integrated from the observed velocities
+        self._mean_velocity = math.nan  # m/s, at the last observation
         self.start_slope = math.radians(sc.ramp.slope_deg)  # rad, where no slope is observed
         self.transition = GaitTransition(sc.transition, start=scenario_gait(sc),
                                          epsilon=sc.gait.epsilon,
@@ -72,11 +83,15 @@ class TransitionPolicy:
         if time_step.first():
             self.reset()
         frequency = float(obs["frequency"])
+        velocity = float(np.mean(obs["velocities"]))
+        if not math.isnan(self._mean_velocity):  # the trapezoid over the control step
+            self.odometer += 0.5 * (self._mean_velocity + velocity) * self.control_timestep
+        self._mean_velocity = velocity
         if obs["interval_ends"] > 0.5:
             spike, actuator = obs["interval_loads"]
-            # the mean position, where observed, lets the slip rules of a friction ground
-            # measure progress (mjworm.core.slip)
-            mean = float(np.mean(obs["positions"])) if "positions" in obs else math.nan
+            # the mean position lets the slip rules of a friction ground measure progress
+            # (mjworm.core.slip): observed (-v0), or the odometer's (egocentric -v1)
+            mean = float(np.mean(obs["positions"])) if "positions" in obs else self.odometer
             loads = IntervalLoads(spike_force=float(spike), actuator_force=float(actuator),
                                   mean_position=mean)
             period_end = int(obs["interval"]) == self.scenario.worm.n - 1
