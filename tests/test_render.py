@@ -326,6 +326,21 @@ def test_headless_without_mujoco_gl(tmp_path) -> None:
     assert gl == "egl" and float(std) > 10.0
 
 
+def test_importing_the_video_module_lets_mediapy_read_videos(tmp_path) -> None:
+    """A program that imports mjworm.viz.video reads an mp4 with mediapy, with no ffmpeg on
+    PATH (docs/video.md)."""
+    script = ("import sys, numpy as np, mediapy\n"
+              "import mjworm.viz.video\n"
+              "path = sys.argv[1]\n"
+              "mediapy.write_video(path, np.zeros((3, 16, 16, 3), np.uint8), fps=10)\n"
+              "print(mediapy.read_video(path).shape)\n")
+    env = {**os.environ, "PATH": str(tmp_path)}  # no ffmpeg on PATH
+    done = subprocess.run([sys.executable, "-c", script, str(tmp_path / "v.mp4")], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "(3, 16, 16, 3)"
+
+
 def test_scheduled_rest_is_the_gaits_rest_table(clip_run) -> None:
     """The rings' mask, derived from the reference link lengths, runs through the rows of
     the gait's own rest table (Gait.resting) in order, one interval after the other."""
