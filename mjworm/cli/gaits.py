@@ -6,17 +6,15 @@ import argparse
 from pathlib import Path
 
 from mjworm.cli.options import (
-    EXIT_FAILED,
     add_backend,
     add_out,
     add_quiet,
     add_scenario,
     check_output,
+    compute_and_write,
     lock_folder,
-    print_error,
 )
 from mjworm.cli.rank import parse_list
-from mjworm.errors import SimulationDiverged
 
 NAME = "gaits"
 HELP = "run every allowed gait at its f_max on the scenario's ground: the best fixed gait"
@@ -50,19 +48,6 @@ def main(args: argparse.Namespace) -> int:
     check_output(out, gaits.STUDY_FILES, args.force)
     with lock_folder(out):
         check_output(out, gaits.STUDY_FILES, args.force)
-        try:
-            result = gaits.study(sc, args.backend, slopes=slopes, window=args.window)
-        except SimulationDiverged as exc:
-            print_error(f"a run of the study diverged: {exc}; nothing was written "
-                        "(a smaller integration.dt may help)")
-            return EXIT_FAILED
-        try:
-            paths = gaits.write_study(result, out)
-        except OSError as exc:
-            print_error(f"writing the study to {out} failed ({exc.strerror or exc})")
-            return EXIT_FAILED
-    if not args.quiet:
-        print(gaits.format_study(result))
-        for name, path in paths.items():
-            print(f"  {name:<5} {path}")
-    return 0
+        return compute_and_write(
+            "study", lambda: gaits.study(sc, args.backend, slopes=slopes, window=args.window),
+            gaits.write_study, gaits.format_study, out, args.quiet)

@@ -6,10 +6,10 @@ import argparse
 import contextlib
 import sys
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
-from mjworm.errors import UsageError, one_line
+from mjworm.errors import SimulationDiverged, UsageError, one_line
 from mjworm.sim import BACKENDS, DEFAULT_BACKEND
 
 
@@ -153,3 +153,27 @@ def add_video(parser: argparse.ArgumentParser) -> None:
                         help="camera: side (default, follows the worm), track, chase, overview")
     parser.add_argument("--speed", type=float, default=None,
                         help="video playback speed, simulated s per video s (default: automatic)")
+
+
+def compute_and_write(what: str, compute: Callable[[], object],
+                      write: Callable[[object, Path], dict[str, Path]],
+                      show: Callable[[object], str], out: Path, quiet: bool) -> int:
+    """A study's end as every study subcommand ends (``rank``, ``gaits``): compute it, write
+    its files into ``out``, print it and the files; a divergence or a failed write is one line
+    naming ``what`` and :data:`EXIT_FAILED`, with nothing (or what could be) written."""
+    try:
+        result = compute()
+    except SimulationDiverged as exc:
+        print_error(f"a {what} run diverged: {exc}; nothing was written "
+                    "(a smaller integration.dt may help)")
+        return EXIT_FAILED
+    try:
+        paths = write(result, out)
+    except OSError as exc:
+        print_error(f"writing the {what} to {out} failed ({exc.strerror or exc})")
+        return EXIT_FAILED
+    if not quiet:
+        print(show(result))
+        for name, path in paths.items():
+            print(f"  {name:<5} {path}")
+    return 0

@@ -7,17 +7,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mjworm.cli.options import (
-    EXIT_FAILED,
     add_backend,
     add_out,
     add_overrides,
     add_quiet,
     add_threads,
     check_output,
+    compute_and_write,
     lock_folder,
-    print_error,
 )
-from mjworm.errors import ParameterError, SimulationDiverged, UsageError
+from mjworm.errors import ParameterError, UsageError
 
 if TYPE_CHECKING:
     from mjworm.core.params import Scenario
@@ -97,27 +96,18 @@ def _rank(args: argparse.Namespace, sc: Scenario, params: RankingParams,
     from mjworm.studies import ranking
 
     label = f"rank N={args.n}: {len(gait_list)} gaits [{args.backend}]"
-    try:
-        with progress_bar(sc.duration, label) as bar:
-            def advance(t: float) -> None:
-                bar.update(t - bar.n)
 
-            result = ranking.rank(sc, a_values, args.backend, params,
-                                  progress=None if args.quiet else advance,
-                                  threads=args.threads)
-    except NotImplementedError as exc:
-        raise UsageError(f"--backend {args.backend}: {exc}") from None
-    except SimulationDiverged as exc:
-        print_error(f"a ranking run diverged: {exc}; nothing was written "
-                    "(a smaller integration.dt may help)")
-        return EXIT_FAILED
-    try:
-        paths = ranking.write_ranking(result, out)
-    except OSError as exc:
-        print_error(f"writing the ranking to {out} failed ({exc.strerror or exc})")
-        return EXIT_FAILED
-    if not args.quiet:
-        print(ranking.format_ranking(result))
-        for name, path in paths.items():
-            print(f"  {name:<5} {path}")
-    return 0
+    def compute() -> ranking.Ranking:
+        try:
+            with progress_bar(sc.duration, label) as bar:
+                def advance(t: float) -> None:
+                    bar.update(t - bar.n)
+
+                return ranking.rank(sc, a_values, args.backend, params,
+                                    progress=None if args.quiet else advance,
+                                    threads=args.threads)
+        except NotImplementedError as exc:
+            raise UsageError(f"--backend {args.backend}: {exc}") from None
+
+    return compute_and_write("ranking", compute, ranking.write_ranking, ranking.format_ranking,
+                             out, args.quiet)
