@@ -112,3 +112,38 @@ def test_the_bending_angle_is_the_turn_between_links() -> None:
     bending_angles_into(x, np.zeros_like(x), angle, rate)
     np.testing.assert_allclose(angle, [0.4, -0.7], atol=1e-12)
     assert np.all(rate == 0.0)
+
+
+@pytest.mark.parametrize("heading", ["along", "across"])
+@pytest.mark.parametrize("slope_deg", [30.0, 40.0])
+def test_a_passive_straight_body_slides_down_the_incline_as_the_closed_form(heading, slope_deg):
+    """Along its axis (head uphill) it slides with mu_backward, across it with mu_lateral:
+    every point moves by a dt^2 n (n + 1) / 2 with a = -g (sin - mu cos), or stays."""
+    from mjworm.core.planar_body import planar_step_into
+
+    n, mass, dt, g = 5, 1.0, 1e-3, 9.806
+    mu_f, mu_b, mu_l = 0.1, 0.4, 0.6
+    alpha = math.radians(slope_deg)
+    if heading == "along":
+        x = np.stack([-np.arange(n) * L0, np.zeros(n)], axis=1)
+        mu = mu_b
+    else:
+        x = np.stack([np.zeros(n), -np.arange(n) * L0], axis=1)
+        mu = mu_l
+    start = x.copy()
+    v = np.zeros_like(x)
+    internal, ground = np.empty_like(x), np.empty_like(x)
+    steps = 1500
+    for _ in range(steps):
+        chain_forces_into(x, v, L0, C, 5.0, np.zeros(n - 1), KB, 0.3, np.zeros(n - 2),
+                          np.zeros(n - 2), internal)
+        planar_step_into(x, v, internal, mass, dt, g, math.sin(alpha), math.cos(alpha),
+                         mu_f, mu_b, mu_l, mu_f, mu_b, mu_l, ground)
+    moved = x - start
+    if math.tan(alpha) <= mu:
+        assert np.abs(moved).max() == 0.0
+    else:
+        accel = -g * (math.sin(alpha) - mu * math.cos(alpha))
+        expected = accel * dt**2 * steps * (steps + 1) / 2
+        np.testing.assert_allclose(moved[:, 0], expected, rtol=1e-9)
+        assert np.abs(moved[:, 1]).max() <= 1e-12

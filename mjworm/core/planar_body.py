@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from mjworm.core.kernel import kernel
+from mjworm.core.planar_ground import planar_coulomb_velocity
 
 
 @kernel(inline="always")
@@ -94,3 +95,53 @@ def chain_forces_into(x: np.ndarray, v: np.ndarray, rest_length: float, stiffnes
             out[head, 1] -= scale * lx
             out[tail, 0] += scale * (-ly)
             out[tail, 1] += scale * lx
+
+
+@kernel(inline="always")
+def _tangent(x: np.ndarray, i: int) -> tuple[float, float]:
+    """The body's unit forward direction at point i: the mean direction of its links (the
+    head's and the tail's one link)."""
+    n = x.shape[0]
+    tx, ty = 0.0, 0.0
+    for j in (i, i + 1):  # link j = x_{j-1} - x_j touches point i for j = i and j = i + 1
+        if 1 <= j <= n - 1:
+            lx, ly = x[j - 1, 0] - x[j, 0], x[j - 1, 1] - x[j, 1]
+            length = math.sqrt(lx * lx + ly * ly)
+            tx += lx / length
+            ty += ly / length
+    norm = math.sqrt(tx * tx + ty * ty)
+    return tx / norm, ty / norm
+
+
+@kernel
+def planar_step_into(x: np.ndarray, v: np.ndarray, force: np.ndarray, mass: float, dt: float,
+                     gravity: float, sin_slope: float, cos_slope: float, mu_forward: float,
+                     mu_backward: float, mu_lateral: float, mu_static_forward: float,
+                     mu_static_backward: float, mu_static_lateral: float,
+                     ground_force: np.ndarray) -> None:
+    """One symplectic Euler step of the planar chain on the planar Coulomb ground, in place.
+
+    ``force`` (N, 2) holds every force but the weight and the ground (the chain's, from
+    :func:`chain_forces_into`); the weight pulls each point down the slope (-x) with
+    ``m g sin(alpha)``; each point's free velocity is resolved in its body frame
+    (:func:`_tangent`) by :func:`mjworm.core.planar_ground.planar_coulomb_velocity`. Writes
+    the ground forces (N, 2, in the ramp's frame) and the new v, then x += dt v.
+    """
+    normal = mass * gravity * cos_slope
+    impulse = dt / mass
+    for i in range(x.shape[0]):
+        tx, ty = _tangent(x, i)
+        free_x = v[i, 0] + impulse * (force[i, 0] - mass * gravity * sin_slope)
+        free_y = v[i, 1] + impulse * force[i, 1]
+        free_t = free_x * tx + free_y * ty
+        free_n = free_y * tx - free_x * ty  # the lateral axis n = t turned by +90 degrees
+        u, w, force_t, force_n = planar_coulomb_velocity(
+            free_t, free_n, normal, mass, dt, mu_forward, mu_backward, mu_lateral,
+            mu_static_forward, mu_static_backward, mu_static_lateral)
+        v[i, 0] = u * tx - w * ty
+        v[i, 1] = u * ty + w * tx
+        ground_force[i, 0] = force_t * tx - force_n * ty
+        ground_force[i, 1] = force_t * ty + force_n * tx
+    for i in range(x.shape[0]):
+        x[i, 0] += dt * v[i, 0]
+        x[i, 1] += dt * v[i, 1]
