@@ -130,3 +130,24 @@ def test_a_long_interrupted_run_does_not_assemble_its_samples(tmp_path, monkeypa
     assert summary["interrupted"] and trajectory["t"][-1] == summary["t_end"]
     # the stream counts as a result: a new run refuses to replace it without --force
     assert run_cli("run", "example1", *SHORT, "--out", str(out))[0] == 2
+
+
+def test_a_result_kept_as_a_stream_is_not_replaced_even_with_force(tmp_path,
+                                                                   monkeypatch) -> None:
+    _interrupted(monkeypatch)
+    monkeypatch.setattr(run_command, "PROMPT_ASSEMBLY_BYTES", 0)
+    out = tmp_path / "out"
+    assert run_cli("run", "example1", *SHORT, "--set", "duration=30", "--out", str(out))[0] \
+        == cli.EXIT_INTERRUPTED
+    before = recording.read_stream(out / cli.STREAM_NAME)["x"].copy()
+    code, err = run_cli("run", "example1", *SHORT, "--out", str(out), "--force")
+    assert_one_line(code, err, "--out", str(out / cli.STREAM_NAME), "another --out")
+    np.testing.assert_array_equal(recording.read_stream(out / cli.STREAM_NAME)["x"], before)
+
+
+def test_run_plots_checks_its_figures_before_the_run(tmp_path, monkeypatch) -> None:
+    out = tmp_path / "out"
+    (out / plots.FIGURES[0]).mkdir(parents=True)
+    monkeypatch.setattr(runner, "simulate", lambda *a, **k: pytest.fail("ran first"))
+    code, err = run_cli("run", "example1", *SHORT, "--out", str(out), "--plots")
+    assert_one_line(code, err, "--out", plots.FIGURES[0], "is a folder")

@@ -64,6 +64,13 @@ def _prepare_output(out: Path, force: bool) -> Path:
     """Check the (locked) output folder; returns the fresh stream folder in it."""
     check_output(out, (*RESULT_FILES, STREAM_NAME), force)
     stream = out / STREAM_NAME
+    if stream.exists() and (out / RESULT_FILES[0]).exists() \
+            and not (out / RESULT_FILES[1]).exists():
+        # the samples of the result there (an interrupted run that kept its stream): a new
+        # run would stream into that folder, so it cannot replace that result in place
+        raise UsageError(f"--out {out}: its result keeps its samples in {stream}, which a new "
+                         "run cannot replace in place, not even with --force; use another "
+                         "--out, or remove the folder")
     if stream.exists():  # only with --force: the stream of an earlier, killed run
         shutil.rmtree(stream)
     return stream
@@ -178,6 +185,9 @@ def main(args: argparse.Namespace) -> int:
 def _run_locked(args: argparse.Namespace, sc: scenario.Scenario, out: Path) -> int:
     """The run into the output folder this process holds."""
     stream = _prepare_output(out, args.force)
+    if args.plots:  # every output is checked before the first step
+        for name in plots.FIGURES:
+            check_writable_file(out / name, "--out")
     previous_result = any((out / name).exists() for name in RESULT_FILES)
     with _Signals() as signals:
         with progress_bar(sc.duration, f"{sc.name} [{args.backend}]") as bar:

@@ -69,6 +69,10 @@ def load(domain_name: str, task_name: str, task_kwargs: dict | None = None,
 def build_environment(domain_name: str, task_name: str, task_kwargs: dict | None = None,
                       environment_kwargs: dict | None = None):
     """The environment of ``task_name`` in ``domain_name``; an unknown name raises ValueError."""
+    for name, value in (("domain_name", domain_name), ("task_name", task_name)):
+        if not isinstance(value, str):
+            raise TypeError(f"{name} = {short_repr(value)}: must be a str, e.g. "
+                            "suite.load('worm', 'example1')")
     if domain_name not in _DOMAINS:
         raise ValueError(f"domain_name = {domain_name!r}: no such domain; "
                          f"known: {', '.join(sorted(_DOMAINS))}")
