@@ -34,8 +34,8 @@ def _library_modules() -> list[Path]:
 
 
 def test_the_registry_holds_every_command_once() -> None:
-    assert NAMES == ["run", "validate", "rank", "sweep", "plot", "render", "view", "models",
-                     "bench", "train"]
+    assert NAMES == ["run", "validate", "rank", "gaits", "sweep", "plot", "render", "view",
+                     "models", "bench", "train"]
     for command in cli.COMMANDS:
         assert command.HELP and callable(command.add_arguments) and callable(command.main)
 
@@ -57,6 +57,54 @@ def test_no_or_unknown_command_is_bad_input(capsys: pytest.CaptureFixture) -> No
     assert cli.main([]) == cli.EXIT_BAD_INPUT
     assert cli.main(["fly"]) == cli.EXIT_BAD_INPUT
     assert "invalid choice: 'fly'" in capsys.readouterr().err
+
+
+#: What ``mjworm --help`` and ``--version`` must not load: each costs tenths of a second.
+HEAVY = ("numpy", "numba", "llvmlite", "mujoco", "dm_control", "matplotlib", "mediapy",
+         "gymnasium", "scipy", "PIL", "torch", "filelock")
+
+
+def _loaded_after(argv: list[str]) -> tuple[str, list[str]]:
+    """stdout of ``mjworm ARGV`` in a fresh interpreter, and the heavy packages it loaded."""
+    script = ("import sys, contextlib, io\n"
+              "from mjworm import cli\n"
+              "out = io.StringIO()\n"
+              "with contextlib.redirect_stdout(out):\n"
+              f"    code = cli.main({argv!r})\n"
+              "assert code == 0, code\n"
+              "print(out.getvalue())\n"
+              f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})))\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          check=False)
+    assert done.returncode == 0, done.stderr
+    *text, loaded = done.stdout.rstrip("\n").split("\n")
+    return "\n".join(text), eval(loaded)  # noqa: S307 -- a list of names printed above
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["--version"], ["run", "--help"],
+                                  ["render", "--help"], ["train", "--help"]])
+def test_help_and_version_load_no_library(argv: list[str]) -> None:
+    """``mjworm --help`` lists the subcommands without importing what they use."""
+    text, loaded = _loaded_after(argv)
+    assert loaded == []
+    assert text.startswith("mjworm 0.1.0" if argv == ["--version"] else "usage: mjworm")
+
+
+def test_version_is_the_package_version(capsys: pytest.CaptureFixture) -> None:
+    import mjworm
+
+    assert cli.main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"mjworm {mjworm.__version__}"
+
+
+def test_import_mjworm_registers_the_gymnasium_ids_in_either_order() -> None:
+    for first in ("import mjworm; import gymnasium", "import gymnasium; import mjworm"):
+        script = (f"{first}\n"
+                  "print(gymnasium.spec('mjworm/WormGait-v0').entry_point)")
+        done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                              check=False)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.strip() == "mjworm.suite.gym:WormEnv", first
 
 
 def test_python_dash_m_mjworm_runs_the_command_line() -> None:
@@ -83,3 +131,9 @@ def test_the_library_has_no_main_blocks() -> None:
     offenders = [str(p.relative_to(PACKAGE)) for p in _library_modules()
                  if 'if __name__ == "__main__"' in p.read_text(encoding="utf-8")]
     assert offenders == []
+
+
+def test_the_stream_folder_is_named_as_the_results_layer_names_it() -> None:
+    from mjworm.sim import results
+
+    assert cli.STREAM_NAME == results.STREAM_NAME
