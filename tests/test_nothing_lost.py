@@ -45,13 +45,18 @@ def test_bench_refuses_to_replace_a_file_without_force(finished, monkeypatch) ->
 
 
 @pytest.mark.parametrize("where", ["readonly", "file", "figure_folder"])
-def test_plot_checks_where_it_writes(finished, tmp_path, where) -> None:
+def test_plot_checks_where_it_writes(finished, tmp_path, monkeypatch, where) -> None:
     if where == "readonly":
         out = tmp_path / "ro"
         out.mkdir()
         out.chmod(0o500)
-        if os.access(out, os.W_OK):  # root writes anywhere
-            pytest.skip("running as root")
+        if os.access(out, os.W_OK):  # root writes anywhere: the probe is refused instead
+            from mjworm.cli import options
+
+            def refused(*args, **kwargs):
+                raise PermissionError(13, "Permission denied")
+
+            monkeypatch.setattr(options.tempfile, "NamedTemporaryFile", refused)
     elif where == "file":
         out = tmp_path / "afile"
         out.write_text("x")
@@ -151,3 +156,35 @@ def test_run_plots_checks_its_figures_before_the_run(tmp_path, monkeypatch) -> N
     monkeypatch.setattr(runner, "simulate", lambda *a, **k: pytest.fail("ran first"))
     code, err = run_cli("run", "example1", *SHORT, "--out", str(out), "--plots")
     assert_one_line(code, err, "--out", plots.FIGURES[0], "is a folder")
+
+
+def test_sigterm_ends_a_long_run_at_once_with_its_samples_in_place(tmp_path) -> None:
+    """A real SIGTERM to a run whose stream is over the assembly bound (set to 0 here): the
+    process exits 130 with summary.json beside trajectory.stream/, and names it."""
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    code = ("import sys; from mjworm.cli import run; run.PROMPT_ASSEMBLY_BYTES = 0; "
+            "from mjworm import cli; sys.exit(cli.main(sys.argv[1:]))")
+    process = subprocess.Popen(
+        [sys.executable, "-c", code, "run", "example1", *SHORT, "--set", "duration=1e9",
+         "--set", "integration.record_dt=0.05", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    limit = time.monotonic() + 300  # a guard against a hung child only
+    while time.monotonic() < limit and process.poll() is None:
+        try:
+            if len(recording.read_stream(out / cli.STREAM_NAME)["t"]) >= 600:
+                break
+        except (FileNotFoundError, ValueError):
+            pass
+        time.sleep(0.05)
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == cli.EXIT_INTERRUPTED, err
+    assert "Traceback" not in err and str(out / cli.STREAM_NAME) in err.strip().splitlines()[-1]
+    summary, trajectory, _ = results.read_run(out)
+    assert summary["interrupted"] and summary["trajectory"] == cli.STREAM_NAME
+    assert trajectory["t"][-1] == summary["t_end"] and len(trajectory["t"]) >= 600
+    assert not (out / "trajectory.npz").exists()

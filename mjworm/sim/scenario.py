@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import errno
+import functools
 import importlib.resources
 import math
 import os
@@ -304,12 +305,18 @@ def _is_of(value: Any, hint: Any) -> bool:
     return False
 
 
+@functools.cache
+def _fields_of(cls: type) -> tuple[dict[str, Any], list[str]]:
+    """A section dataclass's type hints and field names (resolved once: a large sweep loads
+    a scenario per grid point)."""
+    return typing.get_type_hints(cls), [f.name for f in dataclasses.fields(cls)]
+
+
 def _section(section: str, table: Any) -> Any:
     cls = SECTIONS[section]
     if not isinstance(table, dict):
         raise ScenarioError(section, table, "must be a table")
-    hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls)]
+    hints, names = _fields_of(cls)
     kwargs: dict[str, Any] = {}
     for key, value in table.items():
         full = f"{section}.{key}"
