@@ -20,9 +20,11 @@ from tests.test_promises import SHORT, assert_one_line, run_cli
 
 
 @settings(max_examples=60, deadline=None)
-@given(steps=st.integers(1, 10**7), dt=st.sampled_from([1e-3, 2e-4, 6.5e-4, 7e-4, 0.01]),
+@given(steps=st.integers(1, 10**6), dt=st.sampled_from([1e-3, 2e-4, 6.5e-4, 7e-4, 0.01]),
        offset=st.floats(0.01, 0.99))
 def test_a_duration_between_two_steps_is_refused(steps, dt, offset) -> None:
+    """Up to 10^6 steps a hundredth of a step is beyond the rounding tolerance (1e-9 of the
+    step count, as for record_dt)."""
     sc = scenario.load("example1")
     sc = replace(sc, integration=replace(sc.integration, dt=dt, record_dt=dt),
                  duration=(steps + offset) * dt)
