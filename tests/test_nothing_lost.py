@@ -188,3 +188,17 @@ def test_sigterm_ends_a_long_run_at_once_with_its_samples_in_place(tmp_path) -> 
     assert summary["interrupted"] and summary["trajectory"] == cli.STREAM_NAME
     assert trajectory["t"][-1] == summary["t_end"] and len(trajectory["t"]) >= 600
     assert not (out / "trajectory.npz").exists()
+
+
+def test_train_checks_its_folder_before_the_learning(tmp_path, monkeypatch) -> None:
+    from mjworm.cli import options
+    from mjworm.suite import train
+
+    monkeypatch.setattr(train, "train", lambda *a, **k: pytest.fail("learned first"))
+
+    def refused(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(options.tempfile, "NamedTemporaryFile", refused)
+    code, err = run_cli("train", "gait", "--out", str(tmp_path / "t"), "--timesteps", "10")
+    assert_one_line(code, err, "--out", "cannot write there")

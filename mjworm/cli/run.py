@@ -117,8 +117,8 @@ def fresh_partial(out: Path) -> Path:
     k = 1
     while True:
         folder = out / (PARTIAL_NAME if k == 1 else f"{PARTIAL_NAME}-{k}")
-        if not folder.exists() or not any(folder.iterdir()):
-            return folder
+        if not folder.exists() or folder.is_dir() and not any(folder.iterdir()):
+            return folder  # (a file of that name is passed over, like a folder in use)
         k += 1
 
 

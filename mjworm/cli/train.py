@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mjworm.cli.options import add_out, check_output
+from mjworm.cli.options import add_out, check_output, check_writable_folder
 from mjworm.errors import UsageError
 
 NAME = "train"
@@ -54,6 +54,7 @@ def main(args: argparse.Namespace) -> int:
             raise UsageError(f"--out {out}: holds no {train.MODEL_FILE} to evaluate")
     else:
         check_output(out, [train.MODEL_FILE, train.CURVE_FILE], args.force)
+        check_writable_folder(out)  # before the learning, not after it
         settings = train.TrainingSettings(task=args.task, minutes=args.minutes,
                                           timesteps=args.timesteps, num_envs=args.envs,
                                           backend=args.backend, seed=args.seed)
