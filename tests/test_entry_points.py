@@ -192,3 +192,15 @@ def test_an_unreachable_dask_scheduler_is_one_parameter_error(monkeypatch) -> No
         sweep.dask_client("nonsense://x")
     with pytest.raises(ParameterError, match="^scheduler = 42"):
         sweep.dask_client(42)
+
+
+@pytest.mark.parametrize(("kwargs", "word"), [
+    ({"grid": "worm.n=4,7"}, "grid"), ({"grid": []}, "grid"), ({"grid": None}, "grid"),
+    ({"grid": ["worm.n=4"], "backend": "bullet"}, "--backend"),
+])
+def test_run_sweep_names_a_bad_argument(tmp_path, kwargs, word) -> None:
+    from mjworm.errors import ScenarioError
+    from mjworm.studies import sweep
+    with pytest.raises(ScenarioError, match=rf"^{word} = "):
+        sweep.run_sweep("example1", out=tmp_path / "s", **kwargs)
+    assert not (tmp_path / "s").exists()

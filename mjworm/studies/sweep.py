@@ -342,6 +342,11 @@ def run_sweep(scenario: str | os.PathLike, grid: Sequence[str | GridAxis], out: 
         raise ScenarioError("--executor", executor, f"must be one of {', '.join(EXECUTORS)}")
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ScenarioError("--workers", workers, "must be an integer >= 1")
+    if backend not in runner.BACKENDS:
+        raise ScenarioError("--backend", backend, f"must be one of {', '.join(runner.BACKENDS)}")
+    if isinstance(grid, str | bytes) or not isinstance(grid, Sequence) or not grid:
+        raise ScenarioError("grid", grid, 'must be a non-empty list of "KEY=V1,V2,..." strings '
+                            '(or GridAxis), e.g. ["worm.n=4,7"]')
     axes = [axis if isinstance(axis, GridAxis) else parse_grid(axis) for axis in grid]
     points = grid_points(scenario, axes, base_overrides, backend, study)
     out = Path(out)
