@@ -202,3 +202,16 @@ def test_train_checks_its_folder_before_the_learning(tmp_path, monkeypatch) -> N
     monkeypatch.setattr(options.tempfile, "NamedTemporaryFile", refused)
     code, err = run_cli("train", "gait", "--out", str(tmp_path / "t"), "--timesteps", "10")
     assert_one_line(code, err, "--out", "cannot write there")
+
+
+def test_an_interrupt_while_drawing_keeps_the_result_and_says_so(tmp_path, monkeypatch) -> None:
+    def interrupted(result, out):
+        os.kill(os.getpid(), signal.SIGTERM)
+        return []
+
+    monkeypatch.setattr(plots, "plot_run", interrupted)
+    out = tmp_path / "out"
+    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=0.5", "--out", str(out),
+                        "--plots")
+    assert_one_line(code, err, "interrupted while drawing", str(out), exit_code=130)
+    assert results.read_run(out)[0]["t_end"] == pytest.approx(0.5)

@@ -232,16 +232,22 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
                 else "while saving the finished run")
         print(f"mjworm: interrupted {when}; {saved}", file=sys.stderr)
         return EXIT_INTERRUPTED
-    if args.plots:
-        for path in plots.plot_run(result, out):
-            if not args.quiet:
-                print(f"  plot        {path}")
-    if args.video is not None:
-        stats = render.render_run(result, args.video, fps=args.fps, width=args.width,
-                                  height=args.height, camera=args.camera,
-                                  speed=args.speed, progress=not args.quiet)
-        if not args.quiet:
-            print(f"  video       {args.video} ({stats})")
+    try:
+        with _Signals():  # Ctrl-C or SIGTERM stops the figures or the video, exit 130
+            if args.plots:
+                for path in plots.plot_run(result, out):
+                    if not args.quiet:
+                        print(f"  plot        {path}")
+            if args.video is not None:
+                stats = render.render_run(result, args.video, fps=args.fps, width=args.width,
+                                          height=args.height, camera=args.camera,
+                                          speed=args.speed, progress=not args.quiet)
+                if not args.quiet:
+                    print(f"  video       {args.video} ({stats})")
+    except KeyboardInterrupt:
+        print(f"mjworm: interrupted while drawing; the result is saved in {out}",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0
 
 
