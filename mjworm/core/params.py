@@ -560,6 +560,12 @@ class Scenario:
         if not isinstance(self.description, str):
             raise ParameterError("description", self.description, "must be a string")
         _check_positive("", "duration", self.duration)
+        for section, kind in _SECTION_TYPES.items():
+            value = getattr(self, section)
+            if not isinstance(value, kind):
+                raise ParameterError(section, value,
+                                     f"must be a mjworm.core.params.{kind.__name__} (a table "
+                                     "of a scenario file is read by load_scenario)")
         if self.integration.scheme == "implicit":
             # the implicit step solves the ground itself: MuJoCo's own constraints are outside
             fix = 'set integration.scheme = "explicit" and integration.dt = 2e-4 with it'
@@ -571,6 +577,12 @@ class Scenario:
                 raise ParameterError("ground.solver", self.ground.solver,
                                      "is MuJoCo's own contact, outside the implicit "
                                      f'integration.scheme; {fix}')
+
+
+#: The parameter groups of a :class:`Scenario`, each with its class.
+_SECTION_TYPES = {"worm": WormParams, "controller": ControllerParams, "gait": GaitParams,
+                  "ramp": RampParams, "transition": TransitionParams, "spikes": SpikeParams,
+                  "ground": GroundParams, "integration": IntegrationParams}
 
 
 def checked_scenario(value: object, name: str = "scenario") -> Scenario:

@@ -405,9 +405,10 @@ def step_count(scenario: Scenario) -> int:
     steps = round(count)
     if abs(count - steps) > 1e-9 * max(1.0, count):  # never rounded silently, as record_dt
         below, above = math.floor(count) * dt, math.ceil(count) * dt
+        nearest = f"{below:.10g} or {above:.10g}" if below > 0 else f"{above:.10g}"
         raise ParameterError("duration", scenario.duration,
                              f"must be a multiple of integration.dt = {dt:g} s, "
-                             f"e.g. {below:.10g} or {above:.10g}")
+                             f"e.g. {nearest}")
     return int(steps)
 
 
