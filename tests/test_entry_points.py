@@ -59,6 +59,8 @@ def test_load_scenario_takes_none_for_no_overrides() -> None:
     ({"overrides": ["ramp.slope_deg=40"], "slope_deg": 20}, ParameterError, "slope_deg"),
     ({"overrides": ["transition.gaits=[]"]}, ParameterError, "transition.gaits"),
     ({"overrides": "worm.n=4"}, ParameterError, "overrides"),
+    ({"overrides": 5}, ParameterError, "overrides"),
+    ({"overrides": [b"worm.n=4"]}, ParameterError, "overrides"),
 ])
 def test_bad_task_kwargs_are_named(task_kwargs, error, word) -> None:
     with pytest.raises(error, match=rf"^{word} = "):

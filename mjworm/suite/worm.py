@@ -102,8 +102,9 @@ def task_scenario(name: str, n: int | None = None, overrides: Sequence[str] = ()
     default) gait of ``a' = min(a, n-1)`` resting points, the allowed gaits drop those with
     ``a >= n``, and a gait table is dropped.
     """
+    overrides = task_scenario_overrides(overrides)
     raw = scenarios.apply_overrides(scenarios.load_raw(scenarios.checked_name(name)),
-                                    list(task_scenario_overrides(overrides)))
+                                    list(overrides))
     scenarios.check_written(raw)
     for override in overrides:  # a keyword and an override of one key must agree
         key, value = scenarios.parse_override(override)
@@ -140,10 +141,7 @@ def task_ground(ground: Any) -> dict[str, Any]:
 
 def task_scenario_overrides(overrides: Sequence[str]) -> tuple[str, ...]:
     """``overrides`` checked: a list of ``"KEY=VALUE"`` strings (not one string)."""
-    if isinstance(overrides, str | bytes) or not all(isinstance(o, str) for o in overrides):
-        raise ParameterError("overrides", overrides,
-                             'must be a list of "KEY=VALUE" strings, e.g. ["worm.n=4"]')
-    return tuple(overrides)
+    return tuple(scenarios.checked_overrides(overrides))
 
 
 def _resized(raw: dict[str, Any], n: int) -> dict[str, Any]:
