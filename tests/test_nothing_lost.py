@@ -215,3 +215,21 @@ def test_an_interrupt_while_drawing_keeps_the_result_and_says_so(tmp_path, monke
                         "--plots")
     assert_one_line(code, err, "interrupted while drawing", str(out), exit_code=130)
     assert results.read_run(out)[0]["t_end"] == pytest.approx(0.5)
+
+
+def test_a_long_trajectory_is_plotted_from_a_subset(finished, tmp_path, monkeypatch) -> None:
+    """More than MAX_PLOT_SAMPLES samples: every k-th one and the last are drawn."""
+    drawn = []
+    original = plots._positions
+
+    def spy(axes, t, trajectory, summary, scenario):
+        drawn.append(np.array(t))
+        return original(axes, t, trajectory, summary, scenario)
+
+    monkeypatch.setattr(plots, "_positions", spy)
+    monkeypatch.setattr(plots, "MAX_PLOT_SAMPLES", 7)
+    summary, trajectory, scenario = results.read_run(finished)
+    plots.plot_arrays(trajectory, summary, scenario, tmp_path / "figs")
+    t = trajectory["t"]
+    assert 7 <= len(drawn[0]) <= 8 and drawn[0][0] == t[0] and drawn[0][-1] == t[-1]
+    assert set(drawn[0]) <= set(t)

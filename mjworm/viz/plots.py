@@ -43,6 +43,11 @@ SIZE = (8.0, 4.2)  # inches
 SLOPE_COLOR = "red"
 
 
+#: The most samples a figure draws (a longer run is drawn from every k-th sample): about
+#: 2000 s at the default record_dt; the paper's Examples stay far below it.
+MAX_PLOT_SAMPLES = 200_000
+
+
 def plot_run(result: Any, out_dir: str | os.PathLike) -> list[Path]:
     """Write the figures of a finished run into ``out_dir``; returns their paths."""
     return plot_arrays(result.trajectory, result.summary, result.scenario, out_dir)
@@ -58,7 +63,16 @@ def plot_saved(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = N
 
 def plot_arrays(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
                 scenario: Scenario, out_dir: str | os.PathLike) -> list[Path]:
-    """Write the figures from trajectory arrays (the trajectory.npz fields) and a summary."""
+    """Write the figures from trajectory arrays (the trajectory.npz fields) and a summary.
+
+    A trajectory of more than :data:`MAX_PLOT_SAMPLES` samples is drawn from every k-th
+    sample (and the last), so that a long run's figures fit in memory.
+    """
+    samples = len(trajectory["t"])
+    if samples > MAX_PLOT_SAMPLES:
+        rows = np.unique(np.append(np.arange(0, samples, -(-samples // MAX_PLOT_SAMPLES)),
+                                   samples - 1))
+        trajectory = {key: np.asarray(value[rows]) for key, value in trajectory.items()}
     t = np.asarray(trajectory["t"], dtype=float)
     if t.size == 0:
         raise ValueError("the run recorded no samples: nothing to plot (was record=False?)")
