@@ -45,13 +45,18 @@ def test_bench_refuses_to_replace_a_file_without_force(finished, monkeypatch) ->
 
 
 @pytest.mark.parametrize("where", ["readonly", "file", "figure_folder"])
-def test_plot_checks_where_it_writes(finished, tmp_path, where) -> None:
+def test_plot_checks_where_it_writes(finished, tmp_path, monkeypatch, where) -> None:
     if where == "readonly":
         out = tmp_path / "ro"
         out.mkdir()
         out.chmod(0o500)
-        if os.access(out, os.W_OK):  # root writes anywhere
-            pytest.skip("running as root")
+        if os.access(out, os.W_OK):  # root writes anywhere: the probe is refused instead
+            from mjworm.cli import options
+
+            def refused(*args, **kwargs):
+                raise PermissionError(13, "Permission denied")
+
+            monkeypatch.setattr(options.tempfile, "NamedTemporaryFile", refused)
     elif where == "file":
         out = tmp_path / "afile"
         out.write_text("x")
@@ -130,3 +135,101 @@ def test_a_long_interrupted_run_does_not_assemble_its_samples(tmp_path, monkeypa
     assert summary["interrupted"] and trajectory["t"][-1] == summary["t_end"]
     # the stream counts as a result: a new run refuses to replace it without --force
     assert run_cli("run", "example1", *SHORT, "--out", str(out))[0] == 2
+
+
+def test_a_result_kept_as_a_stream_is_not_replaced_even_with_force(tmp_path,
+                                                                   monkeypatch) -> None:
+    _interrupted(monkeypatch)
+    monkeypatch.setattr(run_command, "PROMPT_ASSEMBLY_BYTES", 0)
+    out = tmp_path / "out"
+    assert run_cli("run", "example1", *SHORT, "--set", "duration=30", "--out", str(out))[0] \
+        == cli.EXIT_INTERRUPTED
+    before = recording.read_stream(out / cli.STREAM_NAME)["x"].copy()
+    code, err = run_cli("run", "example1", *SHORT, "--out", str(out), "--force")
+    assert_one_line(code, err, "--out", str(out / cli.STREAM_NAME), "another --out")
+    np.testing.assert_array_equal(recording.read_stream(out / cli.STREAM_NAME)["x"], before)
+
+
+def test_run_plots_checks_its_figures_before_the_run(tmp_path, monkeypatch) -> None:
+    out = tmp_path / "out"
+    (out / plots.FIGURES[0]).mkdir(parents=True)
+    monkeypatch.setattr(runner, "simulate", lambda *a, **k: pytest.fail("ran first"))
+    code, err = run_cli("run", "example1", *SHORT, "--out", str(out), "--plots")
+    assert_one_line(code, err, "--out", plots.FIGURES[0], "is a folder")
+
+
+def test_sigterm_ends_a_long_run_at_once_with_its_samples_in_place(tmp_path) -> None:
+    """A real SIGTERM to a run whose stream is over the assembly bound (set to 0 here): the
+    process exits 130 with summary.json beside trajectory.stream/, and names it."""
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    code = ("import sys; from mjworm.cli import run; run.PROMPT_ASSEMBLY_BYTES = 0; "
+            "from mjworm import cli; sys.exit(cli.main(sys.argv[1:]))")
+    process = subprocess.Popen(
+        [sys.executable, "-c", code, "run", "example1", *SHORT, "--set", "duration=1e9",
+         "--set", "integration.record_dt=0.05", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    limit = time.monotonic() + 300  # a guard against a hung child only
+    while time.monotonic() < limit and process.poll() is None:
+        try:
+            if len(recording.read_stream(out / cli.STREAM_NAME)["t"]) >= 600:
+                break
+        except (FileNotFoundError, ValueError):
+            pass
+        time.sleep(0.05)
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == cli.EXIT_INTERRUPTED, err
+    assert "Traceback" not in err and str(out / cli.STREAM_NAME) in err.strip().splitlines()[-1]
+    summary, trajectory, _ = results.read_run(out)
+    assert summary["interrupted"] and summary["trajectory"] == cli.STREAM_NAME
+    assert trajectory["t"][-1] == summary["t_end"] and len(trajectory["t"]) >= 600
+    assert not (out / "trajectory.npz").exists()
+
+
+def test_train_checks_its_folder_before_the_learning(tmp_path, monkeypatch) -> None:
+    from mjworm.cli import options
+    from mjworm.suite import train
+
+    monkeypatch.setattr(train, "train", lambda *a, **k: pytest.fail("learned first"))
+
+    def refused(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(options.tempfile, "NamedTemporaryFile", refused)
+    code, err = run_cli("train", "gait", "--out", str(tmp_path / "t"), "--timesteps", "10")
+    assert_one_line(code, err, "--out", "cannot write there")
+
+
+def test_an_interrupt_while_drawing_keeps_the_result_and_says_so(tmp_path, monkeypatch) -> None:
+    def interrupted(result, out):
+        os.kill(os.getpid(), signal.SIGTERM)
+        return []
+
+    monkeypatch.setattr(plots, "plot_run", interrupted)
+    out = tmp_path / "out"
+    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=0.5", "--out", str(out),
+                        "--plots")
+    assert_one_line(code, err, "interrupted while drawing", str(out), exit_code=130)
+    assert results.read_run(out)[0]["t_end"] == pytest.approx(0.5)
+
+
+def test_a_long_trajectory_is_plotted_from_a_subset(finished, tmp_path, monkeypatch) -> None:
+    """More than MAX_PLOT_SAMPLES samples: every k-th one and the last are drawn."""
+    drawn = []
+    original = plots._positions
+
+    def spy(axes, t, trajectory, summary, scenario):
+        drawn.append(np.array(t))
+        return original(axes, t, trajectory, summary, scenario)
+
+    monkeypatch.setattr(plots, "_positions", spy)
+    monkeypatch.setattr(plots, "MAX_PLOT_SAMPLES", 7)
+    summary, trajectory, scenario = results.read_run(finished)
+    plots.plot_arrays(trajectory, summary, scenario, tmp_path / "figs")
+    t = trajectory["t"]
+    assert 7 <= len(drawn[0]) <= 8 and drawn[0][0] == t[0] and drawn[0][-1] == t[-1]
+    assert set(drawn[0]) <= set(t)

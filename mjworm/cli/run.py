@@ -62,6 +62,13 @@ def _prepare_output(out: Path, force: bool) -> Path:
     """Check the (locked) output folder; returns the fresh stream folder in it."""
     check_output(out, (*RESULT_FILES, STREAM_NAME), force)
     stream = out / STREAM_NAME
+    if stream.exists() and (out / RESULT_FILES[0]).exists() \
+            and not (out / RESULT_FILES[1]).exists():
+        # the samples of the result there (an interrupted run that kept its stream): a new
+        # run would stream into that folder, so it cannot replace that result in place
+        raise UsageError(f"--out {out}: its result keeps its samples in {stream}, which a new "
+                         "run cannot replace in place, not even with --force; use another "
+                         "--out, or remove the folder")
     if stream.exists():  # only with --force: the stream of an earlier, killed run
         shutil.rmtree(stream)
     return stream
@@ -110,8 +117,8 @@ def fresh_partial(out: Path) -> Path:
     k = 1
     while True:
         folder = out / (PARTIAL_NAME if k == 1 else f"{PARTIAL_NAME}-{k}")
-        if not folder.exists() or not any(folder.iterdir()):
-            return folder
+        if not folder.exists() or folder.is_dir() and not any(folder.iterdir()):
+            return folder  # (a file of that name is passed over, like a folder in use)
         k += 1
 
 
@@ -188,6 +195,9 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
     from mjworm.viz import video as render
 
     stream = _prepare_output(out, args.force)
+    if args.plots:  # every output is checked before the first step
+        for name in plots.FIGURES:
+            check_writable_file(out / name, "--out")
     previous_result = any((out / name).exists() for name in RESULT_FILES)
     with _Signals() as signals:
         with progress_bar(sc.duration, f"{sc.name} [{args.backend}]") as bar:
@@ -222,16 +232,22 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
                 else "while saving the finished run")
         print(f"mjworm: interrupted {when}; {saved}", file=sys.stderr)
         return EXIT_INTERRUPTED
-    if args.plots:
-        for path in plots.plot_run(result, out):
-            if not args.quiet:
-                print(f"  plot        {path}")
-    if args.video is not None:
-        stats = render.render_run(result, args.video, fps=args.fps, width=args.width,
-                                  height=args.height, camera=args.camera,
-                                  speed=args.speed, progress=not args.quiet)
-        if not args.quiet:
-            print(f"  video       {args.video} ({stats})")
+    try:
+        with _Signals():  # Ctrl-C or SIGTERM stops the figures or the video, exit 130
+            if args.plots:
+                for path in plots.plot_run(result, out):
+                    if not args.quiet:
+                        print(f"  plot        {path}")
+            if args.video is not None:
+                stats = render.render_run(result, args.video, fps=args.fps, width=args.width,
+                                          height=args.height, camera=args.camera,
+                                          speed=args.speed, progress=not args.quiet)
+                if not args.quiet:
+                    print(f"  video       {args.video} ({stats})")
+    except KeyboardInterrupt:
+        print(f"mjworm: interrupted while drawing; the result is saved in {out}",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0
 
 
