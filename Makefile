@@ -11,10 +11,13 @@ DOCS_STAMP := $(VENV)/.docs-stamp
 
 .PHONY: setup browser test test-fast lint docs wheel-check example bench models clean
 
+# After installing, `mjworm compile` compiles the numba kernels of every bundled scenario on both
+# engines into numba's cache (about a minute, once), so that the first run starts at once.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test]"
+	$(BIN)/mjworm compile
 	touch $(STAMP)
 
 setup: $(STAMP)

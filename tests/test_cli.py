@@ -35,7 +35,7 @@ def _library_modules() -> list[Path]:
 
 def test_the_registry_holds_every_command_once() -> None:
     assert NAMES == ["run", "validate", "rank", "sweep", "plot", "render", "view", "models",
-                     "bench", "train"]
+                     "bench", "train", "compile"]
     for command in cli.COMMANDS:
         assert command.HELP and callable(command.add_arguments) and callable(command.main)
 

@@ -21,7 +21,7 @@ from mjworm.studies import sweep
 # Cheap runs: N = 4, 0.6 s each (3000 steps).
 BASE = ("worm.n=4", "duration=0.6", "gait.start=[0]")
 GRID = ("ramp.slope_deg=20,30.5", "gait.start=[0],[2]")
-VOLATILE = ("wall_time_s",)  # the only column that is not deterministic
+VOLATILE = ("wall_time_s", "compile_time_s", "simulation_time_s")  # the timings only
 
 
 def _stable(rows):

@@ -20,7 +20,19 @@ import sys
 from collections.abc import Sequence
 
 from mjworm import __version__
-from mjworm.cli import bench, models, plot, rank, render, run, sweep, train, validate, view
+from mjworm.cli import (
+    bench,
+    compile_kernels,
+    models,
+    plot,
+    rank,
+    render,
+    run,
+    sweep,
+    train,
+    validate,
+    view,
+)
 from mjworm.cli.options import (
     EXIT_BAD_INPUT,
     EXIT_FAILED,
@@ -32,7 +44,8 @@ from mjworm.cli.run import RESULT_FILES, STREAM_NAME, format_summary
 from mjworm.errors import ParameterError, UsageError
 
 #: Every subcommand, in the order of ``mjworm --help``.
-COMMANDS = (run, validate, rank, sweep, plot, render, view, models, bench, train)
+COMMANDS = (run, validate, rank, sweep, plot, render, view, models, bench, train,
+            compile_kernels)
 
 __all__ = ["COMMANDS", "EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_INTERRUPTED", "RESULT_FILES",
            "STREAM_NAME", "build_parser", "check_output", "format_summary", "main"]

@@ -115,7 +115,8 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
                 bar.update(t - bar.n)
 
             result = runner.simulate(sc, args.backend, stream_dir=stream,
-                                     progress=None if args.quiet else advance)
+                                     progress=None if args.quiet else advance,
+                                     on_compile=None if args.quiet else compile_notice)
         complete = not (result.error or result.interrupted)
         # --force replaces a complete result only by a complete one
         target = out if complete or not previous_result else out / PARTIAL_NAME
@@ -152,12 +153,27 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
     return 0
 
 
+#: s, about how long numba takes to compile the kernels of a run when none is cached yet (a
+#: first run on a machine, ``mjworm compile`` not run): measured for Example 1 on either engine
+#: on a shared 2-core machine.
+FIRST_COMPILE_S = 40
+
+
+def compile_notice() -> None:
+    """The one line a run prints when its kernels are not cached yet and numba compiles them."""
+    print(f"mjworm: compiling kernels once, about {FIRST_COMPILE_S} s (cached afterwards; "
+          "`mjworm compile` does it ahead of time)", file=sys.stderr, flush=True)
+
+
 def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
     """A few lines for a person."""
     shifts = len(summary["gait_changes"]) - 1
+    compiling = summary.get("compile_time_s", 0.0)
+    took = summary.get("simulation_time_s", summary["wall_time_s"])
     lines = [
         f"{summary['name']} [{summary['backend']}]: {summary['t_end']:.1f} s simulated "
-        f"in {summary['wall_time_s']:.1f} s",
+        f"in {took:.1f} s" + (f" (and {compiling:.1f} s compiling kernels, once)"
+                              if compiling >= 0.05 else ""),
         f"  head distance          {summary['head_distance']:9.3f} m",
         f"  mean distance          {summary['mean_distance']:9.3f} m",
         f"  max spike force        {summary['max_spike_force']:9.3f} N",

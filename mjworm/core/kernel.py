@@ -11,11 +11,14 @@ slice assignment between arrays (it may copy an overlapping source first): they 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+import time
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
 from numba import njit
+from numba.core import event
 
 #: numba's options of every kernel (``jit_options`` of an ``overload`` too).
 KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "_nrt": False}
@@ -25,6 +28,38 @@ def kernel(function: Callable | None = None, /, **options: Any) -> Any:
     """``njit`` with :data:`KERNEL_OPTIONS`, as ``@kernel`` or ``@kernel(inline="always")``."""
     jit = njit(**KERNEL_OPTIONS, **options)
     return jit if function is None else jit(function)
+
+
+class CompileClock(event.Listener):
+    """The seconds numba spends compiling kernels (not loading them from its cache) while it
+    listens, in :attr:`seconds`; ``on_first`` is called once, as the first compile starts."""
+
+    def __init__(self, on_first: Callable[[], None] | None = None) -> None:
+        self.seconds = 0.0
+        self._depth = 0  # a kernel's callees compile inside its own compile
+        self._began = 0.0
+        self._on_first = on_first
+
+    def on_start(self, event: event.Event) -> None:
+        if self._depth == 0:
+            if self._on_first is not None:
+                notify, self._on_first = self._on_first, None
+                notify()
+            self._began = time.perf_counter()
+        self._depth += 1
+
+    def on_end(self, event: event.Event) -> None:
+        self._depth -= 1
+        if self._depth == 0:
+            self.seconds += time.perf_counter() - self._began
+
+
+@contextlib.contextmanager
+def compile_clock(on_first: Callable[[], None] | None = None) -> Iterator[CompileClock]:
+    """A :class:`CompileClock` listening to numba's compile events within the block."""
+    clock = CompileClock(on_first)
+    with event.install_listener("numba:compile", clock):
+        yield clock
 
 
 @kernel(inline="always")

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from mjworm.core.gait import Gait
+from mjworm.core.kernel import CompileClock, compile_clock
 from mjworm.core.loop import ClosedLoop, Physics, Samples, StopReason, new_samples
 from mjworm.core.params import Scenario, max_stable_dt, max_stable_gain
 from mjworm.engines.mujoco.physics import MujocoPhysics
@@ -273,14 +274,27 @@ def _where(index: tuple[int, ...], part: str, batch: int) -> str:
 def simulate(scenario: Scenario, backend: str = "ode", *,
              gaits: Sequence[Gait] | None = None,
              progress: Callable[[float], None] | None = None,
-             record: bool = True, stream_dir: str | os.PathLike | None = None) -> RunResult:
+             record: bool = True, stream_dir: str | os.PathLike | None = None,
+             on_compile: Callable[[], None] | None = None) -> RunResult:
     """Run one worm (the scenario's gait) and return its summary and trajectory.
 
     A divergence or Ctrl-C ends the run early; what was computed is still returned, with
     ``error`` or ``interrupted`` set. The trajectory is streamed to ``stream_dir`` as it is
     computed (to a temporary folder if None, removed at the end); the returned arrays are
     mapped from those files, so memory stays bounded however long the run.
+
+    The summary's ``compile_time_s`` is the time numba spent compiling kernels (0 once they
+    are cached, after the first run on a machine or ``mjworm compile``), ``simulation_time_s``
+    the wall time of the steps without it; ``on_compile`` is called as compiling starts.
     """
+    with compile_clock(on_compile) as clock:
+        return _simulate(scenario, backend, gaits, progress, record, stream_dir, clock)
+
+
+def _simulate(scenario: Scenario, backend: str, gaits: Sequence[Gait] | None,
+              progress: Callable[[float], None] | None, record: bool,
+              stream_dir: str | os.PathLike | None, clock: CompileClock) -> RunResult:
+    """:func:`simulate`, its compile time measured by ``clock``."""
     loop = ClosedLoop(scenario, gaits)
     physics = make_physics(scenario, backend, loop.initial_positions())
     dt = scenario.integration.dt
@@ -289,6 +303,7 @@ def simulate(scenario: Scenario, backend: str = "ode", *,
         recorder = Recorder(round(scenario.integration.record_dt / dt), stream_dir=stream_dir,
                             metadata={"backend": backend, "scenario": to_dict(scenario)})
     start = time.perf_counter()
+    compiled_before = clock.seconds
     error = None
     interrupted = diverged = False
     stats = RunStats(maxima=loop.new_maxima())
@@ -311,11 +326,25 @@ def simulate(scenario: Scenario, backend: str = "ode", *,
         recorder.close()
     summary = summarize(scenario, backend, loop, physics, trajectory, stats, wall,
                         diverged=diverged)
+    summary = _with_times(summary, compile_time=clock.seconds,
+                          simulation_time=wall - (clock.seconds - compiled_before))
     if error:
         summary["error"] = error
     if interrupted:
         summary["interrupted"] = True
     return RunResult(scenario=scenario, backend=backend, summary=summary,
                      trajectory=trajectory, error=error, interrupted=interrupted, loop=loop)
+
+
+def _with_times(summary: dict[str, Any], *, compile_time: float,
+                simulation_time: float) -> dict[str, Any]:
+    """``summary`` with ``compile_time_s`` and ``simulation_time_s`` after ``wall_time_s``."""
+    timed: dict[str, Any] = {}
+    for key, value in summary.items():
+        timed[key] = value
+        if key == "wall_time_s":
+            timed["compile_time_s"] = compile_time
+            timed["simulation_time_s"] = max(simulation_time, 0.0)
+    return timed
 
 

@@ -10,7 +10,7 @@ and the final table is the same. The table (``sweep.csv``, and ``sweep.parquet``
 is importable) has one row per point in grid order: the override values, then the summary.json
 fields, nested ones flattened (``gait_changes`` to ``gait_shifts``, ``a_final``, ``f_final`` and
 its JSON text; ``scenario`` to ``scenario.<dotted key>`` columns). Every column is deterministic
-but ``wall_time_s``.
+but the timings (``wall_time_s``, ``compile_time_s``, ``simulation_time_s``).
 """
 
 from __future__ import annotations

@@ -1,0 +1,32 @@
+"""``mjworm compile``: compile and cache the numba kernels of every bundled scenario."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from mjworm.sim import BACKENDS
+
+NAME = "compile"
+HELP = ("compile and cache the kernels of every bundled scenario on both engines, so that "
+        "the first run starts at once (make setup runs it)")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``[--backend B] [--quiet]``."""
+    parser.add_argument("--backend", choices=BACKENDS, action="append", default=None,
+                        help="only this engine (repeatable; default: both)")
+    parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run each bundled scenario briefly on each engine; print what compiling took."""
+    from mjworm.sim import warmup
+
+    start = time.perf_counter()
+    report = None if args.quiet else (lambda text: print(text, flush=True))
+    seconds = warmup.compile_kernels(args.backend or BACKENDS, report=report)
+    if not args.quiet:
+        print(f"mjworm compile: kernels compiled in {seconds:.1f} s "
+              f"({time.perf_counter() - start:.1f} s in all); cached for every later run")
+    return 0
