@@ -34,8 +34,8 @@ def _library_modules() -> list[Path]:
 
 
 def test_the_registry_holds_every_command_once() -> None:
-    assert NAMES == ["run", "validate", "rank", "sweep", "plot", "render", "view", "models",
-                     "bench", "train", "compile"]
+    assert NAMES == ["run", "validate", "rank", "gaits", "sweep", "plot", "render", "view",
+                     "models", "bench", "train", "compile"]
     for command in cli.COMMANDS:
         assert command.HELP and callable(command.add_arguments) and callable(command.main)
 
@@ -131,3 +131,9 @@ def test_the_library_has_no_main_blocks() -> None:
     offenders = [str(p.relative_to(PACKAGE)) for p in _library_modules()
                  if 'if __name__ == "__main__"' in p.read_text(encoding="utf-8")]
     assert offenders == []
+
+
+def test_the_stream_folder_is_named_as_the_results_layer_names_it() -> None:
+    from mjworm.sim import results
+
+    assert cli.STREAM_NAME == results.STREAM_NAME

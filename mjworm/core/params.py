@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from mjworm.errors import ParameterError
+from mjworm.errors import ParameterError, short_repr
 
 GRAVITY = 9.806  # m/s^2, the paper's value of g
 
@@ -222,6 +222,14 @@ class TransitionParams:
     actuator_limit: float | None = None  # fraction of u_max the actuators saturate at (Ex. 4)
     load_measure: LoadMeasure = "peak"  # u_act from the interval "peak" |u_j| or "mean" u_j
     frequency_floor: float = 0.01  # Hz, lowest frequency, so that a period always ends
+    # On a Coulomb ground (ground.model = "coulomb") the gears follow slip (mjworm.core.slip,
+    # docs/transition.md); on the spikes these five settings change nothing.
+    slip_rules: bool = True  # the slip-aware gear choice on a Coulomb ground
+    hold_margin: float = 1.25  # -, factor on the quasi-static load of the holding condition
+    speed_margin: float = 0.05  # -, share by which a neighbour gait must be measured faster
+    settle_periods: int = 1  # periods in a new gait before its speed is measured
+    explore_efficiency: float = 0.9  # -, share of its eq. 13 speed a gait must reach before
+    # a faster one is explored
 
     def __post_init__(self) -> None:
         if not isinstance(self.enabled, bool):
@@ -265,6 +273,17 @@ class TransitionParams:
             _check_positive("transition", name, getattr(self, name))
         if self.actuator_limit is not None:
             _check_positive("transition", "actuator_limit", self.actuator_limit)
+        if not isinstance(self.slip_rules, bool):
+            raise ParameterError("transition.slip_rules", self.slip_rules,
+                                 "must be true or false")
+        _check_number("transition", "hold_margin", self.hold_margin)
+        if not self.hold_margin >= 1:
+            raise ParameterError("transition.hold_margin", self.hold_margin,
+                                 "must be >= 1: the holding condition is necessary, a margin "
+                                 "below 1 would jump into gaits that slip")
+        _check_nonnegative("transition", "speed_margin", self.speed_margin)
+        _check_int("transition", "settle_periods", self.settle_periods, 0)
+        _check_nonnegative("transition", "explore_efficiency", self.explore_efficiency)
         if self.load_measure not in ("peak", "mean"):
             raise ParameterError(
                 "transition.load_measure", self.load_measure, 'must be "peak" or "mean"'
@@ -552,3 +571,13 @@ class Scenario:
                 raise ParameterError("ground.solver", self.ground.solver,
                                      "is MuJoCo's own contact, outside the implicit "
                                      f'integration.scheme; {fix}')
+
+
+def checked_scenario(value: object, name: str = "scenario") -> Scenario:
+    """``value`` if it is a :class:`Scenario`; else a TypeError naming ``name`` and saying
+    how to get one (the entry points that take a scenario call this first)."""
+    if not isinstance(value, Scenario):
+        raise TypeError(f"{name} = {short_repr(value)}: must be a mjworm.Scenario, e.g. "
+                        "mjworm.load_scenario('example1') (a name or path is loaded by "
+                        "load_scenario, not here)")
+    return value

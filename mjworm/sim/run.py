@@ -21,7 +21,7 @@ import numpy as np
 from mjworm.core.gait import Gait
 from mjworm.core.kernel import CompileClock, compile_clock
 from mjworm.core.loop import ClosedLoop, Physics, Samples, StopReason, new_samples
-from mjworm.core.params import Scenario, max_stable_dt, max_stable_gain
+from mjworm.core.params import Scenario, checked_scenario, max_stable_dt, max_stable_gain
 from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.engines.ode import OdePhysics
 from mjworm.errors import SimulationDiverged
@@ -287,6 +287,21 @@ def simulate(scenario: Scenario, backend: str = "ode", *,
     are cached, after the first run on a machine or ``mjworm compile``), ``simulation_time_s``
     the wall time of the steps without it; ``on_compile`` is called as compiling starts.
     """
+    checked_scenario(scenario)
+    if backend not in BACKENDS:
+        raise ValueError(f"backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress = {progress!r}: must be None or a callable of t (s)")
+    if not isinstance(record, bool):
+        raise TypeError(f"record = {record!r}: must be True or False")
+    if stream_dir is not None and not isinstance(stream_dir, str | os.PathLike):
+        raise TypeError(f"stream_dir = {stream_dir!r}: must be None or a path")
+    if gaits is not None and (isinstance(gaits, str | bytes) or not all(
+            isinstance(g, Gait) for g in gaits)):
+        raise TypeError(f"gaits = {gaits!r}: must be None or a sequence of mjworm.core.gait.Gait")
+    if on_compile is not None and not callable(on_compile):
+        raise TypeError(f"on_compile = {on_compile!r}: must be None or a callable")
+    step_count(scenario)  # a duration that is no whole number of steps, before any work
     with compile_clock(on_compile) as clock:
         return _simulate(scenario, backend, gaits, progress, record, stream_dir, clock)
 

@@ -1,8 +1,11 @@
 """Gymnasium environments of the suite: one worm, and many worms in one compiled batch.
 
-``import mjworm`` registers one id per task of :data:`mjworm.suite.ALL_TASKS` (see
+``import mjworm`` registers two ids per task of :data:`mjworm.suite.ALL_TASKS` (see
 :func:`gym_id`): ``mjworm/WormExample1-v0`` ... ``mjworm/WormExample5-v0`` and
-``mjworm/WormGait-v0``. Keyword arguments of ``gymnasium.make`` go to the task::
+``mjworm/WormGait-v0`` observe absolute positions and the time; the ``-v1`` ids the
+egocentric observations (``egocentric=True``: positions relative to the centre of mass, no
+time, each point's backward slip, the interval's phase in the gait task). Keyword arguments
+of ``gymnasium.make`` go to the task::
 
     import gymnasium as gym
     import mjworm  # registers the ids
@@ -16,13 +19,15 @@
   the dm-control observation flattened in spec order (:attr:`WormEnv.observation_slices` names
   the parts), the action the task's normalised action in [-1, 1] (``physical_actions=True``:
   physical units); ``info["physical_action"]`` is the action applied, in N (force tasks) or
-  ``(a, Hz)`` (gait task).
+  ``(a, Hz)`` (gait task). ``backend="ode"`` runs it on the ODE engine (one worm of the
+  vector environment).
 - :class:`WormVectorEnv` is a ``gymnasium.vector.VectorEnv`` of ``num_envs`` worms stepped as
   one batch by one :class:`~mjworm.core.loop.ClosedLoop` on either engine (``backend="ode"``
   or ``"mujoco"``), with the task's own observation, action and reward code
   (:class:`mjworm.suite.worms.Worms`). It resets a finished worm in the same step
   (``AutoresetMode.SAME_STEP``: the last observation is in ``info["final_obs"]``). Worm b of
-  ``reset(seed=s)`` runs the episode of a single environment reset with ``seed=s + b``.
+  ``reset(seed=s)`` runs the episode of a single environment reset with
+  ``seed=(s + b) mod 2**32``.
 
 Episodes end by truncation at the task's time limit; a worm whose state turns non-finite (or
 a MuJoCo step that fails) ends its episode as terminated, with ``info["diverged"]``.
@@ -31,23 +36,24 @@ a MuJoCo step that fails) ends its episode as terminated, with ``info["diverged"
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Sequence
 from typing import Any
 
 import gymnasium
 import numpy as np
 from dm_control.rl import control
+from dm_env import specs
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mjworm._gymnasium import gym_id, register_envs
-from mjworm.core.loop import all_finite
 from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim.run import make_physics
 from mjworm.suite import build_environment, kernels
-from mjworm.suite.worm import Crawl
+from mjworm.suite.worm import Crawl, checked_action
 from mjworm.suite.worms import Worms
 from mjworm.viz import video
 
@@ -79,8 +85,9 @@ class _Frames:
     the ramp is drawn at the slope the worm is on.
     """
 
-    def __init__(self, scenario: Scenario, width: int, height: int) -> None:
+    def __init__(self, scenario: Scenario, width: int, height: int, label: str) -> None:
         self.scenario = scenario
+        self.label = label
         self.options = video.VideoOptions(width=width, height=height, fps=RENDER_FPS,
                                           speed=1.0)
         self.renderer: video.TrajectoryRenderer | None = None
@@ -93,10 +100,12 @@ class _Frames:
             self.close()
             ramp = dataclasses.replace(self.scenario.ramp, slope_deg=slope, changes=())
             scenario = dataclasses.replace(self.scenario, ramp=ramp)
-            self.renderer = video.TrajectoryRenderer(scenario, sample, self.options)
+            self.renderer = video.TrajectoryRenderer(scenario, sample, self.options,
+                                                     label=self.label)
             self.slope_deg = slope
         self.renderer.trajectory = sample
         self.renderer.t = sample["t"]
+        self.renderer.scheduled = sample.get("scheduled_rest")
         return self.renderer.frame(float(sample["t"][0]))
 
     def close(self) -> None:
@@ -105,46 +114,182 @@ class _Frames:
             self.renderer = None
 
 
+#: The keys of the info dict of both environments that :func:`_info_arrays` fills, in order.
+INFO_KEYS = ("time", "distance", "peak_spike_force", "peak_actuator_force", "backward_slip",
+             "max_backward_slip")
+
+
 def _info_arrays(worms: Worms) -> np.ndarray:
-    """Each worm's time since its reset, mean advance since its start and peak spike and
-    actuator forces of the last control step, (4, B) (:func:`kernels.info_into`)."""
-    out = np.empty((4, worms.batch))
+    """Each worm's :data:`INFO_KEYS`, (6, B) (:func:`kernels.info_into`): time since its
+    reset (s), mean advance since its start (m), peak spike and actuator forces of the last
+    control step (N), the largest backward slip of a point over that step (m) and the largest
+    drop of a point below its own highest position since the reset (m; ``max_backward_slip``
+    of ``summary.json``). Both slips are 0 on ideal spikes."""
+    out = np.empty((len(INFO_KEYS), worms.batch))
     kernels.info_into(worms.steps, worms.dt, worms.engine.x, worms.loop.mean_start,
-                      worms.peaks.spike_force, worms.peaks.actuator_force, *out)
+                      worms.peaks.spike_force, worms.peaks.actuator_force, worms.x_before,
+                      worms.loop.slip.backward_slip, *out)
     return out
 
 
+def _warn_no_render_mode(env: Any) -> None:
+    """Gymnasium's warning for ``render()`` without a render mode (as its own envs give)."""
+    gymnasium.logger.warn(
+        "You are calling render method without specifying any render mode. You can specify "
+        f"the render_mode at initialization, e.g. gymnasium.make({env.spec.id!r}, "
+        'render_mode="rgb_array")' if getattr(env, "spec", None) is not None else
+        "You are calling render method without specifying any render mode. You can specify "
+        'the render_mode at initialization, e.g. render_mode="rgb_array"')
+
+
 def _sample(worms: Worms, worm: int) -> dict[str, np.ndarray]:
-    """Worm ``worm``'s state as a one-sample trajectory for :class:`_Frames`."""
+    """Worm ``worm``'s state as a one-sample trajectory for :class:`_Frames`: with the
+    built-in controller the points its gait has resting (``scheduled_rest``), else
+    ``forces_from_agent`` (the agent's forces, no gait)."""
     engine, loop = worms.engine, worms.loop
-    return {"t": np.array([worms.time()[worm]]), "x": engine.x[worm][None].copy(),
-            "v": engine.v[worm][None].copy(),
-            "spike_force": engine.spike_force[worm][None].copy(),
-            "slope_deg": np.array([float(loop.slope_deg[worm])]),
-            "gait_a": np.array([int(loop.gait_a[worm])]),
-            "frequency": np.array([float(loop.frequency[worm])]),
-            "gain": np.array([float(loop.gain[worm])])}
+    sample = {"t": np.array([worms.time()[worm]]), "x": engine.x[worm][None].copy(),
+              "v": engine.v[worm][None].copy(),
+              "spike_force": engine.spike_force[worm][None].copy(),
+              "slope_deg": np.array([float(loop.slope_deg[worm])]),
+              "gait_a": np.array([int(loop.gait_a[worm])]),
+              "frequency": np.array([float(loop.frequency[worm])]),
+              "gain": np.array([float(loop.gain[worm])])}
+    if worms.builtin_controller:
+        sample["scheduled_rest"] = (loop.schedule.moving[worm] == 0)[None]
+    else:
+        sample["forces_from_agent"] = np.array([True])
+    return sample
 
 
-class WormEnv(gymnasium.Env):
-    """One worm of a suite task as a ``gymnasium.Env`` (MuJoCo, the dm-control environment).
+def _frame_label(task: str, scenario: Scenario, backend: str) -> str:
+    """The frames' label: the task, the scenario it is based on, and the engine."""
+    return f"worm/{task} task ({scenario.name}) [{backend}]"
+
+
+BACKENDS = ("mujoco", "ode")
+
+
+class _NotCopyable:
+    """Copies and pickles refused with a clear TypeError: an environment holds a MuJoCo
+    model and data, compiled state and (with rendering) an OpenGL context, which do not copy
+    faithfully (dm_control's and Gymnasium's MuJoCo environments do not promise it either).
+    Build another with ``gymnasium.make(env.spec)`` (or the same keyword arguments) and
+    ``reset(seed=...)`` it; to run worms in parallel, use :class:`WormVectorEnv`."""
+
+    def _refuse(self, what: str) -> TypeError:
+        return TypeError(f"{type(self).__name__} cannot be {what}: it holds a MuJoCo "
+                         "physics and compiled state; build another with "
+                         "gymnasium.make(env.spec) and reset it with the same seed")
+
+    def __copy__(self) -> None:
+        raise self._refuse("copied")
+
+    def __deepcopy__(self, memo: dict) -> None:
+        raise self._refuse("copied")
+
+    def __reduce_ex__(self, protocol: object) -> None:
+        raise self._refuse("pickled")
+
+
+#: Bytes a worm of N = 10 of :class:`WormVectorEnv` holds after its first reset (about
+#: 30 KiB measured), with a margin; scaled by N / 10 for other sizes.
+VECTOR_ENV_BYTES_PER_WORM = 64 * 2**10
+
+
+def available_memory() -> int | None:
+    """Bytes the machine can still give this process (MemAvailable), or None if unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def check_num_envs(num_envs: object, n: int) -> int:
+    """``num_envs`` an integer >= 1 that the machine's memory can hold (worms of N points);
+    a ParameterError naming it if not."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) \
+            or num_envs < 1:
+        raise ParameterError("num_envs", num_envs, "must be an integer >= 1")
+    needed = int(num_envs) * VECTOR_ENV_BYTES_PER_WORM * max(1.0, n / 10)
+    available = available_memory()
+    if available is not None and needed > available:
+        raise ParameterError("num_envs", num_envs,
+                             f"needs about {needed / 2**30:.1f} GiB for worms of N = {n}, "
+                             f"more than the {available / 2**30:.1f} GiB this machine has "
+                             f"free; at most about "
+                             f"{int(available / (needed / num_envs))} here")
+    return int(num_envs)
+
+
+def check_seed(seed: object, num_envs: int) -> list[int] | None:
+    """Each worm's seed for ``reset(seed=...)``: None; one integer s in [0, 2**32), which
+    gives worm b the seed ``(s + b) mod 2**32``; or ``num_envs`` such integers. A
+    ParameterError naming ``seed`` if not."""
+    def valid(value: object) -> bool:
+        return isinstance(value, int | np.integer) and not isinstance(value, bool) \
+            and 0 <= value < 2**32
+
+    if seed is None:
+        return None
+    if valid(seed):
+        return [(int(seed) + b) % 2**32 for b in range(num_envs)]
+    if isinstance(seed, str | bytes) or not isinstance(seed, Sequence | np.ndarray) \
+            or len(seed) != num_envs or not all(valid(s) for s in seed):
+        raise ParameterError("seed", seed, f"must be None, an integer in [0, 2**32), or "
+                             f"{num_envs} such integers (one per worm)")
+    return [int(s) for s in seed]
+
+
+class WormEnv(_NotCopyable, gymnasium.Env):
+    """One worm of a suite task as a ``gymnasium.Env``.
 
     ``task`` is a suite task name; other keyword arguments go to the task (``n``,
-    ``overrides``, ``time_limit``, ``physical_actions``, ``exact_start``, ...), and
-    ``environment_kwargs`` to dm_control's Environment (``control_timestep``,
-    ``n_sub_steps``). ``render_mode="rgb_array"`` renders with mjworm's video renderer
-    (``width`` x ``height``), headless through EGL.
+    ``overrides``, ``ground``, ``time_limit``, ``physical_actions``, ``exact_start``,
+    ``egocentric``, ...), and ``environment_kwargs`` to dm_control's Environment
+    (``control_timestep``, ``n_sub_steps``). ``render_mode="rgb_array"`` renders with mjworm's
+    video renderer (``width`` x ``height``), headless through EGL.
+
+    ``backend="mujoco"`` (the default) steps the dm-control environment (:attr:`dm_env`,
+    :attr:`time_step`); ``backend="ode"`` one worm of :class:`WormVectorEnv` on the ODE
+    engine, the same episodes (bitwise those of the vector environment, to rounding those
+    of MuJoCo) at a fraction of the cost, without ``dm_env`` and ``time_step`` (None).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
-    def __init__(self, task: str = "gait", *, render_mode: str | None = None, width: int = 640,
-                 height: int = 360, environment_kwargs: dict | None = None,
-                 **task_kwargs: Any) -> None:
+    def __init__(self, task: str = "gait", *, backend: str = "mujoco",
+                 render_mode: str | None = None, width: int = 640, height: int = 360,
+                 environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
+        if backend not in BACKENDS:
+            raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
         self.task_name = task
         self.render_mode = render_mode
+        self.backend = backend
+        #: The one-worm vector environment behind ``backend="ode"`` (None on MuJoCo).
+        self.vector: WormVectorEnv | None = None
+        if backend == "ode":
+            self.vector = WormVectorEnv(1, task, backend="ode", render_mode=render_mode,
+                                        width=width, height=height,
+                                        environment_kwargs=environment_kwargs, **task_kwargs)
+            self.dm_env = self.time_step = None
+            self.task = self.vector.task
+            self.scenario = self.vector.scenario
+            self.physical_action_space = self.vector.physical_action_space
+            self.action_space = self.vector.single_action_space
+            self.observation_space = self.vector.single_observation_space
+            self.observation_slices = self.vector.observation_slices
+            self._frames = None
+            self._ended = False  # the episode ended: a step needs a reset first
+            return
         self.dm_env = build_environment("worm", task, task_kwargs, environment_kwargs)
         self.task: Crawl = self.dm_env.task
         self.scenario = self.task.scenario
@@ -156,54 +301,109 @@ class WormEnv(gymnasium.Env):
         first = self.time_step.observation
         self.action_space, self.observation_space, self.observation_slices = \
             _spaces(self.task, first)
-        self._frames = _Frames(self.scenario, width, height) if render_mode else None
+        self._frames = _Frames(self.scenario, width, height,
+                               _frame_label(task, self.scenario, backend)) \
+            if render_mode else None
         self._last_physical = np.zeros(self.action_space.shape)
+        self._ended = False  # the episode ended: a step needs a reset first
 
     def reset(self, *, seed: int | None = None, options: dict | None = None
               ) -> tuple[np.ndarray, dict]:
         """A new episode; ``seed`` fixes its random start (the task's random state)."""
+        if seed is not None:
+            check_seed(seed, 1)
         super().reset(seed=seed)
+        self._ended = False
+        if self.vector is not None:
+            observation, info = self.vector.reset(seed=seed)
+            return observation[0], _first(info)
         if seed is not None:
             self.task._random = np.random.RandomState(seed)  # dm_control's Task keeps it here
         self.time_step = self.dm_env.reset()
+        self._ended = False
         return self.task.flat_observation.copy(), self._info()
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
-        """One control step: observation, reward in [0, 1], terminated, truncated, info."""
-        action = np.asarray(action, dtype=np.float64)
+        """One control step: observation, reward in [0, 1], terminated, truncated, info.
+
+        The action is checked as the suite checks it (an array of real, finite numbers of
+        the action's shape; a complex one is refused). After an episode ended (terminated or
+        truncated) a step raises ``gymnasium.error.ResetNeeded``: call :meth:`reset`.
+        """
+        if self._ended:
+            raise gymnasium.error.ResetNeeded(
+                "step after the episode ended (terminated or truncated): call reset() first")
+        action = checked_action(action, self.task.action_spec())
+        if self.vector is not None:
+            return self._vector_step(action)
         self.task.physical_action = None
         try:
             step = self.time_step = self.dm_env.step(action)
         except control.PhysicsError as exc:
             self.task.get_observation(self.dm_env.physics)
             observation = self.task.flat_observation.copy()
+            self._ended = True
             return observation, 0.0, True, False, self._info(diverged=str(exc))
+        self._ended = bool(step.last())
         physical = self.task.physical_action  # None if dm_control reset instead of a step
         self._last_physical = self.task.to_physical(action) if physical is None else physical
         # the flat observation behind step.observation (that of the reset after a last step)
         return (self.task.flat_observation.copy(), float(step.reward), False,
                 bool(step.last()), self._info())
 
+    def _vector_step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """:meth:`step` on the one-worm vector environment: its row, and at the end of the
+        episode the last observation (the vector environment has already started over)."""
+        if np.iscomplexobj(action):
+            raise ValueError("action must be real numbers")
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"action of shape {action.shape}: must have shape "
+                             f"{self.action_space.shape}")
+        observation, reward, terminated, truncated, info = self.vector.step(action[None])
+        if terminated[0] or truncated[0]:
+            self._ended = True
+            observation = info["final_obs"]
+            info = info["final_info"]
+        return (observation[0].copy(), float(reward[0]), bool(terminated[0]),
+                bool(truncated[0]), _first(info))
+
     def _info(self, **extra: Any) -> dict:
-        time, distance, spike_force, actuator_force = \
-            _info_arrays(self.dm_env.physics.worms)[:, 0].tolist()
-        return {"physical_action": self._last_physical.copy(), "time": time,
-                "distance": distance, "peak_spike_force": spike_force,
-                "peak_actuator_force": actuator_force, **extra}
+        values = _info_arrays(self.dm_env.physics.worms)[:, 0].tolist()
+        return {"physical_action": self._last_physical.copy(),
+                **dict(zip(INFO_KEYS, values, strict=True)), **extra}
 
     def render(self) -> np.ndarray | None:
-        """The current frame (height, width, 3) with ``render_mode="rgb_array"``."""
-        if self._frames is None:
+        """The current frame (height, width, 3) with ``render_mode="rgb_array"``; without a
+        render mode None, with Gymnasium's warning."""
+        if self.render_mode is None:
+            _warn_no_render_mode(self)
             return None
+        if self.vector is not None:
+            return self.vector.render()[0]
         return self._frames.frame(_sample(self.dm_env.physics.worms, 0))
 
     def close(self) -> None:
         """Free the renderer's OpenGL context."""
+        if self.vector is not None:
+            self.vector.close()
         if self._frames is not None:
             self._frames.close()
 
 
-class WormVectorEnv(VectorEnv):
+def _first(info: dict) -> dict:
+    """The vector environment's info of its one worm: each array's first element."""
+    out = {}
+    for key, value in info.items():
+        if key.startswith("_") or key in ("final_obs", "final_info"):
+            continue
+        value = value[0]
+        out[key] = value.copy() if isinstance(value, np.ndarray) else \
+            (value.item() if isinstance(value, np.generic) else value)
+    return out
+
+
+class WormVectorEnv(_NotCopyable, VectorEnv):
     """``num_envs`` worms of a suite task, stepped as one compiled batch on ``backend``.
 
     Observations, actions, rewards and episode lengths are those of :class:`WormEnv` for the
@@ -217,14 +417,14 @@ class WormVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 8, task: str = "gait", *, backend: str = "ode",
                  render_mode: str | None = None, width: int = 320, height: int = 180,
                  environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ParameterError("num_envs", num_envs, "must be an integer >= 1")
+        check_num_envs(num_envs, 2)  # its type, before anything is built
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
         template = build_environment("worm", task, task_kwargs, environment_kwargs)
         self.task_name = task
         self.task: Crawl = template.task
         self.scenario = self.task.scenario
+        num_envs = check_num_envs(num_envs, self.scenario.worm.n)  # the memory it needs
         self.backend = backend
         self.num_envs = num_envs
         self.render_mode = render_mode
@@ -245,20 +445,21 @@ class WormVectorEnv(VectorEnv):
         self.elapsed = np.zeros(num_envs, dtype=np.int64)  # control steps of each episode
         self._randoms = [np.random.RandomState() for _ in range(num_envs)]
         self._last_physical = np.zeros((num_envs,) + self.physical_action_space.shape)
-        self._frames = _Frames(self.scenario, width, height) if render_mode else None
+        self._frames = _Frames(self.scenario, width, height,
+                               _frame_label(task, self.scenario, backend)) \
+            if render_mode else None
 
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None
               ) -> tuple[np.ndarray, dict]:
         """New episodes for every worm (or those of ``options["reset_mask"]``).
 
-        ``seed=s`` seeds worm b with ``s + b``; a sequence gives each worm its seed.
+        ``seed=s`` (an integer in [0, 2**32)) seeds worm b with ``(s + b) mod 2**32``; a
+        sequence gives each worm its seed (:func:`check_seed`).
         """
-        super().reset(seed=seed if isinstance(seed, int | None) else None)
-        if seed is not None:
-            seeds = [seed + b for b in range(self.num_envs)] if isinstance(seed, int) \
-                else list(seed)
-            if len(seeds) != self.num_envs:
-                raise ParameterError("seed", seed, f"must be one int or {self.num_envs} ints")
+        seeds = check_seed(seed, self.num_envs)
+        super().reset(seed=int(seed) if seeds is not None and not isinstance(
+            seed, Sequence | np.ndarray) else None)
+        if seeds is not None:
             for random, worm_seed in zip(self._randoms, seeds, strict=True):
                 random.seed(worm_seed)  # as RandomState(worm_seed), 60 times faster
         mask = np.ones(self.num_envs, dtype=bool)
@@ -314,25 +515,19 @@ class WormVectorEnv(VectorEnv):
 
     def _checked_actions(self, actions) -> np.ndarray:
         """The actions as floats (B, A); a complex, misshapen or non-finite one raises."""
-        if np.iscomplexobj(actions):
-            raise ValueError("actions must be real numbers")
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != self.action_space.shape:
-            raise ValueError(f"actions of shape {actions.shape}: must have shape "
-                             f"{self.action_space.shape} (num_envs, action size)")
-        if not all_finite(actions):
-            raise ValueError("actions must be finite")
-        return actions
+        spec = specs.Array(self.action_space.shape, np.float64,
+                           name="actions (num_envs, action size)")
+        return checked_action(actions, spec, "actions")
 
     def _info(self) -> dict:
-        time, distance, spike_force, actuator_force = _info_arrays(self.worms)
-        return {"physical_action": self._last_physical.copy(), "time": time,
-                "distance": distance, "peak_spike_force": spike_force,
-                "peak_actuator_force": actuator_force}
+        return {"physical_action": self._last_physical.copy(),
+                **dict(zip(INFO_KEYS, _info_arrays(self.worms), strict=True))}
 
     def render(self) -> tuple[np.ndarray, ...] | None:
-        """One frame per worm with ``render_mode="rgb_array"``."""
+        """One frame per worm with ``render_mode="rgb_array"``; without a render mode None,
+        with Gymnasium's warning."""
         if self._frames is None:
+            _warn_no_render_mode(self)
             return None
         return tuple(self._frames.frame(_sample(self.worms, b)) for b in range(self.num_envs))
 
