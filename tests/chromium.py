@@ -13,6 +13,7 @@ import base64
 import io
 import json
 import os
+import resource
 import shutil
 import subprocess
 import tempfile
@@ -41,6 +42,12 @@ def find_chromium() -> str | None:
     return None
 
 
+def unlimited_memory() -> None:
+    """``preexec_fn`` of the browser: lift the suite's soft address-space limit (tests/conftest.py)
+    to the hard one, since Chromium reserves far more address space than it uses."""
+    resource.setrlimit(resource.RLIMIT_AS, (resource.getrlimit(resource.RLIMIT_AS)[1],) * 2)
+
+
 class Chromium:
     """A headless Chromium with one page; use as a context manager."""
 
@@ -54,7 +61,7 @@ class Chromium:
         if os.geteuid() == 0:
             args.insert(1, "--no-sandbox")
         self.process = subprocess.Popen(args, stdout=subprocess.DEVNULL,
-                                        stderr=subprocess.DEVNULL)
+                                        stderr=subprocess.DEVNULL, preexec_fn=unlimited_memory)
         self.port = self._devtools_port()
         page = next(t for t in self._targets() if t["type"] == "page")
         self._connection = connect(page["webSocketDebuggerUrl"], max_size=None,

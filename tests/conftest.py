@@ -1,12 +1,27 @@
-"""Shared fixtures: scenarios of the paper, built in code (independent of tasks/ files)."""
+"""Shared fixtures: scenarios of the paper, built in code (independent of tasks/ files).
+
+The suite's processes (pytest and every child it starts) get a soft address-space limit of
+``$MJWORM_TEST_MEMORY_GB`` GiB (default 8; 0 for none): a test that allocates a runaway array
+then fails with MemoryError instead of exhausting the machine. The whole suite stays near
+1 GiB resident (docs/cli.md). Chromium reserves far more address space than it uses, so
+``tests/chromium.py`` lifts the limit for the browser alone.
+"""
 
 from __future__ import annotations
 
 import os
+import resource
 
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+MEMORY_GB = float(os.environ.get("MJWORM_TEST_MEMORY_GB", "8"))
+if MEMORY_GB > 0:
+    _soft, _hard = resource.getrlimit(resource.RLIMIT_AS)
+    _limit = int(MEMORY_GB * 2**30)
+    if _hard == resource.RLIM_INFINITY or _limit < _hard:
+        resource.setrlimit(resource.RLIMIT_AS, (_limit, _hard))
 
 
 @pytest.fixture
