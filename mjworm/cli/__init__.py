@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from mjworm import __version__
 from mjworm.cli import (
     bench,
+    compile_kernels,
     gaits,
     models,
     plot,
@@ -44,7 +45,8 @@ from mjworm.cli.run import RESULT_FILES, STREAM_NAME, format_summary
 from mjworm.errors import ParameterError, UsageError
 
 #: Every subcommand, in the order of ``mjworm --help``.
-COMMANDS = (run, validate, rank, gaits, sweep, plot, render, view, models, bench, train)
+COMMANDS = (run, validate, rank, gaits, sweep, plot, render, view, models, bench, train,
+            compile_kernels)
 
 __all__ = ["COMMANDS", "EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_INTERRUPTED", "RESULT_FILES",
            "STREAM_NAME", "build_parser", "check_output", "format_summary", "main"]

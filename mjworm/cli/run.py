@@ -62,6 +62,13 @@ def _prepare_output(out: Path, force: bool) -> Path:
     """Check the (locked) output folder; returns the fresh stream folder in it."""
     check_output(out, (*RESULT_FILES, STREAM_NAME), force)
     stream = out / STREAM_NAME
+    if stream.exists() and (out / RESULT_FILES[0]).exists() \
+            and not (out / RESULT_FILES[1]).exists():
+        # the samples of the result there (an interrupted run that kept its stream): a new
+        # run would stream into that folder, so it cannot replace that result in place
+        raise UsageError(f"--out {out}: its result keeps its samples in {stream}, which a new "
+                         "run cannot replace in place, not even with --force; use another "
+                         "--out, or remove the folder")
     if stream.exists():  # only with --force: the stream of an earlier, killed run
         shutil.rmtree(stream)
     return stream
@@ -110,8 +117,8 @@ def fresh_partial(out: Path) -> Path:
     k = 1
     while True:
         folder = out / (PARTIAL_NAME if k == 1 else f"{PARTIAL_NAME}-{k}")
-        if not folder.exists() or not any(folder.iterdir()):
-            return folder
+        if not folder.exists() or folder.is_dir() and not any(folder.iterdir()):
+            return folder  # (a file of that name is passed over, like a folder in use)
         k += 1
 
 
@@ -188,6 +195,9 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
     from mjworm.viz import video as render
 
     stream = _prepare_output(out, args.force)
+    if args.plots:  # every output is checked before the first step
+        for name in plots.FIGURES:
+            check_writable_file(out / name, "--out")
     previous_result = any((out / name).exists() for name in RESULT_FILES)
     with _Signals() as signals:
         with progress_bar(sc.duration, f"{sc.name} [{args.backend}]") as bar:
@@ -195,7 +205,8 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
                 bar.update(t - bar.n)
 
             result = runner.simulate(sc, args.backend, stream_dir=stream,
-                                     progress=None if args.quiet else advance)
+                                     progress=None if args.quiet else advance,
+                                     on_compile=None if args.quiet else compile_notice)
         signals.armed = False  # from here a signal is counted, and acted on when saved
         target = out
         try:
@@ -222,25 +233,46 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
                 else "while saving the finished run")
         print(f"mjworm: interrupted {when}; {saved}", file=sys.stderr)
         return EXIT_INTERRUPTED
-    if args.plots:
-        for path in plots.plot_run(result, out):
-            if not args.quiet:
-                print(f"  plot        {path}")
-    if args.video is not None:
-        stats = render.render_run(result, args.video, fps=args.fps, width=args.width,
-                                  height=args.height, camera=args.camera,
-                                  speed=args.speed, progress=not args.quiet)
-        if not args.quiet:
-            print(f"  video       {args.video} ({stats})")
+    try:
+        with _Signals():  # Ctrl-C or SIGTERM stops the figures or the video, exit 130
+            if args.plots:
+                for path in plots.plot_run(result, out):
+                    if not args.quiet:
+                        print(f"  plot        {path}")
+            if args.video is not None:
+                stats = render.render_run(result, args.video, fps=args.fps, width=args.width,
+                                          height=args.height, camera=args.camera,
+                                          speed=args.speed, progress=not args.quiet)
+                if not args.quiet:
+                    print(f"  video       {args.video} ({stats})")
+    except KeyboardInterrupt:
+        print(f"mjworm: interrupted while drawing; the result is saved in {out}",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0
+
+
+#: s, about how long numba takes to compile the kernels of a run when none is cached yet (a
+#: first run on a machine, ``mjworm compile`` not run): measured for Example 1 on either engine
+#: on a shared 2-core machine.
+FIRST_COMPILE_S = 40
+
+
+def compile_notice() -> None:
+    """The one line a run prints when its kernels are not cached yet and numba compiles them."""
+    print(f"mjworm: compiling kernels once, about {FIRST_COMPILE_S} s (cached afterwards; "
+          "`mjworm compile` does it ahead of time)", file=sys.stderr, flush=True)
 
 
 def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
     """A few lines for a person."""
     shifts = len(summary["gait_changes"]) - 1
+    compiling = summary.get("compile_time_s", 0.0)
+    took = summary.get("simulation_time_s", summary["wall_time_s"])
     lines = [
         f"{summary['name']} [{summary['backend']}]: {summary['t_end']:.1f} s simulated "
-        f"in {summary['wall_time_s']:.1f} s",
+        f"in {took:.1f} s" + (f" (and {compiling:.1f} s compiling kernels, once)"
+                              if compiling >= 0.05 else ""),
         f"  head distance          {summary['head_distance']:9.3f} m",
         f"  mean distance          {summary['mean_distance']:9.3f} m",
         f"  max spike force        {summary['max_spike_force']:9.3f} N",

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import errno
+import functools
 import importlib.resources
 import math
 import os
@@ -304,12 +305,18 @@ def _is_of(value: Any, hint: Any) -> bool:
     return False
 
 
+@functools.cache
+def _fields_of(cls: type) -> tuple[dict[str, Any], list[str]]:
+    """A section dataclass's type hints and field names (resolved once: a large sweep loads
+    a scenario per grid point)."""
+    return typing.get_type_hints(cls), [f.name for f in dataclasses.fields(cls)]
+
+
 def _section(section: str, table: Any) -> Any:
     cls = SECTIONS[section]
     if not isinstance(table, dict):
         raise ScenarioError(section, table, "must be a table")
-    hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls)]
+    hints, names = _fields_of(cls)
     kwargs: dict[str, Any] = {}
     for key, value in table.items():
         full = f"{section}.{key}"
@@ -398,9 +405,10 @@ def step_count(scenario: Scenario) -> int:
     steps = round(count)
     if abs(count - steps) > 1e-9 * max(1.0, count):  # never rounded silently, as record_dt
         below, above = math.floor(count) * dt, math.ceil(count) * dt
+        nearest = f"{below:.10g} or {above:.10g}" if below > 0 else f"{above:.10g}"
         raise ParameterError("duration", scenario.duration,
                              f"must be a multiple of integration.dt = {dt:g} s, "
-                             f"e.g. {below:.10g} or {above:.10g}")
+                             f"e.g. {nearest}")
     return int(steps)
 
 
