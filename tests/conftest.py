@@ -11,10 +11,17 @@ from __future__ import annotations
 
 import os
 import resource
+import signal
 
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+# A suite started as a background job (``make test &``) inherits Ctrl-C ignored, and so would
+# every run it starts (an ignored signal is inherited across exec); the interrupt tests need
+# it delivered as a terminal delivers it.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 MEMORY_GB = float(os.environ.get("MJWORM_TEST_MEMORY_GB", "8"))
 if MEMORY_GB > 0:
