@@ -47,6 +47,7 @@ from mjworm.sim.scenario import (
     parse_override,
     to_dict,
 )
+from mjworm.studies import gaits
 
 EXECUTORS = ("local", "dask")
 #: s, how long a dask scheduler address may take to answer before the sweep gives up
@@ -184,8 +185,6 @@ def run_point(sc: Scenario, backend: str, study: str = "run") -> dict[str, Any]:
     """Simulate one grid point without a trajectory; its summary.json fields (``"run"``) or
     the fixed-gait study's flat summary (``"gaits"``)."""
     if study == "gaits":
-        from mjworm.studies import gaits  # the study's own imports only where it runs
-
         return gaits.study(sc, backend).flat_summary()
     result = runner.simulate(sc, backend, record=False)
     if result.interrupted:
