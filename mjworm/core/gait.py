@@ -202,6 +202,16 @@ def f_max(n: int, a: int, epsilon: float, rest_length: float, slope_rad: float,
                         float(gravity))
 
 
+def faster_gait(allowed: Sequence[int], a: int) -> int | None:
+    """The next faster of the ``allowed`` gaits (the largest allowed a' < a), or None."""
+    return max((b for b in allowed if b < a), default=None)
+
+
+def slower_gait(allowed: Sequence[int], a: int) -> int | None:
+    """The next slower of the ``allowed`` gaits (the smallest allowed a' > a), or None."""
+    return min((b for b in allowed if b > a), default=None)
+
+
 def mean_velocity(n: int, a: int, epsilon: float, rest_length: float, frequency: float) -> float:
     """m/s, the mean reference velocity of eq. 13: ``(N - a) epsilon l0 f``."""
     return (n - a) * epsilon * rest_length * frequency

@@ -1032,7 +1032,7 @@ class ClosedLoop:
                 schedule.close_interval(worm)
                 continue
             loads = self._pop_loads(worm)
-            if x is not None and getattr(self.transitions[worm], "slip", None) is not None:
+            if x is not None and self.transitions[worm].slip is not None:
                 loads = dataclasses.replace(loads, mean_position=float(np.mean(x[worm])))
             decision = self.transitions[worm].decide(
                 frequency, loads, float(self.slope_rad[worm]), period_end)

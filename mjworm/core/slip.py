@@ -37,6 +37,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from mjworm.core.gait import faster_gait, slower_gait
 from mjworm.core.params import GroundParams
 
 
@@ -65,7 +66,6 @@ class SlopeMemory:
     speed: dict[int, float] = field(default_factory=dict)  # m/s, measured per gait a
     slipped: set[int] = field(default_factory=set)  # predicted or measured to slip
     slower: set[int] = field(default_factory=set)  # measured slower than its slower neighbour
-    no_hold: bool = False  # every allowed gait slips here
     settled: int | None = None  # the gait chosen where none holds, kept (no hunting)
 
 
@@ -107,7 +107,6 @@ class SlipRules:
             for a in self.allowed:
                 if not holds(self.n, a, slope_rad, self.ground):
                     memory.slipped.add(a)
-            memory.no_hold = all(a in memory.slipped for a in self.allowed)
         return memory
 
     def interval_end(self, duration: float) -> None:
@@ -144,19 +143,16 @@ class SlipRules:
         target = self._enter(a, memory, slope_rad) if entering else \
             self._choose(a, memory, slope_rad, upshift=upshift, downshift=downshift)
         self.start(mean_position, slope_rad)
-        if target is None or target == a:
-            if entering:
-                self.periods_in_gait = 0
-            return None
-        self.periods_in_gait = 0
-        return target
+        shift = target is not None and target != a
+        if entering or shift:  # the count of measured periods starts over
+            self.periods_in_gait = 0
+        return target if shift else None
 
     def _no_hold(self, memory: SlopeMemory, slope_rad: float) -> int:
         """Every gait slips here: the measured gait that loses least (else the slowest)."""
         if self.no_hold_since is None:
             self.no_hold_since = self.time
             self.no_hold_slope_deg = round(math.degrees(slope_rad), 9)
-        memory.no_hold = True
         if memory.settled is None:
             memory.settled = max(memory.speed, key=lambda b: (memory.speed[b], b)) \
                 if memory.speed else self.allowed[-1]
@@ -184,8 +180,7 @@ class SlipRules:
             slower = [b for b in holding if b > a]
             return min(slower) if slower else self._no_hold(memory, slope_rad)
         speed = memory.speed.get(a)
-        faster = max((b for b in self.allowed if b < a), default=None)
-        slower = min((b for b in self.allowed if b > a), default=None)
+        faster, slower = faster_gait(self.allowed, a), slower_gait(self.allowed, a)
         if speed is None:  # settling in the gait: only the loads may shift it
             return slower if downshift else None
         if downshift:

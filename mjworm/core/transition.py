@@ -94,8 +94,8 @@ class GaitTransition:
         """A gearbox in the same state whose slip memory is its own (``copy.copy``)."""
         clone = object.__new__(type(self))
         clone.__dict__.update(self.__dict__)
-        if self.slip is not None:
-            clone.slip = copy.deepcopy(self.slip)
+        if self.slip is not None:  # its top_speed is bound to the clone, not to this gearbox
+            clone.slip = copy.deepcopy(self.slip, {id(self): clone})
         return clone
 
     def f_max(self, a: int, slope_rad: float) -> float:
@@ -120,13 +120,11 @@ class GaitTransition:
 
     def faster(self, a: int) -> int | None:
         """The next faster allowed gait (the largest allowed a' < a), or None."""
-        smaller = [b for b in self.allowed if b < a]
-        return smaller[-1] if smaller else None
+        return gaits.faster_gait(self.allowed, a)
 
     def slower(self, a: int) -> int | None:
         """The next slower allowed gait (the smallest allowed a' > a), or None."""
-        larger = [b for b in self.allowed if b > a]
-        return larger[0] if larger else None
+        return gaits.slower_gait(self.allowed, a)
 
     def f_min(self, a: int, slope_rad: float) -> float:
         """Hz, the downshift frequency of eq. 14 towards the next slower allowed gait.

@@ -127,7 +127,7 @@ def _no_gait_holds(loop: ClosedLoop, worm: int, until: float) -> dict[str, Any] 
     if loop.transitions is None:
         return None
     box = loop.transitions[worm]
-    slip = getattr(box, "slip", None)  # the gait task's gearboxes have no slip rules
+    slip = box.slip
     if slip is None or slip.no_hold_since is None or slip.no_hold_since > until:
         return None
     return {"t": float(slip.no_hold_since), "slope_deg": float(slip.no_hold_slope_deg),

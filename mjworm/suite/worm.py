@@ -784,6 +784,9 @@ class Gearbox:
     f_max (so the gearboxes of one task share it); by default a new one.
     """
 
+    #: No slip rules: the agent chooses the gears (a GaitTransition's ``slip``, for the loop).
+    slip = None
+
     def __init__(self, scenario: Scenario, box: GaitTransition | None = None,
                  request: np.ndarray | None = None) -> None:
         tp = scenario.transition
