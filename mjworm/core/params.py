@@ -456,6 +456,11 @@ class IntegrationParams:
                 f"must be a multiple of integration.dt = {self.dt:g} s, "
                 f"e.g. {below:.6g} or {above:.6g}")
 
+    @property
+    def record_every(self) -> int:
+        """Steps between two record samples: record_dt / dt (a whole number, checked)."""
+        return max(1, round(self.record_dt / self.dt))
+
 
 def chain_eigenvalue_max(n: int) -> float:
     """Largest eigenvalue of the Laplacian of a free chain of n points: 4 sin^2(pi (n-1) / 2n)."""

@@ -112,7 +112,7 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
     steps = step_count(scenario)
     stats = stats if stats is not None else RunStats(maxima=loop.new_maxima())
     check_every = (recorder.record_every if recorder is not None
-                   else max(1, round(scenario.integration.record_dt / dt)))
+                   else scenario.integration.record_every)
     guard = DivergenceGuard(scenario)
     progress_every = max(1, steps // 200)
     # a stretch ends at least this often, for Ctrl-C and SIGTERM
@@ -312,10 +312,9 @@ def _simulate(scenario: Scenario, backend: str, gaits: Sequence[Gait] | None,
     """:func:`simulate`, its compile time measured by ``clock``."""
     loop = ClosedLoop(scenario, gaits)
     physics = make_physics(scenario, backend, loop.initial_positions())
-    dt = scenario.integration.dt
     recorder = None
     if record:
-        recorder = Recorder(round(scenario.integration.record_dt / dt), stream_dir=stream_dir,
+        recorder = Recorder(scenario.integration.record_every, stream_dir=stream_dir,
                             metadata={"backend": backend, "scenario": to_dict(scenario)})
     start = time.perf_counter()
     compiled_before = clock.seconds

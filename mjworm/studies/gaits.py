@@ -65,8 +65,13 @@ class SlopeStudy:
     @property
     def best(self) -> dict[str, Any] | None:
         """The fastest fixed gait that holds, or None where none holds."""
-        holding = [row for row in self.rows if row["holds"]]
-        return max(holding, key=lambda row: row["speed"]) if holding else None
+        return best_row(self.rows)
+
+
+def best_row(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The fastest of the rows that hold, or None where none holds."""
+    return max((row for row in rows if row["holds"]), key=lambda row: row["speed"],
+               default=None)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -153,12 +158,8 @@ def allowed_gaits(sc: Scenario) -> list[gaits.Gait]:
     return [box.table[a] for a in box.allowed]
 
 
-def _record_every(sc: Scenario) -> int:
-    return max(1, round(sc.integration.record_dt / sc.integration.dt))
-
-
-def _motion(sc: Scenario, loop: ClosedLoop, arrays: dict[str, np.ndarray], worm: int,
-            window: float) -> dict[str, Any]:
+def _motion(loop: ClosedLoop, arrays: dict[str, np.ndarray], worm: int, window: float
+            ) -> dict[str, Any]:
     """Speed over the window, the last period's advance and the slip of one worm."""
     t = np.asarray(arrays["t"])
     mean = np.asarray(arrays["x"])[:, worm, :].mean(axis=1)
@@ -175,7 +176,7 @@ def _motion(sc: Scenario, loop: ClosedLoop, arrays: dict[str, np.ndarray], worm:
 
 def _run(sc: Scenario, backend: str, loop: ClosedLoop) -> tuple[dict[str, np.ndarray], Any]:
     physics = make_physics(sc, backend, loop.initial_positions())
-    recorder = Recorder(_record_every(sc))
+    recorder = Recorder(sc.integration.record_every)
     try:
         stats = run_loop(sc, physics, loop, recorder=recorder)
         arrays = {key: np.array(value) for key, value in recorder.arrays(None).items()
@@ -201,7 +202,7 @@ def study_slope(sc: Scenario, slope_deg: float, backend: str = "ode",
     arrays, stats = _run(fixed, backend, loop)
     rows = []
     for worm, (g, frequency) in enumerate(zip(gait_list, frequencies, strict=True)):
-        motion = _motion(fixed, loop, arrays, worm, window)
+        motion = _motion(loop, arrays, worm, window)
         nominal = gaits.mean_velocity(sc.worm.n, g.a, sc.gait.epsilon, sc.worm.rest_length,
                                       frequency)
         rows.append({
@@ -210,8 +211,7 @@ def study_slope(sc: Scenario, slope_deg: float, backend: str = "ode",
             "max_spike_force": float(np.max(stats.maxima.spike_force[worm])),
             "max_abs_actuator_force": float(np.max(stats.maxima.actuator_force[worm])),
             "gait_shifts": 0})
-    best = max((row for row in rows if row["holds"]), key=lambda row: row["speed"],
-               default=None)
+    best = best_row(rows)
     for row in rows:
         row["best"] = row is best
         row["relative_speed"] = row["speed"] / best["speed"] if best else math.nan
@@ -220,7 +220,7 @@ def study_slope(sc: Scenario, slope_deg: float, backend: str = "ode",
         moving = constant_slope(sc, slope_deg, transition=True)
         run_loop_ = ClosedLoop(moving)
         arrays, stats = _run(moving, backend, run_loop_)
-        motion = _motion(moving, run_loop_, arrays, 0, window)
+        motion = _motion(run_loop_, arrays, 0, window)
         box = run_loop_.transitions[0]
         no_hold = box.slip.no_hold_since if box.slip is not None else None
         transition = {
