@@ -207,10 +207,22 @@ def sliding_back(v: np.ndarray) -> np.ndarray:
     return np.asarray(v) < -RESTING_VELOCITY
 
 
+#: A segment's measured state, as its fill shows it.
+MOVING, RESTING, SLIDING_BACK = 0, 1, 2
+STATE_RGBA = {MOVING: MOVING_RGBA, RESTING: RESTING_RGBA, SLIDING_BACK: SLIDING_BACK_RGBA}
+
+
+def measured_state(spike_force: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Each segment's measured state (N,) ints: :data:`RESTING`, :data:`MOVING` forward or
+    :data:`SLIDING_BACK`."""
+    return np.where(resting(spike_force, v), RESTING,
+                    np.where(sliding_back(v), SLIDING_BACK, MOVING))
+
+
 def measured_rgba(spike_force: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Segment fills (N, 4) of the measured state: resting, moving forward or sliding back."""
-    return np.where(resting(spike_force, v)[:, None], RESTING_RGBA,
-                    np.where(sliding_back(v)[:, None], SLIDING_BACK_RGBA, MOVING_RGBA))
+    colours = np.array([STATE_RGBA[state] for state in (MOVING, RESTING, SLIDING_BACK)])
+    return colours[measured_state(spike_force, v)]
 
 
 #: m, a change of the reference displacement below this says nothing about who moves.

@@ -54,15 +54,15 @@ from mjworm.errors import SimulationDiverged, UsageError
 from mjworm.sim.results import RunResult
 from mjworm.sim.run import DivergenceGuard, make_physics
 from mjworm.viz import video
-from mjworm.viz.video import (
-    MOVING_RGBA,
-    RESTING_RGBA,
+from mjworm.viz.video import (  # MOVING, RESTING, SLIDING_BACK: also the viewer's state codes
+    MOVING,  # noqa: F401
+    RESTING,  # noqa: F401
     SCHEDULED_REST_RGBA,
-    SLIDING_BACK_RGBA,
+    SLIDING_BACK,  # noqa: F401
+    STATE_RGBA,
     TrajectoryPose,
+    measured_state,
     overlay_text,
-    resting,
-    sliding_back,
 )
 
 #: The numbers the session puts into the display's ``userdata`` (then the segments' state
@@ -85,18 +85,16 @@ RING_RADIUS = 1.6  # radius of the scheduled-rest ring round a segment, in segme
 RING_WIDTH = 0.12  # the ring's thickness, in segment radii
 RING_PIECES = 16  # capsules that make the ring (in the plane of the ramp's side view)
 
-#: A segment's state code: the measured state (what the fill shows) plus SCHEDULED_REST
-#: where the gait has the point resting (the ring).
-MOVING, RESTING, SLIDING_BACK, SCHEDULED_REST = 0, 1, 2, 4
-STATE_RGBA = {MOVING: MOVING_RGBA, RESTING: RESTING_RGBA, SLIDING_BACK: SLIDING_BACK_RGBA}
+#: A segment's state code: the measured state (the video's MOVING, RESTING or SLIDING_BACK,
+#: what the fill shows) plus SCHEDULED_REST where the gait has the point resting (the ring).
+SCHEDULED_REST = 4
 
 
 def segment_codes(spike_force: np.ndarray, v: np.ndarray,
                   scheduled: np.ndarray | None) -> np.ndarray:
     """Each segment's state code (N,): resting, moving or sliding back as the video's fill,
     plus :data:`SCHEDULED_REST` where the gait has it resting (the video's ring)."""
-    codes = np.where(resting(spike_force, v), RESTING,
-                     np.where(sliding_back(v), SLIDING_BACK, MOVING)).astype(float)
+    codes = measured_state(spike_force, v).astype(float)
     if scheduled is not None:
         codes += SCHEDULED_REST * np.asarray(scheduled, dtype=bool)
     return codes
@@ -273,7 +271,7 @@ class LiveSession(Session):
         self.dt = scenario.integration.dt
         self.steps = int(math.ceil(scenario.duration / self.dt - 1e-9))
         self.t_end = self.steps * self.dt
-        self.check_every = max(1, round(scenario.integration.record_dt / self.dt))
+        self.check_every = scenario.integration.record_every
         self.restart()
 
     def restart(self) -> None:
