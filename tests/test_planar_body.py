@@ -33,17 +33,18 @@ def energy(x: np.ndarray, rest_angle: np.ndarray) -> float:
     u = 0.5 * C * np.sum((np.linalg.norm(links, axis=1) - L0) ** 2)
     if n > 2:
         angle, rate = np.empty(n - 2), np.empty(n - 2)
-        bending_angles_into(x, np.zeros_like(x), angle, rate)
+        bending_angles_into(x, np.zeros_like(x), angle, rate, np.zeros((len(x) - 1, 4)))
         u += 0.5 * KB * np.sum((angle - rest_angle) ** 2)
     return float(u)
 
 
 def forces(x, v, rest_angle, axial=None, torque=None, damping=0.0, bending_damping=0.0):
     n = x.shape[0]
-    out = np.empty_like(x)
+    out = np.zeros_like(x)
     chain_forces_into(x, v, L0, C, damping, np.zeros(n - 1) if axial is None else axial, KB,
                       bending_damping, rest_angle,
-                      np.zeros(max(n - 2, 0)) if torque is None else torque, out)
+                      np.zeros(max(n - 2, 0)) if torque is None else torque, out,
+                      np.zeros((n - 1, 4)))
     return out
 
 
@@ -109,20 +110,28 @@ def test_a_straight_chain_has_the_line_worms_link_forces() -> None:
 def test_the_bending_angle_is_the_turn_between_links() -> None:
     x = chain(4, [0.4, -0.7], [0.0, 0.1, -0.1])
     angle, rate = np.empty(2), np.empty(2)
-    bending_angles_into(x, np.zeros_like(x), angle, rate)
+    bending_angles_into(x, np.zeros_like(x), angle, rate, np.zeros((len(x) - 1, 4)))
     np.testing.assert_allclose(angle, [0.4, -0.7], atol=1e-12)
     assert np.all(rate == 0.0)
 
 
+@pytest.mark.parametrize("friction_set", ["ellipse", "box", "directional"])
 @pytest.mark.parametrize("heading", ["along", "across"])
 @pytest.mark.parametrize("slope_deg", [30.0, 40.0])
-def test_a_passive_straight_body_slides_down_the_incline_as_the_closed_form(heading, slope_deg):
+def test_a_passive_straight_body_slides_down_the_incline_as_the_closed_form(heading, slope_deg,
+                                                                            friction_set):
     """Along its axis (head uphill) it slides with mu_backward, across it with mu_lateral:
-    every point moves by a dt^2 n (n + 1) / 2 with a = -g (sin - mu cos), or stays."""
+    every point moves by a dt^2 n (n + 1) / 2 with a = -g (sin - mu cos), or stays (on
+    every friction set: each is the 1D law along and across the axis)."""
+    from mjworm.core.params import GroundParams
     from mjworm.core.planar_body import planar_step_into
+    from mjworm.core.planar_ground import planar_ground
 
     n, mass, dt, g = 5, 1.0, 1e-3, 9.806
     mu_f, mu_b, mu_l = 0.1, 0.4, 0.6
+    law = planar_ground(GroundParams(model="coulomb", mu_forward=mu_f, mu_backward=mu_b,
+                                     mu_lateral=mu_l, friction_set=friction_set), g)
+    links = np.zeros((n - 1, 4))
     alpha = math.radians(slope_deg)
     if heading == "along":
         x = np.stack([-np.arange(n) * L0, np.zeros(n)], axis=1)
@@ -133,12 +142,13 @@ def test_a_passive_straight_body_slides_down_the_incline_as_the_closed_form(head
     start = x.copy()
     v = np.zeros_like(x)
     internal, ground = np.empty_like(x), np.empty_like(x)
+    weight = -mass * g * math.sin(alpha)
     steps = 1500
     for _ in range(steps):
+        internal[:, 0], internal[:, 1] = weight, 0.0
         chain_forces_into(x, v, L0, C, 5.0, np.zeros(n - 1), KB, 0.3, np.zeros(n - 2),
-                          np.zeros(n - 2), internal)
-        planar_step_into(x, v, internal, mass, dt, g, math.sin(alpha), math.cos(alpha),
-                         mu_f, mu_b, mu_l, mu_f, mu_b, mu_l, ground)
+                          np.zeros(n - 2), internal, links)
+        planar_step_into(x, v, internal, mass, dt, math.cos(alpha), law, ground, links)
     moved = x - start
     if math.tan(alpha) <= mu:
         assert np.abs(moved).max() == 0.0

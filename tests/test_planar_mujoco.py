@@ -19,7 +19,9 @@ def ode_motion(x0: np.ndarray, v0: np.ndarray, dt: float, steps: int) -> np.ndar
     force = np.empty_like(x0)
 
     def accel(x, v):
-        chain_forces_into(x, v, L0, C, D, zeros_axial, KB, DB, zeros_bend, zeros_bend, force)
+        force[:] = 0.0
+        chain_forces_into(x, v, L0, C, D, zeros_axial, KB, DB, zeros_bend, zeros_bend, force,
+                          np.zeros((N - 1, 4)))
         return force / MASS
 
     x, v = x0.copy(), v0.copy()

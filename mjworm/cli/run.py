@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import shutil
 import signal
@@ -266,13 +267,30 @@ def compile_notice() -> None:
 
 def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
     """A few lines for a person."""
-    shifts = len(summary["gait_changes"]) - 1
     compiling = summary.get("compile_time_s", 0.0)
     took = summary.get("simulation_time_s", summary["wall_time_s"])
+    first = (f"{summary['name']} [{summary['backend']}]: {summary['t_end']:.1f} s simulated "
+             f"in {took:.1f} s" + (f" (and {compiling:.1f} s compiling kernels, once)"
+                                   if compiling >= 0.05 else ""))
+    if summary.get("body") == "planar":
+        window = summary.get("speed_window_s") or [math.nan, math.nan]
+        lines = [
+            first,
+            f"  forward speed          {summary['forward_speed']:9.4f} m/s  (centre of mass, "
+            f"{window[0]:g}-{window[1]:g} s)",
+            f"  lateral speed          {summary['lateral_speed']:9.4f} m/s",
+            f"  distance fwd / across  {summary['mean_distance']:9.3f} / "
+            f"{summary['lateral_distance']:.3f} m",
+            f"  max |actuator force|   {summary['max_abs_actuator_force']:9.3g} N",
+            f"  max |bending torque|   {summary['max_abs_bending_torque']:9.3g} N m",
+            f"  gain final / max       {summary['gain_final']:9.1f} / "
+            f"{summary['gain_max']:.1f} N/m",
+        ]
+        lines.extend(f"  {name:<11} {path}" for name, path in (paths or {}).items())
+        return "\n".join(lines)
+    shifts = len(summary["gait_changes"]) - 1
     lines = [
-        f"{summary['name']} [{summary['backend']}]: {summary['t_end']:.1f} s simulated "
-        f"in {took:.1f} s" + (f" (and {compiling:.1f} s compiling kernels, once)"
-                              if compiling >= 0.05 else ""),
+        first,
         f"  head distance          {summary['head_distance']:9.3f} m",
         f"  mean distance          {summary['mean_distance']:9.3f} m",
         f"  max spike force        {summary['max_spike_force']:9.3f} N",

@@ -59,6 +59,10 @@ def _check_int(owner: str, name: str, value: object, minimum: int,
         raise ParameterError(_key(owner, name), value, f"must be <= {maximum}")
 
 
+Body = Literal["line", "planar"]
+#: The bodies: the paper's chain on the ramp's line, or a chain in the ramp's plane that bends.
+BODIES = ("line", "planar")
+
 #: Largest number of mass points accepted (a sanity limit; the paper uses 3 to 10).
 MAX_POINTS = 1000
 
@@ -72,11 +76,23 @@ class WormParams:
     stiffness: float = 10.0  # N/m, spring constant c of every link
     damping: float = 5.0  # kg/s (N s/m), damping constant d of every link
     rest_length: float = 1.0  # m, detensioned spring length l0
+    body: Body = "line"  # "line" (the paper's, on the ramp's line) or "planar" (in its plane)
+    bending_stiffness: float = 0.0  # N m/rad, rotational spring of each bending joint (planar)
+    bending_damping: float = 0.0  # N m s/rad, rotational damper of each bending joint (planar)
 
     def __post_init__(self) -> None:
         _check_int("worm", "n", self.n, 2, MAX_POINTS)
         for name in ("mass", "stiffness", "damping", "rest_length"):
             _check_positive("worm", name, getattr(self, name))
+        if self.body not in BODIES:
+            raise ParameterError("worm.body", self.body, 'must be "line" or "planar"')
+        for name in ("bending_stiffness", "bending_damping"):
+            _check_nonnegative("worm", name, getattr(self, name))
+            if self.body == "line" and getattr(self, name) != 0.0:
+                raise ParameterError(f"worm.{name}", getattr(self, name),
+                                     'is used only with worm.body = "planar"')
+        if self.body == "planar" and self.n < 3:
+            raise ParameterError("worm.n", self.n, "a planar body needs at least 3 points")
 
     @property
     def links(self) -> int:
@@ -106,7 +122,12 @@ class ControllerParams:
 
 
 Direction = Literal["l", "r"]
-Reference = Literal["wave", "sinusoid"]
+Reference = Literal["wave", "sinusoid", "serpenoid", "muscle_torque"]
+#: The references of the line body (eq. 7, eq. 6) and the planar body's gaits: the rest-move
+#: wave along the body (rectilinear), a travelling wave of bending angles (lateral undulation,
+#: tracked by the controller) and PyElastica's spline-shaped muscle torques (open loop).
+REFERENCES = ("wave", "sinusoid", "serpenoid", "muscle_torque")
+PLANAR_REFERENCES = ("wave", "serpenoid", "muscle_torque")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -125,7 +146,14 @@ class GaitParams:
     direction: Direction = "r"  # "r": the rest wave runs towards the head, "l": to the tail
     epsilon: float = 0.4  # relative stroke: a moving point advances epsilon*l0 per interval
     frequency: float | str = FREQUENCY_MAX  # Hz, frequency f of the A(t) sequence, or "max"
-    reference: Reference = "wave"  # "wave" (eq. 7) or "sinusoid" (eq. 6)
+    reference: Reference = "wave"  # "wave" (eq. 7), "sinusoid" (eq. 6); planar: see REFERENCES
+    # the planar body's bending gaits (docs/planar.md)
+    wave_length: float = 1.0  # body lengths, of the travelling bending wave (serpenoid, torque)
+    bending_amplitude: float = 0.5  # rad, amplitude of each joint's serpenoid angle
+    bending_offset: float = 0.0  # rad, added to every joint's reference angle: steers (> 0 left)
+    torque_coefficients: tuple[float, ...] = ()  # N m, the muscle-torque spline's control values
+    torque_scale: float = 1.0  # -, factor on the muscle-torque amplitudes
+    ramp_up_periods: float = 1.0  # periods over which the torques / the serpenoid ramp up
 
     def __post_init__(self) -> None:
         _check_int("gait", "a", self.a, 1)
@@ -151,10 +179,28 @@ class GaitParams:
                 )
         else:
             _check_positive("gait", "frequency", self.frequency)
-        if self.reference not in ("wave", "sinusoid"):
+        if self.reference not in REFERENCES:
             raise ParameterError(
-                "gait.reference", self.reference, 'must be "wave" or "sinusoid"'
+                "gait.reference", self.reference,
+                "must be one of " + ", ".join(f'"{r}"' for r in REFERENCES)
             )
+        _check_positive("gait", "wave_length", self.wave_length)
+        _check_nonnegative("gait", "bending_amplitude", self.bending_amplitude)
+        if _check_number("gait", "bending_offset", self.bending_offset) ** 2 >= math.pi ** 2:
+            raise ParameterError("gait.bending_offset", self.bending_offset,
+                                 "must lie in (-pi, pi) rad")
+        if isinstance(self.torque_coefficients, list):
+            object.__setattr__(self, "torque_coefficients", tuple(self.torque_coefficients))
+        if not isinstance(self.torque_coefficients, tuple):
+            raise ParameterError("gait.torque_coefficients", self.torque_coefficients,
+                                 "must be a list of numbers (N m)")
+        for value in self.torque_coefficients:
+            _check_number("gait", "torque_coefficients", value)
+        if self.reference == "muscle_torque" and len(self.torque_coefficients) < 4:
+            raise ParameterError("gait.torque_coefficients", list(self.torque_coefficients),
+                                 "the cubic muscle-torque spline needs at least 4 values")
+        _check_nonnegative("gait", "torque_scale", self.torque_scale)
+        _check_positive("gait", "ramp_up_periods", self.ramp_up_periods)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -323,6 +369,8 @@ class SpikeParams:
 
 GroundModel = Literal["spikes", "coulomb"]
 GroundSolver = Literal["exact", "contact"]
+FrictionSet = Literal["ellipse", "box", "directional"]
+FRICTION_SETS = ("ellipse", "box", "directional")
 
 
 def _check_coefficient(name: str, value: object, infinite: bool) -> float:
@@ -351,6 +399,13 @@ class GroundParams:
     motion; ``mu_forward = 0, mu_backward = inf`` are the spikes (:mod:`mjworm.core.ground`).
     ``solver = "contact"`` lets MuJoCo's own contacts make the friction (symmetric only); the
     ODE backend always solves the exact law.
+
+    A planar body (``worm.body = "planar"``) also slides across its axis, against
+    ``mu_lateral`` (static ``mu_static_lateral``); ``friction_set`` says how the along and
+    across parts combine (:mod:`mjworm.core.planar_ground`): ``"ellipse"`` (one Coulomb law
+    of maximum dissipation whose set is two half-ellipses), ``"box"`` (each part its own 1D
+    law) or ``"directional"`` (each coefficient weighs the slip direction's cosine along its
+    axis: the slithering-snake law of Hu et al. and PyElastica's anisotropic plane).
     """
 
     model: GroundModel = "spikes"  # "spikes" (the paper) or "coulomb"
@@ -359,8 +414,23 @@ class GroundParams:
     mu_static_forward: float | None = None  # -, static limit pushed forward (None: kinetic)
     mu_static_backward: float | None = None  # -, static limit pushed back (None: kinetic)
     solver: GroundSolver = "exact"  # MuJoCo: "exact" law via qfrc_applied, or "contact"
+    mu_lateral: float | None = None  # -, kinetic coefficient across the body (planar only)
+    mu_static_lateral: float | None = None  # -, static limit across the body (None: kinetic)
+    friction_set: FrictionSet = "ellipse"  # planar: "ellipse", "box" or "directional"
 
     def __post_init__(self) -> None:
+        if self.friction_set not in FRICTION_SETS:
+            raise ParameterError("ground.friction_set", self.friction_set,
+                                 'must be "ellipse", "box" or "directional"')
+        if self.mu_lateral is not None:
+            lateral = _check_coefficient("mu_lateral", self.mu_lateral, False)
+            if self.mu_static_lateral is not None and _check_coefficient(
+                    "mu_static_lateral", self.mu_static_lateral, False) < lateral:
+                raise ParameterError("ground.mu_static_lateral", self.mu_static_lateral,
+                                     f"must be >= the kinetic coefficient {lateral:g}")
+        elif self.mu_static_lateral is not None:
+            raise ParameterError("ground.mu_static_lateral", self.mu_static_lateral,
+                                 "needs ground.mu_lateral")
         if self.model not in ("spikes", "coulomb"):
             raise ParameterError("ground.model", self.model, 'must be "spikes" or "coulomb"')
         if self.solver not in ("exact", "contact"):
@@ -380,7 +450,7 @@ class GroundParams:
                                      "set by spikes.mode")
             default = GroundParams.__dataclass_fields__
             for name in ("mu_forward", "mu_backward", "mu_static_forward",
-                         "mu_static_backward"):
+                         "mu_static_backward", "mu_lateral", "mu_static_lateral"):
                 if getattr(self, name) != default[name].default:
                     raise ParameterError(f"ground.{name}", getattr(self, name),
                                          'is used only with ground.model = "coulomb"')
@@ -405,6 +475,11 @@ class GroundParams:
     def static_backward(self) -> float:
         """-, the static coefficient pushed backward (the kinetic one if not given)."""
         return self.mu_backward if self.mu_static_backward is None else self.mu_static_backward
+
+    @property
+    def static_lateral(self) -> float | None:
+        """-, the static coefficient across the body (the kinetic one if not given)."""
+        return self.mu_lateral if self.mu_static_lateral is None else self.mu_static_lateral
 
 
 IntegrationScheme = Literal["explicit", "implicit"]
@@ -571,7 +646,16 @@ class Scenario:
                 raise ParameterError(section, value,
                                      f"must be a mjworm.core.params.{kind.__name__} (a table "
                                      "of a scenario file is read by load_scenario)")
-        if self.integration.scheme == "implicit":
+        if self.worm.body == "planar":
+            self._check_planar()
+        elif self.gait.reference not in ("wave", "sinusoid"):
+            raise ParameterError("gait.reference", self.gait.reference,
+                                 'is a gait of the planar body (worm.body = "planar"); the '
+                                 'line body has "wave" and "sinusoid"')
+        elif self.ground.mu_lateral is not None:
+            raise ParameterError("ground.mu_lateral", self.ground.mu_lateral,
+                                 'is used only with worm.body = "planar"')
+        if self.integration.scheme == "implicit" and self.worm.body == "line":
             # the implicit step solves the ground itself: MuJoCo's own constraints are outside
             fix = 'set integration.scheme = "explicit" and integration.dt = 2e-4 with it'
             if self.spikes.mode != "exact":
@@ -582,6 +666,50 @@ class Scenario:
                 raise ParameterError("ground.solver", self.ground.solver,
                                      "is MuJoCo's own contact, outside the implicit "
                                      f'integration.scheme; {fix}')
+
+
+    def _check_planar(self) -> None:
+        """What a planar body asks of the other sections (docs/planar.md)."""
+        ground = self.ground
+        if ground.model != "coulomb":
+            raise ParameterError("ground.model", ground.model,
+                                 'a planar body slides on friction: set ground.model = '
+                                 '"coulomb" with mu_forward, mu_backward and mu_lateral')
+        if ground.mu_lateral is None:
+            raise ParameterError("ground.mu_lateral", None,
+                                 "a planar body needs the coefficient across its axis")
+        if ground.solver != "exact":
+            raise ParameterError("ground.solver", ground.solver,
+                                 'a planar body has the exact ground law only')
+        if ground.friction_set != "box" and (ground.mu_forward <= 0
+                                                 or ground.mu_lateral <= 0):
+            key = "mu_forward" if ground.mu_forward <= 0 else "mu_lateral"
+            raise ParameterError(f"ground.{key}", getattr(ground, key),
+                                 f'must be > 0 with ground.friction_set = '
+                                 f'"{ground.friction_set}" (a frictionless direction needs '
+                                 'friction_set = "box")')
+        if self.gait.reference not in PLANAR_REFERENCES:
+            raise ParameterError("gait.reference", self.gait.reference,
+                                 "a planar body's gaits are "
+                                 + ", ".join(f'"{r}"' for r in PLANAR_REFERENCES))
+        if self.gait.reference != "wave" and self.gait.frequency == FREQUENCY_MAX:
+            raise ParameterError("gait.frequency", self.gait.frequency,
+                                 f'gait.reference = "{self.gait.reference}" needs a '
+                                 'frequency in Hz, not "max"')
+        if self.integration.scheme != "explicit":
+            raise ParameterError("integration.scheme", self.integration.scheme,
+                                 'a planar body has the explicit scheme only: set '
+                                 'integration.scheme = "explicit" (and a dt of about 1e-4 s)')
+        if self.transition.enabled:
+            raise ParameterError("transition.enabled", True,
+                                 "the gait transition is for the line body; a planar body "
+                                 "keeps its gait (docs/planar.md)")
+        if self.ramp.changes:
+            raise ParameterError("ramp.changes", [c.slope_deg for c in self.ramp.changes],
+                                 "a planar body stays on one slope (no slope changes yet)")
+        if self.spikes.mode != "exact":
+            raise ParameterError("spikes.mode", self.spikes.mode,
+                                 "a planar body has the exact ground law only")
 
 
 #: The parameter groups of a :class:`Scenario`, each with its class.

@@ -47,9 +47,12 @@ This module imports no MuJoCo.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from mjworm.core.ground import coulomb_velocity
 from mjworm.core.kernel import kernel
+from mjworm.core.params import GroundParams
+from mjworm.errors import ParameterError
 
 #: Bisection steps of the sliding direction: the bracket of width pi/2 halves to below
 #: 1e-16 rad.
@@ -134,3 +137,139 @@ def planar_coulomb_velocity(free_t: float, free_n: float, normal: float, mass: f
     if (w > 0.0) != (free_n > 0.0):
         w, force_n = 0.0, (mass / dt) * (0.0 - free_n)
     return 0.0, w, (mass / dt) * (0.0 - free_t), force_n
+
+
+#: Codes of the friction sets in :class:`PlanarGround` (``ground.friction_set``).
+ELLIPSE, BOX, DIRECTIONAL = 0, 1, 2
+FRICTION_SET_CODES = {"ellipse": ELLIPSE, "box": BOX, "directional": DIRECTIONAL}
+
+
+class PlanarGround(NamedTuple):
+    """The planar ground law as the compiled steps read it (from ``[ground]``)."""
+
+    mu_forward: float  # -, kinetic, along the tangent forward
+    mu_backward: float  # -, kinetic, along the tangent backward (inf: no backward motion)
+    mu_lateral: float  # -, kinetic, across the tangent
+    mu_static_forward: float  # -
+    mu_static_backward: float  # -
+    mu_static_lateral: float  # -
+    friction_set: int  # ELLIPSE, BOX or DIRECTIONAL
+    gravity: float  # m/s^2, g of the normal force m g cos(alpha)
+
+
+def planar_ground(ground: GroundParams, gravity: float) -> PlanarGround:
+    """The compiled steps' :class:`PlanarGround` for a scenario's ``[ground]`` and its g."""
+    if ground.mu_lateral is None:
+        raise ParameterError("ground.mu_lateral", None,
+                             "a planar body needs the coefficient across its axis")
+    return PlanarGround(mu_forward=float(ground.mu_forward),
+                        mu_backward=float(ground.mu_backward),
+                        mu_lateral=float(ground.mu_lateral),
+                        mu_static_forward=float(ground.static_forward),
+                        mu_static_backward=float(ground.static_backward),
+                        mu_static_lateral=float(ground.static_lateral),
+                        friction_set=FRICTION_SET_CODES[ground.friction_set],
+                        gravity=float(gravity))
+
+
+@kernel(inline="always")
+def box_coulomb_velocity(free_t: float, free_n: float, normal: float, mass: float, dt: float,
+                         law: PlanarGround) -> tuple[float, float, float, float]:
+    """(u+, w+, R_t, R_n) on the box friction set: the product of the 1D sets along and across
+    the tangent, so that each part is the 1D law of :mod:`mjworm.core.ground` on its own.
+
+    Maximum dissipation on a product set separates (``max_R -R . v`` is a sum of a term in
+    ``R_t`` and one in ``R_n``), and so does the step: ``u+`` solves the 1D problem with the
+    forward and backward coefficients, ``w+`` the one with the lateral coefficient. This is
+    PyElastica's anisotropic plane (its kinetic parts act independently), made exact per step.
+    """
+    u, force_t = coulomb_velocity(free_t, normal, mass, dt, law.mu_forward, law.mu_backward,
+                                  law.mu_static_forward, law.mu_static_backward)
+    w, force_n = coulomb_velocity(free_n, normal, mass, dt, law.mu_lateral, law.mu_lateral,
+                                  law.mu_static_lateral, law.mu_static_lateral)
+    return u, w, force_t, force_n
+
+
+@kernel(inline="always")
+def planar_ground_velocity(free_t: float, free_n: float, normal: float, mass: float,
+                           dt: float, law: PlanarGround) -> tuple[float, float, float, float]:
+    """(u+, w+, R_t, R_n) of one mass under the law's friction set."""
+    if law.friction_set == BOX:
+        return box_coulomb_velocity(free_t, free_n, normal, mass, dt, law)
+    if law.friction_set == DIRECTIONAL:
+        return directional_coulomb_velocity(free_t, free_n, normal, mass, dt, law)
+    return planar_coulomb_velocity(free_t, free_n, normal, mass, dt, law.mu_forward,
+                                   law.mu_backward, law.mu_lateral, law.mu_static_forward,
+                                   law.mu_static_backward, law.mu_static_lateral)
+
+
+#: The most Newton steps of the directional law's slip speed (it converges in 2 to 4).
+SPEED_STEPS = 60
+
+
+@kernel(inline="always")
+def directional_coulomb_velocity(free_t: float, free_n: float, normal: float, mass: float,
+                                 dt: float, law: PlanarGround
+                                 ) -> tuple[float, float, float, float]:
+    """(u+, w+, R_t, R_n) of the directional law: a sliding mass feels
+    ``R = -N (mu_t(u) u t + mu_l w n) / |v|``, each coefficient weighing the cosine of the slip
+    direction along its axis (Hu, Nirody, Scott & Shelley 2009; PyElastica 1.0's
+    ``AnisotropicFrictionalPlane``), with ``mu_t`` forward or backward by the sign of ``u``.
+
+    Exact over the step: ``v+ = rho e`` (``rho > 0``, ``|e| = 1``) solves
+    ``(rho + k N mu_t) e_t = f_t`` and ``(rho + k N mu_l) e_n = f_n`` with ``k = dt / m``, so
+    ``(f_t / (rho + k N mu_t))^2 + (f_n / (rho + k N mu_l))^2 = 1``: its left side falls with
+    ``rho``, and a root ``rho > 0`` exists exactly when the holding force lies outside the
+    ellipse ``(R_t / mu_t)^2 + (R_n / mu_l)^2 <= N^2``. Inside the static ellipse the mass
+    stays at rest. The law is not of maximum dissipation (the force is not normal to that
+    ellipse unless ``mu_t = mu_l``); along either axis it is the 1D law.
+    """
+    if free_n == 0.0:  # along the axis: the 1D law, bitwise
+        u, force = coulomb_velocity(free_t, normal, mass, dt, law.mu_forward, law.mu_backward,
+                                    law.mu_static_forward, law.mu_static_backward)
+        return u, 0.0, force, 0.0
+    if free_t == 0.0:  # across the axis: the 1D law with the lateral coefficients
+        w, force = coulomb_velocity(free_n, normal, mass, dt, law.mu_lateral, law.mu_lateral,
+                                    law.mu_static_lateral, law.mu_static_lateral)
+        return 0.0, w, 0.0, force
+    hold_t = (mass / dt) * (0.0 - free_t)
+    hold_n = (mass / dt) * (0.0 - free_n)
+    if _inside(hold_t, hold_n, normal, law.mu_static_forward, law.mu_static_backward,
+               law.mu_static_lateral):
+        return 0.0, 0.0, hold_t, hold_n
+    k = dt / mass
+    mu_t = law.mu_forward if free_t >= 0.0 else law.mu_backward
+    if math.isinf(mu_t):  # no backward motion: u+ = 0, the lateral part slides alone
+        w, force_n = coulomb_velocity(free_n, normal, mass, dt, law.mu_lateral, law.mu_lateral,
+                                      law.mu_static_lateral, law.mu_static_lateral)
+        return 0.0, w, hold_t, force_n
+    a, c = k * normal * mu_t, k * normal * law.mu_lateral
+    # Newton's method on psi(rho) - 1 with psi = q^(-1/2), q = (f_t/(rho+a))^2 +
+    # (f_n/(rho+c))^2: psi is rho + a over |f| for a = c (linear), and nearly so otherwise.
+    # The root lies in [|f| - max(a, c), |f| - min(a, c)] (and rho > 0); steps stay inside.
+    speed = math.sqrt(free_t * free_t + free_n * free_n)
+    low, high = max(0.0, speed - max(a, c)), speed - min(a, c)
+    rho = low
+    for _ in range(SPEED_STEPS):
+        et, en = free_t / (rho + a), free_n / (rho + c)
+        q = et * et + en * en
+        dq = -2.0 * (et * et / (rho + a) + en * en / (rho + c))
+        psi = 1.0 / math.sqrt(q)
+        if psi < 1.0:
+            low = rho
+        else:
+            high = rho
+        step = (psi - 1.0) / (-0.5 * psi / q * dq)  # -(psi - 1) / psi'
+        new = rho - step
+        if not low <= new <= high:
+            new = 0.5 * (low + high)
+        if abs(new - rho) <= 1e-15 * (rho + a):
+            rho = new
+            break
+        rho = new
+    et, en = free_t / (rho + a), free_n / (rho + c)
+    norm = math.sqrt(et * et + en * en)
+    et, en = et / norm, en / norm
+    force_t = -normal * mu_t * et
+    force_n = -normal * law.mu_lateral * en
+    return free_t + k * force_t, free_n + k * force_n, force_t, force_n

@@ -310,6 +310,15 @@ def _simulate(scenario: Scenario, backend: str, gaits: Sequence[Gait] | None,
               progress: Callable[[float], None] | None, record: bool,
               stream_dir: str | os.PathLike | None, clock: CompileClock) -> RunResult:
     """:func:`simulate`, its compile time measured by ``clock``."""
+    if scenario.worm.body == "planar":
+        from mjworm.sim.planar_run import simulate_planar
+
+        compiled_before = clock.seconds
+        result = simulate_planar(scenario, backend, progress=progress, record=record)
+        wall = result.summary["wall_time_s"]
+        result.summary = _with_times(result.summary, compile_time=clock.seconds,
+                                     simulation_time=wall - (clock.seconds - compiled_before))
+        return result
     loop = ClosedLoop(scenario, gaits)
     physics = make_physics(scenario, backend, loop.initial_positions())
     recorder = None

@@ -521,6 +521,9 @@ def _check_time_step(scenario: Scenario) -> None:
     """``dt`` must be stable at the gain the controller is expected to reach."""
 
     dt = scenario.integration.dt
+    if scenario.worm.body == "planar":
+        _check_planar_time_step(scenario)
+        return
     scheme = scenario.integration.scheme
     gain = expected_gain(scenario)
     limit = max_stable_dt(scenario.worm, scenario.controller, gain, scheme)
@@ -539,6 +542,22 @@ def _check_time_step(scenario: Scenario) -> None:
             f"expected gain k = {gain:.0f} N/m (see mjworm.core.params.max_stable_dt"
             + ('; integration.scheme = "implicit" takes far larger steps)'
                if scheme == "explicit" else ")"))
+
+
+def _check_planar_time_step(scenario: Scenario) -> None:
+    """``dt`` against the planar chain's fastest mode: symplectic Euler needs
+    ``dt < 2 / omega_max`` with ``omega_max^2 = 4 c / m + 16 k_b / (m l0^2)`` (the axial and
+    the bending springs' highest modes of a chain of equal masses)."""
+    worm = scenario.worm
+    omega = math.sqrt(4.0 * worm.stiffness / worm.mass
+                      + 16.0 * worm.bending_stiffness / (worm.mass * worm.rest_length ** 2))
+    limit = 2.0 / omega
+    if scenario.integration.dt >= limit:
+        raise ParameterError(
+            "integration.dt", scenario.integration.dt,
+            f"too large for the planar chain: its fastest mode (omega = {omega:.4g} rad/s, "
+            f"from worm.stiffness, worm.bending_stiffness and worm.mass) needs dt < "
+            f"{limit:.3g} s")
 
 
 def load(name_or_path: str | os.PathLike, overrides: list[str] | tuple[str, ...] = ()
