@@ -54,6 +54,7 @@ nav:
   - Gait transition: transition.md
   - Gait ranking: ranking.md
   - Coulomb friction: friction.md
+  - Planar worms and snakes: planar.md
   - Parameter sweeps: sweeps.md
   - dm-control suite: suite.md
   - Learning environments: learning.md

@@ -122,3 +122,96 @@ def test_a_push_within_the_static_set_holds_and_beyond_it_slides() -> None:
     # no backward sliding at all (mu_backward = inf): a backward push leaves u = 0
     u, w, force_t, _ = step(-5 * hold, 5 * hold, normal, 0.5, math.inf, 0.5)
     assert u == 0.0 and w > 0.0 and force_t > 0.0
+
+
+# -- the box and directional friction sets (planar_ground_velocity) -------------------------
+
+def law(friction_set: str, mu_f: float, mu_b: float, mu_l: float, static=(None, None, None)):
+    from mjworm.core.params import GroundParams
+    from mjworm.core.planar_ground import planar_ground
+
+    s_f, s_b, s_l = static
+    return planar_ground(GroundParams(model="coulomb", mu_forward=mu_f, mu_backward=mu_b,
+                                      mu_lateral=mu_l, mu_static_forward=s_f,
+                                      mu_static_backward=s_b, mu_static_lateral=s_l,
+                                      friction_set=friction_set), G)
+
+
+def step_set(friction_set, free_t, free_n, normal, mu_f, mu_b, mu_l, static=(None,) * 3):
+    from mjworm.core.planar_ground import planar_ground_velocity
+
+    return planar_ground_velocity(free_t, free_n, normal, MASS, DT,
+                                  law(friction_set, mu_f, mu_b, mu_l, static))
+
+
+@pytest.mark.parametrize("friction_set", ["ellipse", "box", "directional"])
+@given(free=speeds, mu_f=finite_mu, mu_b=st.one_of(finite_mu, st.just(math.inf)),
+       extra=st.floats(0.0, 1.0), mu_l=finite_mu)
+@settings(max_examples=150, deadline=None)
+def test_every_set_is_the_1d_law_along_and_across_the_axis_bitwise(friction_set, free, mu_f,
+                                                                   mu_b, extra, mu_l) -> None:
+    normal = MASS * G * math.cos(math.radians(20.0))
+    static = (mu_f + extra, mu_b + extra, mu_l + extra)
+    along = step_set(friction_set, free, 0.0, normal, mu_f, mu_b, mu_l, static)
+    line = coulomb_velocity(free, normal, MASS, DT, mu_f, mu_b, mu_f + extra, mu_b + extra)
+    assert (along[0], along[2]) == line and along[1] == 0.0 and along[3] == 0.0
+    across = step_set(friction_set, 0.0, free, normal, mu_f, mu_b, mu_l, static)
+    lateral = coulomb_velocity(free, normal, MASS, DT, mu_l, mu_l, mu_l + extra, mu_l + extra)
+    assert (across[1], across[3]) == lateral and across[0] == 0.0 and across[2] == 0.0
+
+
+@given(free_t=speeds, free_n=speeds, mu_f=finite_mu, mu_b=finite_mu, mu_l=finite_mu)
+@settings(max_examples=300, deadline=None)
+def test_the_box_dissipates_most_over_its_corners(free_t, free_n, mu_f, mu_b, mu_l) -> None:
+    """On the box each sliding part takes its full coefficient against its own velocity (the
+    corner of the box that maximises -R . v+), and the step is v+ = v_free + k R."""
+    normal = MASS * G
+    u, w, force_t, force_n = step_set("box", free_t, free_n, normal, mu_f, mu_b, mu_l)
+    k = DT / MASS
+    assert u == pytest.approx(free_t + k * force_t, abs=1e-12)
+    assert w == pytest.approx(free_n + k * force_n, abs=1e-12)
+    if u != 0.0:
+        assert force_t == pytest.approx(-math.copysign((mu_f if u > 0 else mu_b) * normal, u))
+    else:
+        assert -mu_f * normal * (1 + 1e-12) <= force_t <= mu_b * normal * (1 + 1e-12)
+    if w != 0.0:
+        assert force_n == pytest.approx(-math.copysign(mu_l * normal, w))
+    else:
+        assert abs(force_n) <= mu_l * normal * (1 + 1e-12)
+
+
+@given(free_t=st.floats(-2.0, 2.0).filter(lambda f: abs(f) > 1e-6),
+       free_n=st.floats(-2.0, 2.0).filter(lambda f: abs(f) > 1e-6), mu_f=finite_mu,
+       mu_b=finite_mu, mu_l=finite_mu, dt_scale=st.floats(1.0, 300.0))
+@settings(max_examples=300, deadline=None)
+def test_the_directional_law_solves_its_step(free_t, free_n, mu_f, mu_b, mu_l, dt_scale):
+    """Against an independent root finder (scipy's brentq on the slip speed) and the law
+    itself: sliding, R = -N (mu_t u t + mu_l w n) / |v+| with v+ = v_free + k R; at rest,
+    the holding force inside the static ellipse."""
+    from scipy.optimize import brentq
+
+    from mjworm.core.planar_ground import planar_ground_velocity
+
+    normal = MASS * G
+    dt = DT * dt_scale
+    u, w, force_t, force_n = planar_ground_velocity(free_t, free_n, normal, MASS, dt,
+                                                    law("directional", mu_f, mu_b, mu_l))
+    k = dt / MASS
+    mu_t = mu_f if free_t > 0 else mu_b
+    hold_t, hold_n = -free_t / k, -free_n / k
+    if (hold_t / mu_t) ** 2 + (hold_n / mu_l) ** 2 <= normal ** 2 * (1 - 1e-9):
+        assert (u, w) == (0.0, 0.0)
+        return
+    a, c = k * normal * mu_t, k * normal * mu_l
+
+    def excess(rho: float) -> float:
+        return (free_t / (rho + a)) ** 2 + (free_n / (rho + c)) ** 2 - 1.0
+
+    rho = brentq(excess, 0.0, math.hypot(free_t, free_n), xtol=1e-15, rtol=1e-14)
+    speed = math.hypot(u, w)
+    assert speed == pytest.approx(rho, rel=1e-9, abs=1e-12)
+    assert u == pytest.approx(free_t + k * force_t, abs=1e-12)
+    assert w == pytest.approx(free_n + k * force_n, abs=1e-12)
+    if speed > 1e-9:
+        assert force_t == pytest.approx(-normal * mu_t * u / speed, rel=1e-7, abs=1e-12)
+        assert force_n == pytest.approx(-normal * mu_l * w / speed, rel=1e-7, abs=1e-12)

@@ -13,12 +13,16 @@ HELP = "measure speed against raw mj_step and a plain loop"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``[--quick] [--repeats R] [--no-render] [--out FILE.json [--force]]``."""
+    """``[--quick] [--repeats R] [--no-render] [--environments | --planar]
+    [--out FILE.json [--force]]``."""
     parser.add_argument("--quick", action="store_true", help="shorter runs (about a minute)")
     parser.add_argument("--repeats", type=int, default=3, help="rounds of measurements")
     parser.add_argument("--no-render", action="store_true", help="skip the rendering benchmark")
     parser.add_argument("--environments", action="store_true",
                         help="only the learning environments against the runner (minutes)")
+    parser.add_argument("--planar", action="store_true",
+                        help="only the planar snake against raw mj_step, a plain loop and "
+                             "PyElastica (when installed: pip install \"mjworm[elastica]\")")
     add_out(parser, "also write the results as JSON (an existing file needs --force)",
             force="replace an existing --out file", metavar="FILE.json")
 
@@ -36,6 +40,17 @@ def main(args: argparse.Namespace) -> int:
 
     def report(text: str) -> None:
         print(text, flush=True)
+
+    if args.planar:
+        from mjworm.studies import planar_bench
+
+        results = {"machine": bench.machine(),
+                   "planar": planar_bench.measure(repeats=args.repeats, report=report)}
+        print(planar_bench.format_results(results["planar"]))
+        if args.out is not None:
+            text = json.dumps(results, indent=2, default=str) + "\n"
+            atomic_write(args.out, lambda f: f.write(text), mode="w")
+        return 0
 
     results = {"machine": bench.machine()} if args.environments else bench.measure(
         quick=args.quick, repeats=args.repeats, with_render=not args.no_render, report=report)

@@ -91,3 +91,58 @@ def plain_run(*, n: int = 10, a: int = 1, start: int = 1, direction: str = "r",
         max_u = max(max_u, float(np.abs(u).max()))
     return {"head_distance": float(x[0]), "max_spike_force": max_spike,
             "max_abs_actuator_force": max_u, "gain_final": float(k)}
+
+
+def plain_planar_snake(*, n: int, mass: float, stiffness: float, damping: float,
+                       rest_length: float, bending_stiffness: float, mu: tuple[float, float, float],
+                       frequency: float, torque_profile: np.ndarray, wave_length: float = 1.0,
+                       ramp_up: float, duration: float, dt: float,
+                       gravity: float = 9.80665) -> np.ndarray:
+    """The planar chain driven by muscle torques on the directional friction, one numpy step
+    at a time (the loop a user would write from docs/planar.md); its positions (N, 2) at the
+    end. Flat ground, no controller, the static coefficients equal to the kinetic ones."""
+    mu_forward, mu_backward, mu_lateral = mu
+    x = np.stack([-rest_length * np.arange(n, dtype=float), np.zeros(n)], axis=1)
+    v = np.zeros_like(x)
+    s = np.arange(1, n - 1) / (n - 1)
+    normal = mass * gravity
+    k = dt / mass
+    for step in range(int(round(duration / dt))):
+        t = step * dt
+        link = x[:-1] - x[1:]
+        length = np.linalg.norm(link, axis=1)
+        e = link / length[:, None]
+        rate = v[:-1] - v[1:]
+        tension = stiffness * (length - rest_length) + damping * np.sum(rate * e, axis=1)
+        force = np.zeros_like(x)
+        force[:-1] -= tension[:, None] * e
+        force[1:] += tension[:, None] * e
+        theta = np.arctan2(e[1:, 0] * e[:-1, 1] - e[1:, 1] * e[:-1, 0],
+                           e[1:, 0] * e[:-1, 0] + e[1:, 1] * e[:-1, 1])
+        torque = -min(1.0, t / ramp_up) * torque_profile * np.sin(
+            2 * math.pi * frequency * t - 2 * math.pi * s / wave_length)
+        moment = bending_stiffness * theta + torque
+        perp = np.stack([-e[:, 1], e[:, 0]], axis=1) / length[:, None]
+        for sign, rows in ((1.0, slice(0, n - 2)), (-1.0, slice(1, n - 1))):
+            push = sign * moment[:, None] * perp[rows]
+            force[rows.start:rows.stop] -= push
+            force[rows.start + 1:rows.stop + 1] += push
+        tangent = np.concatenate([e[:1], e[:-1] + e[1:], e[-1:]])
+        tangent /= np.linalg.norm(tangent, axis=1)[:, None]
+        free = v + k * force
+        free_t = np.sum(free * tangent, axis=1)
+        free_n = free[:, 1] * tangent[:, 0] - free[:, 0] * tangent[:, 1]
+        mu_t = np.where(free_t >= 0, mu_forward, mu_backward)
+        a, c = k * normal * mu_t, k * normal * mu_lateral
+        hold = (free_t / a) ** 2 + (free_n / c) ** 2 <= 1.0  # the static ellipse
+        low, high = np.zeros(n), np.hypot(free_t, free_n)
+        for _ in range(60):  # bisection on the slip speed
+            rho = 0.5 * (low + high)
+            above = (free_t / (rho + a)) ** 2 + (free_n / (rho + c)) ** 2 > 1.0
+            low, high = np.where(above, rho, low), np.where(above, high, rho)
+        rho = np.where(hold, 0.0, 0.5 * (low + high))
+        u, w = rho * free_t / (rho + a), rho * free_n / (rho + c)
+        u, w = np.where(hold, 0.0, u), np.where(hold, 0.0, w)
+        v = u[:, None] * tangent + w[:, None] * np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+        x = x + dt * v
+    return x
