@@ -40,6 +40,18 @@ def test_a_straight_planar_worm_is_the_line_worm_bitwise(friction_set):
     assert line.summary["mean_distance"] > 0.5  # it crawled
 
 
+def test_a_straight_planar_worm_in_mujoco_is_the_line_worm():
+    """MuJoCo's planar tree on a straight chain: its joint coordinates are linear in the
+    points' positions there, so its Euler step is the ODE's to rounding (as the line worm's
+    MuJoCo engine is), and nothing moves across the axis."""
+    line = simulate(load("example1_coulomb", LINE), "ode").trajectory["x"]
+    planar = simulate(load("example1_coulomb", _planar("directional")), "mujoco").trajectory["x"]
+    travel = np.abs(line[-1] - line[0]).max()
+    assert travel > 0.5
+    assert np.abs(planar[..., 0] - line).max() < 1e-12 * max(1.0, travel)
+    assert np.all(planar[..., 1] == 0.0)
+
+
 def test_the_snake_agrees_on_both_engines_and_with_pyelastica_s_number():
     """The PyElastica snake: the engines' forward speeds within 2 % of each other, and both
     within 10 % of PyElastica 1.0.0's 0.02776 m/s (measured by bench/elastica_snake.py on this
@@ -233,3 +245,20 @@ def test_the_mujoco_model_starts_where_it_is_put():
     x = np.zeros((n, 2))
     chain_positions_into(scenario.worm.rest_length, qpos, x)
     np.testing.assert_allclose(point_positions(model, data, n), x, atol=1e-12)
+
+
+def test_the_speeds_need_no_recording():
+    """A run without a trajectory (a sweep's) reports the same speeds as a recorded one, and
+    the recorded one's are those of its samples."""
+    from mjworm.sim.planar_run import planar_speeds
+
+    scenario = load("elastica_snake", ["duration=12.0"])
+    recorded = simulate(scenario, "ode")
+    bare = simulate(scenario, "ode", record=False)
+    assert bare.trajectory == {}
+    for key in ("forward_speed", "lateral_speed", "speed_window_s"):
+        assert bare.summary[key] == recorded.summary[key]
+    from_samples = planar_speeds(recorded.trajectory["t"], recorded.trajectory["x"], 0.5)
+    assert from_samples["forward_speed"] == pytest.approx(recorded.summary["forward_speed"],
+                                                          rel=1e-12)
+    assert recorded.summary["speed_window_s"] == [2.0, 12.0]

@@ -77,22 +77,30 @@ def speed_window(duration: float, frequency: float,
     return max(0.0, end - periods * period), end
 
 
-def planar_speeds(t: np.ndarray, x: np.ndarray, frequency: float,
-                  periods: int = SPEED_PERIODS) -> dict[str, float]:
-    """m/s, ``forward_speed`` and ``lateral_speed``: the centre of mass's displacement over
-    the last ``periods`` full periods of the samples (t (C,), x (C, N, 2)) divided by their
-    duration, along the initial heading and across it (to the left)."""
-    start, end = speed_window(float(t[-1]), frequency, periods)
-    if end <= start:
+def speeds_between(start: float, end: float, com_start: np.ndarray, com_end: np.ndarray,
+                   x0: np.ndarray) -> dict[str, Any]:
+    """m/s, ``forward_speed`` and ``lateral_speed``: the centre of mass's displacement from
+    ``com_start`` (at ``start``, s) to ``com_end`` (at ``end``) divided by ``end - start``,
+    along the chain's initial heading and across it (to the left), from its initial positions
+    x0 (N, 2); NaN for an empty window."""
+    if not end > start:
         return {"forward_speed": math.nan, "lateral_speed": math.nan,
-                "speed_window_s": [start, end]}
-    com = centre_of_mass(x)
-    at = np.array([[np.interp(s, t, com[:, k]) for k in range(2)] for s in (start, end)])
-    forward, left = heading_frame(x[0])
-    displacement = at[1] - at[0]
+                "speed_window_s": [float(start), float(end)]}
+    forward, left = heading_frame(x0)
+    displacement = np.asarray(com_end) - np.asarray(com_start)
     return {"forward_speed": float(displacement @ forward / (end - start)),
             "lateral_speed": float(displacement @ left / (end - start)),
             "speed_window_s": [float(start), float(end)]}
+
+
+def planar_speeds(t: np.ndarray, x: np.ndarray, frequency: float,
+                  periods: int = SPEED_PERIODS) -> dict[str, Any]:
+    """:func:`speeds_between` over the last ``periods`` full periods of samples (t (C,),
+    x (C, N, 2)), the centre of mass interpolated at the window's ends."""
+    start, end = speed_window(float(t[-1]), frequency, periods)
+    com = centre_of_mass(x)
+    at = [np.array([np.interp(s, t, com[:, k]) for k in range(2)]) for s in (start, end)]
+    return speeds_between(start, end, at[0], at[1], x[0])
 
 
 def simulate_planar(scenario: Scenario, backend: str = "ode", *,
@@ -109,11 +117,18 @@ def simulate_planar(scenario: Scenario, backend: str = "ode", *,
     loop.sample(0.0, physics, samples)
     error, interrupted = None, False
     step = 0
+    # the speed window's ends as steps: each stretch stops there, and the centre of mass is
+    # taken (with or without a recording)
+    window = speed_window(scenario.duration, loop.frequency)
+    marks = [round(bound / loop.dt) for bound in window]
+    com_at: dict[int, np.ndarray] = {}
+    if marks[0] == 0:
+        com_at[0] = centre_of_mass(physics.x[0])
     gain_limit = planar_max_gain(scenario) if loop.controlled else math.inf
     start = time.perf_counter()
     try:
         while step < steps:
-            stop = min(steps, step + STRETCH_STEPS)
+            stop = min([steps, step + STRETCH_STEPS] + [m for m in marks if m > step])
             try:
                 step, reason = loop.advance(physics, step, stop, record_every, samples)
             except ZeroDivisionError:  # two points on top of each other: a degenerate chain
@@ -129,6 +144,8 @@ def simulate_planar(scenario: Scenario, backend: str = "ode", *,
                     step * loop.dt, f"the gain k = {gain:.4g} N/m passed the explicit step's "
                     f"stable limit {gain_limit:.4g} N/m (mjworm.sim.planar_run.planar_max_gain"
                     "); take a smaller integration.dt or controller.kappa")
+            if step in marks:
+                com_at[step] = centre_of_mass(physics.x[0])
             if progress is not None:
                 progress(step * loop.dt)
     except SimulationDiverged as exc:
@@ -146,6 +163,10 @@ def simulate_planar(scenario: Scenario, backend: str = "ode", *,
         trajectory = {}
     summary = planar_summary(scenario, backend, loop, physics, step * loop.dt, trajectory,
                              x0[0], wall)
+    if all(m in com_at for m in marks):
+        summary.update(speeds_between(*window, com_at[marks[0]], com_at[marks[1]], x0[0]))
+    else:  # stopped before the window's end
+        summary.update(speeds_between(window[0], window[0], x0[0], x0[0], x0[0]))
     if error:
         summary["error"] = error
     if interrupted:
@@ -170,10 +191,7 @@ def planar_summary(scenario: Scenario, backend: str, loop: PlanarLoop,
         "mean_distance": float(com @ forward),
         "lateral_distance": float(com @ left),
     }
-    if trajectory:
-        summary.update(planar_speeds(trajectory["t"], trajectory["x"], loop.frequency))
-    else:
-        summary.update(forward_speed=math.nan, lateral_speed=math.nan)
+    summary.update(forward_speed=math.nan, lateral_speed=math.nan, speed_window_s=None)
     summary.update({
         "max_abs_actuator_force": float(np.max(np.abs(trajectory["axial_force"])))
         if trajectory else 0.0,
