@@ -153,3 +153,17 @@ def test_cli_arguments_and_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixt
     assert "2 %" in out and "0.05 m" in out  # the tolerances are printed
     assert cli.main(["validate", str(path), "--set", "worm.n=1"]) == 2
     assert "worm.n" in capsys.readouterr().err
+
+
+def test_a_planar_scenario_is_validated_on_its_own_quantities():
+    """A planar body compares its speeds, distances and torques (not the line's spike forces),
+    and passes on the snake."""
+    from mjworm.sim.scenario import load
+    from mjworm.studies.validate import PLANAR_QUANTITIES, compare, format_report
+
+    report = compare(load("elastica_snake", ["duration=12.0"]))
+    assert report.mode == "planar"
+    assert [r.quantity for r in report.rows] == list(PLANAR_QUANTITIES)
+    assert report.ok, format_report(report)
+    assert report.row("forward_speed").ode > 0.01
+    assert "body = planar" in format_report(report)

@@ -38,6 +38,17 @@ QUANTITIES: dict[str, str] = {
     "gain_max": "N/m",
 }
 
+#: Quantities compared for a planar body (worm.body = "planar"), with their units.
+PLANAR_QUANTITIES: dict[str, str] = {
+    "forward_speed": "m/s",
+    "mean_distance": "m",
+    "max_abs_dx": "m",
+    "max_abs_bending_torque": "N m",
+    "gain_final": "N/m",
+    "gain_max": "N/m",
+}
+UNITS = {**QUANTITIES, **PLANAR_QUANTITIES}
+
 _FLOOR = 1e-9  # absolute slack for quantities that are zero on both backends
 
 
@@ -57,16 +68,22 @@ def _contact_tolerances() -> dict[str, Tolerance]:
 
 
 #: Tolerances per spike mode: 0.5 % and 1 cm for "exact", 2 % and 5 cm for "ratchet"; for
-#: MuJoCo's own contact friction ("contact") 2 % and 2 cm, and the peak forces not compared.
+#: MuJoCo's own contact friction ("contact") 2 % and 2 cm, and the peak forces not compared;
+#: for a planar body 2 % and 2 cm (its engines agree to first order in dt, docs/planar.md).
 TOLERANCES: dict[str, dict[str, Tolerance]] = {
     "exact": _tolerances(0.005, 0.01),
     "ratchet": _tolerances(0.02, 0.05),
     "contact": _contact_tolerances(),
+    "planar": {q: Tolerance(relative=0.02, absolute=_FLOOR) if q != "max_abs_dx"
+               else Tolerance(absolute=0.02) for q in PLANAR_QUANTITIES},
 }
 
 
 def scenario_mode(scenario: Scenario) -> str:
-    """The key of :data:`TOLERANCES` for a scenario: "contact", or its spike mode."""
+    """The key of :data:`TOLERANCES` for a scenario: "planar", "contact", or its spike
+    mode."""
+    if scenario.worm.body == "planar":
+        return "planar"
     ground = scenario.ground
     if ground.model == "coulomb" and ground.solver == "contact":
         return "contact"
@@ -115,12 +132,13 @@ def _row(quantity: str, ode: float, mujoco: float, tolerance: Tolerance) -> Row:
     deviation = abs(mujoco - ode)
     allowed = tolerance.relative * abs(ode) + tolerance.absolute
     ok = math.isfinite(deviation) and deviation <= allowed
-    return Row(quantity=quantity, unit=QUANTITIES[quantity], ode=ode, mujoco=mujoco,
+    return Row(quantity=quantity, unit=UNITS[quantity], ode=ode, mujoco=mujoco,
                deviation=deviation, tolerance=tolerance, ok=ok)
 
 
 def max_trajectory_deviation(x_ode: np.ndarray, x_mujoco: np.ndarray) -> float:
-    """m, the largest ``|x_i(t)|`` difference over the common samples (T, N)."""
+    """m, the largest ``|x_i(t)|`` difference over the common samples (T, N), or of any
+    coordinate of a planar body's (T, N, 2)."""
     samples = min(len(x_ode), len(x_mujoco))
     if samples == 0:
         return math.nan
@@ -144,7 +162,7 @@ def compare(scenario: Scenario,
         errors.append(f"the runs recorded {len(ode.trajectory['t'])} and "
                       f"{len(mj.trajectory['t'])} samples")
     rows = []
-    for quantity in QUANTITIES:
+    for quantity in PLANAR_QUANTITIES if mode == "planar" else QUANTITIES:
         if quantity == "max_abs_dx":
             dx = max_trajectory_deviation(ode.trajectory["x"], mj.trajectory["x"])
             rows.append(_row(quantity, 0.0, dx, tolerances[quantity]))
@@ -171,9 +189,12 @@ def format_report(report: Report) -> str:
     sc = report.scenario
     lines = [
         f"validate {sc.name}: N = {sc.worm.n}, slope {sc.ramp.slope_deg:g} deg, "
-        f"{sc.duration:g} s, dt = {sc.integration.dt:g} s, spikes = {report.mode}"
+        f"{sc.duration:g} s, dt = {sc.integration.dt:g} s, "
+        + (f"body = planar ({sc.ground.friction_set} friction)" if report.mode == "planar"
+           else f"spikes = {report.mode}")
         + (f", ground = {sc.ground.model} (mu {sc.ground.mu_forward:g} / "
-           f"{sc.ground.mu_backward:g})" if sc.ground.model != "spikes" else ""),
+           f"{sc.ground.mu_backward:g})" if sc.ground.model != "spikes"
+           and report.mode != "planar" else ""),
         f"{'quantity':<28}{'ode':>14}{'mujoco':>14}{'deviation':>12}{'rel':>10}"
         f"{'tolerance':>16}  ok",
     ]

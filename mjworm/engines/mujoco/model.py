@@ -100,7 +100,7 @@ def prefix(batch: int, worm: int) -> str:
     return "" if batch == 1 else f"w{worm}/"
 
 
-def _assets(spec: mujoco.MjSpec) -> None:
+def assets(spec: mujoco.MjSpec) -> None:
     sky = spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
                            builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
                            width=256, height=256)
@@ -221,21 +221,41 @@ def _check_sizes(worm: WormParams, layout: SceneLayout) -> None:
                              f"model holds ({MAX_MODEL_SIZE:g})")
 
 
+def new_spec(scenario: Scenario, batch: int, name: str) -> mujoco.MjSpec:
+    """An MjSpec with what every mjworm model shares: its name (``_b{B}`` for a batch),
+    angles in radians, explicit limits only, the Euler integrator at the scenario's step."""
+    if not isinstance(batch, int) or batch < 1:
+        raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
+    spec = mujoco.MjSpec()
+    spec.modelname = name + (f"_b{batch}" if batch > 1 else "")
+    spec.compiler.degree = False
+    spec.compiler.autolimits = False
+    spec.option.timestep = scenario.integration.dt
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    return spec
+
+
+def set_visual(spec: mujoco.MjSpec, *, zfar: float, znear: float | None = None) -> None:
+    """The offscreen size (1280 x 720), no shadows, the headlight, the far (and near) clip."""
+    vis = spec.visual
+    vis.global_.offwidth = 1280
+    vis.global_.offheight = 720
+    vis.quality.shadowsize = 0
+    vis.headlight.ambient = [0.35, 0.35, 0.35]
+    vis.headlight.diffuse = [0.5, 0.5, 0.5]
+    if znear is not None:
+        vis.map.znear = znear
+    vis.map.zfar = zfar
+
+
 def build_spec(scenario: Scenario, batch: int = 1,
                layout: SceneLayout | None = None) -> mujoco.MjSpec:
     """The MjSpec of ``batch`` independent worm chains of the scenario, side by side."""
-    if not isinstance(batch, int) or batch < 1:
-        raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
     layout = layout or SceneLayout()
     worm = scenario.worm
     _check_sizes(worm, layout)
-    spec = mujoco.MjSpec()
-    spec.modelname = f"mjworm_n{worm.n}" + (f"_b{batch}" if batch > 1 else "")
-    spec.compiler.degree = False
-    spec.compiler.autolimits = False
+    spec = new_spec(scenario, batch, f"mjworm_n{worm.n}")
     opt = spec.option
-    opt.timestep = scenario.integration.dt
-    opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     opt.gravity = [0.0, 0.0, -scenario.ramp.gravity]
     opt.disableflags = (mujoco.mjtDisableBit.mjDSBL_CONTACT
                         | mujoco.mjtDisableBit.mjDSBL_EULERDAMP
@@ -252,14 +272,8 @@ def build_spec(scenario: Scenario, batch: int = 1,
         # the exact ground law goes in through qfrc_applied: unlimited joints and no contacts
         # leave MuJoCo no constraint to make or solve, so its constraint stage is skipped
         opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
-    vis = spec.visual
-    vis.global_.offwidth = 1280
-    vis.global_.offheight = 720
-    vis.quality.shadowsize = 0
-    vis.headlight.ambient = [0.35, 0.35, 0.35]
-    vis.headlight.diffuse = [0.5, 0.5, 0.5]
-    vis.map.zfar = 200.0
-    _assets(spec)
+    set_visual(spec, zfar=200.0)
+    assets(spec)
     world = spec.worldbody
     width = (batch - 1) * layout.chain_spacing
     world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE,

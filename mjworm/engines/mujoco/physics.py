@@ -90,6 +90,14 @@ def _native_library() -> str | None:
 
 
 NATIVE_LIBRARY = _native_library()
+
+
+def require_native_library() -> None:
+    """A RuntimeError, saying where it looked, if MuJoCo's C library was not found."""
+    if NATIVE_LIBRARY is None:
+        raise RuntimeError("MuJoCo's native library (libmujoco) was not found next to the "
+                           f"mujoco package in {os.path.dirname(mujoco.__file__)}; "
+                           "use the ODE backend")
 _MODEL_DATA = types.void(types.intp, types.intp)  # void f(const mjModel*, mjData*)
 mj_step = types.ExternalFunction("mj_step", _MODEL_DATA)
 mj_step1 = types.ExternalFunction("mj_step1", _MODEL_DATA)
@@ -249,10 +257,7 @@ class MujocoPhysics:
 
     def __init__(self, scenario: Scenario, *, x0: np.ndarray,
                  layout: mjcf.SceneLayout | None = None) -> None:
-        if NATIVE_LIBRARY is None:
-            raise RuntimeError("MuJoCo's native library (libmujoco) was not found next to the "
-                               f"mujoco package in {os.path.dirname(mujoco.__file__)}; "
-                               "use the ODE backend")
+        require_native_library()
         worm = scenario.worm
         x0 = np.array(x0, dtype=float)
         if x0.ndim != 2 or x0.shape[1] != worm.n:

@@ -31,7 +31,6 @@ and ``qfrc_applied = J^T R`` (:func:`generalized_force_into`). Then MuJoCo's Eul
 from __future__ import annotations
 
 import math
-import os
 from typing import NamedTuple
 
 import mujoco
@@ -46,7 +45,6 @@ from mjworm.core.planar_ground import PlanarGround, planar_ground
 from mjworm.core.planar_loop import planar_physics_step
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.physics import (
-    NATIVE_LIBRARY,
     mj_checkAcc,
     mj_Euler,
     mj_fwdAcceleration,
@@ -54,6 +52,7 @@ from mjworm.engines.mujoco.physics import (
     mj_fwdConstraint,
     mj_sensorAcc,
     mj_step1,
+    require_native_library,
 )
 from mjworm.errors import SimulationDiverged
 
@@ -148,16 +147,9 @@ def _add_planar_chain(spec: mujoco.MjSpec, n: int, name: str, *, mass: float,
 
 def planar_scene_spec(scenario: Scenario, batch: int = 1) -> mujoco.MjSpec:
     """The MjSpec of ``batch`` planar chains of the scenario on the ramp's plane."""
-    if not isinstance(batch, int) or batch < 1:
-        raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
     worm = scenario.worm
-    spec = mujoco.MjSpec()
-    spec.modelname = f"mjworm_planar_n{worm.n}" + (f"_b{batch}" if batch > 1 else "")
-    spec.compiler.degree = False
-    spec.compiler.autolimits = False
+    spec = mjcf.new_spec(scenario, batch, f"mjworm_planar_n{worm.n}")
     opt = spec.option
-    opt.timestep = scenario.integration.dt
-    opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     slope = math.radians(scenario.ramp.slope_deg)
     g = scenario.ramp.gravity
     opt.gravity = [-g * math.sin(slope), 0.0, -g * math.cos(slope)]
@@ -165,16 +157,9 @@ def planar_scene_spec(scenario: Scenario, batch: int = 1) -> mujoco.MjSpec:
                         | mujoco.mjtDisableBit.mjDSBL_EULERDAMP
                         | mujoco.mjtDisableBit.mjDSBL_AUTORESET
                         | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-    vis = spec.visual
-    vis.global_.offwidth = 1280
-    vis.global_.offheight = 720
-    vis.quality.shadowsize = 0
-    vis.headlight.ambient = [0.35, 0.35, 0.35]
-    vis.headlight.diffuse = [0.5, 0.5, 0.5]
     length = (worm.n - 1) * worm.rest_length
-    vis.map.znear = 0.001
-    vis.map.zfar = 200.0 * length
-    mjcf._assets(spec)
+    mjcf.set_visual(spec, zfar=200.0 * length, znear=0.001)
+    mjcf.assets(spec)
     spec.material("ramp").texrepeat = [2.0 / length, 2.0 / length]  # half a body a square
     world = spec.worldbody
     width = (batch - 1) * CHAIN_SPACING * length
@@ -351,10 +336,7 @@ class PlanarMujocoPhysics:
     """B planar chains in one MuJoCo model; positions and velocities (B, N, 2)."""
 
     def __init__(self, scenario: Scenario, *, x0: np.ndarray) -> None:
-        if NATIVE_LIBRARY is None:
-            raise RuntimeError("MuJoCo's native library (libmujoco) was not found next to the "
-                               f"mujoco package in {os.path.dirname(mujoco.__file__)}; "
-                               "use the ODE backend")
+        require_native_library()
         worm = scenario.worm
         x0 = np.array(x0, dtype=float)
         if x0.ndim != 3 or x0.shape[1:] != (worm.n, 2):
