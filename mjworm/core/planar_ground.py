@@ -33,8 +33,8 @@ ones.
 
        g(phi) = cos(phi) (f_n - k N c sin(phi)) / a - sin(phi) (f_t - k N a cos(phi)) / c = 0,
 
-   solved by bisection on the quarter of ``phi`` with the signs of ``(f_t, f_n)``, which ``u+``
-   and ``w+`` keep (:func:`planar_coulomb_velocity`). It has one solution: ``v+`` minimises the
+   solved by Newton's method kept inside the quarter of ``phi`` with the signs of
+   ``(f_t, f_n)``, which ``u+`` and ``w+`` keep (:func:`planar_coulomb_velocity`). It has one solution: ``v+`` minimises the
    strictly convex ``m |v - v_free|^2 / 2 + dt N sqrt(a^2 u^2 + c^2 w^2)``.
 
 **The 1D limit.** A free velocity along ``t`` (``f_n = 0``) is the 1D law exactly: the kernel
@@ -54,8 +54,8 @@ from mjworm.core.kernel import kernel
 from mjworm.core.params import GroundParams
 from mjworm.errors import ParameterError
 
-#: Bisection steps of the sliding direction: the bracket of width pi/2 halves to below
-#: 1e-16 rad.
+#: The most steps of the sliding direction's solve (Newton's, bracketed; a bisection alone
+#: would take these to narrow pi/2 to 1e-16 rad).
 BISECTION_STEPS = 60
 
 
@@ -121,13 +121,25 @@ def planar_coulomb_velocity(free_t: float, free_n: float, normal: float, mass: f
         else:
             low, high = (0.5 * math.pi, math.pi) if free_n > 0.0 else \
                 (-math.pi, -0.5 * math.pi)
-        for _ in range(BISECTION_STEPS):
-            middle = 0.5 * (low + high)
-            if _mismatch(middle, free_t, free_n, kn, a, c) > 0.0:
-                low = middle
-            else:
-                high = middle
+        # Newton's method on g, kept inside the bracket (a bisection step where it would
+        # leave it): g falls through its one root in the quarter
         phi = 0.5 * (low + high)
+        for _ in range(BISECTION_STEPS):
+            value = _mismatch(phi, free_t, free_n, kn, a, c)
+            if value > 0.0:
+                low = phi
+            else:
+                high = phi
+            cos, sin = math.cos(phi), math.sin(phi)
+            slope = (-sin * (free_n - kn * c * sin) - kn * c * cos * cos) / a \
+                - (cos * (free_t - kn * a * cos) + kn * a * sin * sin) / c
+            new = phi - value / slope if slope != 0.0 else 0.5 * (low + high)
+            if not low <= new <= high:
+                new = 0.5 * (low + high)
+            if abs(new - phi) <= 1e-15:
+                phi = new
+                break
+            phi = new
         force_t = -normal * a * math.cos(phi)
         force_n = -normal * c * math.sin(phi)
         return free_t + k * force_t, free_n + k * force_n, force_t, force_n
