@@ -27,7 +27,7 @@ from mjworm.sim import run as runner
 from mjworm.sim import scenario as scenarios
 from mjworm.suite import worm
 
-TASKS = suite.ALL_TASKS
+TASKS = tuple((domain, task) for domain, task in suite.ALL_TASKS if domain == "worm")
 OBJECT_TYPES = (("body", "nbody"), ("joint", "njnt"), ("geom", "ngeom"), ("site", "nsite"),
                 ("camera", "ncam"), ("light", "nlight"), ("mesh", "nmesh"),
                 ("hfield", "nhfield"), ("texture", "ntex"), ("material", "nmat"),
@@ -71,14 +71,15 @@ def test_registry_holds_the_five_paper_examples_and_the_gait_task():
     names = {task for _, task in TASKS}
     assert names == {"example1", "example2", "example3", "example4", "example5", "gait"}
     assert set(suite.PAPER) == {("worm", f"example{i}") for i in range(1, 6)}
-    assert set(suite.BENCHMARKING) <= set(TASKS)
-    assert set(suite.EXTRA) == set(TASKS) - set(suite.BENCHMARKING)
+    assert set(suite.BENCHMARKING) <= set(suite.ALL_TASKS)
+    assert set(suite.EXTRA) == set(suite.ALL_TASKS) - set(suite.BENCHMARKING)
     assert suite.TASKS_BY_DOMAIN["worm"] == tuple(task for _, task in TASKS)
+    assert set(suite.ALL_TASKS) - set(TASKS) == {("snake", "crawl"), ("snake", "reach")}
 
 
 def test_unknown_domain_or_task_is_named():
-    with pytest.raises(ValueError, match="'snake'"):
-        suite.load("snake", "example1")
+    with pytest.raises(ValueError, match="'fish'"):
+        suite.load("fish", "example1")
     with pytest.raises(ValueError, match="'example9'"):
         suite.load("worm", "example9")
 

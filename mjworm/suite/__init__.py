@@ -17,10 +17,10 @@ from collections.abc import Mapping
 import numpy as np
 
 from mjworm.errors import ParameterError, short_repr
-from mjworm.suite import worm
+from mjworm.suite import snake, worm
 from mjworm.suite.policies import PaperPolicy, TransitionPolicy
 
-_DOMAINS = {"worm": worm}
+_DOMAINS = {"snake": snake, "worm": worm}
 
 
 def _get_tasks(tag: str | None) -> tuple[tuple[str, str], ...]:

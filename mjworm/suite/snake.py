@@ -1,0 +1,629 @@
+"""Snake domain: a planar chain (``worm.body = "planar"``) driven by the agent's bending torques.
+
+In the style of dm_control's ``suite/swimmer.py``: a :class:`Physics` subclass names the
+quantities, two :class:`~dm_control.suite.base.Task` subclasses define observations and reward,
+and factories registered in :data:`SUITE` build the environments. The body is the scenario's
+planar chain, by default PyElastica's continuum snake (``tasks/elastica_snake.toml``: N = 21
+points, 0.35 m, on its anisotropic Froude-number friction) with ``controller.enabled = false``
+and ``gait.reference = "serpenoid"``, so that the planar loop leaves the actuators to the agent,
+and with its bending joints damped (:func:`critical_bending_damping`: the rod's chain has no
+bending damping, and a random agent's torques would tear it apart).
+
+Tasks (tag ``benchmarking``):
+
+- ``crawl``: move forward, along the initial heading +x, as fast as possible.
+- ``reach``: bring the centre of mass onto a target point on the ramp, drawn at every episode
+  start ``U(1, 2.5)`` body lengths from the starting centre of mass, within 60 degrees of
+  the initial heading (ahead and to both sides).
+
+**Action.** The N-2 bending torques tau_i (N m, at the inner points, positive bends the chain
+to the left, as :mod:`mjworm.core.planar_body`), normalised to [-1, 1] times ``torque_bound``
+(default :data:`TORQUE_BOUND` = 5e-3 N m: PyElastica's muscle-torque spline peaks at 4.2e-3
+N m). With ``axial_force_bound`` (N) the N-1 axial tensions u_j follow the torques, normalised
+the same way. ``physical_actions=True``: the action in N m (and N). The action is held over
+the control step (:data:`CONTROL_TIMESTEP` = 0.02 s, 50 physics steps of 4e-4 s).
+
+**Physics.** Each physics step is one step of the planar loop
+(:meth:`mjworm.core.planar_loop.PlanarLoop.advance`) on the planar engine of ``backend``:
+``"mujoco"`` (:class:`~mjworm.engines.mujoco.planar.PlanarMujocoPhysics`, the default) or
+``"ode"`` (:class:`~mjworm.engines.ode_planar.PlanarOdePhysics`). The dm_control physics
+wraps the planar MuJoCo scene (:func:`~mjworm.engines.mujoco.planar.planar_scene_spec`, with
+a target site and an ``overview`` camera added) as a display: after every step its ``qpos``
+is set from the engine's positions (:func:`~mjworm.engines.mujoco.planar.joint_positions`),
+so ``physics.render(camera_id="top")`` shows the chain on either engine.
+
+**Start.** The chain lies at rest along +x with the head at the origin, each bending angle
+drawn from ``U(-start_noise, start_noise)`` (0.02 rad; the link lengths exactly l0).
+
+**Observations** (float64, translation-invariant, in the frame of the initial heading: x
+forward, y to the left): ``positions`` (N, 2) relative to the centre of mass, ``velocities``
+(N, 2), ``bending_angles`` and ``bending_rates`` (N-2,), ``com_velocity`` (2,); ``reach``
+adds ``target`` (2,), the vector from the centre of mass to the target.
+
+**Rewards** per control step, in [0, 1]::
+
+    crawl:  r = clip(v / v_ref, 0, 1) * (1 - w mean(a_k^2))
+    reach:  r = tolerance(|target - com|, bounds=(0, radius), margin, sigmoid="linear")
+
+with ``v`` the centre of mass's forward displacement over the step divided by its duration,
+``v_ref`` = ``reference_speed`` (0.03 m/s, about PyElastica's snake's 0.028 m/s), ``a`` the
+normalised action (clipped to [-1, 1]) and ``w`` = ``control_cost`` (0.1): a full-amplitude
+action costs at most a tenth of the reward (dm_control's walker puts its control cost the same
+way, as a factor, so the reward stays in [0, 1]). The reach reward is 1 within ``radius``
+(0.2 body lengths) of the target and falls linearly to 0 at ``margin`` (3 body lengths) beyond
+it; with ``terminate_at_target=True`` the episode ends (discount 0) once the centre of mass is
+within ``radius``.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco as mj
+import numpy as np
+from dm_control import mujoco
+from dm_control.mujoco import wrapper
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_control.utils import containers, rewards
+from dm_env import specs
+
+from mjworm.core.loop import StopReason, all_finite
+from mjworm.core.params import Scenario
+from mjworm.core.planar_body import bending_angles_into, rod_chain
+from mjworm.core.planar_loop import PlanarLoop, straight_positions
+from mjworm.engines.mujoco.planar import PlanarMujocoPhysics, joint_positions, planar_scene_spec
+from mjworm.errors import ParameterError
+from mjworm.sim import scenario as scenarios
+from mjworm.sim.planar_run import centre_of_mass, heading_frame, make_planar_physics
+from mjworm.suite.worm import Environment, checked_action, task_scenario_overrides
+
+SUITE = containers.TaggedTasks()
+
+DEFAULT_SCENARIO = "elastica_snake"
+#: Set before the task's own overrides: the planar loop leaves the actuators to the agent.
+SNAKE_OVERRIDES = ("controller.enabled=false", 'gait.reference="serpenoid"')
+BACKENDS = ("mujoco", "ode")
+
+CONTROL_TIMESTEP = 0.02  # s, the agent's step
+CRAWL_TIME_LIMIT = 20.0  # s, 10 periods of PyElastica's 0.5 Hz wave
+REACH_TIME_LIMIT = 40.0  # s
+TORQUE_BOUND = 5e-3  # N m, the bending torque of a normalised action of 1
+REFERENCE_SPEED = 0.03  # m/s, forward speed at which the crawl reward saturates
+CONTROL_COST = 0.1  # -, the share of the crawl reward a full-amplitude action costs
+START_NOISE = 0.02  # rad, each bending angle of the start within +- this
+TARGET_DISTANCE = (1.0, 2.5)  # body lengths, range of the target's distance from the start
+TARGET_ANGLE_DEG = 60.0  # deg, the target's bearing from +x within +- this
+TARGET_RADIUS = 0.2  # body lengths, the reach reward is 1 within this distance
+REACH_MARGIN = 3.0  # body lengths beyond the radius, where the reach reward reaches 0
+
+
+def snake_scenario(name: str = DEFAULT_SCENARIO, n: int | None = None,
+                   overrides: Sequence[str] = (), *,
+                   bending_damping: float | str | None = "critical") -> Scenario:
+    """The planar scenario ``name`` with :data:`SNAKE_OVERRIDES`, then ``overrides``.
+
+    ``n`` re-divides the same rod into n points (:func:`mjworm.core.planar_body.rod_chain`:
+    the same length, mass, axial and bending stiffness), the rod being read back from the
+    scenario's chain. ``bending_damping`` (N m s/rad) sets ``worm.bending_damping``:
+    ``"critical"`` (the default) :func:`critical_bending_damping`, None the scenario's own;
+    an override of ``worm.bending_damping`` takes precedence. A scenario whose controller or
+    muscle torques would set the actuators is refused: the agent's actions would not hold.
+    """
+    overrides = task_scenario_overrides(overrides)
+    raw = scenarios.apply_overrides(scenarios.load_raw(scenarios.checked_name(name)),
+                                    [*SNAKE_OVERRIDES, *overrides])
+    scenarios.check_written(raw)
+    if n is not None:
+        raw = _resized_rod(raw, n)
+    try:
+        scenario = scenarios.from_dict(raw)
+    except ParameterError as exc:
+        if n is None or exc.key != "integration.dt":
+            raise
+        raise ParameterError("n", n, f"{exc.reason}; give a smaller step, e.g. overrides="
+                             "['integration.dt=2e-4']") from None
+    if scenario.worm.body != "planar":
+        raise ParameterError("worm.body", scenario.worm.body,
+                             'the snake tasks need a planar scenario (worm.body = "planar")')
+    if scenario.controller.enabled or scenario.gait.reference == "muscle_torque":
+        key = "controller.enabled" if scenario.controller.enabled else "gait.reference"
+        value = getattr(scenario.controller if key == "controller.enabled" else scenario.gait,
+                        key.split(".")[1])
+        raise ParameterError(key, value, "the snake tasks need controller.enabled = false "
+                             'and a gait reference other than "muscle_torque": the agent '
+                             "sets the actuators")
+    overridden = any(scenarios.parse_override(o)[0] == "worm.bending_damping"
+                     for o in overrides)
+    if bending_damping is not None and not overridden:
+        if bending_damping == "critical":
+            bending_damping = critical_bending_damping(scenario)
+        elif not (isinstance(bending_damping, int | float) and not isinstance(
+                bending_damping, bool) and 0 <= bending_damping < math.inf):
+            raise ParameterError("bending_damping", bending_damping,
+                                 'must be "critical", None or a number >= 0 N m s/rad')
+        worm = dataclasses.replace(scenario.worm, bending_damping=float(bending_damping))
+        scenario = dataclasses.replace(scenario, worm=worm)
+    _check_damped_step(scenario)
+    return scenario
+
+
+def critical_bending_damping(scenario: Scenario) -> float:
+    """N m s/rad, the bending damping that damps the chain's fastest bending mode critically:
+    ``l0 sqrt(k_b m) / 2`` (2.4e-5 for the elastica snake).
+
+    The chain as PyElastica's rod has none (its rotation damper acts on the elements' tiny
+    rotational inertia), and without it a random agent's torques pump the bending modes
+    (32 Hz and up, damped only by the friction) until the chain tears itself apart: a step
+    change of the torque sets a joint ringing at ``tau / k_b`` rad. The travelling wave's
+    forward speed hardly changes with it (about 4 % faster).
+    """
+    worm = scenario.worm
+    return 0.5 * worm.rest_length * math.sqrt(worm.bending_stiffness * worm.mass)
+
+
+def _check_damped_step(scenario: Scenario) -> None:
+    """The explicit step's bound on the joints' damping: ``16 d_b dt / (m l0^2) < 2`` (the
+    fastest bending mode's), and ``4 d dt / m < 2`` (the links')."""
+    worm, dt = scenario.worm, scenario.integration.dt
+    bending = worm.mass * worm.rest_length ** 2 / (8.0 * dt)
+    if worm.bending_damping >= bending:
+        raise ParameterError("worm.bending_damping", worm.bending_damping,
+                             f"too large for the explicit step of dt = {dt:g} s: it needs "
+                             f"less than m l0^2 / (8 dt) = {bending:.3g} N m s/rad")
+    axial = worm.mass / (2.0 * dt)
+    if worm.damping >= axial:
+        raise ParameterError("worm.damping", worm.damping,
+                             f"too large for the explicit step of dt = {dt:g} s: it needs "
+                             f"less than m / (2 dt) = {axial:.3g} N s/m")
+
+
+def _resized_rod(raw: dict[str, Any], n: int) -> dict[str, Any]:
+    """``raw`` with its chain re-divided into ``n`` points (the rod it stands for kept)."""
+    if not isinstance(n, int) or isinstance(n, bool) or n < 3:
+        raise ParameterError("n", n, "must be an integer >= 3 (the points of the chain)")
+    worm = scenarios.from_dict(raw).worm
+    if not (worm.stiffness > 0 and worm.bending_stiffness > 0):
+        raise ParameterError("n", n, "needs a rod: worm.stiffness and worm.bending_stiffness "
+                             "> 0 (mjworm.core.planar_body.rod_chain)")
+    radius = 2.0 * math.sqrt(worm.bending_stiffness / worm.stiffness)  # k_b / c = r^2 / 4
+    area = math.pi * radius * radius
+    length = (worm.n - 1) * worm.rest_length
+    chain = rod_chain(n, length=length, radius=radius,
+                      density=worm.mass * worm.n / (area * length),
+                      youngs_modulus=worm.stiffness * worm.rest_length / area,
+                      damping=worm.damping)
+    chain["bending_damping"] = worm.bending_damping
+    return {**raw, "worm": {**raw.get("worm", {}), **chain}}
+
+
+def display_spec(scenario: Scenario, target_radius: float | None = None) -> mj.MjSpec:
+    """The planar scene of the scenario's chain (:func:`planar_scene_spec`) with a fixed
+    ``overview`` camera above the region of the reach targets and, for ``target_radius`` (m),
+    a disc site ``target`` on the ground (moved by :meth:`Physics.set_target`)."""
+    spec = planar_scene_spec(scenario)
+    worm = scenario.worm
+    length = (worm.n - 1) * worm.rest_length
+    spec.modelname = f"mjworm_snake_n{worm.n}"
+    spec.worldbody.add_camera(name="overview", pos=[length, 0.0, 5.0 * length],
+                              xyaxes=[1, 0, 0, 0, 1, 0])
+    if target_radius is not None:
+        spec.worldbody.add_site(name="target", type=mj.mjtGeom.mjGEOM_CYLINDER,
+                                size=[target_radius, 0.05 * worm.rest_length, 0.0],
+                                pos=[0.0, 0.0, -0.2 * worm.rest_length],
+                                rgba=[0.3, 0.75, 0.35, 0.8])
+    return spec
+
+
+class Physics(mujoco.Physics):
+    """The snake's physics: the planar loop on its engine, the MuJoCo scene as its display.
+
+    Build it with :meth:`from_scenario`. :meth:`step` runs the planar loop on the engine
+    (:attr:`engine`) with the actuator outputs of :meth:`set_control` held; the MuJoCo data
+    of this Physics only shows the state (``qpos``; ``qvel`` stays 0), for rendering and
+    named access. Quantities are in the ramp's plane (x up the slope, y across), head first.
+    """
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, backend: str = "mujoco",
+                      target_radius: float | None = None) -> Physics:
+        """The physics of the scenario's chain on ``backend``, straight along +x at rest."""
+        if backend not in BACKENDS:
+            raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
+        model = display_spec(scenario, target_radius).compile()
+        physics = cls(wrapper.MjData(mj.MjData(model)))
+        physics.scenario = scenario
+        physics.backend = backend
+        physics.engine = make_planar_physics(scenario, backend, straight_positions(scenario))
+        physics.start_at(straight_positions(scenario)[0])
+        return physics
+
+    def start_at(self, x0: np.ndarray) -> None:
+        """Put the chain at rest at positions x0 (N, 2) in m, with no actuation; time 0."""
+        engine, rest_length = self.engine, self.scenario.worm.rest_length
+        engine.x[0] = x0
+        engine.v[:] = 0.0
+        engine.ground_force[:] = 0.0
+        if isinstance(engine, PlanarMujocoPhysics):
+            mj.mj_resetData(engine.model, engine.data)
+            engine.state.qpos[0] = joint_positions(x0, rest_length)
+            mj.mj_forward(engine.model, engine.data)
+        self.loop = PlanarLoop(self.scenario)
+        self._samples = self.loop.new_samples(1)
+        self._steps = 0
+        self._last_steps = 0
+        self._com_start = self.centre_of_mass()
+        self._com_before = self._com_start.copy()
+        self._show()
+
+    def _show(self) -> None:
+        """The engine's positions into the display's ``qpos``, and its kinematics."""
+        self.data.qpos[:] = joint_positions(self.engine.x[0], self.scenario.worm.rest_length)
+        self.data.qvel[:] = 0.0
+        self.data.time = self.time()
+        mj.mj_fwdPosition(self.model.ptr, self.data.ptr)
+
+    def reset(self, keyframe_id=None) -> None:
+        """Back to the straight chain at rest along +x (:meth:`start_at`)."""
+        if keyframe_id is not None:
+            raise ValueError(f"keyframe_id = {keyframe_id!r}: the snake model has no keyframes")
+        mj.mj_resetData(self.model.ptr, self.data.ptr)
+        self.start_at(straight_positions(self.scenario)[0])
+
+    def copy(self, share_model=False):
+        """Not supported: the state lives in the planar engine, outside this MjData."""
+        raise NotImplementedError("snake Physics cannot be copied; build a new one with "
+                                  "Physics.from_scenario and replay the actions")
+
+    def set_control(self, control) -> None:
+        """Hold the actuator outputs (2N-3,) for the next steps: the N-1 axial tensions u_j
+        (N) then the N-2 bending torques tau_i (N m). The display's ``ctrl`` shows them with
+        the motors' sign (``-u``, ``-tau``, as the MuJoCo engine applies them)."""
+        control = np.asarray(control, dtype=float)
+        links = self.scenario.worm.n - 1
+        self.loop.signals.axial_force[0] = control[:links]
+        self.loop.signals.bending_torque[0] = control[links:]
+        self.data.ctrl[:] = -control
+
+    def set_target(self, target: np.ndarray) -> None:
+        """Move the display's ``target`` site to the point (2,) in m (if it has one)."""
+        site = mj.mj_name2id(self.model.ptr, mj.mjtObj.mjOBJ_SITE, "target")
+        if site >= 0:
+            self.model.site_pos[site, :2] = target
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance ``nstep`` physics steps of dt as one compiled stretch of the planar loop."""
+        start = self._steps
+        self._com_before = self.centre_of_mass()
+        try:
+            stop, reason = self.loop.advance(self.engine, start, start + nstep, 0,
+                                             self._samples)
+        except ZeroDivisionError:  # two points on top of each other
+            raise control.PhysicsError("the planar chain degenerated (two points met)") \
+                from None
+        self._steps, self._last_steps = stop, stop - start
+        if reason == StopReason.FAULT:
+            raise control.PhysicsError(f"the {self.backend} engine warned at t = "
+                                       f"{self.time():.6g} s")
+        if not (all_finite(self.engine.x) and all_finite(self.engine.v)):
+            raise control.PhysicsError(f"the planar state is not finite at t = "
+                                       f"{self.time():.6g} s")
+        self._show()
+
+    def timestep(self) -> float:
+        """s, the engine's step dt."""
+        return self.scenario.integration.dt
+
+    def time(self) -> float:
+        """s, elapsed time: physics steps times dt (exact)."""
+        return self._steps * self.scenario.integration.dt
+
+    def steps(self) -> int:
+        """Physics steps taken since the start."""
+        return self._steps
+
+    def last_step_duration(self) -> float:
+        """s, the time the last :meth:`step` call advanced."""
+        return self._last_steps * self.scenario.integration.dt
+
+    def positions(self) -> np.ndarray:
+        """m, the points' positions (N, 2), head first."""
+        return self.engine.x[0].copy()
+
+    def velocities(self) -> np.ndarray:
+        """m/s, the points' velocities (N, 2)."""
+        return self.engine.v[0].copy()
+
+    def head_position(self) -> np.ndarray:
+        """m, the head's position (2,)."""
+        return self.engine.x[0, 0].copy()
+
+    def centre_of_mass(self) -> np.ndarray:
+        """m, the centre of mass (2,) (equal point masses)."""
+        return centre_of_mass(self.engine.x[0])
+
+    def com_velocity(self) -> np.ndarray:
+        """m/s, the centre of mass's velocity (2,)."""
+        return centre_of_mass(self.engine.v[0])
+
+    def displacement(self) -> np.ndarray:
+        """m, the centre of mass's displacement since the start (2,)."""
+        return self.centre_of_mass() - self._com_start
+
+    def step_displacement(self) -> np.ndarray:
+        """m, the centre of mass's displacement over the last :meth:`step` call (2,)."""
+        return self.centre_of_mass() - self._com_before
+
+    def link_lengths(self) -> np.ndarray:
+        """m, the link lengths |l_j| (N-1,)."""
+        x = self.engine.x[0]
+        return np.linalg.norm(x[:-1] - x[1:], axis=1)
+
+    def bending_angles_and_rates(self) -> tuple[np.ndarray, np.ndarray]:
+        """rad and rad/s, the bending angles theta_i and their rates at the inner points,
+        (N-2,) each (positive: the chain turns left going from tail to head)."""
+        n = self.scenario.worm.n
+        angle, rate = np.empty(n - 2), np.empty(n - 2)
+        bending_angles_into(self.engine.x[0], self.engine.v[0], angle, rate,
+                            np.empty((n - 1, 4)))
+        return angle, rate
+
+    def bending_angles(self) -> np.ndarray:
+        """rad, the bending angles theta_i (N-2,)."""
+        return self.bending_angles_and_rates()[0]
+
+    def bending_torques(self) -> np.ndarray:
+        """N m, the bending torques tau_i held (N-2,)."""
+        return self.loop.signals.bending_torque[0].copy()
+
+    def axial_forces(self) -> np.ndarray:
+        """N, the axial tensions u_j held (N-1,)."""
+        return self.loop.signals.axial_force[0].copy()
+
+    def ground_forces(self) -> np.ndarray:
+        """N, the ground's force on each point in the last physics step (N, 2)."""
+        return self.engine.ground_force[0].copy()
+
+
+def _array(shape: tuple[int, ...], name: str) -> specs.Array:
+    return specs.Array(shape, np.float64, name=name)
+
+
+class Snake(base.Task):
+    """The snake tasks' common part: start, action and observations (module docstring)."""
+
+    def __init__(self, scenario: Scenario, random=None, *, torque_bound: float = TORQUE_BOUND,
+                 axial_force_bound: float | None = None, physical_actions: bool = False,
+                 start_noise: float = START_NOISE) -> None:
+        super().__init__(random=random)
+        self.scenario = scenario
+        self.n = scenario.worm.n
+        self.body_length = (self.n - 1) * scenario.worm.rest_length
+        self.torque_bound = _positive("torque_bound", torque_bound, "N m")
+        self.axial_force_bound = None if axial_force_bound is None else \
+            _positive("axial_force_bound", axial_force_bound, "N")
+        if not isinstance(physical_actions, bool):
+            raise ParameterError("physical_actions", physical_actions, "must be True or False")
+        if not (isinstance(start_noise, int | float) and 0 <= start_noise <= 0.5):
+            raise ParameterError("start_noise", start_noise, "must be a number in [0, 0.5] rad")
+        self.physical_actions = physical_actions
+        self.start_noise = float(start_noise)
+        #: The frame of the initial heading: rows forward (+x) and left (+y) (2, 2).
+        self.frame = np.array(heading_frame(straight_positions(scenario)[0]))
+        joints = self.n - 2
+        bounds = np.full(joints, self.torque_bound)
+        if self.axial_force_bound is not None:
+            bounds = np.concatenate([bounds, np.full(self.n - 1, self.axial_force_bound)])
+        #: The physical value of a normalised action of 1, per component.
+        self.action_scale = bounds
+        name = "bending_torques" if self.axial_force_bound is None else \
+            "bending_torques_and_axial_forces"
+        self._physical_spec = specs.BoundedArray(bounds.shape, np.float64, -bounds, bounds,
+                                                 name=name)
+        ones = np.ones(bounds.shape)
+        self._action_spec = self._physical_spec if physical_actions else specs.BoundedArray(
+            bounds.shape, np.float64, -ones, ones, name=f"{name}_normalized")
+        #: The last action applied, normalised to [-1, 1] (A,) (for the control cost).
+        self.normalised_action = np.zeros(bounds.shape)
+
+    def initial_positions(self, random: np.random.RandomState) -> np.ndarray:
+        """m, the start (N, 2): the head at the origin, the first link along +x, every link
+        l0, the bending angles from ``U(-start_noise, start_noise)``."""
+        bends = random.uniform(-self.start_noise, self.start_noise, self.n - 2)
+        angles = np.concatenate([[0.0], -np.cumsum(bends)])  # phi_j of links 1..N-1
+        steps = self.scenario.worm.rest_length * np.stack([np.cos(angles), np.sin(angles)], 1)
+        return np.concatenate([np.zeros((1, 2)), -np.cumsum(steps, axis=0)])
+
+    def initialize_episode(self, physics: Physics) -> None:
+        """The chain at :meth:`initial_positions`, at rest."""
+        physics.start_at(self.initial_positions(self.random))
+        self.normalised_action = np.zeros(self._action_spec.shape)
+        super().initialize_episode(physics)
+
+    def action_spec(self, physics: Physics | None = None) -> specs.BoundedArray:
+        """The action's spec: [-1, 1], or physical (N m, N) with ``physical_actions``."""
+        return self._action_spec
+
+    def physical_action_spec(self) -> specs.BoundedArray:
+        """The action in physical units and its bounds."""
+        return self._physical_spec
+
+    def to_physical(self, action: np.ndarray) -> np.ndarray:
+        """The action clipped to the spec, in physical units (A,)."""
+        spec = self._action_spec
+        clipped = np.clip(np.asarray(action, dtype=float), spec.minimum, spec.maximum)
+        return clipped if self.physical_actions else clipped * self.action_scale
+
+    def before_step(self, action, physics: Physics) -> None:
+        """Hold the action (checked, clipped to the spec) over the control step."""
+        physical = self.to_physical(checked_action(action, self._action_spec))
+        self.normalised_action = physical / self.action_scale
+        joints = self.n - 2
+        forces = physical[joints:] if self.axial_force_bound is not None else \
+            np.zeros(self.n - 1)
+        physics.set_control(np.concatenate([forces, physical[:joints]]))
+
+    def observation_spec(self, physics: Physics | None = None) -> collections.OrderedDict:
+        """Shapes of :meth:`get_observation` (all float64)."""
+        n = self.n
+        shapes = {"positions": (n, 2), "velocities": (n, 2), "bending_angles": (n - 2,),
+                  "bending_rates": (n - 2,), "com_velocity": (2,), **self._extra_shapes()}
+        return collections.OrderedDict((k, _array(s, k)) for k, s in shapes.items())
+
+    def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
+        return {}
+
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        """The chain's shape and motion in the frame of the initial heading: positions
+        relative to the centre of mass, velocities, bending angles and rates, and the centre
+        of mass's velocity (m, m/s, rad, rad/s)."""
+        x, v = physics.positions(), physics.velocities()
+        angles, rates = physics.bending_angles_and_rates()
+        observation = collections.OrderedDict(
+            positions=(x - centre_of_mass(x)) @ self.frame.T, velocities=v @ self.frame.T,
+            bending_angles=angles, bending_rates=rates,
+            com_velocity=self.frame @ centre_of_mass(v))
+        observation.update(self._extra_observations(physics))
+        return observation
+
+    def _extra_observations(self, physics: Physics) -> dict[str, np.ndarray]:
+        return {}
+
+
+def _positive(name: str, value: Any, unit: str) -> float:
+    if not (isinstance(value, int | float) and not isinstance(value, bool)
+            and 0 < value < math.inf):
+        raise ParameterError(name, value, f"must be a finite number > 0 {unit}")
+    return float(value)
+
+
+class Crawl(Snake):
+    """Crawl forward along the initial heading: reward as in the module docstring."""
+
+    def __init__(self, scenario: Scenario, random=None, *,
+                 reference_speed: float = REFERENCE_SPEED, control_cost: float = CONTROL_COST,
+                 **kwargs: Any) -> None:
+        super().__init__(scenario, random, **kwargs)
+        self.reference_speed = _positive("reference_speed", reference_speed, "m/s")
+        if not (isinstance(control_cost, int | float) and 0 <= control_cost <= 1):
+            raise ParameterError("control_cost", control_cost, "must be a number in [0, 1]")
+        self.control_cost = float(control_cost)
+
+    def forward_speed(self, physics: Physics) -> float:
+        """m/s, the centre of mass's mean forward speed over the last control step."""
+        duration = physics.last_step_duration()
+        if duration == 0:
+            return 0.0
+        return float(self.frame[0] @ physics.step_displacement()) / duration
+
+    def get_reward(self, physics: Physics) -> float:
+        """``clip(v / v_ref, 0, 1) * (1 - w mean(a^2))``, in [0, 1]."""
+        move = rewards.tolerance(self.forward_speed(physics),
+                                 bounds=(self.reference_speed, math.inf),
+                                 margin=self.reference_speed, sigmoid="linear",
+                                 value_at_margin=0.0)
+        effort = float(np.mean(self.normalised_action ** 2))
+        return float(move * (1.0 - self.control_cost * effort))
+
+
+class Reach(Snake):
+    """Bring the centre of mass to a target on the ramp: reward as in the module docstring."""
+
+    def __init__(self, scenario: Scenario, random=None, *,
+                 target_radius: float = TARGET_RADIUS, margin: float = REACH_MARGIN,
+                 target_distance: tuple[float, float] = TARGET_DISTANCE,
+                 target_angle_deg: float = TARGET_ANGLE_DEG,
+                 terminate_at_target: bool = False, **kwargs: Any) -> None:
+        super().__init__(scenario, random, **kwargs)
+        length = self.body_length
+        #: m, the reward is 1 within this distance of the target.
+        self.target_radius = _positive("target_radius", target_radius, "body lengths") * length
+        #: m, beyond the radius, where the reward has fallen to 0.
+        self.margin = _positive("margin", margin, "body lengths") * length
+        if not (isinstance(target_distance, Sequence) and len(target_distance) == 2
+                and all(isinstance(d, int | float) for d in target_distance)
+                and 0 <= target_distance[0] <= target_distance[1] < math.inf):
+            raise ParameterError("target_distance", target_distance,
+                                 "must be (min, max) body lengths with 0 <= min <= max")
+        #: m, the range of the target's distance from the starting centre of mass.
+        self.target_distance = (float(target_distance[0]) * length,
+                                float(target_distance[1]) * length)
+        if not (isinstance(target_angle_deg, int | float) and 0 <= target_angle_deg <= 180):
+            raise ParameterError("target_angle_deg", target_angle_deg,
+                                 "must be a number in [0, 180] degrees")
+        self.target_angle = math.radians(target_angle_deg)
+        if not isinstance(terminate_at_target, bool):
+            raise ParameterError("terminate_at_target", terminate_at_target,
+                                 "must be True or False")
+        self.terminate_at_target = terminate_at_target
+        #: m, the episode's target on the ramp (2,).
+        self.target = np.zeros(2)
+
+    def initialize_episode(self, physics: Physics) -> None:
+        """The start of :class:`Snake`, then a target drawn from the task's random state."""
+        super().initialize_episode(physics)
+        distance = self.random.uniform(*self.target_distance)
+        bearing = self.random.uniform(-self.target_angle, self.target_angle)
+        self.target = physics.centre_of_mass() + distance * (
+            math.cos(bearing) * self.frame[0] + math.sin(bearing) * self.frame[1])
+        physics.set_target(self.target)
+
+    def target_distance_of(self, physics: Physics) -> float:
+        """m, the distance from the centre of mass to the target."""
+        return float(np.linalg.norm(self.target - physics.centre_of_mass()))
+
+    def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
+        return {"target": (2,)}
+
+    def _extra_observations(self, physics: Physics) -> dict[str, np.ndarray]:
+        """``target``: m, the vector from the centre of mass to the target (2,)."""
+        return {"target": self.frame @ (self.target - physics.centre_of_mass())}
+
+    def get_reward(self, physics: Physics) -> float:
+        """1 within the radius, falling linearly to 0 at the margin beyond it."""
+        return rewards.tolerance(self.target_distance_of(physics),
+                                 bounds=(0.0, self.target_radius), margin=self.margin,
+                                 sigmoid="linear", value_at_margin=0.0)
+
+    def get_termination(self, physics: Physics) -> float | None:
+        """0 (the episode ends) within the radius with ``terminate_at_target``, else None."""
+        if self.terminate_at_target and self.target_distance_of(physics) <= self.target_radius:
+            return 0.0
+        return None
+
+
+def _make_task(task_class: type[Snake], scenario: str, n: int | None, time_limit: float,
+               random: Any, overrides: Sequence[str], backend: str,
+               environment_kwargs: dict | None, **task_kwargs: Any) -> Environment:
+    damping = task_kwargs.pop("bending_damping", "critical")
+    sc = snake_scenario(scenario, n, overrides, bending_damping=damping)
+    task = task_class(sc, random=random, **task_kwargs)
+    radius = task.target_radius if isinstance(task, Reach) else None
+    physics = Physics.from_scenario(sc, backend, target_radius=radius)
+    kwargs = dict(environment_kwargs or {})
+    if "n_sub_steps" not in kwargs:
+        kwargs.setdefault("control_timestep", CONTROL_TIMESTEP)
+    if not (isinstance(time_limit, int | float) and not isinstance(time_limit, bool)
+            and time_limit > 0):
+        raise ParameterError("time_limit", time_limit, "must be a number > 0 s (inf: none)")
+    return Environment(physics, task, time_limit=time_limit, **kwargs)
+
+
+@SUITE.add("benchmarking")
+def crawl(scenario=DEFAULT_SCENARIO, n=None, time_limit=CRAWL_TIME_LIMIT, random=None,
+          overrides=(), backend="mujoco", environment_kwargs=None, **task_kwargs):
+    """Crawl forward along +x; the agent gives the bending torques."""
+    return _make_task(Crawl, scenario, n, time_limit, random, overrides, backend,
+                      environment_kwargs, **task_kwargs)
+
+
+@SUITE.add("benchmarking")
+def reach(scenario=DEFAULT_SCENARIO, n=None, time_limit=REACH_TIME_LIMIT, random=None,
+          overrides=(), backend="mujoco", environment_kwargs=None, **task_kwargs):
+    """Bring the centre of mass to a random target on the ramp."""
+    return _make_task(Reach, scenario, n, time_limit, random, overrides, backend,
+                      environment_kwargs, **task_kwargs)
