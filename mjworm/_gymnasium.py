@@ -5,10 +5,12 @@ the ids; ``gymnasium.make`` then imports :mod:`mjworm.suite.gym` to build an env
 ``import mjworm`` does not import gymnasium itself (about 0.2 s, most of ``mjworm --help``): if
 gymnasium is not imported yet, the ids are registered the moment its registry module is.
 
-Each task has two versions: ``-v0`` observes the absolute positions and the time, ``-v1``
-egocentric, translation-invariant quantities (the task keyword ``egocentric=True``: positions
-relative to the centre of mass, no time, each point's backward slip, and in the gait task the
-phase of the running interval).
+Each task of the worm domain has two versions: ``-v0`` observes the absolute positions and
+the time, ``-v1`` egocentric, translation-invariant quantities (the task keyword
+``egocentric=True``: positions relative to the centre of mass, no time, each point's backward
+slip, and in the gait task the phase of the running interval). The snake domain's tasks
+(``mjworm/SnakeCrawl-v0``, ``mjworm/SnakeReach-v0``) observe egocentric quantities from the
+start, and have ``-v0`` only.
 """
 
 from __future__ import annotations
@@ -18,23 +20,37 @@ import importlib.machinery
 import sys
 from types import ModuleType
 
-#: The suite's tasks (``mjworm.suite.ALL_TASKS``; tests/test_gym.py checks the two agree).
+#: The worm domain's tasks (``mjworm.suite.TASKS_BY_DOMAIN["worm"]``; tests/test_gym.py
+#: checks the two agree).
 TASKS = ("example1", "example2", "example3", "example4", "example5", "gait")
+#: The snake domain's tasks (``mjworm.suite.TASKS_BY_DOMAIN["snake"]``).
+SNAKE_TASKS = ("crawl", "reach")
 NAMESPACE = "mjworm"
-#: The versions of every id and the task keywords each one sets.
+#: The versions of every worm id and the task keywords each one sets.
 VERSIONS = {0: {}, 1: {"egocentric": True}}
+#: The versions of every snake id: one (its observations are egocentric already).
+SNAKE_VERSIONS: dict[int, dict] = {0: {}}
 
 
-def gym_id(task: str, version: int = 0) -> str:
+def gym_id(task: str, version: int = 0, domain: str | None = None) -> str:
     """The Gymnasium id of a suite task: ``example1`` -> ``mjworm/WormExample1-v0``
-    (``version=1``: ``mjworm/WormExample1-v1``, the egocentric observations)."""
-    if version not in VERSIONS:
-        raise ValueError(f"version = {version!r}: must be one of {sorted(VERSIONS)}")
-    return f"{NAMESPACE}/Worm{task[:1].upper()}{task[1:]}-v{version}"
+    (``version=1``: ``mjworm/WormExample1-v1``, the egocentric observations), ``crawl`` ->
+    ``mjworm/SnakeCrawl-v0``. ``domain`` ("worm" or "snake") defaults to the domain of a
+    snake task's name, else the worm's."""
+    if domain is None:
+        domain = "snake" if task in SNAKE_TASKS else "worm"
+    if domain not in ("worm", "snake"):
+        raise ValueError(f"domain = {domain!r}: must be 'worm' or 'snake'")
+    versions = SNAKE_VERSIONS if domain == "snake" else VERSIONS
+    if version not in versions:
+        raise ValueError(f"version = {version!r}: must be one of {sorted(versions)}"
+                         f" for the {domain} domain")
+    return f"{NAMESPACE}/{domain.capitalize()}{task[:1].upper()}{task[1:]}-v{version}"
 
 
 def register_envs() -> None:
-    """Register every task's id: ``gymnasium.make`` and ``gymnasium.make_vec`` build it."""
+    """Register every task's id: ``gymnasium.make`` and ``gymnasium.make_vec`` build it (the
+    snake ids with Gymnasium's own vectorisation: they have no vector entry point)."""
     try:
         from gymnasium.envs.registration import register, registry
     except ImportError:  # pragma: no cover - gymnasium is a dependency
@@ -46,6 +62,12 @@ def register_envs() -> None:
                 register(env_id, entry_point="mjworm.suite.gym:WormEnv",
                          kwargs={"task": task, **task_kwargs},
                          vector_entry_point="mjworm.suite.gym:WormVectorEnv")
+    for task in SNAKE_TASKS:
+        for version, task_kwargs in SNAKE_VERSIONS.items():
+            env_id = gym_id(task, version, "snake")
+            if env_id not in registry:
+                register(env_id, entry_point="mjworm.suite.gym:SnakeEnv",
+                         kwargs={"task": task, **task_kwargs})
 
 
 #: The module whose import registers the ids, when gymnasium was not imported before mjworm.

@@ -41,6 +41,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import gymnasium
+import mujoco as mj
 import numpy as np
 from dm_control.rl import control
 from dm_env import specs
@@ -57,7 +58,7 @@ from mjworm.suite.worm import Crawl, checked_action
 from mjworm.suite.worms import Worms
 from mjworm.viz import video
 
-__all__ = ["WormEnv", "WormVectorEnv", "gym_id", "register_envs"]
+__all__ = ["SnakeEnv", "WormEnv", "WormVectorEnv", "gym_id", "register_envs"]
 
 RENDER_FPS = 30  # frames per second that render_mode "rgb_array" advertises
 
@@ -535,3 +536,130 @@ class WormVectorEnv(_NotCopyable, VectorEnv):
         """Free the renderer's OpenGL context."""
         if self._frames is not None:
             self._frames.close()
+
+
+class SnakeEnv(_NotCopyable, gymnasium.Env):
+    """A snake task (``crawl`` or ``reach``, :mod:`mjworm.suite.snake`) as a ``gymnasium.Env``.
+
+    The dm-control environment of the task (:attr:`dm_env`) on ``backend`` (``"mujoco"``,
+    the default, or ``"ode"``: the planar engine under the planar loop). The observation is
+    the dm-control observation flattened in spec order (:attr:`observation_slices`), the
+    action the normalised bending torques in [-1, 1] (``physical_actions=True``: N m);
+    ``info["physical_action"]`` is the action applied. Other keyword arguments go to the task
+    (``scenario``, ``n``, ``overrides``, ``time_limit``, ``torque_bound``, ...),
+    ``environment_kwargs`` to dm_control's Environment. ``render_mode="rgb_array"`` renders
+    the planar MuJoCo scene from ``camera`` (``top``, ``side`` or ``overview``), headless.
+
+    Episodes end by truncation at the time limit, or (``reach`` with
+    ``terminate_at_target=True``) as terminated at the target; a step whose physics fails
+    ends the episode as terminated, with ``info["diverged"]``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
+
+    def __init__(self, task: str = "crawl", *, backend: str = "mujoco",
+                 render_mode: str | None = None, width: int = 640, height: int = 360,
+                 camera: str = "top", environment_kwargs: dict | None = None,
+                 **task_kwargs: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
+        self.task_name = task
+        self.render_mode = render_mode
+        self.backend = backend
+        self.width, self.height, self.camera = width, height, camera
+        self.dm_env = build_environment("snake", task, {**task_kwargs, "backend": backend},
+                                        environment_kwargs)
+        self.task = self.dm_env.task
+        self.scenario = self.task.scenario
+        if render_mode is not None and mujoco_camera_id(self.dm_env.physics, camera) < 0:
+            raise ParameterError("camera", camera, "must be 'top', 'side' or 'overview'")
+        physical = self.task.physical_action_spec()
+        self.physical_action_space = spaces.Box(physical.minimum, physical.maximum,
+                                                dtype=np.float64)
+        spec = self.task.action_spec()
+        dtype = np.float64 if self.task.physical_actions else np.float32
+        self.action_space = spaces.Box(spec.minimum.astype(dtype), spec.maximum.astype(dtype),
+                                       shape=spec.shape, dtype=dtype)
+        self.observation_slices, offset = {}, 0
+        for name, array in self.task.observation_spec().items():
+            size = int(np.prod(array.shape))
+            self.observation_slices[name] = slice(offset, offset + size)
+            offset += size
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(offset,), dtype=np.float64)
+        #: dm-control's TimeStep of the last reset or step
+        self.time_step = None
+        self._last_physical = np.zeros(self.action_space.shape)
+        self._ended = True  # a step needs a reset first
+        self._renderer: mj.Renderer | None = None
+
+    def _flat(self, observation: dict) -> np.ndarray:
+        return np.concatenate([np.ravel(value) for value in observation.values()])
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None
+              ) -> tuple[np.ndarray, dict]:
+        """A new episode; ``seed`` fixes its random start and target (the task's random
+        state)."""
+        if seed is not None:
+            check_seed(seed, 1)
+        super().reset(seed=seed)
+        if seed is not None:
+            self.task._random = np.random.RandomState(seed)  # dm_control's Task keeps it here
+        self.time_step = self.dm_env.reset()
+        self._ended = False
+        self._last_physical = np.zeros(self.action_space.shape)
+        return self._flat(self.time_step.observation), self._info()
+
+    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One control step: observation, reward in [0, 1], terminated, truncated, info."""
+        if self._ended:
+            raise gymnasium.error.ResetNeeded(
+                "step before a reset or after the episode ended: call reset() first")
+        action = checked_action(action, self.task.action_spec())
+        self._last_physical = self.task.to_physical(action)
+        try:
+            step = self.time_step = self.dm_env.step(action)
+        except control.PhysicsError as exc:
+            self._ended = True
+            observation = self.task.get_observation(self.dm_env.physics)
+            return self._flat(observation), 0.0, True, False, self._info(diverged=str(exc))
+        self._ended = bool(step.last())
+        terminated = bool(step.last() and step.discount == 0.0)
+        truncated = bool(step.last() and not terminated)
+        return (self._flat(step.observation), float(step.reward), terminated, truncated,
+                self._info())
+
+    def _info(self, **extra: Any) -> dict:
+        physics = self.dm_env.physics
+        displacement = self.task.frame @ physics.displacement()
+        info = {"physical_action": self._last_physical.copy(), "time": physics.time(),
+                "forward_distance": float(displacement[0]),
+                "lateral_distance": float(displacement[1])}
+        if self.task_name == "reach":
+            info["target_distance"] = self.task.target_distance_of(physics)
+        return {**info, **extra}
+
+    def render(self) -> np.ndarray | None:
+        """The current frame (height, width, 3) from :attr:`camera` with
+        ``render_mode="rgb_array"`` (MuJoCo's renderer on the physics' display model, as
+        ``physics.render``); without a render mode None, with Gymnasium's warning."""
+        if self.render_mode is None:
+            _warn_no_render_mode(self)
+            return None
+        physics = self.dm_env.physics
+        if self._renderer is None:
+            self._renderer = mj.Renderer(physics.model.ptr, self.height, self.width)
+        self._renderer.update_scene(physics.data.ptr, camera=self.camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        """Free the renderer's OpenGL context."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def mujoco_camera_id(physics: Any, name: str) -> int:
+    """The id of the camera ``name`` in a dm-control physics' model, -1 if it has none."""
+    if not isinstance(name, str):
+        return -1
+    return mj.mj_name2id(physics.model.ptr, mj.mjtObj.mjOBJ_CAMERA, name)

@@ -16,12 +16,14 @@ Tasks (tag ``benchmarking``):
   start ``U(1, 2.5)`` body lengths from the starting centre of mass, within 60 degrees of
   the initial heading (ahead and to both sides).
 
-**Action.** The N-2 bending torques tau_i (N m, at the inner points, positive bends the chain
-to the left, as :mod:`mjworm.core.planar_body`), normalised to [-1, 1] times ``torque_bound``
-(default :data:`TORQUE_BOUND` = 5e-3 N m: PyElastica's muscle-torque spline peaks at 4.2e-3
-N m). With ``axial_force_bound`` (N) the N-1 axial tensions u_j follow the torques, normalised
-the same way. ``physical_actions=True``: the action in N m (and N). The action is held over
-the control step (:data:`CONTROL_TIMESTEP` = 0.02 s, 50 physics steps of 4e-4 s).
+**Action.** The N-2 bending torques tau_i (N m, at the inner points; a tau_i acts as the
+joint's spring ``k_b theta_i`` does (:mod:`mjworm.core.planar_body`), so a positive one bends
+the chain to the right, towards ``theta_i = -tau_i / k_b``), normalised to [-1, 1] times
+``torque_bound`` (default :data:`TORQUE_BOUND` = 5e-3 N m: PyElastica's muscle-torque spline
+peaks at 4.2e-3 N m). With ``axial_force_bound`` (N) the N-1 axial tensions u_j follow the
+torques, normalised the same way. ``physical_actions=True``: the action in N m (and N). The
+action is held over the control step (:data:`CONTROL_TIMESTEP` = 0.02 s, 50 physics steps of
+4e-4 s).
 
 **Physics.** Each physics step is one step of the planar loop
 (:meth:`mjworm.core.planar_loop.PlanarLoop.advance`) on the planar engine of ``backend``:
