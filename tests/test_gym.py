@@ -15,7 +15,7 @@ from mjworm import _gymnasium, suite
 from mjworm.errors import ParameterError
 from mjworm.suite.gym import WormEnv, WormVectorEnv, gym_id
 
-TASKS = [task for _, task in suite.ALL_TASKS]
+TASKS = list(suite.TASKS_BY_DOMAIN["worm"])  # the snake ids: tests/test_snake_suite.py
 SHORT = {"time_limit": 0.3}  # s: short episodes (15 gait or 30 force control steps)
 
 
