@@ -13,6 +13,7 @@ import numpy as np
 
 from mjworm.core.loop import ClosedLoop, Maxima, Physics
 from mjworm.core.params import Scenario
+from mjworm.core.planar_loop import PLANAR_SAMPLE_FIELDS
 from mjworm.errors import ParameterError, UsageError
 from mjworm.sim.files import atomic_write_all
 from mjworm.sim.recording import TRAJECTORY_FIELDS, read_stream
@@ -204,16 +205,26 @@ def read_run(folder: str | os.PathLike) -> tuple[dict[str, Any], dict[str, np.nd
     except Exception as exc:  # noqa: BLE001 -- a corrupt archive raises zlib, zip, numpy errors
         raise UsageError(f"{trajectory_path}: not a readable trajectory ({_one_line(exc)})"
                          ) from None
-    problem = trajectory_problem(trajectory, scenario.worm.n) or nonfinite_problem(
-        trajectory, summary["t_end"])
+    planar = scenario.worm.body == "planar"
+    problem = trajectory_problem(trajectory, scenario.worm.n, planar=planar) or \
+        nonfinite_problem(trajectory, summary["t_end"], planar=planar)
     if problem:
         raise UsageError(f"{trajectory_path}: {problem}")
     return summary, trajectory, scenario
 
 
-def trajectory_problem(trajectory: dict[str, np.ndarray], n: int) -> str:
-    """What is wrong with a trajectory of one worm of ``n`` points ('' if nothing)."""
-    missing = [k for k in TRAJECTORY_FIELDS if k not in trajectory]
+def trajectory_fields(planar: bool = False) -> tuple[str, ...]:
+    """The arrays of a run's trajectory: the line worm's, or (``planar``) the planar body's
+    (:data:`mjworm.core.planar_loop.PLANAR_SAMPLE_FIELDS`)."""
+    return PLANAR_SAMPLE_FIELDS if planar else TRAJECTORY_FIELDS
+
+
+def trajectory_problem(trajectory: dict[str, np.ndarray], n: int, *,
+                       planar: bool = False) -> str:
+    """What is wrong with a trajectory of one worm of ``n`` points ('' if nothing); a
+    ``planar`` one has the planar body's arrays, positions (N, 2)."""
+    fields = trajectory_fields(planar)
+    missing = [k for k in fields if k not in trajectory]
     if missing:
         return f"lacks the arrays {', '.join(missing)}"
     t = np.asarray(trajectory["t"])
@@ -225,7 +236,12 @@ def trajectory_problem(trajectory: dict[str, np.ndarray], n: int) -> str:
         return "t is not finite and increasing"
     shapes = {"x": (n,), "v": (n,), "spike_force": (n,), "link_length": (n - 1,),
               "link_length_ref": (n - 1,), "actuator_force": (n - 1,)}
-    for key in TRAJECTORY_FIELDS:
+    if planar:
+        shapes = {"x": (n, 2), "v": (n, 2), "link_length": (n - 1,),
+                  "bending_angle": (n - 2,), "bending_angle_ref": (n - 2,),
+                  "axial_force": (n - 1,), "bending_torque": (n - 2,),
+                  "ground_force": (n, 2)}
+    for key in fields:
         value = np.asarray(trajectory[key])
         expected = (len(t), *shapes.get(key, ()))
         if value.shape != expected or not np.issubdtype(value.dtype, np.number):
@@ -234,7 +250,8 @@ def trajectory_problem(trajectory: dict[str, np.ndarray], n: int) -> str:
     return ""
 
 
-def nonfinite_problem(trajectory: dict[str, np.ndarray], t_end: Any) -> str:
+def nonfinite_problem(trajectory: dict[str, np.ndarray], t_end: Any, *,
+                      planar: bool = False) -> str:
     """What is not finite in a (well-formed) trajectory up to ``t_end``, the last instant its
     run found finite ('' if nothing): a run's samples are finite up to there, so a NaN there
     is a damaged file, which would draw as a blank figure or video."""
@@ -243,7 +260,7 @@ def nonfinite_problem(trajectory: dict[str, np.ndarray], t_end: Any) -> str:
         return f"its summary's t_end = {t_end!r} is not a finite time"
     t = np.asarray(trajectory["t"], dtype=float)
     upto = int(np.searchsorted(t, float(t_end) * (1 + 1e-12) + 1e-12, side="right"))
-    for key in TRAJECTORY_FIELDS:
+    for key in trajectory_fields(planar):
         value = np.asarray(trajectory[key])[:upto]
         if value.size and not np.all(np.isfinite(value)):
             bad = np.flatnonzero(~np.isfinite(value).reshape(len(value), -1).all(axis=1))[0]
