@@ -32,7 +32,7 @@ def main(args: argparse.Namespace) -> int:
     except FileNotFoundError as exc:
         raise UsageError(str(exc)) from None
     out = args.run_dir if args.out is None else args.out
-    for name in plots.FIGURES:  # every output is checked before the first figure
+    for name in plots.figure_names(scenario):  # every output is checked before the first figure
         check_writable_file(out / name, "--out" if args.out is not None else "RUN_DIR")
     for path in plots.plot_arrays(trajectory, summary, scenario, out):
         print(path)

@@ -197,7 +197,7 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
 
     stream = _prepare_output(out, args.force)
     if args.plots:  # every output is checked before the first step
-        for name in plots.FIGURES:
+        for name in plots.figure_names(sc):
             check_writable_file(out / name, "--out")
     previous_result = any((out / name).exists() for name in RESULT_FILES)
     with _Signals() as signals:

@@ -55,6 +55,12 @@ def planar_max_gain(scenario: Scenario) -> float:
     return max(0.0, min(bending, axial, damping))
 
 
+def planar_frequency(scenario: Scenario) -> float:
+    """Hz, the frequency of a planar scenario's gait: its bending wave's, or the rest-move
+    wave's at the start."""
+    return float(PlanarLoop(scenario).frequency)
+
+
 def centre_of_mass(x: np.ndarray) -> np.ndarray:
     """m, the centre of mass of equal point masses, (..., 2) from positions (..., N, 2)."""
     return np.mean(x, axis=-2)

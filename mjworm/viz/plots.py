@@ -14,6 +14,17 @@ lines. The figures, one file each:
   can be told apart (for N > 12 each panel holds a group of neighbouring points);
 - ``actuator_forces.png``: actuator forces u_j(t) with +-u_max and the saturation (Fig. 6c).
 
+A planar run (``worm.body = "planar"``, chosen by the scenario's body) has its own figures
+(:data:`PLANAR_FIGURES`):
+
+- ``planar_path.png``: the paths of the centre of mass and of the head in the ramp's plane
+  (equal axes), with the body's outline at a few instants;
+- ``planar_curvature.png``: the curvature theta_i / l0 (1/m) along the body over time, a
+  kymograph (time across, arc coordinate s = i/(N-1) up, 0 at the head);
+- ``planar_speed.png``: the centre of mass's forward and lateral speed (along the initial
+  heading and across it, to the left), as sampled and averaged over one period, with the
+  summary's ``forward_speed`` over its window.
+
 The trajectory is sampled every ``record_dt``; the maxima in the titles are the summary's,
 taken over every integration step.
 """
@@ -35,11 +46,16 @@ from matplotlib.figure import Figure
 from mjworm.core import gait as gaits
 from mjworm.core.params import Scenario
 from mjworm.sim.files import atomic_write
+from mjworm.sim.planar_run import centre_of_mass, heading_frame, planar_frequency
 from mjworm.sim.results import read_run
 
-#: The files :func:`plot_run` writes, in order.
+#: The files :func:`plot_run` writes for the line worm, in order.
 FIGURES = ("gait_frequency.png", "gain_error.png", "positions.png", "velocities.png",
            "spike_forces.png", "actuator_forces.png")
+#: The files :func:`plot_run` writes for a planar body, in order.
+PLANAR_FIGURES = ("planar_path.png", "planar_curvature.png", "planar_speed.png")
+#: Body outlines drawn on the path figure.
+OUTLINES = 6
 DPI = 120
 SIZE = (8.0, 4.2)  # inches
 FACET_HEIGHT = 0.62  # inches per panel of the faceted spike forces
@@ -50,6 +66,11 @@ SLOPE_COLOR = "red"
 #: The most samples a figure draws (a longer run is drawn from every k-th sample): about
 #: 2000 s at the default record_dt; the paper's Examples stay far below it.
 MAX_PLOT_SAMPLES = 200_000
+
+
+def figure_names(scenario: Scenario) -> tuple[str, ...]:
+    """The files :func:`plot_arrays` writes for the scenario's body."""
+    return PLANAR_FIGURES if scenario.worm.body == "planar" else FIGURES
 
 
 def plot_run(result: Any, out_dir: str | os.PathLike) -> list[Path]:
@@ -67,7 +88,8 @@ def plot_saved(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = N
 
 def plot_arrays(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
                 scenario: Scenario, out_dir: str | os.PathLike) -> list[Path]:
-    """Write the figures from trajectory arrays (the trajectory.npz fields) and a summary.
+    """Write the figures from trajectory arrays (the trajectory.npz fields) and a summary:
+    those of :func:`figure_names` for the scenario's body.
 
     A trajectory of more than :data:`MAX_PLOT_SAMPLES` samples is drawn from every k-th
     sample (and the last), so that a long run's figures fit in memory.
@@ -82,8 +104,10 @@ def plot_arrays(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
         raise ValueError("the run recorded no samples: nothing to plot (was record=False?)")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    slope_changes = summary.get("slope_changes", [])
     title = f"{summary.get('name', scenario.name)} [{summary.get('backend', '?')}]"
+    if scenario.worm.body == "planar":
+        return _planar_figures(t, trajectory, summary, scenario, title, out)
+    slope_changes = summary.get("slope_changes", [])
     drawers = (_gait_frequency, _gain_error, _positions, _velocities, _spike_forces,
                _actuator_forces)
     paths = []
@@ -249,3 +273,111 @@ def _actuator_forces(axes: Axes, t, trajectory, summary, scenario) -> None:
     axes.set_ylabel("actuator force u_j [N]")
     axes.set_title("actuator forces, max |u| "
                    f"{summary.get('max_abs_actuator_force', float('nan')):.1f} N")
+
+
+# --- the planar body -------------------------------------------------------------------------
+
+def _planar_figures(t: np.ndarray, trajectory: dict[str, np.ndarray], summary: dict[str, Any],
+                    scenario: Scenario, title: str, out: Path) -> list[Path]:
+    """Write :data:`PLANAR_FIGURES`; returns their paths."""
+    drawers = (_planar_path, _planar_curvature, _planar_speed)
+    paths = []
+    for name, draw in zip(PLANAR_FIGURES, drawers, strict=True):
+        figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
+        axes = figure.add_subplot()
+        draw(figure, axes, t, trajectory, summary, scenario)
+        axes.set_title(f"{title}: {axes.get_title()}", fontsize=10)
+        FigureCanvasAgg(figure)
+        path = out / name
+        atomic_write(path, lambda f, figure=figure: figure.savefig(f, format="png"))
+        paths.append(path)
+    return paths
+
+
+def outline_times(t: np.ndarray, count: int = OUTLINES) -> np.ndarray:
+    """Sample indices of ``count`` instants spread evenly over the run, first and last."""
+    return np.unique(np.searchsorted(t, np.linspace(t[0], t[-1], count)).clip(0, len(t) - 1))
+
+
+def _planar_path(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> None:
+    x = np.asarray(trajectory["x"], dtype=float).reshape(len(t), scenario.worm.n, 2)
+    com = centre_of_mass(x)
+    rows = outline_times(t)
+    colors = _colors(len(rows))
+    for colour, i in zip(colors, rows, strict=True):
+        axes.plot(x[i, :, 0], x[i, :, 1], color=colour, linewidth=2.0, alpha=0.85,
+                  solid_capstyle="round", label=f"body at t = {t[i]:.1f} s")
+        axes.plot(x[i, 0, 0], x[i, 0, 1], "o", color=colour, markersize=4)
+    axes.plot(x[:, 0, 0], x[:, 0, 1], color="tab:red", linewidth=0.6, alpha=0.8,
+              label="head $x_0$")
+    axes.plot(com[:, 0], com[:, 1], color="black", linewidth=1.4, label="centre of mass")
+    axes.set_aspect("equal", adjustable="datalim")
+    axes.set_xlabel("x (up the slope) [m]")
+    axes.set_ylabel("y (across) [m]")
+    axes.grid(True, alpha=0.3)
+    axes.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False)
+    axes.set_title(f"path, {summary.get('mean_distance', float('nan')):.3f} m forward, "
+                   f"{summary.get('lateral_distance', float('nan')):.3f} m across")
+
+
+def _planar_curvature(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> None:
+    worm = scenario.worm
+    theta = np.asarray(trajectory["bending_angle"], dtype=float).reshape(len(t), worm.n - 2)
+    curvature = theta / worm.rest_length
+    s = np.arange(1, worm.n - 1) / (worm.n - 1)
+    ds = 1.0 / (worm.n - 1)
+    limit = float(np.nanmax(np.abs(curvature), initial=0.0)) or 1.0
+    image = axes.imshow(curvature.T, aspect="auto", origin="lower", cmap="RdBu_r",
+                        vmin=-limit, vmax=limit, interpolation="nearest",
+                        extent=(float(t[0]), float(t[-1]), s[0] - ds / 2, s[-1] + ds / 2))
+    bar = figure.colorbar(image, ax=axes, pad=0.01)
+    bar.set_label("curvature θ_i / l0 [1/m] (> 0 turns left)", fontsize=8)
+    axes.set_xlim(t[0], t[-1])
+    axes.set_ylim(0.0, 1.0)
+    axes.set_xlabel("time t [s]")
+    axes.set_ylabel("arc coordinate s = i/(N-1)\n(0 head, 1 tail)")
+    axes.set_title(f"curvature along the body, max |κ| {limit:.1f} 1/m")
+
+
+def com_speeds(t: np.ndarray, x: np.ndarray, v: np.ndarray, period: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """m/s, the centre of mass's velocity (C, 2) as sampled and averaged over the ``period``
+    before each sample (NaN in the first period), both along the initial heading and across
+    it (to the left): columns forward, lateral."""
+    forward, left = heading_frame(x[0])
+    frame = np.stack([forward, left], axis=1)
+    sampled = centre_of_mass(v) @ frame
+    com = centre_of_mass(x) @ frame
+    averaged = np.full_like(sampled, np.nan)
+    late = t >= t[0] + period * (1 - 1e-9)
+    if late.any():
+        before = np.stack([np.interp(t[late] - period, t, com[:, k]) for k in range(2)], axis=1)
+        averaged[late] = (com[late] - before) / period
+    return sampled, averaged
+
+
+def _planar_speed(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> None:
+    n = scenario.worm.n
+    x = np.asarray(trajectory["x"], dtype=float).reshape(len(t), n, 2)
+    v = np.asarray(trajectory["v"], dtype=float).reshape(len(t), n, 2)
+    period = 1.0 / planar_frequency(scenario)
+    sampled, averaged = com_speeds(t, x, v, period)
+    for k, (name, colour) in enumerate((("forward", "tab:blue"), ("lateral", "tab:orange"))):
+        axes.plot(t, sampled[:, k], color=colour, linewidth=0.6, alpha=0.45,
+                  label=f"{name}, sampled")
+        axes.plot(t, averaged[:, k], color=colour, linewidth=1.6,
+                  label=f"{name}, mean over one period ({period:g} s)")
+    window = summary.get("speed_window_s")
+    speed = summary.get("forward_speed")
+    if window and speed is not None and math.isfinite(speed):
+        axes.hlines(speed, window[0], window[1], color="black", linestyle="--", linewidth=1.0,
+                    label=f"forward_speed {speed:.4g} m/s")
+    axes.axhline(0.0, color="grey", linewidth=0.6)
+    axes.set_xlim(t[0], t[-1])
+    axes.set_xlabel("time t [s]")
+    axes.set_ylabel("centre-of-mass speed [m/s]")
+    axes.grid(True, alpha=0.3)
+    axes.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False)
+    lateral = summary.get("lateral_speed", float("nan"))
+    axes.set_title(f"speed of the centre of mass, {speed if speed is not None else math.nan:.4f}"
+                   f" m/s forward, {lateral:.4f} across")
