@@ -35,6 +35,11 @@ length of the run.
 
 ``mjworm render RUN_DIR VIDEO.mp4`` renders a saved run folder; ``--still T PNG`` saves the
 frame at time T.
+
+A planar run (``worm.body = "planar"``) is rendered by
+:class:`mjworm.viz.planar_video.PlanarTrajectoryRenderer` from above (camera ``top``):
+:func:`trajectory_renderer` chooses by the scenario's body, and every function here takes
+either.
 """
 
 from __future__ import annotations
@@ -56,6 +61,7 @@ from PIL import Image, ImageDraw, ImageFont
 from mjworm.core.params import Scenario
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.physics import MujocoPhysics
+from mjworm.engines.mujoco.planar import planar_scene_spec
 from mjworm.errors import ParameterError
 from mjworm.sim.progress import progress_bar
 from mjworm.sim.results import RunResult, read_run
@@ -286,10 +292,25 @@ def is_software_gl(renderer: mujoco.Renderer) -> bool:
     return any(s in name.lower() for s in ("llvmpipe", "softpipe", "swiftshader", "software"))
 
 
+def is_planar(scenario: Scenario) -> bool:
+    """Whether the scenario's body is the planar chain (``worm.body = "planar"``)."""
+    return scenario.worm.body == "planar"
+
+
+def scene_model(scenario: Scenario) -> mujoco.MjModel:
+    """The MuJoCo model a video of the scenario shows: the line worm's scene, or the planar
+    chain on the ramp's plane (:func:`mjworm.engines.mujoco.planar.planar_scene_spec`)."""
+    if is_planar(scenario):
+        return planar_scene_spec(scenario).compile()
+    return mjcf.build_model(scenario)
+
+
 def camera_names(scenario: Scenario) -> list[str]:
-    """The cameras a video can use: ``"side"`` and those of the scenario's model."""
-    m = mjcf.build_model(scenario)
-    return [SIDE_CAMERA, *(m.camera(i).name for i in range(m.ncam))]
+    """The cameras a video can use: ``"side"`` and those of the scenario's model (a planar
+    scenario: its model's, ``top`` first, the default)."""
+    m = scene_model(scenario)
+    names = [m.camera(i).name for i in range(m.ncam)]
+    return names if is_planar(scenario) else [SIDE_CAMERA, *names]
 
 
 def check_options(scenario: Scenario, options: VideoOptions,
@@ -334,7 +355,7 @@ def _gl_works(model: mujoco.MjModel) -> bool:
 def check_renderer(scenario: Scenario, options: VideoOptions) -> None:
     """Make and close a renderer of the video's size (before a long run): a ParameterError
     for a framebuffer too large, a RuntimeError when OpenGL is not available."""
-    m = mjcf.build_model(scenario)
+    m = scene_model(scenario)
     m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), options.width)
     m.vis.global_.offheight = max(int(m.vis.global_.offheight), options.height)
     make_renderer(m, options.height, options.width).close()
@@ -436,25 +457,17 @@ class TrajectoryPose:
             self._applied_changes += 1
 
 
-class TrajectoryRenderer(TrajectoryPose):
-    """Replays one worm's trajectory through the MuJoCo model and renders frames.
+class FrameRenderer:
+    """The OpenGL side of a trajectory's frames: the renderer of the model's size and quality
+    (shadows and multisampling on hardware GL only, the sky painted in with numpy without
+    multisampling), the overlay, and :meth:`close` (also as a context manager)."""
 
-    Use as a context manager, or call :meth:`close`. :meth:`frame` gives the RGB image
-    (height, width, 3) at a simulated time.
-    """
+    options: VideoOptions
+    renderer: mujoco.Renderer
+    _overlay: _Overlay | None
 
-    def __init__(self, scenario: Scenario, trajectory: Mapping[str, np.ndarray],
-                 options: VideoOptions | None = None, *, label: str = "") -> None:
-        super().__init__(scenario, trajectory)
-        self.options = options = options or VideoOptions()
-        self.label = label or scenario.name
-        m = self.model
-        n = scenario.worm.n
-        self._segment_geoms = np.array([m.geom(f"body_{i}").id for i in range(n)])
-        self._links = np.array([m.tendon(f"link_{j}").id for j in range(1, n)])
-        self.radius = float(m.geom_size[self._segment_geoms[0], 0])
-        m.geom_matid[self._segment_geoms] = -1
-        m.tendon_matid[self._links] = -1
+    def _open_gl(self, m: mujoco.MjModel, options: VideoOptions) -> None:
+        """Make :attr:`renderer` for model ``m`` (its quality settings adjusted)."""
         m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), options.width)
         m.vis.global_.offheight = max(int(m.vis.global_.offheight), options.height)
         probe = make_renderer(m, 16, 16)
@@ -474,6 +487,47 @@ class TrajectoryRenderer(TrajectoryPose):
         self._sky = None if self.antialias else sky_gradient(options.height, options.width)
         if self._sky is not None:
             self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
+
+    def _finish(self, image: np.ndarray, state: Mapping) -> np.ndarray:
+        """The rendered image with the sky painted in and the overlay drawn."""
+        if self._sky is not None:
+            nothing = (image[..., 0] | image[..., 1] | image[..., 2]) == 0
+            image += self._sky * nothing[..., None]
+        if self._overlay is not None:
+            image = self._overlay.draw(image, state)
+        return image
+
+    def close(self) -> None:
+        """Free the OpenGL context."""
+        self.renderer.close()
+
+    def __enter__(self) -> FrameRenderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class TrajectoryRenderer(TrajectoryPose, FrameRenderer):
+    """Replays one worm's trajectory through the MuJoCo model and renders frames.
+
+    Use as a context manager, or call :meth:`close`. :meth:`frame` gives the RGB image
+    (height, width, 3) at a simulated time.
+    """
+
+    def __init__(self, scenario: Scenario, trajectory: Mapping[str, np.ndarray],
+                 options: VideoOptions | None = None, *, label: str = "") -> None:
+        super().__init__(scenario, trajectory)
+        self.options = options = options or VideoOptions()
+        self.label = label or scenario.name
+        m = self.model
+        n = scenario.worm.n
+        self._segment_geoms = np.array([m.geom(f"body_{i}").id for i in range(n)])
+        self._links = np.array([m.tendon(f"link_{j}").id for j in range(1, n)])
+        self.radius = float(m.geom_size[self._segment_geoms[0], 0])
+        m.geom_matid[self._segment_geoms] = -1
+        m.tendon_matid[self._links] = -1
+        self._open_gl(m, options)
         self.camera = self._camera(options.camera)
         self._last_t: float | None = None
         self._overlay = (_Overlay(options.width, options.height, self.label)
@@ -516,15 +570,8 @@ class TrajectoryRenderer(TrajectoryPose):
         video_dt = (t - last) / (self.options.speed or 1.0)
         camera.distance += (target - camera.distance) * (1 - math.exp(-video_dt / ZOOM_TIME))
 
-    def close(self) -> None:
-        """Free the OpenGL context."""
-        self.renderer.close()
-
     def __enter__(self) -> TrajectoryRenderer:
         return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     def frame(self, t: float) -> np.ndarray:
         """The RGB frame (height, width, 3) at simulated time t."""
@@ -544,13 +591,7 @@ class TrajectoryRenderer(TrajectoryPose):
         self._add_spikes(rest)
         if state["scheduled_rest"] is not None:
             self._add_rings(state["scheduled_rest"])
-        image = self.renderer.render()
-        if self._sky is not None:
-            nothing = (image[..., 0] | image[..., 1] | image[..., 2]) == 0
-            image += self._sky * nothing[..., None]
-        if self._overlay is not None:
-            image = self._overlay.draw(image, state)
-        return image
+        return self._finish(self.renderer.render(), state)
 
     def _add_spikes(self, rest: np.ndarray) -> None:
         """A spike from each resting segment backwards into the ramp."""
@@ -615,7 +656,18 @@ class _Overlay:
     WIDEST_STATE = {"t": 9999.99, "slope_deg": -88.0, "gait_a": 88, "frequency": 8.888,
                     "gain": 88888.0}
 
-    def __init__(self, width: int, height: int, label: str) -> None:
+    def __init__(self, width: int, height: int, label: str, *,
+                 legend: tuple[tuple[tuple[float, ...], str], ...] | None = None,
+                 text: Callable[[Mapping], str] | None = None,
+                 widest: tuple[Mapping, ...] | None = None) -> None:
+        """``text(state)`` gives the lines of numbers (default :func:`overlay_text`);
+        ``widest`` the states whose text is the widest (default: the line worm's); ``legend``
+        the colours and their names."""
+        if legend is not None:
+            self.LEGEND = legend
+        self.text = text = overlay_text if text is None else text
+        if widest is None:
+            widest = (self.WIDEST_STATE, {**self.WIDEST_STATE, "forces_from_agent": True})
         self.size = max(10, round(height / 24))
         self.pad = max(4, self.size // 2)
         self.line = self.size + 4
@@ -625,9 +677,9 @@ class _Overlay:
             self.font = ImageFont.load_default()
         self.width, self.height = width, height
         self._measure = ImageDraw.Draw(Image.new("RGBA", (1, 1)))
-        widest = [label, *overlay_text(self.WIDEST_STATE).split("\n"),
-                  *overlay_text({**self.WIDEST_STATE, "forces_from_agent": True}).split("\n")]
-        self.panel, draw = self._panel(self._text_width(widest), len(widest), 140)
+        lines = [text(state).split("\n") for state in widest]
+        widest_lines = [label, *(line for group in lines for line in group)]
+        self.panel, draw = self._panel(self._text_width(widest_lines), len(widest_lines), 140)
         draw.text((self.pad, self.pad), label, font=self.font, fill=(255, 255, 255, 255))
         self.legend = _premultiplied(np.asarray(self._legend()))
 
@@ -659,7 +711,7 @@ class _Overlay:
         """The frame with the overlay (the input array is modified)."""
         panel = self.panel.copy()
         draw = ImageDraw.Draw(panel)
-        for k, line in enumerate(overlay_text(state).split("\n"), start=1):
+        for k, line in enumerate(self.text(state).split("\n"), start=1):
             draw.text((self.pad, self.pad + k * self.line), line, font=self.font,
                       fill=(255, 255, 255, 255))
         _blend(image, _premultiplied(np.asarray(panel)), 0, 0)
@@ -706,6 +758,18 @@ def _time_window(trajectory: Mapping[str, np.ndarray], options: VideoOptions
     return first, last, speed
 
 
+def trajectory_renderer(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
+                        options: VideoOptions | None = None, *, label: str = ""
+                        ) -> FrameRenderer:
+    """The renderer of the scenario's body: a :class:`TrajectoryRenderer` for the line worm,
+    a :class:`~mjworm.viz.planar_video.PlanarTrajectoryRenderer` for the planar chain."""
+    if is_planar(scenario):
+        from mjworm.viz.planar_video import PlanarTrajectoryRenderer  # it imports this module
+
+        return PlanarTrajectoryRenderer(scenario, trajectory, options, label=label)
+    return TrajectoryRenderer(scenario, trajectory, options, label=label)
+
+
 def iter_frames(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
                 options: VideoOptions | None = None, *, label: str = "",
                 progress: Callable[[float], None] | None = None
@@ -714,7 +778,7 @@ def iter_frames(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
     options = options or VideoOptions()
     first, last, speed = _time_window(trajectory, options)
     options = replace(options, speed=speed)
-    with TrajectoryRenderer(scenario, trajectory, options, label=label) as renderer:
+    with trajectory_renderer(scenario, trajectory, options, label=label) as renderer:
         for t in frame_times(first, last, options.fps, speed):
             yield float(t), renderer.frame(float(t))
             if progress is not None:
@@ -778,7 +842,7 @@ def save_frame(scenario: Scenario, trajectory: Mapping[str, np.ndarray], t: floa
                path: str | Path, options: VideoOptions | None = None, *,
                label: str = "") -> Path:
     """Save the frame at simulated time t as a PNG; returns its path."""
-    with TrajectoryRenderer(scenario, trajectory, options, label=label) as renderer:
+    with trajectory_renderer(scenario, trajectory, options, label=label) as renderer:
         image = renderer.frame(float(t))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

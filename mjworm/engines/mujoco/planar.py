@@ -106,11 +106,13 @@ def _add_planar_chain(spec: mujoco.MjSpec, n: int, name: str, *, mass: float,
                                axis=axis)
             body.add_joint(name=f"{name}heading", type=mujoco.mjtJoint.mjJNT_HINGE,
                            axis=[0, 0, 1])
-            if visual:
+            if visual:  # over the straight chain's centre of mass, which they then keep
+                centre = -0.5 * (n - 1) * rest_length
                 body.add_camera(name=f"{name}top", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
-                                pos=[0.0, 0.0, 1.6 * n * rest_length], xyaxes=[1, 0, 0, 0, 1, 0])
+                                pos=[centre, 0.0, 1.6 * n * rest_length],
+                                xyaxes=[1, 0, 0, 0, 1, 0])
                 body.add_camera(name=f"{name}side", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
-                                pos=[0.0, -1.2 * n * rest_length, 0.6 * n * rest_length],
+                                pos=[centre, -1.2 * n * rest_length, 0.6 * n * rest_length],
                                 xyaxes=[1, 0, 0, 0, 0.45, 0.9])
         else:
             # -x in the parent's frame points back along the link: q > 0 lengthens it
