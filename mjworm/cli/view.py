@@ -80,13 +80,13 @@ def main(args: argparse.Namespace) -> int:
             raise UsageError(f"--set: a run folder ({folder}) is replayed as it was recorded")
         try:
             result = video.load_run(folder)
-            session = viewer.ReplaySession(result, speed=args.speed)
+            session = viewer.replay_session(result, speed=args.speed)
         except (FileNotFoundError, ValueError) as exc:
             raise UsageError(str(exc)) from None
         label = f"{result.scenario.name} [{result.backend}, replay]"
     else:
         sc = scenario.load(args.scenario, args.overrides)
-        session = viewer.LiveSession(sc, speed=args.speed)
+        session = viewer.live_session(sc, speed=args.speed)
         label = f"{sc.name} [mujoco, live]"
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:

@@ -25,6 +25,13 @@ The pieces:
   segments as the video does (green resting on the spike, orange moving) and makes the camera
   follow the worm. Its buttons reach the session as :class:`ViewerCommand` events.
 
+A planar scenario (``worm.body = "planar"``) runs as :class:`PlanarLiveSession`: the planar
+loop (:class:`~mjworm.core.planar_loop.PlanarLoop`) on the planar MuJoCo engine
+(:func:`~mjworm.sim.planar_run.make_planar_physics`), streamed as :class:`PlanarDisplay` (the
+planar model, whose joint coordinates are copied from the engine's ``mjData``) and watched
+from above, as the planar video's camera ``top`` does; a planar run folder replays as
+:class:`PlanarReplaySession`. :func:`live_session` and :func:`replay_session` choose by body.
+
 Safety: the viewer has no authentication. It listens on 127.0.0.1 unless another host is
 given (:func:`serve_web`), and then prints a warning.
 """
@@ -47,13 +54,28 @@ from mujoco.studio import launch_web, messages, plugin, viewer_protocol
 from mujoco.studio.dear_imgui import dear_imgui as imgui
 from mujoco.studio.web import web_server
 
-from mjworm.core.loop import ClosedLoop
+from mjworm.core.loop import ClosedLoop, StopReason
 from mjworm.core.params import Scenario
+from mjworm.core.planar_loop import PlanarLoop, straight_positions
 from mjworm.engines.mujoco import model as mjcf
+from mjworm.engines.mujoco.planar import planar_scene_spec
 from mjworm.errors import SimulationDiverged, UsageError
+from mjworm.sim.planar_run import (
+    centre_of_mass,
+    heading_frame,
+    make_planar_physics,
+    planar_frequency,
+    planar_max_gain,
+)
 from mjworm.sim.results import RunResult
 from mjworm.sim.run import DivergenceGuard, make_physics
 from mjworm.viz import video
+from mjworm.viz.planar_video import (
+    HEAD_RGBA,
+    POINT_RGBA,
+    PlanarTrajectoryPose,
+    planar_overlay_text,
+)
 from mjworm.viz.video import (  # MOVING, RESTING, SLIDING_BACK: also the viewer's state codes
     MOVING,  # noqa: F401
     RESTING,  # noqa: F401
@@ -70,6 +92,10 @@ from mjworm.viz.video import (  # MOVING, RESTING, SLIDING_BACK: also the viewer
 FIELDS = ("t", "slope_deg", "gait_a", "frequency", "gain", "spike_force_max",
           "actuator_force_max", "paused", "speed", "t_end", "finished")
 _INDEX = {name: i for i, name in enumerate(FIELDS)}
+#: The numbers a planar session puts into its display's ``userdata``, in this order.
+PLANAR_FIELDS = ("t", "slope_deg", "frequency", "gain", "forward_speed", "lateral_speed",
+                 "speed_time", "axial_force_max", "bending_torque_max", "paused", "speed",
+                 "t_end", "finished")
 
 DEFAULT_HOST = "127.0.0.1"
 #: The first port tried; without ``--port`` the next free one up to 8099 is taken.
@@ -155,11 +181,13 @@ class Display:
         mujoco.mj_forward(self.model, d)
 
 
-def panel_values(userdata: np.ndarray, n: int) -> tuple[dict[str, float], np.ndarray]:
-    """The overlay numbers and the segments' state codes (N,) back from a display's
+def panel_values(userdata: np.ndarray, n: int, fields: tuple[str, ...] = FIELDS
+                 ) -> tuple[dict[str, float], np.ndarray]:
+    """The overlay numbers (``fields``: :data:`FIELDS`, or a planar display's
+    :data:`PLANAR_FIELDS`) and the segments' state codes (N,) back from a display's
     ``userdata``."""
-    values = {name: float(userdata[i]) for i, name in enumerate(FIELDS)}
-    return values, np.rint(userdata[len(FIELDS):len(FIELDS) + n]).astype(int)
+    values = {name: float(userdata[i]) for i, name in enumerate(fields)}
+    return values, np.rint(userdata[len(fields):len(fields) + n]).astype(int)
 
 
 def loads_text(values: Mapping[str, float]) -> str:
@@ -174,10 +202,54 @@ def panel_text(values: Mapping[str, float]) -> str:
     return f"{overlay_text(state)}\n{loads_text(values)}"
 
 
+def planar_panel_text(values: Mapping[str, float], scenario: Scenario) -> str:
+    """A planar panel's numbers: the planar video's overlay lines
+    (:func:`~mjworm.viz.planar_video.planar_overlay_text`) and the actuators' loads."""
+    state = dict(values, gait=scenario.gait.reference, controlled=planar_controlled(scenario))
+    return (f"{planar_overlay_text(state)}\n|u| max = {values['axial_force_max']:.3g} N   "
+            f"|tau| max = {values['bending_torque_max']:.3g} N m")
+
+
+def planar_controlled(scenario: Scenario) -> bool:
+    """Whether the tracker sets a planar scenario's actuators (else the gait's own torques)."""
+    return bool(scenario.controller.enabled and scenario.gait.reference != "muscle_torque")
+
+
+def planar_display_model(scenario: Scenario) -> mujoco.MjModel:
+    """The planar model of one chain for display, with the overlay's ``userdata``."""
+    spec = planar_scene_spec(scenario)
+    spec.modelname += "_view"
+    spec.nuserdata = len(PLANAR_FIELDS) + scenario.worm.n
+    return spec.compile()
+
+
+class PlanarDisplay:
+    """The streamed planar model and data: :meth:`show` copies the chain's joint coordinates
+    (the engine's ``qpos``, or those of recorded positions) and the overlay's numbers."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.model = planar_display_model(scenario)
+        self.data = mujoco.MjData(self.model)
+        self.n = scenario.worm.n
+        mujoco.mj_forward(self.model, self.data)
+
+    def show(self, qpos: np.ndarray, values: Mapping[str, float]) -> None:
+        """Pose the chain at joint coordinates ``qpos`` (2N,); store the overlay numbers."""
+        d = self.data
+        d.qpos[:] = qpos
+        d.qvel[:] = 0.0
+        d.time = float(values["t"])
+        d.userdata[:len(PLANAR_FIELDS)] = [float(values[name]) for name in PLANAR_FIELDS]
+        mujoco.mj_forward(self.model, d)
+
+
 class Session:
     """What the viewers drive: a time that runs at ``speed`` unless paused, and commands."""
 
     kind = ""
+    planar = False  # a planar chain (PlanarDisplay, PLANAR_FIELDS), else the line worm
+    fields = FIELDS  # the numbers of values(), as the display's userdata holds them
     scenario: Scenario
     t_end: float
 
@@ -258,6 +330,16 @@ class Session:
     def slope_range(self) -> tuple[float, float]:
         """deg, the range of the slope slider."""
         return 1.0, 85.0
+
+    def new_display(self) -> Display | PlanarDisplay:
+        """The display this session poses: the line worm's, or the planar chain's."""
+        return PlanarDisplay(self.scenario) if self.planar else Display(self.scenario)
+
+    def text(self, values: Mapping[str, float]) -> str:
+        """The panel's numbers for ``values``."""
+        if self.planar:
+            return planar_panel_text(values, self.scenario)
+        return panel_text(values)
 
 
 class LiveSession(Session):
@@ -388,6 +470,162 @@ class ReplaySession(Session):
                      segment_codes(state["spike_force"], state["v"], state["scheduled_rest"]))
 
 
+class PlanarLiveSession(Session):
+    """A planar scenario's loop (:class:`~mjworm.core.planar_loop.PlanarLoop`) on the planar
+    MuJoCo engine, advanced by the display's clock as :class:`LiveSession` advances the line
+    worm's (the steps of ``mjworm.sim.planar_run.simulate_planar``, in other stretches)."""
+
+    kind = "live"
+    planar = True
+    fields = PLANAR_FIELDS
+
+    def __init__(self, scenario: Scenario, speed: float = 1.0) -> None:
+        super().__init__(speed)
+        self.scenario = scenario
+        self.dt = scenario.integration.dt
+        self.steps = int(math.ceil(scenario.duration / self.dt - 1e-9))
+        self.t_end = self.steps * self.dt
+        self.period = 1.0 / planar_frequency(scenario)
+        self.restart()
+
+    def restart(self) -> None:
+        """A fresh loop and engine at t = 0, as ``simulate_planar`` builds them."""
+        self.loop = PlanarLoop(self.scenario)
+        x0 = straight_positions(self.scenario)
+        self.physics = make_planar_physics(self.scenario, "mujoco", x0)
+        self.samples = self.loop.new_samples(1)  # not written: no record samples are taken
+        self.gain_limit = planar_max_gain(self.scenario) if self.loop.controlled else math.inf
+        forward, left = heading_frame(x0[0])
+        self._frame = np.stack([forward, left], axis=1)
+        self._history = [(0.0, centre_of_mass(x0[0]) @ self._frame)]
+        self.step = 0
+        self.paused = self.finished = False
+        self.status = ""
+
+    @property
+    def t(self) -> float:
+        return self.step * self.dt
+
+    def advance_to(self, t: float) -> None:
+        """Run the planar loop up to time ``t`` (at most to the scenario's duration)."""
+        stop = min(self.steps, int(math.floor(t / self.dt + 1e-9)))
+        loop, physics = self.loop, self.physics
+        try:
+            with np.errstate(all="ignore"):
+                try:
+                    self.step, reason = loop.advance(physics, self.step, stop, 0, self.samples)
+                except ZeroDivisionError:
+                    raise SimulationDiverged(self.t, "the planar chain degenerated (two "
+                                             "points met)") from None
+                if reason == StopReason.FAULT:
+                    physics.raise_fault(self.t)
+                if not (np.all(np.isfinite(physics.x)) and np.all(np.isfinite(physics.v))):
+                    raise SimulationDiverged(self.t, "the planar state is not finite")
+                gain = float(np.max(loop.tracker.gain))
+                if gain > self.gain_limit:
+                    raise SimulationDiverged(self.t, f"the gain k = {gain:.4g} N/m passed the "
+                                             f"explicit step's stable limit "
+                                             f"{self.gain_limit:.4g} N/m")
+        except SimulationDiverged as exc:
+            self.paused = self.finished = True
+            self.status = f"diverged: {exc}"
+            return
+        history = self._history
+        history.append((self.t, centre_of_mass(physics.x[0]) @ self._frame))
+        while len(history) > 2 and history[1][0] <= self.t - self.period:
+            history.pop(0)  # keep one entry at or before a period ago
+        if self.step >= self.steps:
+            self.finished = True
+            self.status = (f"the run has ended at t = {self.t:g} s (its duration): "
+                           "press Restart (or Resume) to run it again")
+
+    def speeds(self) -> tuple[float, float, float]:
+        """m/s, the centre of mass's mean speed forward and across since the display frame
+        about one period ago (or since t = 0), and that span (s)."""
+        (then, start), (now, end) = self._history[0], self._history[-1]
+        if now <= then:
+            return 0.0, 0.0, 0.0
+        velocity = (end - start) / (now - then)
+        return float(velocity[0]), float(velocity[1]), now - then
+
+    def values(self) -> dict[str, float]:
+        loop = self.loop
+        forward, lateral, span = self.speeds()
+        return {"t": self.t, "slope_deg": float(self.scenario.ramp.slope_deg),
+                "frequency": float(loop.frequency), "gain": float(loop.tracker.gain[0]),
+                "forward_speed": forward, "lateral_speed": lateral, "speed_time": span,
+                "axial_force_max": float(np.max(np.abs(loop.signals.axial_force[0]),
+                                                initial=0.0)),
+                "bending_torque_max": float(np.max(np.abs(loop.signals.bending_torque[0]),
+                                                   initial=0.0)),
+                "paused": float(self.paused), "speed": self.speed, "t_end": self.t_end,
+                "finished": float(self.finished)}
+
+    def show(self, display: PlanarDisplay) -> None:
+        display.show(self.physics.data.qpos, self.values())
+
+
+class PlanarReplaySession(ReplaySession):
+    """A finished planar run replayed from its trajectory, posed as the planar video poses it
+    (:class:`~mjworm.viz.planar_video.PlanarTrajectoryPose`)."""
+
+    planar = True
+    fields = PLANAR_FIELDS
+
+    def __init__(self, result: RunResult, speed: float = 1.0) -> None:
+        Session.__init__(self, speed)
+        self.scenario = result.scenario
+        self.result = result
+        self.pose = PlanarTrajectoryPose(result.scenario, result.trajectory)
+        self.t_start = float(self.pose.t[0])
+        self.t_end = float(self.pose.t[-1])
+        self._t = self.t_start
+
+    def values(self) -> dict[str, float]:
+        state = self.pose.state(self._t)
+        values = {name: float(state[name]) for name in
+                  ("t", "slope_deg", "frequency", "gain", "forward_speed", "lateral_speed",
+                   "speed_time")}
+        for name, key in (("axial_force_max", "axial_force"),
+                          ("bending_torque_max", "bending_torque")):
+            values[name] = float(np.max(np.abs(state[key]), initial=0.0)) if key in state \
+                else 0.0
+        values.update(paused=float(self.paused), speed=self.speed, t_end=self.t_end,
+                      finished=float(self.finished))
+        return values
+
+    def show(self, display: PlanarDisplay) -> None:
+        self.pose.pose(self._t)
+        display.show(self.pose.data.qpos, self.values())
+
+
+def live_session(scenario: Scenario, speed: float = 1.0) -> Session:
+    """The live session of the scenario's body: :class:`LiveSession` or
+    :class:`PlanarLiveSession`."""
+    if scenario.worm.body == "planar":
+        return PlanarLiveSession(scenario, speed=speed)
+    return LiveSession(scenario, speed=speed)
+
+
+def replay_session(result: RunResult, speed: float = 1.0) -> Session:
+    """The replay of a run folder's body: :class:`ReplaySession` or
+    :class:`PlanarReplaySession`."""
+    if result.scenario.worm.body == "planar":
+        return PlanarReplaySession(result, speed=speed)
+    return ReplaySession(result, speed=speed)
+
+
+def top_camera(model: mujoco.MjModel, scenario: Scenario, camera: mujoco.MjvCamera) -> None:
+    """Make ``camera`` look straight down on a planar chain's centre of mass (x to the right,
+    y up the picture), from the height of the planar model's camera ``top``."""
+    worm = scenario.worm
+    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    camera.trackbodyid = model.body("point_0").id  # its subtree's centre of mass: the chain's
+    camera.azimuth = 90.0
+    camera.elevation = -90.0
+    camera.distance = 1.6 * worm.n * worm.rest_length
+
+
 def side_camera(model: mujoco.MjModel, scenario: Scenario, camera: mujoco.MjvCamera) -> None:
     """Make ``camera`` follow the worm from its left side (the video's side view)."""
     worm = scenario.worm
@@ -404,6 +642,9 @@ class WormPanel(plugin.ViewerPlugin):
     def __init__(self, session: Session, label: str) -> None:
         self.scenario = session.scenario
         self.kind = session.kind
+        self.planar = session.planar
+        self.fields = session.fields
+        self.text = session.text
         self.label = label
         self.n = session.scenario.worm.n
         self.slope_lo, self.slope_hi = session.slope_range()
@@ -427,8 +668,15 @@ class WormPanel(plugin.ViewerPlugin):
     @messages.handler
     def on_model(self, event: messages.PostModelEvent) -> None:
         m = event.model
-        if m.nuserdata < len(FIELDS) + self.n:  # not the worm (the viewer's empty model)
+        if m.nuserdata < len(self.fields) + self.n:  # not the worm (the viewer's empty model)
             self._segments = None
+            return
+        self._rest_length = self.scenario.worm.rest_length
+        self._epsilon = self.scenario.gait.epsilon
+        if self.planar:
+            self._segments = np.array([m.body(f"point_{i}").id for i in range(self.n)])
+            self._radius = float(m.geom_size[m.geom("body_0").id, 0])
+            top_camera(m, self.scenario, self.viewer.camera)
             return
         self._segments = np.array([m.body(f"segment_{i}").id for i in range(self.n)])
         self._ramp = m.body("ramp").id
@@ -448,7 +696,7 @@ class WormPanel(plugin.ViewerPlugin):
     def on_gui(self, event: messages.BuildGuiEvent) -> None:
         if self._segments is None:
             return
-        values, _ = panel_values(self.viewer.data.userdata, self.n)
+        values, _ = panel_values(self.viewer.data.userdata, self.n, self.fields)
         now = time.monotonic()
         if self._last_gui is None or now - self._last_gui > PAGE_GAP:
             self._send("start")  # a page draws the panel: the run starts (again) now
@@ -461,7 +709,7 @@ class WormPanel(plugin.ViewerPlugin):
         imgui.Begin("mjworm", None, imgui.WindowFlags.AlwaysAutoResize)
         imgui.Text(self.label)
         imgui.Separator()
-        for line in panel_text(values).split("\n"):
+        for line in self.text(values).split("\n"):
             imgui.Text(line)
         if self.status:
             imgui.TextColored(imgui.Vec4(1.0, 0.75, 0.3, 1.0), self.status)
@@ -472,14 +720,14 @@ class WormPanel(plugin.ViewerPlugin):
         imgui.SameLine()
         if imgui.Button("Restart"):
             self._send("restart")
-        if self.kind == "live":
+        if self.kind == "live" and not self.planar:  # a planar body stays on its slope
             shown = values["slope_deg"] if self._slope is None else self._slope
             _, value = imgui.SliderFloat("slope [deg]", shown, self.slope_lo, self.slope_hi,
                                          "%.1f")
             self._slope = value if imgui.IsItemActive() else None
             if imgui.IsItemDeactivatedAfterEdit():
                 self._send("slope", value)
-        else:
+        elif self.kind != "live":
             shown = values["t"] if self._time is None else self._time
             changed, value = imgui.SliderFloat("time [s]", shown, self.t_start,
                                                values["t_end"], "%.2f")
@@ -490,16 +738,52 @@ class WormPanel(plugin.ViewerPlugin):
                                            imgui.SliderFlags.Logarithmic)
         if changed:
             self._send("speed", speed)
-        imgui.TextDisabled("fill: green resting, orange moving forward, purple sliding back")
-        imgui.TextDisabled("white ring: the gait has the point resting")
+        if self.planar:
+            imgui.TextDisabled("points: the head darker; seen from above, x up the slope")
+        else:
+            imgui.TextDisabled("fill: green resting, orange moving forward, purple sliding back")
+            imgui.TextDisabled("white ring: the gait has the point resting")
         imgui.TextDisabled("links: blue compressed, grey at l0, red stretched")
         imgui.End()
 
     @messages.handler
     def on_state(self, snapshot: messages.StateSnapshot) -> None:
         # After the viewer's own handler (a higher priority) has set and forwarded the state.
-        if self._segments is not None:
+        if self._segments is not None and self.planar:
+            self._colour_chain()
+        elif self._segments is not None:
             self._colour_segments(panel_values(self.viewer.data.userdata, self.n)[1])
+
+    def _links(self, centres: np.ndarray, width: float) -> list[mujoco.MjvGeom]:
+        """Capsules between neighbouring ``centres`` in the video's strain colours."""
+        geoms = []
+        stretch = np.linalg.norm(centres[:-1] - centres[1:], axis=1) / self._rest_length
+        colours = video.strain_rgba(stretch, self._epsilon).astype(np.float32)
+        for j in range(len(stretch)):
+            geom = mujoco.MjvGeom()
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
+                                np.eye(3).ravel(), colours[j])
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE,
+                                 width / math.sqrt(max(float(stretch[j]), 0.2)), centres[j],
+                                 centres[j + 1])
+            geoms.append(geom)
+        return geoms
+
+    def _colour_chain(self) -> None:
+        """A planar chain as the planar video draws it: the points (the head darker) and the
+        links in their strain colours."""
+        viewer, r = self.viewer, self._radius
+        centres = viewer.data.xpos[self._segments]
+        geoms = []
+        size = np.full(3, SEGMENT_HALO * r)
+        for i, centre in enumerate(centres):
+            geom = mujoco.MjvGeom()
+            rgba = np.asarray(HEAD_RGBA if i == 0 else POINT_RGBA, dtype=np.float32)
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, size, centre,
+                                np.eye(3).ravel(), rgba)
+            geoms.append(geom)
+        geoms += self._links(centres, video.LINK_WIDTH * r * 1.1)
+        viewer.extra_geoms[:] = geoms
 
     def _colour_segments(self, codes: np.ndarray) -> None:
         """Coloured spheres over the segments (the measured state), a ring round those the
@@ -514,16 +798,7 @@ class WormPanel(plugin.ViewerPlugin):
             mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, size, centre,
                                 np.eye(3).ravel(), rgba)
             geoms.append(geom)
-        stretch = np.linalg.norm(centres[:-1] - centres[1:], axis=1) / self._rest_length
-        colours = video.strain_rgba(stretch, self._epsilon).astype(np.float32)
-        for j in range(len(stretch)):
-            geom = mujoco.MjvGeom()
-            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
-                                np.eye(3).ravel(), colours[j])
-            width = video.LINK_WIDTH * r / math.sqrt(max(float(stretch[j]), 0.2)) * 1.1
-            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, width, centres[j],
-                                 centres[j + 1])
-            geoms.append(geom)
+        geoms += self._links(centres, video.LINK_WIDTH * r * 1.1)
         ramp = viewer.data.xmat[self._ramp].reshape(3, 3)
         uphill, normal = ramp[:, 0], ramp[:, 2]  # the ring lies in the side view's plane
         angles = np.linspace(0.0, 2.0 * math.pi, RING_PIECES + 1)
@@ -583,7 +858,7 @@ def serve_web(session: Session, *, host: str = DEFAULT_HOST, port: int | None = 
               "anyone who can reach this port can watch and control it", file=sys.stderr)
     config = viewer_protocol.ViewerConfig(title=f"mjworm: {label}", gfx="web",
                                           http_port=int(port or 0), private=is_loopback(host))
-    display = Display(session.scenario)
+    display = session.new_display()
     session.waiting = True
     session.page_timeout = PAGE_GAP
     with _bind_errors(port):
@@ -612,7 +887,7 @@ def serve_web(session: Session, *, host: str = DEFAULT_HOST, port: int | None = 
                         handle.is_running, run_for)
 
 
-def _run_frames(session: Session, display: Display, sync: Callable, send: Callable,
+def _run_frames(session: Session, display: Display | PlanarDisplay, sync: Callable, send: Callable,
                 running: Callable[[], bool], run_for: float | None) -> None:
     """The frame loop: advance the session by the wall clock, pose, stream, wait."""
     period = 1.0 / FRAME_RATE
@@ -722,7 +997,7 @@ def show_native(session: Session, *, label: str = "") -> None:
     import mujoco.viewer  # noqa: PLC0415 -- needs a display (GLFW); optional
 
     label = label or session.scenario.name
-    display = Display(session.scenario)
+    display = session.new_display()
     keys: queue.Queue[tuple[str, float]] = queue.Queue()
 
     def on_key(key: int) -> None:
@@ -742,7 +1017,8 @@ def show_native(session: Session, *, label: str = "") -> None:
     session.show(display)
     with mujoco.viewer.launch_passive(display.model, display.data, key_callback=on_key,
                                       show_left_ui=False) as window:
-        side_camera(display.model, session.scenario, window.cam)
+        (top_camera if session.planar else side_camera)(display.model, session.scenario,
+                                                         window.cam)
         period = 1.0 / FRAME_RATE
         last = time.perf_counter()
         while window.is_running():
@@ -753,7 +1029,7 @@ def show_native(session: Session, *, label: str = "") -> None:
             last = now
             with window.lock():
                 session.show(display)
-                text = panel_text(session.values())
+                text = session.text(session.values())
                 if session.status:
                     text += f"\n{session.status}"
                 window.set_texts((mujoco.mjtFontScale.mjFONTSCALE_150,
