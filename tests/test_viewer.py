@@ -26,6 +26,7 @@ from mjworm.cli import main as cli_main
 from mjworm.sim import scenario
 from mjworm.sim.run import simulate
 from mjworm.viz import viewer
+from mjworm.viz.planar_video import HEAD_RGBA, POINT_RGBA
 from mjworm.viz.video import MOVING_RGBA, RESTING_RGBA
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -168,6 +169,53 @@ def test_replay_poses_the_recording() -> None:
     session.command("speed", 4.0)
     session.tick(0.1)
     assert session.t == pytest.approx(tr["t"][0] + 0.4)
+
+
+def _planar_points(display) -> np.ndarray:
+    n = display.scenario.worm.n
+    return np.array([display.data.xpos[display.model.body(f"point_{i}").id][:2]
+                     for i in range(n)])
+
+
+def test_a_planar_live_session_gives_the_run_of_simulate() -> None:
+    """A planar scenario opens the planar loop on the planar MuJoCo engine; advanced frame by
+    frame it is the run's chain, bitwise, and the display shows it where the engine has it."""
+    sc = scenario.load("snake_serpenoid", ["duration=1.0"])
+    session = viewer.live_session(sc, speed=2.5)
+    assert isinstance(session, viewer.PlanarLiveSession)
+    display = session.new_display()
+    assert isinstance(display, viewer.PlanarDisplay)
+    while not session.finished:
+        session.tick(1.0 / 60.0)
+    run = simulate(sc, "mujoco")
+    assert session.t == pytest.approx(sc.duration)
+    assert np.array_equal(session.physics.x[0], run.trajectory["x"][-1])
+    assert session.loop.tracker.gain[0] == run.trajectory["gain"][-1]
+    session.show(display)
+    np.testing.assert_allclose(_planar_points(display), session.physics.x[0], atol=1e-12)
+    values, _ = viewer.panel_values(display.data.userdata, sc.worm.n, viewer.PLANAR_FIELDS)
+    assert values["t"] == session.t and values["gain"] == session.loop.tracker.gain[0]
+    text = session.text(values)
+    assert "serpenoid" in text and "mm/s forward" in text and "gait a" not in text
+    session.command("restart")
+    assert session.t == 0.0 and np.array_equal(session.physics.x[0], run.trajectory["x"][0])
+
+
+def test_a_planar_replay_poses_the_recording() -> None:
+    sc = scenario.load("elastica_snake", ["duration=1.0"])
+    run = simulate(sc, "ode")
+    session = viewer.replay_session(run, speed=1.0)
+    assert isinstance(session, viewer.PlanarReplaySession)
+    display = session.new_display()
+    tr = run.trajectory
+    for i in (0, len(tr["t"]) // 2, len(tr["t"]) - 1):
+        session.command("seek", float(tr["t"][i]))
+        session.show(display)
+        np.testing.assert_allclose(_planar_points(display), tr["x"][i], atol=1e-12)
+        values, _ = viewer.panel_values(display.data.userdata, sc.worm.n,
+                                        viewer.PLANAR_FIELDS)
+        assert values["bending_torque_max"] == pytest.approx(
+            float(np.max(np.abs(tr["bending_torque"][i]))))
 
 
 def test_panel_text_is_the_video_overlay_and_the_loads() -> None:
@@ -326,6 +374,42 @@ def test_the_browser_draws_the_worm_and_it_moves(tmp_path) -> None:
     changed = np.logical_xor(a, b).sum() / np.logical_or(a, b).sum()
     print(f"worm pixels {a.sum()}, {b.sum()}; changed {changed:.3f}; {tmp_path}")
     assert changed > 0.05, f"the worm did not move between the screenshots ({tmp_path})"
+    assert code == 130, err
+    assert "Traceback" not in err, err
+
+
+@pytest.mark.slow
+def test_the_browser_draws_the_planar_chain_from_above(tmp_path) -> None:
+    """The snake live: its points in the middle of the picture (the camera looks down on its
+    centre of mass), and they have moved between two screenshots 3 s apart."""
+    binary = _chromium()
+    served = _Served("elastica_snake")
+    try:
+        with Chromium(binary, width=1200, height=800) as browser:
+            browser.open(served.url)
+            time.sleep(6.0)
+            first = browser.screenshot()
+            time.sleep(3.0)
+            second = browser.screenshot()
+        code, err = served.interrupt()
+    finally:
+        served.close()
+    for name, image in (("first", first), ("second", second)):
+        Image.fromarray(image).save(tmp_path / f"{name}.png")
+    h, w = first.shape[:2]
+    masks = []
+    for image in (first, second):
+        mask = _near(image, POINT_RGBA, 28.0) | _near(image, HEAD_RGBA, 28.0)
+        mask[-STATUS_BAR:] = False
+        mask[:300, :360] = False  # the panel (top left)
+        rows, cols = np.nonzero(mask)
+        assert mask.sum() > 500, f"{mask.sum()} chain pixels ({tmp_path})"
+        assert 0.35 * w < cols.mean() < 0.65 * w and 0.3 * h < rows.mean() < 0.7 * h, \
+            (rows.mean(), cols.mean(), tmp_path)
+        masks.append(mask)
+    a, b = masks
+    changed = np.logical_xor(a, b).sum() / np.logical_or(a, b).sum()
+    assert changed > 0.05, f"the chain did not move between the screenshots ({tmp_path})"
     assert code == 130, err
     assert "Traceback" not in err, err
 
