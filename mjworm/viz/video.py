@@ -96,7 +96,7 @@ class VideoOptions:
     fps: int = 30  # 1/s, video frames per second
     width: int = 640  # px, even (H.264)
     height: int = 360  # px, even (H.264)
-    camera: str | None = None  # "side" (default), or a camera of the model
+    camera: str | None = None  # "side" (default; a planar body: "top"), or a model camera
     speed: float | None = None  # simulated seconds per video second; None: automatic
     start: float = 0.0  # s, first simulated time shown
     end: float | None = None  # s, last simulated time shown; None: end of the run
