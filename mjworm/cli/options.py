@@ -47,9 +47,12 @@ def add_backend(parser: argparse.ArgumentParser, default: str = DEFAULT_BACKEND)
 
 
 def path_argument(text: str) -> Path:
-    """An argparse type: a path, not empty (``--out ''`` would mean the current folder)."""
+    """An argparse type: a path, not empty (``--out ''`` would mean the current folder) and
+    without a NUL character (which no file system takes)."""
     if not text.strip():
         raise argparse.ArgumentTypeError(f"{text!r}: must not be empty")
+    if "\x00" in text:
+        raise argparse.ArgumentTypeError(f"{text!r}: a path cannot hold a NUL character")
     return Path(text)
 
 

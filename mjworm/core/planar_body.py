@@ -1,5 +1,5 @@
-"""The internal forces of a planar chain of N mass points (groundwork for planar worms and
-snakes): axial spring-damper links with an actuator each, and a bending joint at each inner
+"""The internal forces of a planar chain of N mass points (the planar body, ``worm.body =
+"planar"``): axial spring-damper links with an actuator each, and a bending joint at each inner
 point with a rotational spring-damper and a bending actuator.
 
 Positions ``x`` are (N, 2) in the ramp's plane (x up the slope, y across it), point 0 the head.

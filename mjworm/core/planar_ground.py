@@ -1,5 +1,5 @@
 """Anisotropic Coulomb friction in the ramp's plane, exact per mass over one step: the ground
-of a planar body (groundwork for planar worms and snakes; docs/friction.md).
+of a planar body (worm.body = "planar"; docs/planar.md).
 
 Each mass has a body frame in the ramp's plane: the unit tangent ``t`` (the body's local
 forward direction) and the lateral unit vector ``n`` (``t`` turned by +90 degrees). Its
@@ -34,12 +34,18 @@ ones.
        g(phi) = cos(phi) (f_n - k N c sin(phi)) / a - sin(phi) (f_t - k N a cos(phi)) / c = 0,
 
    solved by Newton's method kept inside the quarter of ``phi`` with the signs of
-   ``(f_t, f_n)``, which ``u+`` and ``w+`` keep (:func:`planar_coulomb_velocity`). It has one solution: ``v+`` minimises the
-   strictly convex ``m |v - v_free|^2 / 2 + dt N sqrt(a^2 u^2 + c^2 w^2)``.
+   ``(f_t, f_n)``, which ``u+`` and ``w+`` keep (:func:`planar_coulomb_velocity`). It has
+   one solution: ``v+`` minimises the strictly convex
+   ``m |v - v_free|^2 / 2 + dt N sqrt(a^2 u^2 + c^2 w^2)``.
 
 **The 1D limit.** A free velocity along ``t`` (``f_n = 0``) is the 1D law exactly: the kernel
 then calls :func:`mjworm.core.ground.coulomb_velocity` itself, so a straight body pushed along
 its axis gives today's numbers bitwise (and ``R_n = 0``).
+
+Two more friction sets share the step (:class:`PlanarGround`, ``ground.friction_set``):
+the **box** (each direction its own 1D law, :func:`box_coulomb_velocity`) and the
+**directional** law of the slithering-snake literature and PyElastica
+(:func:`directional_coulomb_velocity`); docs/planar.md derives all three.
 
 This module imports no MuJoCo.
 """

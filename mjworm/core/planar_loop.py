@@ -50,6 +50,7 @@ from mjworm.core.planar_gait import (
     arc_coordinates,
     muscle_torque_profile,
 )
+from mjworm.errors import SimulationDiverged
 
 _END, _RECORD, _FAULT = int(StopReason.END), int(StopReason.RECORD), int(StopReason.FAULT)
 
@@ -382,11 +383,19 @@ class PlanarLoop:
 
     def advance(self, physics: PlanarPhysics, step: int, stop: int, record_every: int,
                 samples: PlanarSamples) -> tuple[int, StopReason]:
-        """Run steps ``step .. stop-1`` on ``physics``; returns (next step, reason)."""
-        step, reason = planar_loop_run(
-            physics.state, physics.x, physics.v, physics.ground_force, int(step), int(stop),
-            self.settings(record_every), self.schedule, self.wave, self.tracker, self.signals,
-            self.slope, samples)
+        """Run steps ``step .. stop-1`` on ``physics``; returns (next step, reason).
+
+        Two points that meet make a link of length 0, whose direction is undefined: that
+        raises :class:`mjworm.errors.SimulationDiverged` (the state up to the last stretch
+        is the caller's)."""
+        try:
+            step, reason = planar_loop_run(
+                physics.state, physics.x, physics.v, physics.ground_force, int(step),
+                int(stop), self.settings(record_every), self.schedule, self.wave,
+                self.tracker, self.signals, self.slope, samples)
+        except ZeroDivisionError:
+            raise SimulationDiverged(step * self.dt, "the planar chain degenerated (two "
+                                     "points met)") from None
         return step, StopReason(reason)
 
     def sample(self, t: float, physics: PlanarPhysics, samples: PlanarSamples) -> bool:

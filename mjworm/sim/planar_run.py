@@ -135,11 +135,7 @@ def simulate_planar(scenario: Scenario, backend: str = "ode", *,
     try:
         while step < steps:
             stop = min([steps, step + STRETCH_STEPS] + [m for m in marks if m > step])
-            try:
-                step, reason = loop.advance(physics, step, stop, record_every, samples)
-            except ZeroDivisionError:  # two points on top of each other: a degenerate chain
-                raise SimulationDiverged(step * loop.dt, "the planar chain degenerated (two "
-                                         "points met)") from None
+            step, reason = loop.advance(physics, step, stop, record_every, samples)
             if reason == StopReason.FAULT:
                 physics.raise_fault(step * loop.dt)
             if reason == StopReason.RECORD and step < steps:

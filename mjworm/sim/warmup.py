@@ -12,8 +12,11 @@ import dataclasses
 import time
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 from mjworm.core.kernel import compile_clock
 from mjworm.core.params import Scenario
+from mjworm.core.planar_body import bending_angles_into
 from mjworm.sim import BACKENDS, scenario
 from mjworm.sim.run import simulate
 
@@ -45,4 +48,7 @@ def compile_kernels(backends: Sequence[str] = BACKENDS, names: Sequence[str] | N
             if report is not None:
                 report(f"  {name:<18} [{backend}]  compiled {clock.seconds:5.1f} s, "
                        f"{time.perf_counter() - start:5.1f} s in all")
-    return total
+    with compile_clock() as clock:  # the snake tasks' readings (mjworm.suite.snake)
+        x = np.stack([-np.arange(3.0), np.zeros(3)], axis=1)
+        bending_angles_into(x, np.zeros_like(x), np.empty(1), np.empty(1), np.empty((2, 4)))
+    return total + clock.seconds

@@ -79,7 +79,7 @@ from mjworm.core.params import Scenario
 from mjworm.core.planar_body import bending_angles_into, rod_chain
 from mjworm.core.planar_loop import PlanarLoop, straight_positions
 from mjworm.engines.mujoco.planar import PlanarMujocoPhysics, joint_positions, planar_scene_spec
-from mjworm.errors import ParameterError
+from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim import scenario as scenarios
 from mjworm.sim.planar_run import centre_of_mass, heading_frame, make_planar_physics
 from mjworm.suite.worm import Environment, checked_action, task_scenario_overrides
@@ -304,9 +304,8 @@ class Physics(mujoco.Physics):
         try:
             stop, reason = self.loop.advance(self.engine, start, start + nstep, 0,
                                              self._samples)
-        except ZeroDivisionError:  # two points on top of each other
-            raise control.PhysicsError("the planar chain degenerated (two points met)") \
-                from None
+        except SimulationDiverged as exc:  # two points on top of each other
+            raise control.PhysicsError(str(exc)) from None
         self._steps, self._last_steps = stop, stop - start
         if reason == StopReason.FAULT:
             raise control.PhysicsError(f"the {self.backend} engine warned at t = "

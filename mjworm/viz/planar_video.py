@@ -39,6 +39,7 @@ from mjworm.viz.video import (
     VideoOptions,
     _Overlay,
     camera_names,
+    check_trajectory,
     strain_rgba,
 )
 
@@ -53,22 +54,6 @@ LEGEND = ((HEAD_RGBA, "head"), (POINT_RGBA, "point"), (COMPRESSED_RGBA, "link co
 WIDEST_STATE = {"t": 9999.99, "slope_deg": -88.0, "gait": "muscle_torque", "frequency": 8.888,
                 "gain": 88888.0, "controlled": True, "forward_speed": -8.8888,
                 "lateral_speed": -8.8888, "speed_time": 88.8}
-
-
-def check_planar_trajectory(scenario: Scenario, trajectory: Mapping[str, np.ndarray]) -> None:
-    """Raise ValueError unless the trajectory has what a planar video needs (one chain)."""
-    missing = [k for k in ("t", "x", "v", "gain") if k not in trajectory]
-    if missing:
-        raise ValueError(f"trajectory lacks {', '.join(missing)}: cannot render it")
-    t = np.asarray(trajectory["t"])
-    if t.ndim != 1 or len(t) == 0:
-        raise ValueError(f"trajectory t has shape {t.shape}: need at least one sample")
-    n = scenario.worm.n
-    for key in ("x", "v"):
-        shape = np.shape(trajectory[key])
-        if shape != (len(t), n, 2):
-            raise ValueError(f"trajectory {key} has shape {shape}: expected ({len(t)}, {n}, 2) "
-                             "(one planar chain of the scenario's N)")
 
 
 def planar_overlay_text(state: Mapping) -> str:
@@ -90,7 +75,7 @@ class PlanarTrajectoryPose:
     GL): :meth:`pose` sets :attr:`data` to the state at a time."""
 
     def __init__(self, scenario: Scenario, trajectory: Mapping[str, np.ndarray]) -> None:
-        check_planar_trajectory(scenario, trajectory)
+        check_trajectory(scenario, trajectory)
         self.scenario = scenario
         self.trajectory = {k: np.asarray(v) for k, v in trajectory.items()}
         tr = self.trajectory

@@ -263,8 +263,11 @@ def scheduled_rest(link_length_ref: np.ndarray, rest_length: float) -> np.ndarra
 
 
 def check_trajectory(scenario: Scenario, trajectory: Mapping[str, np.ndarray]) -> None:
-    """Raise ValueError unless the trajectory has what a video needs, for one worm of N."""
-    needed = ("t", "x", "v", "spike_force", "slope_deg", "gait_a", "frequency", "gain")
+    """Raise ValueError unless the trajectory has what a video needs, for one worm of N
+    (a line worm's, or a planar chain's: its positions and velocities (C, N, 2))."""
+    planar = is_planar(scenario)
+    needed = ("t", "x", "v", "gain") if planar else (
+        "t", "x", "v", "spike_force", "slope_deg", "gait_a", "frequency", "gain")
     missing = [k for k in needed if k not in trajectory]
     if missing:
         raise ValueError(f"trajectory lacks {', '.join(missing)}: cannot render it")
@@ -272,11 +275,13 @@ def check_trajectory(scenario: Scenario, trajectory: Mapping[str, np.ndarray]) -
     if t.ndim != 1 or len(t) == 0:
         raise ValueError(f"trajectory t has shape {t.shape}: need at least one sample")
     n = scenario.worm.n
-    for key in ("x", "v", "spike_force"):
+    point = (n, 2) if planar else (n,)
+    what = "one planar chain" if planar else "one worm"
+    for key in ("x", "v") if planar else ("x", "v", "spike_force"):
         shape = np.shape(trajectory[key])
-        if shape != (len(t), n):
-            raise ValueError(f"trajectory {key} has shape {shape}: expected ({len(t)}, {n}) "
-                             "(one worm of the scenario's N)")
+        if shape != (len(t), *point):
+            raise ValueError(f"trajectory {key} has shape {shape}: expected "
+                             f"{(len(t), *point)} ({what} of the scenario's N)")
 
 
 def is_software_gl(renderer: mujoco.Renderer) -> bool:

@@ -512,11 +512,7 @@ class PlanarLiveSession(Session):
         loop, physics = self.loop, self.physics
         try:
             with np.errstate(all="ignore"):
-                try:
-                    self.step, reason = loop.advance(physics, self.step, stop, 0, self.samples)
-                except ZeroDivisionError:
-                    raise SimulationDiverged(self.t, "the planar chain degenerated (two "
-                                             "points met)") from None
+                self.step, reason = loop.advance(physics, self.step, stop, 0, self.samples)
                 if reason == StopReason.FAULT:
                     physics.raise_fault(self.t)
                 if not (np.all(np.isfinite(physics.x)) and np.all(np.isfinite(physics.v))):
