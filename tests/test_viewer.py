@@ -344,11 +344,11 @@ def segment_blobs(mask: np.ndarray, smallest: int = 40) -> np.ndarray:
     return np.array(centres).reshape(-1, 2)
 
 
-@pytest.mark.slow
-def test_the_browser_draws_the_worm_and_it_moves(tmp_path) -> None:
-    """Two screenshots 3 s apart: every segment drawn in the middle, and they have moved."""
+def _two_screenshots(name: str, tmp_path) -> tuple[np.ndarray, np.ndarray, int, str]:
+    """``mjworm view NAME`` in headless Chromium: screenshots 6 s after the page opened and
+    3 s later (saved in tmp_path), then the server's exit code and stderr after Ctrl-C."""
     binary = _chromium()
-    served = _Served("example1")
+    served = _Served(name)
     try:
         with Chromium(binary, width=1200, height=800) as browser:
             browser.open(served.url)
@@ -359,8 +359,15 @@ def test_the_browser_draws_the_worm_and_it_moves(tmp_path) -> None:
         code, err = served.interrupt()
     finally:
         served.close()
-    for name, image in (("first", first), ("second", second)):
-        Image.fromarray(image).save(tmp_path / f"{name}.png")
+    for label, image in (("first", first), ("second", second)):
+        Image.fromarray(image).save(tmp_path / f"{label}.png")
+    return first, second, code, err
+
+
+@pytest.mark.slow
+def test_the_browser_draws_the_worm_and_it_moves(tmp_path) -> None:
+    """Two screenshots 3 s apart: every segment drawn in the middle, and they have moved."""
+    first, second, code, err = _two_screenshots("example1", tmp_path)
     n = scenario.load("example1").worm.n
     h, w = first.shape[:2]
     a, b = worm_mask(first), worm_mask(second)
@@ -382,20 +389,7 @@ def test_the_browser_draws_the_worm_and_it_moves(tmp_path) -> None:
 def test_the_browser_draws_the_planar_chain_from_above(tmp_path) -> None:
     """The snake live: its points in the middle of the picture (the camera looks down on its
     centre of mass), and they have moved between two screenshots 3 s apart."""
-    binary = _chromium()
-    served = _Served("elastica_snake")
-    try:
-        with Chromium(binary, width=1200, height=800) as browser:
-            browser.open(served.url)
-            time.sleep(6.0)
-            first = browser.screenshot()
-            time.sleep(3.0)
-            second = browser.screenshot()
-        code, err = served.interrupt()
-    finally:
-        served.close()
-    for name, image in (("first", first), ("second", second)):
-        Image.fromarray(image).save(tmp_path / f"{name}.png")
+    first, second, code, err = _two_screenshots("elastica_snake", tmp_path)
     h, w = first.shape[:2]
     masks = []
     for image in (first, second):

@@ -288,6 +288,20 @@ class PlanarPhysics:
     ground_force: np.ndarray  # N, (B, N, 2)
     state: tuple
 
+    def place(self, x0: np.ndarray) -> None:
+        """Put every chain at rest at positions x0 (B, N, 2)."""
+        ...
+
+    def raise_fault(self, t: float) -> None:
+        """Raise the error behind a faulty step at time ``t``."""
+        ...
+
+
+def planar_controlled(scenario: Scenario) -> bool:
+    """Whether the tracker sets a planar scenario's actuators: the controller is on and the
+    gait has references to track (else the muscle torques, or the caller, set them)."""
+    return bool(scenario.controller.enabled and scenario.gait.reference != "muscle_torque")
+
 
 def straight_positions(scenario: Scenario, batch: int = 1) -> np.ndarray:
     """m, the planar chains at rest and straight along +x, the head at x = 0 (B, N, 2)."""
@@ -348,7 +362,7 @@ class PlanarLoop:
                                rate=np.zeros(batch), lam=cp.lam, kappa=cp.kappa,
                                gamma=cp.gamma, sigma=cp.sigma, t_d=cp.t_d,
                                saturation=saturation)
-        self.controlled = cp.enabled and code != MUSCLE_TORQUE
+        self.controlled = planar_controlled(scenario)
         self.signals = PlanarSignals(
             length=np.full((batch, links), worm.rest_length),
             length_ref=np.full((batch, links), worm.rest_length),

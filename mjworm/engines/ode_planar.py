@@ -91,6 +91,12 @@ class PlanarOdePhysics:
             bending_damping=float(worm.bending_damping), dt=float(scenario.integration.dt),
             ground=planar_ground(scenario.ground, scenario.ramp.gravity))
 
+    def place(self, x0: np.ndarray) -> None:
+        """Put every chain at rest at positions x0 (B, N, 2)."""
+        self.x[:] = x0
+        self.v[:] = 0.0
+        self.ground_force[:] = 0.0
+
     def raise_fault(self, t: float) -> None:
         """The ODE step reports no faults; a non-finite state is caught by the samples."""
         raise SimulationDiverged(t, "the planar ODE step reported a fault")

@@ -61,6 +61,26 @@ def planar_frequency(scenario: Scenario) -> float:
     return float(PlanarLoop(scenario).frequency)
 
 
+def check_stretch(t: float, reason: StopReason, loop: PlanarLoop,
+                  physics: PlanarPhysics) -> None:
+    """After a stretch of the planar loop that ended at ``t``: the engine's fault, a state or
+    gain that is not finite, or (with the tracker) a gain past :func:`planar_max_gain`,
+    each raised as :class:`SimulationDiverged`; the runner and the live viewer call it."""
+    if reason == StopReason.FAULT:
+        physics.raise_fault(t)
+    if not (np.all(np.isfinite(physics.x)) and np.all(np.isfinite(physics.v))
+            and np.all(np.isfinite(loop.tracker.gain))):
+        raise SimulationDiverged(t, "the planar state is not finite")
+    if not loop.controlled:
+        return
+    gain, limit = float(np.max(loop.tracker.gain)), planar_max_gain(loop.scenario)
+    if gain > limit:
+        raise SimulationDiverged(
+            t, f"the gain k = {gain:.4g} N/m passed the explicit step's stable limit "
+            f"{limit:.4g} N/m (mjworm.sim.planar_run.planar_max_gain); take a smaller "
+            "integration.dt or controller.kappa")
+
+
 def centre_of_mass(x: np.ndarray) -> np.ndarray:
     """m, the centre of mass of equal point masses, (..., 2) from positions (..., N, 2)."""
     return np.mean(x, axis=-2)
@@ -130,22 +150,12 @@ def simulate_planar(scenario: Scenario, backend: str = "ode", *,
     com_at: dict[int, np.ndarray] = {}
     if marks[0] == 0:
         com_at[0] = centre_of_mass(physics.x[0])
-    gain_limit = planar_max_gain(scenario) if loop.controlled else math.inf
     start = time.perf_counter()
     try:
         while step < steps:
             stop = min([steps, step + STRETCH_STEPS] + [m for m in marks if m > step])
             step, reason = loop.advance(physics, step, stop, record_every, samples)
-            if reason == StopReason.FAULT:
-                physics.raise_fault(step * loop.dt)
-            if reason == StopReason.RECORD and step < steps:
-                raise SimulationDiverged(step * loop.dt, "the planar state is not finite")
-            gain = float(np.max(loop.tracker.gain))
-            if gain > gain_limit:
-                raise SimulationDiverged(
-                    step * loop.dt, f"the gain k = {gain:.4g} N/m passed the explicit step's "
-                    f"stable limit {gain_limit:.4g} N/m (mjworm.sim.planar_run.planar_max_gain"
-                    "); take a smaller integration.dt or controller.kappa")
+            check_stretch(step * loop.dt, reason, loop, physics)
             if step in marks:
                 com_at[step] = centre_of_mass(physics.x[0])
             if progress is not None:
@@ -163,12 +173,12 @@ def simulate_planar(scenario: Scenario, backend: str = "ode", *,
                   for name in samples._fields if name != "count"}
     if not record_every:
         trajectory = {}
-    summary = planar_summary(scenario, backend, loop, physics, step * loop.dt, trajectory,
-                             x0[0], wall)
     if all(m in com_at for m in marks):
-        summary.update(speeds_between(*window, com_at[marks[0]], com_at[marks[1]], x0[0]))
+        speeds = speeds_between(*window, com_at[marks[0]], com_at[marks[1]], x0[0])
     else:  # stopped before the window's end
-        summary.update(speeds_between(window[0], window[0], x0[0], x0[0], x0[0]))
+        speeds = speeds_between(window[0], window[0], x0[0], x0[0], x0[0])
+    summary = planar_summary(scenario, backend, loop, physics, step * loop.dt, trajectory,
+                             x0[0], speeds, wall)
     if error:
         summary["error"] = error
     if interrupted:
@@ -179,8 +189,8 @@ def simulate_planar(scenario: Scenario, backend: str = "ode", *,
 
 def planar_summary(scenario: Scenario, backend: str, loop: PlanarLoop,
                    physics: PlanarPhysics, t_end: float, trajectory: dict[str, np.ndarray],
-                   x0: np.ndarray, wall_time: float) -> dict[str, Any]:
-    """The summary.json fields of a planar run."""
+                   x0: np.ndarray, speeds: dict[str, Any], wall_time: float) -> dict[str, Any]:
+    """The summary.json fields of a planar run, with its speeds (:func:`speeds_between`)."""
     x = physics.x[0]
     forward, left = heading_frame(x0)
     com = centre_of_mass(x) - centre_of_mass(x0)
@@ -193,7 +203,7 @@ def planar_summary(scenario: Scenario, backend: str, loop: PlanarLoop,
         "mean_distance": float(com @ forward),
         "lateral_distance": float(com @ left),
     }
-    summary.update(forward_speed=math.nan, lateral_speed=math.nan, speed_window_s=None)
+    summary.update(speeds)
     summary.update({
         "max_abs_actuator_force": float(np.max(np.abs(trajectory["axial_force"])))
         if trajectory else 0.0,

@@ -193,8 +193,6 @@ def run_pyelastica(case: SnakeCase, *, dt: float = ELASTICA_DT) -> dict[str, Any
 
 def warm_up_pyelastica() -> None:
     """Compile PyElastica's numba kernels (its cache) with a few steps, outside the timings."""
-    ea = _elastica()
-    del ea
     run_pyelastica(SnakeCase(name="warm-up", period=0.01))
 
 

@@ -78,7 +78,7 @@ from mjworm.core.loop import StopReason, all_finite
 from mjworm.core.params import Scenario
 from mjworm.core.planar_body import bending_angles_into, rod_chain
 from mjworm.core.planar_loop import PlanarLoop, straight_positions
-from mjworm.engines.mujoco.planar import PlanarMujocoPhysics, joint_positions, planar_scene_spec
+from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim import scenario as scenarios
 from mjworm.sim.planar_run import centre_of_mass, heading_frame, make_planar_physics
@@ -246,14 +246,7 @@ class Physics(mujoco.Physics):
 
     def start_at(self, x0: np.ndarray) -> None:
         """Put the chain at rest at positions x0 (N, 2) in m, with no actuation; time 0."""
-        engine, rest_length = self.engine, self.scenario.worm.rest_length
-        engine.x[0] = x0
-        engine.v[:] = 0.0
-        engine.ground_force[:] = 0.0
-        if isinstance(engine, PlanarMujocoPhysics):
-            mj.mj_resetData(engine.model, engine.data)
-            engine.state.qpos[0] = joint_positions(x0, rest_length)
-            mj.mj_forward(engine.model, engine.data)
+        self.engine.place(np.asarray(x0, dtype=float)[None])
         self.loop = PlanarLoop(self.scenario)
         self._samples = self.loop.new_samples(1)
         self._steps = 0

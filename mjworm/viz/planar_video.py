@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 
 from mjworm.core.params import Scenario
+from mjworm.core.planar_loop import planar_controlled
 from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
 from mjworm.errors import ParameterError
 from mjworm.sim.planar_run import centre_of_mass, heading_frame, planar_frequency
@@ -86,12 +87,11 @@ class PlanarTrajectoryPose:
         self._points = np.array([self.model.body(f"point_{i}").id for i in range(n)])
         self.frequency = planar_frequency(scenario)
         self.period = 1.0 / self.frequency
-        gait, cp = scenario.gait, scenario.controller
-        self.controlled = bool(cp.enabled and gait.reference != "muscle_torque")
+        self.controlled = planar_controlled(scenario)
         forward, left = heading_frame(tr["x"][0])
-        #: m, the centre of mass at each sample along the initial heading and across (C, 2)
-        self.com = centre_of_mass(tr["x"]) @ np.stack([forward, left], axis=1)
         self._frame = np.stack([forward, left], axis=1)
+        #: m, the centre of mass at each sample along the initial heading and across (C, 2)
+        self.com = centre_of_mass(tr["x"]) @ self._frame
 
     def positions(self, t: float) -> tuple[int, np.ndarray]:
         """The sample at or before t and the positions (N, 2) at t (linear between samples)."""

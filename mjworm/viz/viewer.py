@@ -54,18 +54,18 @@ from mujoco.studio import launch_web, messages, plugin, viewer_protocol
 from mujoco.studio.dear_imgui import dear_imgui as imgui
 from mujoco.studio.web import web_server
 
-from mjworm.core.loop import ClosedLoop, StopReason
+from mjworm.core.loop import ClosedLoop
 from mjworm.core.params import Scenario
-from mjworm.core.planar_loop import PlanarLoop, straight_positions
+from mjworm.core.planar_loop import PlanarLoop, planar_controlled, straight_positions
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.planar import planar_scene_spec
 from mjworm.errors import SimulationDiverged, UsageError
 from mjworm.sim.planar_run import (
     centre_of_mass,
+    check_stretch,
     heading_frame,
     make_planar_physics,
     planar_frequency,
-    planar_max_gain,
 )
 from mjworm.sim.results import RunResult
 from mjworm.sim.run import DivergenceGuard, make_physics
@@ -210,11 +210,6 @@ def planar_panel_text(values: Mapping[str, float], scenario: Scenario) -> str:
             f"|tau| max = {values['bending_torque_max']:.3g} N m")
 
 
-def planar_controlled(scenario: Scenario) -> bool:
-    """Whether the tracker sets a planar scenario's actuators (else the gait's own torques)."""
-    return bool(scenario.controller.enabled and scenario.gait.reference != "muscle_torque")
-
-
 def planar_display_model(scenario: Scenario) -> mujoco.MjModel:
     """The planar model of one chain for display, with the overlay's ``userdata``."""
     spec = planar_scene_spec(scenario)
@@ -342,8 +337,9 @@ class Session:
         return panel_text(values)
 
 
-class LiveSession(Session):
-    """The scenario's closed loop on the MuJoCo engine, advanced by the display's clock."""
+class _LiveClock(Session):
+    """What a live session of a scenario keeps of its time: the step, dt, the number of
+    steps and the end, and the status it ends with."""
 
     kind = "live"
 
@@ -353,6 +349,33 @@ class LiveSession(Session):
         self.dt = scenario.integration.dt
         self.steps = int(math.ceil(scenario.duration / self.dt - 1e-9))
         self.t_end = self.steps * self.dt
+
+    @property
+    def t(self) -> float:
+        return self.step * self.dt
+
+    def stop_step(self, t: float) -> int:
+        """The step to advance to for the display's time ``t`` (at most the last one)."""
+        return min(self.steps, int(math.floor(t / self.dt + 1e-9)))
+
+    def diverged(self, exc: SimulationDiverged) -> None:
+        """Stop, with the divergence as the status."""
+        self.paused = self.finished = True
+        self.status = f"diverged: {exc}"
+
+    def end_if_done(self) -> None:
+        """At the scenario's duration: finished, with the status that says so."""
+        if self.step >= self.steps:
+            self.finished = True
+            self.status = (f"the run has ended at t = {self.t:g} s (its duration): "
+                           "press Restart (or Resume) to run it again")
+
+
+class LiveSession(_LiveClock):
+    """The scenario's closed loop on the MuJoCo engine, advanced by the display's clock."""
+
+    def __init__(self, scenario: Scenario, speed: float = 1.0) -> None:
+        super().__init__(scenario, speed)
         self.check_every = scenario.integration.record_every
         self.restart()
 
@@ -367,13 +390,9 @@ class LiveSession(Session):
         self.status = ""
         self._loads = (0.0, 0.0)
 
-    @property
-    def t(self) -> float:
-        return self.step * self.dt
-
     def advance_to(self, t: float) -> None:
         """Run the closed loop up to time ``t`` (at most to the scenario's duration)."""
-        stop = min(self.steps, int(math.floor(t / self.dt + 1e-9)))
+        stop = self.stop_step(t)
         loop, physics = self.loop, self.physics
         self.maxima = loop.new_maxima()
         try:
@@ -384,15 +403,11 @@ class LiveSession(Session):
                     if self.step % self.check_every == 0 or self.step == stop:
                         self.guard.check(self.t, physics, loop, physics.spike_force)
         except SimulationDiverged as exc:
-            self.paused = self.finished = True
-            self.status = f"diverged: {exc}"
+            self.diverged(exc)
             return
         self._loads = (float(np.max(self.maxima.spike_force, initial=0.0)),
                        float(np.max(self.maxima.actuator_force, initial=0.0)))
-        if self.step >= self.steps:
-            self.finished = True
-            self.status = (f"the run has ended at t = {self.t:g} s (its duration): "
-                           "press Restart (or Resume) to run it again")
+        self.end_if_done()
 
     def set_slope(self, slope_deg: float) -> None:
         """Put the worm on ``slope_deg`` now: the loop's slope and the engine's ramp."""
@@ -470,21 +485,16 @@ class ReplaySession(Session):
                      segment_codes(state["spike_force"], state["v"], state["scheduled_rest"]))
 
 
-class PlanarLiveSession(Session):
+class PlanarLiveSession(_LiveClock):
     """A planar scenario's loop (:class:`~mjworm.core.planar_loop.PlanarLoop`) on the planar
     MuJoCo engine, advanced by the display's clock as :class:`LiveSession` advances the line
     worm's (the steps of ``mjworm.sim.planar_run.simulate_planar``, in other stretches)."""
 
-    kind = "live"
     planar = True
     fields = PLANAR_FIELDS
 
     def __init__(self, scenario: Scenario, speed: float = 1.0) -> None:
-        super().__init__(speed)
-        self.scenario = scenario
-        self.dt = scenario.integration.dt
-        self.steps = int(math.ceil(scenario.duration / self.dt - 1e-9))
-        self.t_end = self.steps * self.dt
+        super().__init__(scenario, speed)
         self.period = 1.0 / planar_frequency(scenario)
         self.restart()
 
@@ -494,7 +504,6 @@ class PlanarLiveSession(Session):
         x0 = straight_positions(self.scenario)
         self.physics = make_planar_physics(self.scenario, "mujoco", x0)
         self.samples = self.loop.new_samples(1)  # not written: no record samples are taken
-        self.gain_limit = planar_max_gain(self.scenario) if self.loop.controlled else math.inf
         forward, left = heading_frame(x0[0])
         self._frame = np.stack([forward, left], axis=1)
         self._history = [(0.0, centre_of_mass(x0[0]) @ self._frame)]
@@ -502,38 +511,22 @@ class PlanarLiveSession(Session):
         self.paused = self.finished = False
         self.status = ""
 
-    @property
-    def t(self) -> float:
-        return self.step * self.dt
-
     def advance_to(self, t: float) -> None:
         """Run the planar loop up to time ``t`` (at most to the scenario's duration)."""
-        stop = min(self.steps, int(math.floor(t / self.dt + 1e-9)))
+        stop = self.stop_step(t)
         loop, physics = self.loop, self.physics
         try:
             with np.errstate(all="ignore"):
                 self.step, reason = loop.advance(physics, self.step, stop, 0, self.samples)
-                if reason == StopReason.FAULT:
-                    physics.raise_fault(self.t)
-                if not (np.all(np.isfinite(physics.x)) and np.all(np.isfinite(physics.v))):
-                    raise SimulationDiverged(self.t, "the planar state is not finite")
-                gain = float(np.max(loop.tracker.gain))
-                if gain > self.gain_limit:
-                    raise SimulationDiverged(self.t, f"the gain k = {gain:.4g} N/m passed the "
-                                             f"explicit step's stable limit "
-                                             f"{self.gain_limit:.4g} N/m")
+                check_stretch(self.t, reason, loop, physics)
         except SimulationDiverged as exc:
-            self.paused = self.finished = True
-            self.status = f"diverged: {exc}"
+            self.diverged(exc)
             return
         history = self._history
         history.append((self.t, centre_of_mass(physics.x[0]) @ self._frame))
         while len(history) > 2 and history[1][0] <= self.t - self.period:
             history.pop(0)  # keep one entry at or before a period ago
-        if self.step >= self.steps:
-            self.finished = True
-            self.status = (f"the run has ended at t = {self.t:g} s (its duration): "
-                           "press Restart (or Resume) to run it again")
+        self.end_if_done()
 
     def speeds(self) -> tuple[float, float, float]:
         """m/s, the centre of mass's mean speed forward and across since the display frame

@@ -62,11 +62,9 @@ INERTIA_SHARE = 1e-9
 MIN_INERTIA = 1e-12  # kg m^2
 #: m, spacing of the chains of a batch across the ramp, in body lengths.
 CHAIN_SPACING = 1.5
-#: Joints of a chain of N points: the root's three, N-1 axial slides and N-2 bending hinges.
-
-
 def planar_dofs(n: int) -> int:
-    """The degrees of freedom of a planar chain of ``n`` points: ``2 n``."""
+    """The degrees of freedom of a planar chain of ``n`` points, ``2 n``: the root's three,
+    ``n - 1`` axial slides and ``n - 2`` bending hinges."""
     return 3 + (n - 1) + (n - 2)
 
 
@@ -278,7 +276,7 @@ class PlanarMujocoState(NamedTuple):
     x: np.ndarray  # m, (B, N, 2): the points' positions, kept after every step
     v: np.ndarray  # m/s, (B, N, 2): the points' velocities, kept after every step
     free: np.ndarray  # m/s, work buffer (N, 2)
-    links: np.ndarray  # work buffer (N-1, 4)
+    links: np.ndarray  # each chain's link directions and lengths at x, (B, N-1, 4)
     mass: float  # kg
     rest_length: float  # m
     dt: float  # s
@@ -304,15 +302,14 @@ def planar_mujoco_step(state: PlanarMujocoState, axial_force: np.ndarray,
     mj_fwdActuation(state.model, state.data)
     mj_fwdAcceleration(state.model, state.data)
     normal = state.mass * state.ground.gravity * cos_slope
-    for b in range(x.shape[0]):
-        link_frames_into(x[b], v[b], links)
-        point_motion_into(x[b], links, state.qacc_smooth[b], free)
+    for b in range(x.shape[0]):  # links[b] holds the frames of x[b], from the last step
+        point_motion_into(x[b], links[b], state.qacc_smooth[b], free)
         for k in range(x.shape[1]):
             free[k, 0] = v[b, k, 0] + state.dt * free[k, 0]
             free[k, 1] = v[b, k, 1] + state.dt * free[k, 1]
-        ground_velocity_into(links, free, state.mass, state.dt, normal, state.ground, free,
+        ground_velocity_into(links[b], free, state.mass, state.dt, normal, state.ground, free,
                              ground_force[b])
-        generalized_force_into(x[b], links, ground_force[b], state.applied[b])
+        generalized_force_into(x[b], links[b], ground_force[b], state.applied[b])
     mj_fwdAcceleration(state.model, state.data)
     mj_fwdConstraint(state.model, state.data)
     mj_sensorAcc(state.model, state.data)
@@ -320,8 +317,9 @@ def planar_mujoco_step(state: PlanarMujocoState, axial_force: np.ndarray,
     mj_Euler(state.model, state.data)
     for b in range(x.shape[0]):
         chain_positions_into(state.rest_length, state.qpos[b], x[b])
-        link_frames_into(x[b], v[b], links)  # the directions only: the rates are not read
-        point_motion_into(x[b], links, state.qvel[b], v[b])
+        # the directions and lengths, for this and the next step (their rates are not read)
+        link_frames_into(x[b], v[b], links[b])
+        point_motion_into(x[b], links[b], state.qvel[b], v[b])
     return not state.warnings.any()
 
 
@@ -352,7 +350,6 @@ class PlanarMujocoPhysics:
         if m.nq != self.batch * dofs or m.nv != m.nq or m.nu != self.batch * (2 * self.n - 3):
             raise RuntimeError("unexpected planar model layout")
         qpos = d.qpos.reshape(self.batch, dofs)
-        qpos[:] = joint_positions(x0, worm.rest_length)
         self.x = np.zeros((self.batch, self.n, 2))
         self.v = np.zeros((self.batch, self.n, 2))
         self.ground_force = np.zeros((self.batch, self.n, 2))
@@ -362,17 +359,31 @@ class PlanarMujocoPhysics:
             qpos=qpos, qvel=d.qvel.reshape(self.batch, dofs),
             qacc_smooth=d.qacc_smooth.reshape(self.batch, dofs),
             applied=d.qfrc_applied.reshape(self.batch, dofs), x=self.x, v=self.v,
-            free=np.zeros((self.n, 2)), links=np.zeros((self.n - 1, 4)),
+            free=np.zeros((self.n, 2)), links=np.zeros((self.batch, self.n - 1, 4)),
             mass=float(worm.mass), rest_length=float(worm.rest_length),
             dt=float(scenario.integration.dt),
             ground=planar_ground(scenario.ground, scenario.ramp.gravity),
             warnings=self._warnings)
+        self.place(x0)
+
+    def place(self, x0: np.ndarray) -> None:
+        """Put every chain at rest at positions x0 (B, N, 2): MuJoCo's state reset and posed
+        there, and the points' positions, velocities and link frames with it (each step
+        leaves the next one's frames; a caller must not write x or qpos itself)."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        self.state.qpos[:] = joint_positions(x0, self.scenario.worm.rest_length)
         mujoco.mj_forward(m, d)
         for b in range(self.batch):
             self.x[b] = point_positions(m, d, self.n, mjcf.prefix(self.batch, b))
-        if not np.allclose(self.x, x0, rtol=0, atol=1e-12 * max(1.0, worm.rest_length)):
+        if not np.allclose(self.x, x0, rtol=0,
+                           atol=1e-12 * max(1.0, self.scenario.worm.rest_length)):
             raise RuntimeError("the planar model does not start at the given positions")
-        copy_into(x0, self.x)
+        copy_into(np.asarray(x0, dtype=float), self.x)
+        self.v[:] = 0.0
+        self.ground_force[:] = 0.0
+        for b in range(self.batch):  # the first step's link frames
+            link_frames_into(self.x[b], self.v[b], self.state.links[b])
 
     def raise_fault(self, t: float) -> None:
         """Raise MuJoCo's warnings of the last step as :class:`SimulationDiverged`."""
