@@ -219,7 +219,8 @@ def test_run_stops_when_the_gain_passes_the_bound(example1, tmp_path, monkeypatc
     assert guarded.trajectory["gain"][-1] > limit >= guarded.trajectory["gain"][-2]
     assert np.all(np.isfinite(guarded.trajectory["x"]))
     monkeypatch.setattr(params, "max_stable_gain", lambda *args: math.inf)
-    monkeypatch.setattr(runner, "max_stable_gain", lambda *args: math.inf)
+    from mjworm.core.bodies import line  # the line body's gain limit, which the guard reads
+    monkeypatch.setattr(line, "max_stable_gain", lambda *args: math.inf)
     unguarded = runner.simulate(sc, "ode")
     assert unguarded.error and "not finite" not in unguarded.error.split(":")[0]
     assert " is nan" in unguarded.error or " is inf" in unguarded.error

@@ -114,7 +114,7 @@ def test_the_speeds_of_a_known_motion():
     """A chain moving on a circle-free straight line at 0.3 m/s along its heading (30 deg)
     with a lateral sway: the summary's speeds are 0.3 forward and 0.0 across (the sway has
     whole periods in the window)."""
-    from mjworm.sim.planar_run import planar_speeds
+    from mjworm.core.geometry import planar_speeds
 
     frequency, heading = 0.5, math.radians(30.0)
     t = np.arange(0.0, 22.02, 0.01)
@@ -157,6 +157,16 @@ def test_the_snake_scenario_is_the_rod_as_a_chain():
     (["worm.bending_stiffness=1.0"], "worm.bending_stiffness"),
     (["gait.reference=\"serpenoid\""], "gait.reference"),
     (["ground.friction_set=\"square\""], "ground.friction_set"),
+    # the planar body's keys mean nothing on the line (accepted silently before issue 29)
+    (["gait.wave_length=0.5"], "gait.wave_length"),
+    (["gait.torque_scale=2.0"], "gait.torque_scale"),
+    (["gait.bending_offset=0.1"], "gait.bending_offset"),
+    (["gait.bending_amplitude=0.2"], "gait.bending_amplitude"),
+    (["gait.ramp_up_periods=2.0"], "gait.ramp_up_periods"),
+    (["gait.torque_coefficients=[1e-3, 2e-3]"], "gait.torque_coefficients"),
+    (["ground.friction_set=\"box\""], "ground.friction_set"),
+    (["ground.mu_static_lateral=1.0"], "ground.mu_static_lateral"),
+    (["worm.bending_damping=1.0"], "worm.bending_damping"),
 ])
 def test_a_scenario_that_mixes_the_bodies_names_the_key(overrides, key):
     with pytest.raises((ParameterError, ScenarioError)) as caught:
@@ -250,7 +260,7 @@ def test_the_mujoco_model_starts_where_it_is_put():
 def test_the_speeds_need_no_recording():
     """A run without a trajectory (a sweep's) reports the same speeds as a recorded one, and
     the recorded one's are those of its samples."""
-    from mjworm.sim.planar_run import planar_speeds
+    from mjworm.core.geometry import planar_speeds
 
     scenario = load("elastica_snake", ["duration=12.0"])
     recorded = simulate(scenario, "ode")

@@ -365,10 +365,10 @@ def test_gymnasium_ends_a_failing_physics_step_as_terminated():
         if terminated:
             break
     assert terminated and not truncated and reward == 0.0
-    assert "warned" in info["diverged"]
+    assert "MuJoCo warning" in info["diverged"]
     with pytest.raises(gym.error.ResetNeeded):
         env.step(np.zeros(N - 2, dtype=np.float32))
     dm_env = suite.load("snake", "crawl", task_kwargs={
         "overrides": ["worm.bending_damping=0"], "random": 0})
-    with pytest.raises(control.PhysicsError, match="warned"):
+    with pytest.raises(control.PhysicsError, match="MuJoCo warning"):
         episode(dm_env, random_policy(0), steps=100)

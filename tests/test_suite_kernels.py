@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mjworm import suite
-from mjworm.core.loop import interval_actuator_load
+from mjworm.core.loop import Maxima, interval_actuator_load
 from mjworm.suite import kernels, worm
 from mjworm.suite.gym import WormEnv
 
@@ -208,7 +208,9 @@ def test_info_arrays_are_numpys():
     spike[1, 4] = np.nan
     before, episode_slip = x + rng.normal(scale=0.01, size=(3, 10)), rng.uniform(0, 1, (3, 10))
     out = np.empty((6, 3))
-    kernels.info_into(steps, 1e-3, x, start, spike, actuator, before, episode_slip, *out)
+    peaks = Maxima(spike_force=spike, actuator_force=actuator, gain=np.zeros(3),
+                   bending_torque=np.zeros((3, 0)))
+    kernels.info_into(steps, 1e-3, x, start, peaks, before, episode_slip, out)
     expected = [steps * 1e-3, x.sum(axis=1) / 10 - start, spike.max(axis=1),
                 actuator.max(axis=1), np.maximum(before - x, 0.0).max(axis=1),
                 episode_slip.max(axis=1)]

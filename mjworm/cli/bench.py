@@ -42,11 +42,9 @@ def main(args: argparse.Namespace) -> int:
         print(text, flush=True)
 
     if args.planar:
-        from mjworm.studies import planar_bench
-
         results = {"machine": bench.machine(),
-                   "planar": planar_bench.measure(repeats=args.repeats, report=report)}
-        print(planar_bench.format_results(results["planar"]))
+                   "planar": bench.measure_planar(repeats=args.repeats, report=report)}
+        print(bench.format_planar(results["planar"]))
         if args.out is not None:
             text = json.dumps(results, indent=2, default=str) + "\n"
             atomic_write(args.out, lambda f: f.write(text), mode="w")

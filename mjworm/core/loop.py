@@ -27,6 +27,7 @@ from enum import IntEnum
 from typing import NamedTuple, Protocol
 
 import numpy as np
+from numba.core import types as numba_types
 
 from mjworm.core import gait as gaits
 from mjworm.core.controller import LambdaTracker, gain_rate_into, tracking_force_into
@@ -42,7 +43,7 @@ from mjworm.core.gait import (
 from mjworm.core.kernel import copy_into, kernel
 from mjworm.core.params import FREQUENCY_MAX, Scenario
 from mjworm.core.transition import GaitTransition, IntervalLoads
-from mjworm.errors import ParameterError
+from mjworm.errors import ParameterError, SimulationDiverged
 
 
 class StopReason(IntEnum):
@@ -178,6 +179,7 @@ class Maxima(NamedTuple):
     spike_force: np.ndarray  # N, per point (B, N)
     actuator_force: np.ndarray  # N, largest |u_j| per link (B, N-1)
     gain: np.ndarray  # N/m, largest k after a step (B,)
+    bending_torque: np.ndarray  # N m, largest |tau_i| per joint (B, N-2); (B, 0): no bending
 
 
 class Terrain(NamedTuple):
@@ -289,24 +291,27 @@ def sample_into(t: float, steps: int, x: np.ndarray, v: np.ndarray, spike_force:
     if not (all_finite(x) and all_finite(v) and all_finite(signals.actuator_force)
             and all_finite(tracker.gain) and all_finite(spike_force)):
         return True
-    for b in range(tracker.gain.shape[0]):
-        if tracker.gain[b] > samples.gain_limit:
+    return checked_into(t, steps, x, tracker.gain, maxima, samples)
+
+
+@kernel(inline="always")
+def checked_into(t: float, steps: int, x: np.ndarray, gain: np.ndarray, maxima: Maxima,
+                 samples: tuple) -> bool:
+    """After a sample whose state is finite: True if a gain is past ``samples.gain_limit``,
+    else the instant noted as the last checked one (``samples.checked_*``) and True only if
+    the columns are full. Every body's samples have these fields."""
+    for b in range(gain.shape[0]):
+        if gain[b] > samples.gain_limit:
             return True
     samples.checked_t[0] = t
     samples.checked_steps[0] = steps
     copy_into(x, samples.checked_x)
-    copy_into(tracker.gain, samples.checked_gain)
+    copy_into(gain, samples.checked_gain)
     copy_into(maxima.spike_force, samples.checked_maxima.spike_force)
     copy_into(maxima.actuator_force, samples.checked_maxima.actuator_force)
     copy_into(maxima.gain, samples.checked_maxima.gain)
+    copy_into(maxima.bending_torque, samples.checked_maxima.bending_torque)
     return samples.record and samples.count[0] == samples.t.shape[0]
-
-
-def no_samples(batch: int, n: int) -> Samples:
-    """A :class:`Samples` that neither records nor checks (empty columns)."""
-    return new_samples(batch, n, {}, np.zeros(1, dtype=np.int64), np.zeros(batch, np.int64),
-                       np.zeros(batch), keep_force=False, gain_limit=math.inf, record=False,
-                       check=False)
 
 
 #: The columns of :class:`Samples`: the fields of a run's trajectory, in order.
@@ -338,7 +343,8 @@ def new_samples(batch: int, n: int, columns: dict[str, np.ndarray], count: np.nd
                    checked_x=np.zeros((batch, n)), checked_gain=np.zeros(batch),
                    checked_maxima=Maxima(spike_force=np.zeros((batch, n)),
                                          actuator_force=np.zeros((batch, n - 1)),
-                                         gain=np.zeros(batch)))
+                                         gain=np.zeros(batch),
+                                         bending_torque=np.zeros((batch, 0))))
 
 
 class Settings(NamedTuple):
@@ -349,6 +355,7 @@ class Settings(NamedTuple):
     track_loads: bool  # accumulate the interval loads and stop before interval ends
     controlled: bool  # the controller sets u; else u is held as the caller set it
     follow_requests: bool  # interval ends apply the requested gears (:class:`Gears`) here
+    ends_intervals: bool  # the rest-move wave's intervals end in the loop (its reference)
 
 
 def physics_step(state: tuple, actuator_force: np.ndarray, link_damping: np.ndarray,
@@ -528,57 +535,135 @@ def control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
         tracker.gain[b] += dt * tracker.rate[b]
 
 
+class LoopState(NamedTuple):
+    """The loop's bundles, as :func:`closed_loop_run` takes them: the generic ones and the
+    body's own (its :class:`Signals`-like readings and its ``bending`` half of the gait)."""
+
+    schedule: Schedule
+    tracker: Tracker
+    signals: tuple  # the body's readings and actuator outputs (Signals for the line body)
+    loads: Loads
+    terrain: Terrain
+    slip: Slip
+    gears: Gears
+    bending: tuple  # the body's bending half of the gait (NoBending for the line body)
+
+
+class NoBending(NamedTuple):
+    """The bending half of the gait of a body that does not bend (the line worm)."""
+
+    amplitude: float  # rad, always 0
+
+
+def signals_type(state: numba_types.BaseNamedTuple) -> numba_types.Type | None:
+    """The numba type of a :class:`LoopState`'s ``signals`` (for the bodies' overloads)."""
+    if isinstance(state, numba_types.BaseNamedTuple) and "signals" in state.fields:
+        return state.types[state.fields.index("signals")]
+    return None
+
+
+# The parts of a step that differ by body. Each body registers its implementations for the
+# type of its readings (``state.signals``, or the positions' dimensions) with numba's
+# ``overload`` (mjworm.core.bodies), as each engine registers its ``physics_step``.
+
+
+def body_control_into(t: float, x: np.ndarray, v: np.ndarray, state: LoopState,
+                      settings: Settings) -> None:
+    """The control half of a step at time ``t``: references, actuator outputs, k advanced."""
+    raise NotImplementedError("body_control_into runs compiled, inside closed_loop_run")
+
+
+def body_physics_step(physics_state: tuple, signals: tuple, terrain: Terrain,
+                      ground_force: np.ndarray) -> bool:
+    """One engine step under the body's actuator outputs; False on a fault."""
+    raise NotImplementedError("body_physics_step runs compiled, inside closed_loop_run")
+
+
+def body_loads_into(ground_force: np.ndarray, signals: tuple, dt: float, loads: Loads) -> None:
+    """Add one step's ground and actuator loads to the running interval's (eq. 10-11)."""
+    raise NotImplementedError("body_loads_into runs compiled, inside closed_loop_run")
+
+
+def body_maxima_into(ground_force: np.ndarray, signals: tuple, gain: np.ndarray,
+                     maxima: Maxima) -> None:
+    """The largest loads so far, after one step, in place."""
+    raise NotImplementedError("body_maxima_into runs compiled, inside closed_loop_run")
+
+
+def body_slip_into(x: np.ndarray, slip: Slip) -> None:
+    """The running maximum of each point's uphill position and the drop below it."""
+    raise NotImplementedError("body_slip_into runs compiled, inside closed_loop_run")
+
+
+def body_mean_advance(x: np.ndarray, worm: int) -> float:
+    """m, worm ``worm``'s mean uphill position (its slope changes fall by it)."""
+    raise NotImplementedError("body_mean_advance runs compiled, inside closed_loop_run")
+
+
+def body_sample_into(t: float, steps: int, x: np.ndarray, v: np.ndarray,
+                     ground_force: np.ndarray, state: LoopState, maxima: Maxima,
+                     samples: tuple) -> bool:
+    """Record (with ``samples.record``) and check the state after ``steps`` steps; True when
+    the caller must take over (the columns are full or the check failed)."""
+    raise NotImplementedError("body_sample_into runs compiled, inside closed_loop_run")
+
+
+@kernel
+def body_sample_once(t: float, steps: int, x: np.ndarray, v: np.ndarray,
+                     ground_force: np.ndarray, state: LoopState, maxima: Maxima,
+                     samples: tuple) -> bool:
+    """:func:`body_sample_into` called from Python (:meth:`ClosedLoop.sample`)."""
+    return body_sample_into(t, steps, x, v, ground_force, state, maxima, samples)
+
+
 @kernel(nogil=True)
 def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
-                    spike_force: np.ndarray, step: int, stop: int, settings: Settings,
-                    schedule: Schedule, tracker: Tracker, signals: Signals, loads: Loads,
-                    maxima: Maxima, terrain: Terrain, slip: Slip,
-                    samples: Samples, gears: Gears) -> tuple[int, int]:
+                    ground_force: np.ndarray, step: int, stop: int, settings: Settings,
+                    state: LoopState, maxima: Maxima, samples: tuple) -> tuple[int, int]:
     """Steps ``step .. stop-1`` of the closed loop, compiled; returns (next step, reason).
 
-    ``x``, ``v`` and ``spike_force`` are the engine's (B, N) arrays that
-    ``physics_step(physics_state, ...)`` updates. Without interval loads to track the
-    intervals end here; with them it stops before a step whose time ends an interval of some
-    worm (:attr:`StopReason.INTERVAL`), so that the transition decides in Python, unless
+    ``x``, ``v`` and ``ground_force`` are the engine's arrays (B, N) or (B, N, 2) that the
+    engine's step updates. Without interval loads to track the intervals end here; with them
+    it stops before a step whose time ends an interval of some worm
+    (:attr:`StopReason.INTERVAL`), so that the transition decides in Python, unless
     ``settings.follow_requests`` and :func:`follow_request_into` can end it here. After a
-    step that is a multiple of ``settings.record_every`` it samples and checks
-    (:class:`Samples`), and returns :attr:`StopReason.RECORD` when the caller must act.
+    step that is a multiple of ``settings.record_every`` it samples and checks (the body's
+    samples), and returns :attr:`StopReason.RECORD` when the caller must act. The parts that
+    differ by body (``body_*``) compile to each body's own code.
     """
     n = x.shape[1]
     batch = x.shape[0]
     dt = settings.dt
+    schedule, terrain = state.schedule, state.terrain
     while step < stop:
         t = step * dt
-        if settings.controlled:
-            if not schedule.sinusoid:
-                for b in range(batch):
-                    while interval_ended(t, schedule.interval_start[b], schedule.frequency[b],
-                                         n):
-                        if settings.track_loads:
-                            if settings.follow_requests and follow_request_into(
-                                    b, schedule, loads, gears):
-                                continue
-                            return step, _INTERVAL
-                        close_interval_into(b, schedule.interval_start, schedule.frequency,
-                                            schedule.displacement, schedule.moving,
-                                            schedule.interval, schedule.periods,
-                                            schedule.moving_tables, schedule.stroke)
-            control_into(t, x, v, schedule, tracker, signals, dt)
-        ok = physics_step(physics_state, signals.actuator_force, signals.link_damping,
-                          terrain.sin_slope, terrain.cos_slope, spike_force)
+        if settings.ends_intervals:
+            for b in range(batch):
+                while interval_ended(t, schedule.interval_start[b], schedule.frequency[b], n):
+                    if settings.track_loads:
+                        if settings.follow_requests and follow_request_into(
+                                b, schedule, state.loads, state.gears):
+                            continue
+                        return step, _INTERVAL
+                    close_interval_into(b, schedule.interval_start, schedule.frequency,
+                                        schedule.displacement, schedule.moving,
+                                        schedule.interval, schedule.periods,
+                                        schedule.moving_tables, schedule.stroke)
+        body_control_into(t, x, v, state, settings)
+        ok = body_physics_step(physics_state, state.signals, terrain, ground_force)
         if settings.track_loads:
-            accumulate_loads_into(spike_force, signals.actuator_force, dt, loads)
-        update_maxima_into(spike_force, signals.actuator_force, tracker.gain, maxima)
-        update_slip_into(x, slip)
+            body_loads_into(ground_force, state.signals, dt, state.loads)
+        body_maxima_into(ground_force, state.signals, state.tracker.gain, maxima)
+        body_slip_into(x, state.slip)
         step += 1
         if not ok:
             return step, _FAULT
         for b in range(batch):
-            if mean_of(x[b]) - terrain.mean_start[b] >= terrain.next_change_at[b]:
+            if body_mean_advance(x, b) - terrain.mean_start[b] >= terrain.next_change_at[b]:
                 return step, _SLOPE
         if settings.record_every > 0 and step % settings.record_every == 0:
-            if not samples.check or sample_into(step * dt, step, x, v, spike_force, schedule,
-                                                tracker, signals, maxima, samples):
+            if not samples.check or body_sample_into(step * dt, step, x, v, ground_force,
+                                                     state, maxima, samples):
                 return step, _RECORD
     return step, _END
 
@@ -668,7 +753,8 @@ class Physics(Protocol):
     x: np.ndarray  # m, positions (B, N)
     v: np.ndarray  # m/s, velocities (B, N)
     spike_force: np.ndarray  # N, the spike forces of the last step (B, N)
-    state: tuple  # the NamedTuple that physics_step is compiled for
+    ground_force: np.ndarray  # N, the ground's force on each point of the last step
+    state: tuple  # the NamedTuple that the engine's step is compiled for
 
     def set_slope(self, slope_rad: np.ndarray) -> None:
         """Put each worm on its slope (rad, (B,)); a no-op where it is there already."""
@@ -677,6 +763,71 @@ class Physics(Protocol):
     def raise_fault(self, t: float) -> None:
         """Raise the error behind a faulty step at time ``t``."""
         ...
+
+
+class Body(Protocol):
+    """What differs by body (``worm.body``), beside the compiled ``body_*`` parts: the
+    bundles it starts from, its record fields and samples, and the slope's terms."""
+
+    name: str  # the value of worm.body
+    bends: bool  # its joints bend (bending torques, their maxima)
+
+    def initial_positions(self, scenario: Scenario, batch: int) -> np.ndarray:
+        """m, the worms' starting positions."""
+        ...
+
+    def uphill_positions(self, x: np.ndarray) -> np.ndarray:
+        """m, the points' uphill coordinates (B, N) from positions x."""
+        ...
+
+    def controlled(self, scenario: Scenario) -> bool:
+        """Whether the tracker sets the actuators (else the gait's or the caller's outputs)."""
+        ...
+
+    def ends_intervals(self, scenario: Scenario, controlled: bool) -> bool:
+        """Whether the loop ends the rest-move wave's intervals."""
+        ...
+
+    def slope_terms(self, slope_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """sin and cos of each worm's slope (B,), as the body's kernels take them."""
+        ...
+
+    def new_signals(self, scenario: Scenario, batch: int) -> tuple:
+        """The readings and actuator outputs before the first step."""
+        ...
+
+    def new_bending(self, scenario: Scenario, frequency: float) -> tuple:
+        """The bending half of the gait."""
+        ...
+
+    def sample_shapes(self, batch: int, n: int) -> dict[str, tuple[tuple[int, ...], type]]:
+        """Each record field's shape per sample and dtype."""
+        ...
+
+    def new_samples(self, loop: ClosedLoop, columns: dict[str, np.ndarray],
+                    count: np.ndarray, *, gain_limit: float, record: bool,
+                    check: bool = True) -> tuple:
+        """The samples the compiled loop writes into ``columns`` and checks with."""
+        ...
+
+
+#: The bodies by name (``worm.body``); each registers itself (mjworm.core.bodies).
+BODIES: dict[str, Body] = {}
+
+
+def register_body(body: Body) -> Body:
+    """Add ``body`` to :data:`BODIES` under its name."""
+    BODIES[body.name] = body
+    return body
+
+
+def body_named(name: str) -> Body:
+    """The registered body ``name``; ParameterError on ``worm.body`` for another name."""
+    try:
+        return BODIES[name]
+    except KeyError:
+        raise ParameterError("worm.body", name,
+                             f"must be one of {', '.join(sorted(BODIES))}") from None
 
 
 def scenario_gait(scenario: Scenario) -> Gait:
@@ -711,6 +862,7 @@ class ClosedLoop:
                  frequencies: Sequence[float] | None = None) -> None:
         self.scenario = scenario
         worm = scenario.worm
+        self.body = body_named(worm.body)
         self.n = worm.n
         self.dt = scenario.integration.dt
         wave = scenario.gait.reference == "wave"
@@ -770,7 +922,7 @@ class ClosedLoop:
                 for g in gaits_
             ]
         self.load_measure = tp.load_measure
-        self.controlled = scenario.controller.enabled
+        self.controlled = self.body.controlled(scenario)
         self.loads = Loads(spike_peak=np.zeros(self.batch),
                            actuator_peak=np.zeros((self.batch, links)),
                            actuator_integral=np.zeros((self.batch, links)),
@@ -780,24 +932,21 @@ class ClosedLoop:
         self._next_change = np.zeros(self.batch, dtype=int)
         self._change_at = np.array(
             [c.at_mean_distance for c in scenario.ramp.changes] + [math.inf])
-        self.terrain = Terrain(sin_slope=np.sin(self.slope_rad),
-                               cos_slope=np.cos(self.slope_rad),
-                               mean_start=np.mean(self.initial_positions(), axis=1),
+        sin_slope, cos_slope = self.body.slope_terms(self.slope_rad)
+        uphill = self.body.uphill_positions(self.initial_positions())
+        self.terrain = Terrain(sin_slope=sin_slope, cos_slope=cos_slope,
+                               mean_start=np.mean(uphill, axis=1),
                                next_change_at=self._change_at[self._next_change])
         self.mean_start = self.terrain.mean_start  # m, mean x at t = 0
-        self.slip = Slip(peak_position=self.initial_positions(),
+        self.slip = Slip(peak_position=uphill.copy(),
                          backward_slip=np.zeros((self.batch, self.n)))
         a0 = [g.a if g is not None else 0 for g in gaits_]
         self.gait_changes: list[list[dict]] = [
             [{"t": 0.0, "a": a0[b], "f": frequencies[b]}] for b in range(self.batch)
         ]
         self.slope_changes: list[list[dict]] = [[] for _ in range(self.batch)]
-        self.signals = Signals(length=np.full((self.batch, links), worm.rest_length),
-                               length_ref=np.full((self.batch, links), worm.rest_length),
-                               length_ref_rate=np.zeros((self.batch, links)),
-                               error_norm=np.zeros(self.batch),
-                               actuator_force=np.zeros((self.batch, links)),
-                               link_damping=np.zeros((self.batch, links)))
+        self.signals = self.body.new_signals(scenario, self.batch)
+        self.bending = self.body.new_bending(scenario, frequencies[0])
         self._following = False  # follow_requests: the interval ends apply self.gears
         current_a = self.reference.current_a if wave else np.zeros(self.batch, dtype=np.int64)
         self.gears = Gears(requests=np.zeros((self.batch, 2)), current_a=current_a,
@@ -805,16 +954,41 @@ class ClosedLoop:
                            epsilon=scenario.gait.epsilon, rest_length=worm.rest_length,
                            gravity=scenario.ramp.gravity)
         self._run = CompiledCall(closed_loop_run)
-        self._sample = CompiledCall(sample_into)
+        self._sample = CompiledCall(body_sample_once)
         self._settings: dict[tuple, Settings] = {}  # by record_every and the modes
-        self._no_samples = no_samples(self.batch, self.n)
+        self._ends_intervals = self.body.ends_intervals(scenario, self.controlled)
+        self._state: LoopState | None = None
+        self._no_samples = self.new_samples({}, np.zeros(1, dtype=np.int64),
+                                            gain_limit=math.inf, record=False, check=False)
         # for reset_worm: a new loop of each worm alone, and its rows of the bundles' arrays
         self._fresh: dict[int, tuple[ClosedLoop, list]] = {}
 
     def initial_positions(self) -> np.ndarray:
-        """m, x_i(0) = -i l0 for every worm, (B, N)."""
-        x = -np.arange(self.n) * self.scenario.worm.rest_length
-        return np.tile(x, (self.batch, 1))
+        """m, every worm's starting positions (the body's: x_i(0) = -i l0 on the line, (B, N);
+        the straight chain along +x on the plane, (B, N, 2))."""
+        return self.body.initial_positions(self.scenario, self.batch)
+
+    @property
+    def state(self) -> LoopState:
+        """The loop's bundles as :func:`closed_loop_run` takes them (kept while they stay)."""
+        state = self._state
+        if state is None or state.gears is not self.gears:
+            state = self._state = LoopState(
+                schedule=self.schedule, tracker=self.tracker, signals=self.signals,
+                loads=self.loads, terrain=self.terrain, slip=self.slip, gears=self.gears,
+                bending=self.bending)
+        return state
+
+    def sample_shapes(self) -> dict[str, tuple[tuple[int, ...], type]]:
+        """Each record field's shape per sample and dtype (the body's fields)."""
+        return self.body.sample_shapes(self.batch, self.n)
+
+    def new_samples(self, columns: dict[str, np.ndarray], count: np.ndarray, *,
+                    gain_limit: float, record: bool, check: bool = True) -> tuple:
+        """The body's samples over ``columns`` (a recorder's buffers; empty ones if missing),
+        checking the gain against ``gain_limit``."""
+        return self.body.new_samples(self, columns, count, gain_limit=gain_limit,
+                                     record=record, check=check)
 
     def reset_worm(self, worm: int, x0: np.ndarray | None = None, t: float = 0.0,
                    slope_deg: float | None = None) -> None:
@@ -869,9 +1043,10 @@ class ClosedLoop:
 
     def new_maxima(self) -> Maxima:
         """Maxima to start a run or a window with: zero loads, the current gain."""
+        joints = self.n - 2 if self.body.bends else 0
         return Maxima(spike_force=np.zeros((self.batch, self.n)),
                       actuator_force=np.zeros((self.batch, self.n - 1)),
-                      gain=self.gain.copy())
+                      gain=self.gain.copy(), bending_torque=np.zeros((self.batch, joints)))
 
     @property
     def frequency(self) -> np.ndarray:
@@ -942,9 +1117,9 @@ class ClosedLoop:
 
         ``spike_force`` defaults to the engine's of the last step.
         """
-        spike = physics.spike_force if spike_force is None else spike_force
+        spike = physics.ground_force if spike_force is None else spike_force
         return bool(self._sample(steps * self.dt, int(steps), physics.x, physics.v, spike,
-                                 self.schedule, self.tracker, self.signals, maxima, samples))
+                                 self.state, maxima, samples))
 
     def advance(self, physics: Physics, step: int, stop: int, maxima: Maxima, *,
                 record_every: int = 0, samples: Samples | None = None
@@ -963,17 +1138,21 @@ class ClosedLoop:
         if settings is None:
             settings = self._settings[key] = Settings(
                 dt=self.dt, record_every=int(record_every), track_loads=track_loads,
-                controlled=self.controlled, follow_requests=key[3])
+                controlled=self.controlled, follow_requests=key[3],
+                ends_intervals=self._ends_intervals)
         physics.set_slope(self.slope_rad)
         run = self._run
         if samples is None:
             samples = self._no_samples
         step, stop = int(step), int(stop)
+        state = self.state
         while True:
-            step, reason = run(
-                physics.state, physics.x, physics.v, physics.spike_force, step, stop,
-                settings, self.schedule, self.tracker, self.signals, self.loads, maxima,
-                self.terrain, self.slip, samples, self.gears)
+            try:
+                step, reason = run(physics.state, physics.x, physics.v, physics.ground_force,
+                                   step, stop, settings, state, maxima, samples)
+            except ZeroDivisionError:  # a link of length 0: two points met
+                raise SimulationDiverged(step * self.dt, "the chain degenerated (two points "
+                                         "met)") from None
             if reason == _INTERVAL:
                 self.end_intervals(step * self.dt, physics.x)
             elif reason == _SLOPE:

@@ -7,6 +7,7 @@ names the field and the value.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -86,11 +87,8 @@ class WormParams:
             _check_positive("worm", name, getattr(self, name))
         if self.body not in BODIES:
             raise ParameterError("worm.body", self.body, 'must be "line" or "planar"')
-        for name in ("bending_stiffness", "bending_damping"):
+        for name in ("bending_stiffness", "bending_damping"):  # the line refuses them
             _check_nonnegative("worm", name, getattr(self, name))
-            if self.body == "line" and getattr(self, name) != 0.0:
-                raise ParameterError(f"worm.{name}", getattr(self, name),
-                                     'is used only with worm.body = "planar"')
         if self.body == "planar" and self.n < 3:
             raise ParameterError("worm.n", self.n, "a planar body needs at least 3 points")
 
@@ -652,9 +650,8 @@ class Scenario:
             raise ParameterError("gait.reference", self.gait.reference,
                                  'is a gait of the planar body (worm.body = "planar"); the '
                                  'line body has "wave" and "sinusoid"')
-        elif self.ground.mu_lateral is not None:
-            raise ParameterError("ground.mu_lateral", self.ground.mu_lateral,
-                                 'is used only with worm.body = "planar"')
+        else:
+            self._check_line()
         if self.integration.scheme == "implicit" and self.worm.body == "line":
             # the implicit step solves the ground itself: MuJoCo's own constraints are outside
             fix = 'set integration.scheme = "explicit" and integration.dt = 2e-4 with it'
@@ -667,6 +664,18 @@ class Scenario:
                                      "is MuJoCo's own contact, outside the implicit "
                                      f'integration.scheme; {fix}')
 
+
+    def _check_line(self) -> None:
+        """The planar body's keys mean nothing on the line: one set away from its default is
+        refused, naming it."""
+        for key in PLANAR_ONLY_KEYS:
+            section, name = key.split(".")
+            params = getattr(self, section)
+            default = next(f.default for f in dataclasses.fields(params) if f.name == name)
+            value = getattr(params, name)
+            if value != default:
+                raise ParameterError(key, list(value) if isinstance(value, tuple) else value,
+                                     'is used only with worm.body = "planar"')
 
     def _check_planar(self) -> None:
         """What a planar body asks of the other sections (docs/planar.md)."""
@@ -711,6 +720,12 @@ class Scenario:
             raise ParameterError("spikes.mode", self.spikes.mode,
                                  "a planar body has the exact ground law only")
 
+
+#: The keys that only the planar body reads (the line body refuses them, :class:`Scenario`).
+PLANAR_ONLY_KEYS = ("worm.bending_stiffness", "worm.bending_damping", "gait.wave_length",
+                    "gait.bending_amplitude", "gait.bending_offset", "gait.torque_coefficients",
+                    "gait.torque_scale", "gait.ramp_up_periods", "ground.mu_lateral",
+                    "ground.mu_static_lateral", "ground.friction_set")
 
 #: The parameter groups of a :class:`Scenario`, each with its class.
 _SECTION_TYPES = {"worm": WormParams, "controller": ControllerParams, "gait": GaitParams,

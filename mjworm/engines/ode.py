@@ -48,37 +48,6 @@ def applied_forces_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray
             force[b, j] -= tension
 
 
-@kernel(inline="always")
-def ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
-                  sin_slope: np.ndarray, cos_slope: np.ndarray, mass: float, stiffness: float,
-                  damping: float, rest_length: float, gravity: float, dt: float,
-                  ground: GroundLaw, force: np.ndarray, spike_force: np.ndarray) -> None:
-    """One symplectic Euler step with the exact ground law; updates x, v and spike_force."""
-    applied_forces_into(x, v, actuator_force, sin_slope, mass, stiffness, damping,
-                        rest_length, gravity, force)
-    ground_step_into(v, force, mass, dt, cos_slope, ground, v, spike_force)
-    for b in range(x.shape[0]):
-        for i in range(x.shape[1]):
-            x[b, i] += dt * v[b, i]
-
-
-@kernel(inline="always")
-def implicit_ode_step_into(x: np.ndarray, v: np.ndarray, actuator_force: np.ndarray,
-                           link_damping: np.ndarray, sin_slope: np.ndarray,
-                           cos_slope: np.ndarray, mass: float, stiffness: float, damping: float,
-                           rest_length: float, gravity: float, dt: float, ground: GroundLaw,
-                           saturation: float, force: np.ndarray, spike_force: np.ndarray,
-                           work: ImplicitWork) -> None:
-    """One step of the implicit scheme: link damping at the end of the step, exact ground."""
-    applied_forces_into(x, v, actuator_force, sin_slope, mass, stiffness, damping,
-                        rest_length, gravity, force)
-    implicit_velocity_step_into(v, force, mass, dt, damping, link_damping, saturation,
-                                cos_slope, ground, actuator_force, spike_force, work)
-    for b in range(x.shape[0]):
-        for i in range(x.shape[1]):
-            x[b, i] += dt * v[b, i]
-
-
 class OdeState(NamedTuple):
     """The ODE physics as :func:`mjworm.core.loop.closed_loop_run` steps it."""
 
@@ -97,20 +66,44 @@ class OdeState(NamedTuple):
     work: ImplicitWork  # its buffers
 
 
+@kernel(inline="always")
+def ode_step_into(state: OdeState, actuator_force: np.ndarray, sin_slope: np.ndarray,
+                  cos_slope: np.ndarray, spike_force: np.ndarray) -> None:
+    """One symplectic Euler step with the exact ground law; updates x, v and spike_force."""
+    x, v, force, dt = state.x, state.v, state.force, state.dt
+    applied_forces_into(x, v, actuator_force, sin_slope, state.mass, state.stiffness,
+                        state.damping, state.rest_length, state.gravity, force)
+    ground_step_into(v, force, state.mass, dt, cos_slope, state.ground, v, spike_force)
+    for b in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            x[b, i] += dt * v[b, i]
+
+
+@kernel(inline="always")
+def implicit_ode_step_into(state: OdeState, actuator_force: np.ndarray,
+                           link_damping: np.ndarray, sin_slope: np.ndarray,
+                           cos_slope: np.ndarray, spike_force: np.ndarray) -> None:
+    """One step of the implicit scheme: link damping at the end of the step, exact ground."""
+    x, v, force, dt = state.x, state.v, state.force, state.dt
+    applied_forces_into(x, v, actuator_force, sin_slope, state.mass, state.stiffness,
+                        state.damping, state.rest_length, state.gravity, force)
+    implicit_velocity_step_into(v, force, state.mass, dt, state.damping, link_damping,
+                                state.saturation, cos_slope, state.ground, actuator_force,
+                                spike_force, state.work)
+    for b in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            x[b, i] += dt * v[b, i]
+
+
 @overload(physics_step, inline="always", jit_options=KERNEL_OPTIONS)
 def _ode_physics_step(state, actuator_force, link_damping, sin_slope, cos_slope, spike_force):
     if isinstance(state, types.BaseNamedTuple) and state.instance_class is OdeState:
         def step(state, actuator_force, link_damping, sin_slope, cos_slope, spike_force):
             if state.implicit:
-                implicit_ode_step_into(state.x, state.v, actuator_force, link_damping,
-                                       sin_slope, cos_slope, state.mass, state.stiffness,
-                                       state.damping, state.rest_length, state.gravity,
-                                       state.dt, state.ground, state.saturation,
-                                       state.force, spike_force, state.work)
+                implicit_ode_step_into(state, actuator_force, link_damping, sin_slope,
+                                       cos_slope, spike_force)
             else:
-                ode_step_into(state.x, state.v, actuator_force, sin_slope, cos_slope,
-                              state.mass, state.stiffness, state.damping, state.rest_length,
-                              state.gravity, state.dt, state.ground, state.force, spike_force)
+                ode_step_into(state, actuator_force, sin_slope, cos_slope, spike_force)
             return True
         return step
     return None
@@ -134,6 +127,7 @@ class OdePhysics:
             raise ValueError(f"x0 must have shape (batch, {worm.n}), got {self.x.shape}")
         self.v = np.zeros_like(self.x)
         self.spike_force = np.zeros_like(self.x)
+        self.ground_force = self.spike_force  # the loop's name for the ground's force
         self.state = OdeState(x=self.x, v=self.v, force=np.zeros_like(self.x), mass=worm.mass,
                               stiffness=worm.stiffness, damping=worm.damping,
                               rest_length=worm.rest_length, gravity=self.gravity, dt=self.dt,

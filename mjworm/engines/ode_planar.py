@@ -5,7 +5,7 @@
 ramp's plane. The step is semi-implicit (symplectic) Euler as the line worm's: the chain's
 forces at the start of the step, the free velocity ``v + dt F / m``, the planar ground solved
 exactly per point in its body frame (:func:`mjworm.core.planar_body.ground_velocity_into`),
-then ``x += dt v+``. :func:`mjworm.core.planar_loop.planar_physics_step` is registered here for
+then ``x += dt v+``. :func:`mjworm.core.bodies.planar.planar_physics_step` is registered here for
 :class:`PlanarOdeState`.
 """
 
@@ -17,16 +17,16 @@ import numpy as np
 from numba import types
 from numba.extending import overload
 
+from mjworm.core.bodies.planar import planar_physics_step
 from mjworm.core.kernel import KERNEL_OPTIONS, kernel
 from mjworm.core.params import Scenario
 from mjworm.core.planar_body import chain_forces_into, planar_step_into
 from mjworm.core.planar_ground import PlanarGround, planar_ground
-from mjworm.core.planar_loop import planar_physics_step
 from mjworm.errors import SimulationDiverged
 
 
 class PlanarOdeState(NamedTuple):
-    """The planar ODE physics as :func:`mjworm.core.planar_loop.planar_loop_run` steps it."""
+    """The planar ODE physics as :func:`mjworm.core.loop.closed_loop_run` steps it."""
 
     x: np.ndarray  # m, (B, N, 2)
     v: np.ndarray  # m/s, (B, N, 2)
@@ -96,6 +96,9 @@ class PlanarOdePhysics:
         self.x[:] = x0
         self.v[:] = 0.0
         self.ground_force[:] = 0.0
+
+    def set_slope(self, slope_rad: np.ndarray) -> None:
+        """Nothing to do: the slope enters each step through sin(alpha) and cos(alpha)."""
 
     def raise_fault(self, t: float) -> None:
         """The ODE step reports no faults; a non-finite state is caught by the samples."""

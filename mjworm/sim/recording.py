@@ -13,11 +13,15 @@ from typing import Any
 
 import numpy as np
 
-from mjworm.core.loop import SAMPLE_FIELDS, sample_shapes
+from mjworm.core.bodies.planar import PLANAR_SAMPLE_FIELDS
+from mjworm.core.loop import SAMPLE_FIELDS
 from mjworm.sim.files import atomic_write
 
-#: The arrays of trajectory.npz, with their shapes per sample (N points, L = N-1 links).
+#: The arrays of a line worm's trajectory.npz, with their shapes per sample (N points,
+#: L = N-1 links).
 TRAJECTORY_FIELDS = SAMPLE_FIELDS
+#: The field sets a stream may hold: one body's record fields.
+STREAM_FIELD_SETS = (frozenset(SAMPLE_FIELDS), frozenset(PLANAR_SAMPLE_FIELDS))
 
 
 #: Samples a Recorder holds in memory before it appends them to its stream files.
@@ -30,7 +34,8 @@ STREAM_FORMAT = "mjworm-stream/1"
 class Recorder:
     """Samples the run every ``record_every`` steps and streams the samples to disk in chunks.
 
-    Each field of :data:`TRAJECTORY_FIELDS` goes to its own raw file ``<field>.bin`` in
+    Each record field (the body's: :data:`TRAJECTORY_FIELDS` for the line worm) goes to its
+    own raw file ``<field>.bin`` in
     ``stream_dir`` (rows appended in C order, described by ``stream.json``). Only
     ``chunk_samples`` rows are held in memory, so memory stays bounded however long the run,
     and a killed process loses at most the last chunk: :func:`read_stream` reads what is on
@@ -52,7 +57,7 @@ class Recorder:
             self.stream_dir.mkdir(parents=True, exist_ok=True)
         self._buffers: dict[str, np.ndarray] = {}
         self._files: dict[str, Any] = {}
-        self._on_disk = dict.fromkeys(TRAJECTORY_FIELDS, 0)
+        self._on_disk: dict[str, int] = {}
         self._base = 0  # rows on disk before the buffers
         # rows in the buffers: an array, which the compiled loop advances as it writes rows
         self.count = np.zeros(1, dtype=np.int64)
@@ -77,11 +82,11 @@ class Recorder:
         """Whether the chunk buffers are full (:meth:`flush` empties them)."""
         return bool(self._buffers) and int(self.count[0]) >= self.chunk_samples
 
-    def open(self, batch: int, n: int) -> None:
-        """Make the chunk buffers and the stream files for B worms of N points (once)."""
+    def open(self, shapes: dict[str, tuple[tuple[int, ...], type]]) -> None:
+        """Make the chunk buffers and the stream files, one per field of ``shapes`` (its
+        shape per sample and dtype: :meth:`mjworm.core.loop.ClosedLoop.sample_shapes`), once."""
         if self._buffers:
             return
-        shapes = sample_shapes(batch, n)
         fields = {k: {"dtype": np.dtype(dtype).str, "shape": list(shape)}
                   for k, (shape, dtype) in shapes.items()}
         manifest = {"format": STREAM_FORMAT, "fields": fields,
@@ -91,6 +96,7 @@ class Recorder:
         for key, (shape, dtype) in shapes.items():
             self._buffers[key] = np.zeros((self.chunk_samples, *shape), dtype)
             self._files[key] = open(self.stream_dir / f"{key}.bin", "wb")
+            self._on_disk[key] = 0
 
     def flush(self) -> None:
         """Append the buffered samples to the stream files (safe to repeat after Ctrl-C)."""
@@ -175,7 +181,7 @@ def read_stream(stream_dir: str | os.PathLike, worm: int | None = 0) -> dict[str
     try:
         shapes = {k: (np.dtype(f["dtype"]), tuple(int(n) for n in f["shape"]))
                   for k, f in manifest["fields"].items()}
-        if set(shapes) != set(TRAJECTORY_FIELDS) or any(
+        if frozenset(shapes) not in STREAM_FIELD_SETS or any(
                 d.hasobject or d.itemsize == 0 or min(s, default=1) < 0
                 for d, s in shapes.values()):
             raise ValueError("unexpected fields")

@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
+from mjworm.core.bodies.planar import PLANAR_SAMPLE_FIELDS
 from mjworm.core.loop import ClosedLoop, Maxima, Physics
 from mjworm.core.params import Scenario
-from mjworm.core.planar_loop import PLANAR_SAMPLE_FIELDS
 from mjworm.errors import ParameterError, UsageError
 from mjworm.sim.files import atomic_write_all
 from mjworm.sim.recording import TRAJECTORY_FIELDS, read_stream
@@ -51,6 +51,8 @@ class RunStats:
     steps: int = 0
     t: float = 0.0
     last_finite: Instant | None = None
+    # the positions at the steps the body marked (:meth:`mjworm.core.loop.Body.marks`)
+    marked: dict[int, np.ndarray] = field(default_factory=dict)
 
     @property
     def max_spike_force(self) -> np.ndarray:
@@ -88,9 +90,9 @@ def summarize(scenario: Scenario, backend: str, loop: ClosedLoop, physics: Physi
 
     That instant is where the run stopped (its end, or where it was interrupted), or for a
     ``diverged`` run the last one the guard found finite; the maxima cover every step up to
-    it, and the gait and slope changes those up to it.
+    it, and the gait and slope changes those up to it. The fields between ``backend`` and
+    ``wall_time_s`` are the body's (:meth:`mjworm.core.loop.Body.summary`).
     """
-    x0 = loop.initial_positions()[worm]
     if stats is None:  # stopped before its first step
         at = Instant(t=0.0, steps=0, x=loop.initial_positions(), gain=loop.gain,
                      maxima=loop.new_maxima())
@@ -99,40 +101,11 @@ def summarize(scenario: Scenario, backend: str, loop: ClosedLoop, physics: Physi
     else:
         at = Instant(t=stats.t, steps=stats.steps, x=physics.x, gain=loop.gain,
                      maxima=stats.maxima)
-    x = at.x[worm]
-    until = at.t + 0.5 * scenario.integration.dt  # the changes made up to that instant
-    return {
-        "name": scenario.name,
-        "backend": backend,
-        "t_end": float(at.t),
-        "head_distance": float(x[0] - x0[0]),
-        "mean_distance": float(np.mean(x) - np.mean(x0)),
-        "max_spike_force": float(np.max(at.maxima.spike_force[worm])),
-        "max_abs_actuator_force": float(np.max(at.maxima.actuator_force[worm])),
-        # m, the largest drop of any mass below its running maximum position (loop.slip)
-        "max_backward_slip": float(np.max(loop.slip.backward_slip[worm])),
-        "gain_final": float(at.gain[worm]),
-        "gain_max": float(at.maxima.gain[worm]),
-        # on a friction ground: from when no allowed gait held (mjworm.core.slip), else None
-        "no_gait_holds": _no_gait_holds(loop, worm, until),
-        "gait_changes": [c for c in loop.gait_changes[worm] if c["t"] <= until],
-        "slope_changes": [c for c in loop.slope_changes[worm] if c["t"] <= until],
-        "wall_time_s": wall_time,
-        "scenario": to_dict(scenario),
-    }
-
-
-def _no_gait_holds(loop: ClosedLoop, worm: int, until: float) -> dict[str, Any] | None:
-    """``{"t", "slope_deg", "a"}``: when the slip rules found that no allowed gait holds, on
-    which slope, and the gait they settled in; None where every slope had one that holds."""
-    if loop.transitions is None:
-        return None
-    box = loop.transitions[worm]
-    slip = box.slip
-    if slip is None or slip.no_hold_since is None or slip.no_hold_since > until:
-        return None
-    return {"t": float(slip.no_hold_since), "slope_deg": float(slip.no_hold_slope_deg),
-            "a": int(box.gait.a)}
+    marked = stats.marked if stats is not None else {}
+    marked = {step: x for step, x in marked.items() if step <= at.steps}
+    return {"name": scenario.name, "backend": backend,
+            **loop.body.summary(scenario, loop, worm, at.t, at.x, at.gain, at.maxima, marked),
+            "wall_time_s": wall_time, "scenario": to_dict(scenario)}
 
 
 def write_outputs(result: RunResult, out_dir: str | os.PathLike) -> dict[str, Path]:
@@ -215,7 +188,7 @@ def read_run(folder: str | os.PathLike) -> tuple[dict[str, Any], dict[str, np.nd
 
 def trajectory_fields(planar: bool = False) -> tuple[str, ...]:
     """The arrays of a run's trajectory: the line worm's, or (``planar``) the planar body's
-    (:data:`mjworm.core.planar_loop.PLANAR_SAMPLE_FIELDS`)."""
+    (:data:`mjworm.core.bodies.planar.PLANAR_SAMPLE_FIELDS`)."""
     return PLANAR_SAMPLE_FIELDS if planar else TRAJECTORY_FIELDS
 
 

@@ -20,10 +20,12 @@ import numpy as np
 
 from mjworm.core.gait import Gait
 from mjworm.core.kernel import CompileClock, compile_clock
-from mjworm.core.loop import ClosedLoop, Physics, Samples, StopReason, new_samples
-from mjworm.core.params import Scenario, checked_scenario, max_stable_dt, max_stable_gain
+from mjworm.core.loop import ClosedLoop, Physics, Samples, StopReason, body_named
+from mjworm.core.params import Scenario, checked_scenario
 from mjworm.engines.mujoco.physics import MujocoPhysics
+from mjworm.engines.mujoco.planar import PlanarMujocoPhysics
 from mjworm.engines.ode import OdePhysics
+from mjworm.engines.ode_planar import PlanarOdePhysics
 from mjworm.errors import SimulationDiverged
 from mjworm.sim import BACKENDS
 from mjworm.sim.recording import Recorder
@@ -31,16 +33,27 @@ from mjworm.sim.results import Instant, RunResult, RunStats, summarize
 from mjworm.sim.scenario import step_count, to_dict
 
 
+def _line_ode(scenario: Scenario, x0: np.ndarray) -> OdePhysics:
+    return OdePhysics(scenario.worm, dt=scenario.integration.dt, gravity=scenario.ramp.gravity,
+                      x0=x0, ground=scenario.ground, scheme=scenario.integration.scheme,
+                      saturation=scenario.transition.actuator_saturation)
+
+
+#: The engine of each body (``worm.body``) and backend, built from (scenario, x0).
+ENGINES: dict[tuple[str, str], Callable[[Scenario, np.ndarray], Physics]] = {
+    ("line", "ode"): _line_ode,
+    ("line", "mujoco"): lambda scenario, x0: MujocoPhysics(scenario, x0=x0),
+    ("planar", "ode"): lambda scenario, x0: PlanarOdePhysics(scenario, x0=x0),
+    ("planar", "mujoco"): lambda scenario, x0: PlanarMujocoPhysics(scenario, x0=x0),
+}
+
+
 def make_physics(scenario: Scenario, backend: str, x0: np.ndarray) -> Physics:
-    """The physics of ``backend`` ("ode" or "mujoco") for the worms starting at x0 (B, N)."""
-    if backend == "ode":
-        return OdePhysics(scenario.worm, dt=scenario.integration.dt,
-                          gravity=scenario.ramp.gravity, x0=x0, ground=scenario.ground,
-                          scheme=scenario.integration.scheme,
-                          saturation=scenario.transition.actuator_saturation)
-    if backend == "mujoco":
-        return MujocoPhysics(scenario, x0=x0)
-    raise ValueError(f"backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
+    """The physics of ``backend`` ("ode" or "mujoco") for the scenario's body, the worms
+    starting at x0 (the body's positions: (B, N) on the line, (B, N, 2) on the plane)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
+    return ENGINES[scenario.worm.body, backend](scenario, x0)
 
 
 StepHook = Callable[[float, Physics, ClosedLoop, np.ndarray, np.ndarray], None]
@@ -120,6 +133,9 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
     stats.last_finite = Instant.capture(stats.t, stats.steps, physics.x, loop.gain,
                                         stats.maxima)
     samples = _samples(loop, recorder, guard.gain_limit)
+    marks = sorted(m for m in loop.body.marks(scenario, loop) if 0 <= m <= steps)
+    if marks and marks[0] == 0:
+        stats.marked[0] = np.array(physics.x)
 
     def record(step: int, spike_force: np.ndarray | None = None) -> None:
         """A sample taken in Python, the way the compiled loop takes them."""
@@ -128,7 +144,7 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
             if recorder.full:
                 recorder.flush()
 
-    record(0, np.zeros_like(physics.x))
+    record(0, np.zeros_like(physics.ground_force))
     idle_first, idle_end = hook_idle_steps(on_step, dt, steps)
     step = 0
     checked = -1  # the steps of the last check the loop made
@@ -143,11 +159,17 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
                 stop = min(idle_end, step + stretch)
                 if progress is not None:
                     stop = min(stop, (step // progress_every + 1) * progress_every)
+                for mark in marks:  # the body keeps the positions there
+                    if mark > step:
+                        stop = min(stop, mark)
+                        break
                 step, reason = loop.advance(physics, step, stop, stats.maxima,
                                             record_every=check_every, samples=samples)
             t = step * dt
             stats.steps = step
             stats.t = t
+            if step in marks and step not in stats.marked:
+                stats.marked[step] = np.array(physics.x)
             if not hooked:
                 if samples.checked_steps[0] != checked:  # the loop checked an instant
                     checked = int(samples.checked_steps[0])
@@ -158,17 +180,17 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
                 if reason == StopReason.RECORD:  # the samples are full, or a check failed
                     if recorder is not None:
                         recorder.flush()
-                    guard.check(t, physics, loop, physics.spike_force, stats)
+                    guard.check(t, physics, loop, stats)
             else:
-                on_step(t, physics, loop, physics.spike_force, loop.actuator_force)
+                on_step(t, physics, loop, physics.ground_force, loop.actuator_force)
                 if step % check_every == 0:
                     record(step)
-                    guard.check(t, physics, loop, physics.spike_force, stats)
+                    guard.check(t, physics, loop, stats)
             if progress is not None and step % progress_every == 0:
                 progress(t)
         if step % check_every != 0:  # the final state, between two record times
             record(step)
-        guard.check(stats.t, physics, loop, physics.spike_force, stats)
+        guard.check(stats.t, physics, loop, stats)
         signals.deliver()
     return stats
 
@@ -181,12 +203,9 @@ def _samples(loop: ClosedLoop, recorder: Recorder | None, gain_limit: float) -> 
     """The compiled loop's record samples (into the recorder's buffers) and checks."""
     columns, count = {}, np.zeros(1, dtype=np.int64)
     if recorder is not None:
-        recorder.open(loop.batch, loop.n)
+        recorder.open(loop.sample_shapes())
         columns, count = recorder.columns, recorder.count
-    return new_samples(loop.batch, loop.n, columns, count,
-                       loop.current_gait_a, loop.slope_deg,
-                       keep_force=loop.keeps_actuator_force, gain_limit=gain_limit,
-                       record=recorder is not None)
+    return loop.new_samples(columns, count, gain_limit=gain_limit, record=recorder is not None)
 
 
 def hook_idle_steps(on_step: StepHook | None, dt: float, steps: int) -> tuple[int, int]:
@@ -228,16 +247,14 @@ class DivergenceGuard:
         self.scenario = scenario
         self.dt = scenario.integration.dt
         self.scheme = scenario.integration.scheme
-        self.gain_limit = max_stable_gain(scenario.worm, scenario.controller, self.dt,
-                                          self.scheme)
+        self.body = body_named(scenario.worm.body)
+        self.gain_limit = self.body.gain_limit(scenario)
         self.t_ok = 0.0
 
-    def check(self, t: float, physics: Physics, loop: ClosedLoop, spike: np.ndarray,
+    def check(self, t: float, physics: Physics, loop: ClosedLoop,
               stats: RunStats | None = None) -> None:
         """Raise SimulationDiverged, or note the instant as finite (in ``stats.last_finite``)."""
-        quantities = (("position x", "mass", physics.x), ("velocity v", "mass", physics.v),
-                      ("actuator force u", "link", loop.actuator_force),
-                      ("gain k", "", loop.gain), ("spike force F_Z", "mass", spike))
+        quantities = self.body.checked_quantities(physics, loop)
         bad = [(name, part, np.asarray(value)) for name, part, value in quantities
                if not np.all(np.isfinite(value))]
         if bad:
@@ -250,13 +267,11 @@ class DivergenceGuard:
         worm = int(np.argmax(loop.gain))
         gain = float(loop.gain[worm])
         if gain > self.gain_limit:
-            sc = self.scenario
-            suggestion = max_stable_dt(sc.worm, sc.controller, 2.0 * gain, self.scheme)
             where = f" of worm {worm}" if loop.batch > 1 else ""
             raise SimulationDiverged(
                 t, f"gain k = {gain:.1f} N/m{where} is above {self.gain_limit:.1f} N/m, the "
                 f"stability limit of the {self.scheme} step dt = {self.dt:g} s",
-                f"see mjworm.core.params.max_stable_dt; use integration.dt <= {suggestion:.2g} s")
+                self.body.gain_advice(self.scenario, gain))
         self.t_ok = t
         if stats is not None:
             stats.last_finite = Instant.capture(t, stats.steps, physics.x, loop.gain,
@@ -310,15 +325,6 @@ def _simulate(scenario: Scenario, backend: str, gaits: Sequence[Gait] | None,
               progress: Callable[[float], None] | None, record: bool,
               stream_dir: str | os.PathLike | None, clock: CompileClock) -> RunResult:
     """:func:`simulate`, its compile time measured by ``clock``."""
-    if scenario.worm.body == "planar":
-        from mjworm.sim.planar_run import simulate_planar
-
-        compiled_before = clock.seconds
-        result = simulate_planar(scenario, backend, progress=progress, record=record)
-        wall = result.summary["wall_time_s"]
-        result.summary = _with_times(result.summary, compile_time=clock.seconds,
-                                     simulation_time=wall - (clock.seconds - compiled_before))
-        return result
     loop = ClosedLoop(scenario, gaits)
     physics = make_physics(scenario, backend, loop.initial_positions())
     recorder = None

@@ -16,6 +16,13 @@ the end-to-end runs take each scenario's own (implicit, 1e-3 s) step. What is me
   Example 3 end to end, and the ranking of N = 10 (``--quick`` leaves these out);
 - rendering in frames per second;
 - how the closed loop's cost grows with N, and the batch rate with the number of worms.
+
+``mjworm bench --planar`` (:func:`measure_planar`) times the planar snake (tasks/elastica_snake
+.toml, PyElastica's continuum snake as a chain of 21 points, its whole 22.02 s) the same way:
+raw ``mj_step`` of the same planar model (no ground, no control), mjworm's closed loop on
+MuJoCo and on the ODE (a user's ``mjworm run elastica_snake``), the plain implementation
+(:func:`mjworm.studies.plain.plain_planar_snake`, for a shorter stretch, scaled) and PyElastica
+1.0 on its own case (:mod:`mjworm.studies.elastica`) when it is installed.
 """
 
 from __future__ import annotations
@@ -34,11 +41,13 @@ import numpy as np
 from mjworm.core import gait as gaits
 from mjworm.core import params
 from mjworm.core.params import Scenario
+from mjworm.core.planar_gait import arc_coordinates, muscle_torque_profile
 from mjworm.engines.mujoco import model as mjcf
+from mjworm.engines.mujoco.planar import planar_scene_spec
 from mjworm.sim import batch, scenario
 from mjworm.sim import run as runner
-from mjworm.studies import ranking
-from mjworm.studies.plain import plain_run
+from mjworm.studies import elastica, ranking
+from mjworm.studies.plain import plain_planar_snake, plain_run
 from mjworm.viz import video as render
 
 
@@ -207,10 +216,7 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
     report(f"warming up (compiling) {len(items)} benchmarks ...")
     for _, timer in items:
         timer()
-    for r in range(repeats):
-        report(f"round {r + 1}/{repeats}")
-        for item, timer in items:
-            item.seconds.append(timer())
+    interleaved(items, repeats, lambda r, _: report(f"round {r + 1}/{repeats}"))
     rates = {item.name: item for item, _ in items}
     scaling = measure_scaling(quick, repeats)
 
@@ -257,6 +263,110 @@ def measure(quick: bool = False, repeats: int = 3, with_render: bool = True,
         "ratios": ratios,
         "scaling": scaling,
     }
+
+
+def interleaved(items: list[tuple[Measurement, Callable[[], float]]], repeats: int,
+                after_round: Callable[[int, list[Measurement]], None] | None = None) -> None:
+    """Time every item ``repeats`` times, round-robin (each round runs every timer once),
+    into its :attr:`Measurement.seconds`; ``after_round(round, measurements)`` after each."""
+    for r in range(repeats):
+        for item, timer in items:
+            item.seconds.append(timer())
+        if after_round is not None:
+            after_round(r, [item for item, _ in items])
+
+
+#: s, simulated by the plain planar implementation per repeat (its time is scaled to the run).
+PLAIN_PLANAR_SECONDS = 0.2
+
+
+def _planar_engine(sc: Scenario, backend: str) -> Callable[[], float]:
+    return lambda: float(runner.simulate(sc, backend).summary["simulation_time_s"])
+
+
+def _planar_raw_mj_step(sc: Scenario) -> Callable[[], float]:
+    model = planar_scene_spec(sc).compile()
+    data = mujoco.MjData(model)
+    steps = round(sc.duration / sc.integration.dt)
+
+    def run() -> float:
+        mujoco.mj_resetData(model, data)
+        start = time.perf_counter()
+        mujoco.mj_step(model, data, steps)
+        return time.perf_counter() - start
+    return run
+
+
+def _planar_plain(sc: Scenario, seconds: float) -> Callable[[], float]:
+    w, g = sc.worm, sc.ground
+    profile = sc.gait.torque_scale * muscle_torque_profile(sc.gait.torque_coefficients,
+                                                           arc_coordinates(w.n))
+    kwargs = dict(n=w.n, mass=w.mass, stiffness=w.stiffness, damping=w.damping,
+                  rest_length=w.rest_length, bending_stiffness=w.bending_stiffness,
+                  mu=(g.mu_forward, g.mu_backward, g.mu_lateral), frequency=sc.gait.frequency,
+                  torque_profile=profile, wave_length=sc.gait.wave_length,
+                  ramp_up=sc.gait.ramp_up_periods / sc.gait.frequency, duration=seconds,
+                  dt=sc.integration.dt, gravity=sc.ramp.gravity)
+
+    def run() -> float:
+        start = time.perf_counter()
+        plain_planar_snake(**kwargs)
+        return (time.perf_counter() - start) * sc.duration / seconds
+    return run
+
+
+def measure_planar(repeats: int = 3, report: Callable[[str], None] | None = None
+                   ) -> dict[str, object]:
+    """Seconds of each planar contender for the snake's simulated time (best of ``repeats``,
+    interleaved), and their ratios."""
+    sc = scenario.load("elastica_snake")
+    timers: dict[str, Callable[[], float]] = {
+        "raw mj_step (same model)": _planar_raw_mj_step(sc),
+        "mjworm MuJoCo": _planar_engine(sc, "mujoco"),
+        "mjworm ODE": _planar_engine(sc, "ode"),
+        "plain numpy loop": _planar_plain(sc, PLAIN_PLANAR_SECONDS),
+    }
+    for run in timers.values():  # compile and warm every contender first
+        run()
+    version = elastica.pyelastica_version()
+    if version is not None:
+        elastica.warm_up_pyelastica()  # its numba kernels, on a short run
+        timers[f"PyElastica {version}"] = lambda: elastica.run_pyelastica(
+            elastica.CASES[0])["wall_time_s"]
+    items = [(Measurement(name, "runs", 1), timer) for name, timer in timers.items()]
+
+    def after_round(r: int, measurements: list[Measurement]) -> None:
+        if report is not None:
+            report(f"  round {r + 1}/{repeats}: " + ", ".join(
+                f"{m.name} {m.seconds[-1]:.3f} s" for m in measurements))
+
+    interleaved(items, repeats, after_round)
+    best = {item.name: item.best for item, _ in items}
+    ratios = {"MuJoCo over raw mj_step": best["mjworm MuJoCo"] / best["raw mj_step (same model)"],
+              "plain over ODE": best["plain numpy loop"] / best["mjworm ODE"]}
+    if version is not None:
+        name = f"PyElastica {version}"
+        ratios["PyElastica over ODE"] = best[name] / best["mjworm ODE"]
+        ratios["PyElastica over MuJoCo"] = best[name] / best["mjworm MuJoCo"]
+    return {"case": "elastica_snake", "simulated_time_s": sc.duration, "n": sc.worm.n,
+            "dt_s": sc.integration.dt, "repeats": repeats, "seconds": best,
+            "all_seconds": {item.name: item.seconds for item, _ in items},
+            "pyelastica_version": version, "ratios": ratios}
+
+
+def format_planar(results: dict) -> str:
+    """The planar tables for a person."""
+    lines = [f"planar snake ({results['case']}, N = {results['n']}, dt = {results['dt_s']:g} s, "
+             f"{results['simulated_time_s']:g} s simulated; best of {results['repeats']}):"]
+    for name, seconds in results["seconds"].items():
+        lines.append(f"  {name:<28} {seconds:8.3f} s  "
+                     f"({results['simulated_time_s'] / seconds:8.1f} x real time)")
+    lines.append("ratios (measured side by side in this run):")
+    for name, ratio in results["ratios"].items():
+        lines.append(f"  {name:<28} {ratio:8.1f}")
+    if results["pyelastica_version"] is None:
+        lines.append(f"  (PyElastica is not installed: {elastica.INSTALL})")
+    return "\n".join(lines)
 
 
 def measure_scaling(quick: bool, repeats: int) -> dict:

@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from mjworm.core.geometry import SPEED_PERIODS, speed_window
 from mjworm.core.params import Scenario
 from mjworm.sim import scenario as scenarios
-from mjworm.sim.planar_run import SPEED_PERIODS, speed_window
 
 #: The rod of the case (PyElastica's example).
 LENGTH = 0.35  # m

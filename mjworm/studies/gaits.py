@@ -162,7 +162,8 @@ def _motion(loop: ClosedLoop, arrays: dict[str, np.ndarray], worm: int, window: 
             ) -> dict[str, Any]:
     """Speed over the window, the last period's advance and the slip of one worm."""
     t = np.asarray(arrays["t"])
-    mean = np.asarray(arrays["x"])[:, worm, :].mean(axis=1)
+    # the mean of the points' uphill coordinates (the body's: x itself on the line)
+    mean = loop.body.uphill_positions(np.asarray(arrays["x"])[:, worm]).mean(axis=1)
     t_end = float(t[-1])
     start = int(np.searchsorted(t, t_end - window - 1e-9))
     speed = float((mean[-1] - mean[start]) / (t_end - t[start]))

@@ -233,7 +233,11 @@ def ranking_scenario(n: int, overrides: Sequence[str] = (),
 
 
 def check_ranking_scenario(sc: Scenario) -> None:
-    """The ranking runs every gait at a fixed frequency on the rest-move wave."""
+    """The ranking runs every gait at a fixed frequency on the rest-move wave, on the line."""
+    if sc.worm.body != "line":
+        raise ParameterError("worm.body", sc.worm.body,
+                             "the ranking weighs the line worm's spike and actuator loads "
+                             '(eq. 8-9); it needs worm.body = "line"')
     if sc.gait.reference != "wave":
         raise ParameterError("gait.reference", sc.gait.reference,
                              'the ranking needs the rest-move wave, "wave"')

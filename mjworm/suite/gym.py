@@ -128,8 +128,7 @@ def _info_arrays(worms: Worms) -> np.ndarray:
     of ``summary.json``). Both slips are 0 on ideal spikes."""
     out = np.empty((len(INFO_KEYS), worms.batch))
     kernels.info_into(worms.steps, worms.dt, worms.engine.x, worms.loop.mean_start,
-                      worms.peaks.spike_force, worms.peaks.actuator_force, worms.x_before,
-                      worms.loop.slip.backward_slip, *out)
+                      worms.peaks, worms.x_before, worms.loop.slip.backward_slip, out)
     return out
 
 

@@ -16,6 +16,9 @@ import numpy as np
 from mjworm.core.gait import interval_ended
 from mjworm.core.kernel import copy_into, kernel
 from mjworm.core.loop import (
+    Loads,
+    Maxima,
+    Schedule,
     all_finite,
     interval_actuator_load,
     max_of,
@@ -146,25 +149,23 @@ def backward_slip(before: float, after: float) -> float:
 
 @kernel
 def info_into(steps: np.ndarray, dt: float, x: np.ndarray, mean_start: np.ndarray,
-              peak_spike: np.ndarray, peak_actuator: np.ndarray, x_before: np.ndarray,
-              episode_slip: np.ndarray, time: np.ndarray, distance: np.ndarray,
-              spike_force: np.ndarray, actuator_force: np.ndarray, slip: np.ndarray,
-              max_slip: np.ndarray) -> None:
-    """The environments' info arrays (B,) each: time since the reset, mean advance since the
-    start, the largest spike and actuator force of the control step, the largest backward
-    slip of a point over the control step (:func:`backward_slip`) and the largest drop of a
-    point below its own highest position since the reset (``episode_slip``, (B, N))."""
-    mean_advance_into(x, mean_start, distance)
+              peaks: Maxima, x_before: np.ndarray, episode_slip: np.ndarray,
+              out: np.ndarray) -> None:
+    """The environments' info arrays, the rows of ``out`` (6, B): time since the reset, mean
+    advance since the start, the largest spike and actuator force of the control step
+    (``peaks``), the largest backward slip of a point over the control step
+    (:func:`backward_slip`) and the largest drop of a point below its own highest position
+    since the reset (``episode_slip``, (B, N))."""
+    mean_advance_into(x, mean_start, out[1])
     for b in range(x.shape[0]):
-        time[b] = steps[b] * dt
-        spike_force[b] = max_of(peak_spike[b], 1.0)
-        actuator_force[b] = max_of(peak_actuator[b], 1.0)
+        out[0, b] = steps[b] * dt
+        out[2, b] = max_of(peaks.spike_force[b], 1.0)
+        out[3, b] = max_of(peaks.actuator_force[b], 1.0)
         largest = 0.0
         for i in range(x.shape[1]):
             largest = max(largest, backward_slip(x_before[b, i], x[b, i]))
-        slip[b] = largest
-        max_slip[b] = max_of(episode_slip[b], 1.0)
-
+        out[4, b] = largest
+        out[5, b] = max_of(episode_slip[b], 1.0)
 
 
 #: Bits of what :func:`step_outcome_into` returns.
@@ -252,13 +253,12 @@ def observe_crawl_into(steps: np.ndarray, dt: float, x: np.ndarray, v: np.ndarra
 
 
 @kernel
-def observe_gait_into(gait_a: np.ndarray, frequency: np.ndarray, interval: np.ndarray,
-                      interval_start: np.ndarray, n: int, now: float, last: float,
-                      spike_peak: np.ndarray, actuator_peak: np.ndarray,
-                      actuator_integral: np.ndarray, interval_time: np.ndarray,
-                      mean_measure: bool, gain: np.ndarray, error_norm: np.ndarray,
-                      egocentric: bool, out: np.ndarray, column: int) -> None:
-    """The gait task's own observations of each worm, into ``out[:, column:]``.
+def observe_gait_into(gait_a: np.ndarray, schedule: Schedule, now: float, last: float,
+                      loads: Loads, mean_measure: bool, gain: np.ndarray,
+                      error_norm: np.ndarray, egocentric: bool, out: np.ndarray,
+                      column: int) -> None:
+    """The gait task's own observations of each worm, into ``out[:, column:]``, from the
+    loop's :class:`~mjworm.core.loop.Schedule` and :class:`~mjworm.core.loop.Loads`.
 
     ``interval_ends`` is whether the running interval has ended by ``last`` (the time of the
     next control step's last physics step); ``interval_loads`` F_Z,act and u_act of eq. 11
@@ -266,19 +266,21 @@ def observe_gait_into(gait_a: np.ndarray, frequency: np.ndarray, interval: np.nd
     ``egocentric`` (``-v1``) adds ``interval_phase`` after ``interval``: the fraction of the
     running interval (of 1/(N f)) elapsed at ``now``, the phase of the gait clock.
     """
+    frequency, interval_start = schedule.frequency, schedule.interval_start
+    n = schedule.displacement.shape[1]
     for b in range(gait_a.shape[0]):
         row = out[b]
         row[column] = gait_a[b]
         row[column + 1] = frequency[b]
-        row[column + 2] = interval[b]
+        row[column + 2] = schedule.interval[b]
         k = column + 3
         if egocentric:
             phase = (now - interval_start[b]) * n * frequency[b]
             row[k] = min(max(phase, 0.0), 1.0)
             k += 1
         row[k] = 1.0 if interval_ended(last, interval_start[b], frequency[b], n) else 0.0
-        row[k + 1] = spike_peak[b]
-        row[k + 2] = interval_actuator_load(actuator_peak[b], actuator_integral[b],
-                                            interval_time[b], mean_measure)
+        row[k + 1] = loads.spike_peak[b]
+        row[k + 2] = interval_actuator_load(loads.actuator_peak[b], loads.actuator_integral[b],
+                                            loads.interval_time[b], mean_measure)
         row[k + 3] = gain[b]
         row[k + 4] = error_norm[b]

@@ -26,7 +26,7 @@ action is held over the control step (:data:`CONTROL_TIMESTEP` = 0.02 s, 50 phys
 4e-4 s).
 
 **Physics.** Each physics step is one step of the planar loop
-(:meth:`mjworm.core.planar_loop.PlanarLoop.advance`) on the planar engine of ``backend``:
+(:meth:`mjworm.core.loop.ClosedLoop.advance`) on the planar engine of ``backend``:
 ``"mujoco"`` (:class:`~mjworm.engines.mujoco.planar.PlanarMujocoPhysics`, the default) or
 ``"ode"`` (:class:`~mjworm.engines.ode_planar.PlanarOdePhysics`). The dm_control physics
 wraps the planar MuJoCo scene (:func:`~mjworm.engines.mujoco.planar.planar_scene_spec`, with
@@ -74,14 +74,15 @@ from dm_control.suite import base
 from dm_control.utils import containers, rewards
 from dm_env import specs
 
-from mjworm.core.loop import StopReason, all_finite
+from mjworm.core.bodies.planar import straight_positions
+from mjworm.core.geometry import centre_of_mass, heading_frame
+from mjworm.core.loop import ClosedLoop, all_finite
 from mjworm.core.params import Scenario
 from mjworm.core.planar_body import bending_angles_into, rod_chain
-from mjworm.core.planar_loop import PlanarLoop, straight_positions
 from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim import scenario as scenarios
-from mjworm.sim.planar_run import centre_of_mass, heading_frame, make_planar_physics
+from mjworm.sim.run import make_physics
 from mjworm.suite.worm import Environment, checked_action, task_scenario_overrides
 
 SUITE = containers.TaggedTasks()
@@ -240,15 +241,15 @@ class Physics(mujoco.Physics):
         physics = cls(wrapper.MjData(mj.MjData(model)))
         physics.scenario = scenario
         physics.backend = backend
-        physics.engine = make_planar_physics(scenario, backend, straight_positions(scenario))
+        physics.engine = make_physics(scenario, backend, straight_positions(scenario))
         physics.start_at(straight_positions(scenario)[0])
         return physics
 
     def start_at(self, x0: np.ndarray) -> None:
         """Put the chain at rest at positions x0 (N, 2) in m, with no actuation; time 0."""
         self.engine.place(np.asarray(x0, dtype=float)[None])
-        self.loop = PlanarLoop(self.scenario)
-        self._samples = self.loop.new_samples(1)
+        self.loop = ClosedLoop(self.scenario)
+        self._maxima = self.loop.new_maxima()
         self._steps = 0
         self._last_steps = 0
         self._com_start = self.centre_of_mass()
@@ -295,14 +296,10 @@ class Physics(mujoco.Physics):
         start = self._steps
         self._com_before = self.centre_of_mass()
         try:
-            stop, reason = self.loop.advance(self.engine, start, start + nstep, 0,
-                                             self._samples)
-        except SimulationDiverged as exc:  # two points on top of each other
-            raise control.PhysicsError(str(exc)) from None
+            stop, _ = self.loop.advance(self.engine, start, start + nstep, self._maxima)
+        except SimulationDiverged as exc:  # the engine warned, or two points met
+            raise control.PhysicsError(f"the {self.backend} engine: {exc}") from None
         self._steps, self._last_steps = stop, stop - start
-        if reason == StopReason.FAULT:
-            raise control.PhysicsError(f"the {self.backend} engine warned at t = "
-                                       f"{self.time():.6g} s")
         if not (all_finite(self.engine.x) and all_finite(self.engine.v)):
             raise control.PhysicsError(f"the planar state is not finite at t = "
                                        f"{self.time():.6g} s")

@@ -934,11 +934,8 @@ class GaitSelection(Crawl):
         over the running interval so far (:meth:`ClosedLoop.interval_load_arrays`).
         """
         loop = worms.loop
-        schedule = loop.reference
-        loads = loop.loads
         last = (worms.clock + self.control_substeps - 1) * worms.dt
         kernels.observe_gait_into(
-            loop.gait_a, schedule.frequency, schedule.interval, schedule.interval_start,
-            schedule.n, worms.clock * worms.dt, last, loads.spike_peak, loads.actuator_peak,
-            loads.actuator_integral, loads.interval_time, loop.load_measure == "mean",
-            loop.gain, loop.error_norm, self.egocentric, out, column)
+            loop.gait_a, loop.schedule, worms.clock * worms.dt, last, loop.loads,
+            loop.load_measure == "mean", loop.gain, loop.error_norm, self.egocentric, out,
+            column)

@@ -39,7 +39,8 @@ class Worms:
         self.force = np.zeros((self.batch, self.n - 1))  # N, u of the last physics step
         self.peaks = Maxima(spike_force=np.zeros((self.batch, self.n)),
                             actuator_force=np.zeros((self.batch, self.n - 1)),
-                            gain=np.zeros(self.batch))
+                            gain=np.zeros(self.batch),
+                            bending_torque=np.zeros((self.batch, 0)))
         self.mean_before = self.mean_positions()  # m, at the start of the last control step
         self.x_before = engine.x.copy()  # m, positions at the start of the last control step
         self.attach(loop, builtin_controller)

@@ -27,11 +27,11 @@ from collections.abc import Mapping
 import mujoco
 import numpy as np
 
+from mjworm.core.bodies.planar import planar_controlled, planar_frequency
+from mjworm.core.geometry import centre_of_mass, heading_frame
 from mjworm.core.params import Scenario
-from mjworm.core.planar_loop import planar_controlled
 from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
 from mjworm.errors import ParameterError
-from mjworm.sim.planar_run import centre_of_mass, heading_frame, planar_frequency
 from mjworm.viz.video import (
     COMPRESSED_RGBA,
     LINK_WIDTH,

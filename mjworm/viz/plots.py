@@ -44,9 +44,10 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from mjworm.core import gait as gaits
+from mjworm.core.bodies.planar import planar_frequency
+from mjworm.core.geometry import centre_of_mass, heading_frame
 from mjworm.core.params import Scenario
 from mjworm.sim.files import atomic_write
-from mjworm.sim.planar_run import centre_of_mass, heading_frame, planar_frequency
 from mjworm.sim.results import read_run
 
 #: The files :func:`plot_run` writes for the line worm, in order.

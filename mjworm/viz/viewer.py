@@ -25,9 +25,9 @@ The pieces:
   segments as the video does (green resting on the spike, orange moving) and makes the camera
   follow the worm. Its buttons reach the session as :class:`ViewerCommand` events.
 
-A planar scenario (``worm.body = "planar"``) runs as :class:`PlanarLiveSession`: the planar
-loop (:class:`~mjworm.core.planar_loop.PlanarLoop`) on the planar MuJoCo engine
-(:func:`~mjworm.sim.planar_run.make_planar_physics`), streamed as :class:`PlanarDisplay` (the
+A planar scenario (``worm.body = "planar"``) runs as :class:`PlanarLiveSession`: the closed
+loop (:class:`~mjworm.core.loop.ClosedLoop`) on the planar MuJoCo engine
+(:func:`~mjworm.sim.run.make_physics`), streamed as :class:`PlanarDisplay` (the
 planar model, whose joint coordinates are copied from the engine's ``mjData``) and watched
 from above, as the planar video's camera ``top`` does; a planar run folder replays as
 :class:`PlanarReplaySession`. :func:`live_session` and :func:`replay_session` choose by body.
@@ -54,19 +54,13 @@ from mujoco.studio import launch_web, messages, plugin, viewer_protocol
 from mujoco.studio.dear_imgui import dear_imgui as imgui
 from mujoco.studio.web import web_server
 
+from mjworm.core.bodies.planar import planar_controlled, planar_frequency
+from mjworm.core.geometry import centre_of_mass, heading_frame
 from mjworm.core.loop import ClosedLoop
 from mjworm.core.params import Scenario
-from mjworm.core.planar_loop import PlanarLoop, planar_controlled, straight_positions
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.planar import planar_scene_spec
 from mjworm.errors import SimulationDiverged, UsageError
-from mjworm.sim.planar_run import (
-    centre_of_mass,
-    check_stretch,
-    heading_frame,
-    make_planar_physics,
-    planar_frequency,
-)
 from mjworm.sim.results import RunResult
 from mjworm.sim.run import DivergenceGuard, make_physics
 from mjworm.viz import video
@@ -349,10 +343,41 @@ class _LiveClock(Session):
         self.dt = scenario.integration.dt
         self.steps = int(math.ceil(scenario.duration / self.dt - 1e-9))
         self.t_end = self.steps * self.dt
+        self.check_every = scenario.integration.record_every
 
     @property
     def t(self) -> float:
         return self.step * self.dt
+
+    def start_loop(self) -> None:
+        """A fresh loop, engine and guard at t = 0, as ``mjworm.sim.run.simulate`` builds
+        them (the MuJoCo engine of the scenario's body)."""
+        self.loop = ClosedLoop(self.scenario)
+        self.physics = make_physics(self.scenario, "mujoco", self.loop.initial_positions())
+        self.guard = DivergenceGuard(self.scenario)
+        self.maxima = self.loop.new_maxima()
+        self.step = 0
+        self.paused = self.finished = False
+        self.status = ""
+
+    def run_loop_to(self, t: float) -> bool:
+        """Run the closed loop up to time ``t`` (at most to the scenario's duration), the
+        guard checking every ``record_dt``; False if it diverged (then the status says so).
+        The maxima cover the steps of this call."""
+        stop = self.stop_step(t)
+        loop, physics = self.loop, self.physics
+        self.maxima = loop.new_maxima()
+        try:
+            with np.errstate(all="ignore"):  # a divergence is reported by the guard
+                while self.step < stop:
+                    self.step, _ = loop.advance(physics, self.step, stop, self.maxima,
+                                                record_every=self.check_every)
+                    if self.step % self.check_every == 0 or self.step == stop:
+                        self.guard.check(self.t, physics, loop)
+        except SimulationDiverged as exc:
+            self.diverged(exc)
+            return False
+        return True
 
     def stop_step(self, t: float) -> int:
         """The step to advance to for the display's time ``t`` (at most the last one)."""
@@ -376,34 +401,16 @@ class LiveSession(_LiveClock):
 
     def __init__(self, scenario: Scenario, speed: float = 1.0) -> None:
         super().__init__(scenario, speed)
-        self.check_every = scenario.integration.record_every
         self.restart()
 
     def restart(self) -> None:
-        """A fresh loop and engine at t = 0, as ``mjworm.sim.run.simulate`` builds them."""
-        self.loop = ClosedLoop(self.scenario)
-        self.physics = make_physics(self.scenario, "mujoco", self.loop.initial_positions())
-        self.guard = DivergenceGuard(self.scenario)
-        self.maxima = self.loop.new_maxima()
-        self.step = 0
-        self.paused = self.finished = False
-        self.status = ""
+        """A fresh loop and engine at t = 0 (:meth:`start_loop`)."""
+        self.start_loop()
         self._loads = (0.0, 0.0)
 
     def advance_to(self, t: float) -> None:
         """Run the closed loop up to time ``t`` (at most to the scenario's duration)."""
-        stop = self.stop_step(t)
-        loop, physics = self.loop, self.physics
-        self.maxima = loop.new_maxima()
-        try:
-            with np.errstate(all="ignore"):  # a divergence is reported by the guard
-                while self.step < stop:
-                    self.step, _ = loop.advance(physics, self.step, stop, self.maxima,
-                                                record_every=self.check_every)
-                    if self.step % self.check_every == 0 or self.step == stop:
-                        self.guard.check(self.t, physics, loop, physics.spike_force)
-        except SimulationDiverged as exc:
-            self.diverged(exc)
+        if not self.run_loop_to(t):
             return
         self._loads = (float(np.max(self.maxima.spike_force, initial=0.0)),
                        float(np.max(self.maxima.actuator_force, initial=0.0)))
@@ -486,9 +493,9 @@ class ReplaySession(Session):
 
 
 class PlanarLiveSession(_LiveClock):
-    """A planar scenario's loop (:class:`~mjworm.core.planar_loop.PlanarLoop`) on the planar
+    """A planar scenario's loop (:class:`~mjworm.core.loop.ClosedLoop`) on the planar
     MuJoCo engine, advanced by the display's clock as :class:`LiveSession` advances the line
-    worm's (the steps of ``mjworm.sim.planar_run.simulate_planar``, in other stretches)."""
+    worm's (the steps of ``mjworm.sim.run.simulate``, in other stretches)."""
 
     planar = True
     fields = PLANAR_FIELDS
@@ -499,31 +506,19 @@ class PlanarLiveSession(_LiveClock):
         self.restart()
 
     def restart(self) -> None:
-        """A fresh loop and engine at t = 0, as ``simulate_planar`` builds them."""
-        self.loop = PlanarLoop(self.scenario)
-        x0 = straight_positions(self.scenario)
-        self.physics = make_planar_physics(self.scenario, "mujoco", x0)
-        self.samples = self.loop.new_samples(1)  # not written: no record samples are taken
-        forward, left = heading_frame(x0[0])
+        """A fresh loop and engine at t = 0 (:meth:`start_loop`)."""
+        self.start_loop()
+        x0 = self.loop.initial_positions()[0]
+        forward, left = heading_frame(x0)
         self._frame = np.stack([forward, left], axis=1)
-        self._history = [(0.0, centre_of_mass(x0[0]) @ self._frame)]
-        self.step = 0
-        self.paused = self.finished = False
-        self.status = ""
+        self._history = [(0.0, centre_of_mass(x0) @ self._frame)]
 
     def advance_to(self, t: float) -> None:
-        """Run the planar loop up to time ``t`` (at most to the scenario's duration)."""
-        stop = self.stop_step(t)
-        loop, physics = self.loop, self.physics
-        try:
-            with np.errstate(all="ignore"):
-                self.step, reason = loop.advance(physics, self.step, stop, 0, self.samples)
-                check_stretch(self.t, reason, loop, physics)
-        except SimulationDiverged as exc:
-            self.diverged(exc)
+        """Run the closed loop up to time ``t`` (at most to the scenario's duration)."""
+        if not self.run_loop_to(t):
             return
         history = self._history
-        history.append((self.t, centre_of_mass(physics.x[0]) @ self._frame))
+        history.append((self.t, centre_of_mass(self.physics.x[0]) @ self._frame))
         while len(history) > 2 and history[1][0] <= self.t - self.period:
             history.pop(0)  # keep one entry at or before a period ago
         self.end_if_done()
@@ -541,7 +536,7 @@ class PlanarLiveSession(_LiveClock):
         loop = self.loop
         forward, lateral, span = self.speeds()
         return {"t": self.t, "slope_deg": float(self.scenario.ramp.slope_deg),
-                "frequency": float(loop.frequency), "gain": float(loop.tracker.gain[0]),
+                "frequency": float(loop.frequency[0]), "gain": float(loop.tracker.gain[0]),
                 "forward_speed": forward, "lateral_speed": lateral, "speed_time": span,
                 "axial_force_max": float(np.max(np.abs(loop.signals.axial_force[0]),
                                                 initial=0.0)),

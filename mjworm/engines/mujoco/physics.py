@@ -287,6 +287,7 @@ class MujocoPhysics:
             lower_limit[:] = x0
         self._warnings = d.warning.number
         self.spike_force = np.zeros(shape)
+        self.ground_force = self.spike_force  # the loop's name for the ground's force
         self._no_slope = np.zeros(self.batch)
         if self.contact:
             self.state = ContactState(

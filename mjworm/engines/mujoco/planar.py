@@ -38,11 +38,11 @@ import numpy as np
 from numba import types
 from numba.extending import overload
 
+from mjworm.core.bodies.planar import planar_physics_step
 from mjworm.core.kernel import KERNEL_OPTIONS, copy_into, kernel
 from mjworm.core.params import Scenario
 from mjworm.core.planar_body import ground_velocity_into, link_frames_into
 from mjworm.core.planar_ground import PlanarGround, planar_ground
-from mjworm.core.planar_loop import planar_physics_step
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.physics import (
     mj_checkAcc,
@@ -264,7 +264,7 @@ def joint_positions(x: np.ndarray, rest_length: float) -> np.ndarray:
 
 
 class PlanarMujocoState(NamedTuple):
-    """MuJoCo's planar chains as :func:`mjworm.core.planar_loop.planar_loop_run` steps them."""
+    """MuJoCo's planar chains as :func:`mjworm.core.loop.closed_loop_run` steps them."""
 
     model: int  # address of the mjModel
     data: int  # address of the mjData
@@ -354,6 +354,7 @@ class PlanarMujocoPhysics:
         self.v = np.zeros((self.batch, self.n, 2))
         self.ground_force = np.zeros((self.batch, self.n, 2))
         self._warnings = d.warning.number
+        self._slope_rad = math.radians(scenario.ramp.slope_deg)  # the plane's tilt (gravity)
         self.state = PlanarMujocoState(
             model=m._address, data=d._address, ctrl=d.ctrl.reshape(self.batch, -1),
             qpos=qpos, qvel=d.qvel.reshape(self.batch, dofs),
@@ -384,6 +385,17 @@ class PlanarMujocoPhysics:
         self.ground_force[:] = 0.0
         for b in range(self.batch):  # the first step's link frames
             link_frames_into(self.x[b], self.v[b], self.state.links[b])
+
+    def set_slope(self, slope_rad: np.ndarray) -> None:
+        """Tilt the plane to the chains' slope (rad, (B,), one for all chains of the model):
+        gravity ``(-g sin(alpha), 0, -g cos(alpha))``; a no-op where it is there already."""
+        slope = float(slope_rad[0])
+        if np.any(slope_rad != slope):
+            raise ValueError("the chains of one planar MuJoCo model share one slope")
+        if slope != self._slope_rad:
+            g = self.scenario.ramp.gravity
+            self.model.opt.gravity[:] = (-g * math.sin(slope), 0.0, -g * math.cos(slope))
+            self._slope_rad = slope
 
     def raise_fault(self, t: float) -> None:
         """Raise MuJoCo's warnings of the last step as :class:`SimulationDiverged`."""

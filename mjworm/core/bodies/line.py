@@ -1,0 +1,220 @@
+"""The line body (``worm.body = "line"``): the paper's chain of N mass points along the ramp.
+
+Its positions are (B, N) along the ramp, its readings :class:`mjworm.core.loop.Signals`, its
+samples :class:`mjworm.core.loop.Samples`, and its compiled parts of a step those of the
+paper's worm in :mod:`mjworm.core.loop` (the reference and controller of eq. 5-7, the spike or
+friction loads of eq. 10-11), registered here for the closed loop's ``body_*`` calls.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import types
+from numba.extending import overload
+
+from mjworm.core.kernel import KERNEL_OPTIONS
+from mjworm.core.loop import (
+    ClosedLoop,
+    NoBending,
+    Signals,
+    accumulate_loads_into,
+    body_control_into,
+    body_loads_into,
+    body_maxima_into,
+    body_mean_advance,
+    body_physics_step,
+    body_sample_into,
+    body_slip_into,
+    control_into,
+    mean_of,
+    new_samples,
+    physics_step,
+    register_body,
+    sample_into,
+    sample_shapes,
+    signals_type,
+    update_maxima_into,
+    update_slip_into,
+)
+from mjworm.core.params import Scenario, max_stable_dt, max_stable_gain
+
+
+def _is_line(signals) -> bool:
+    return isinstance(signals, types.BaseNamedTuple) and signals.instance_class is Signals
+
+
+class LineBody:
+    """The line body's set-up for :class:`mjworm.core.loop.ClosedLoop`."""
+
+    name = "line"
+    bends = False
+
+    def initial_positions(self, scenario: Scenario, batch: int) -> np.ndarray:
+        """m, x_i(0) = -i l0 for every worm, (B, N)."""
+        x = -np.arange(scenario.worm.n) * scenario.worm.rest_length
+        return np.tile(x, (batch, 1))
+
+    def uphill_positions(self, x: np.ndarray) -> np.ndarray:
+        """m, the positions themselves: the line runs up the ramp."""
+        return x
+
+    def controlled(self, scenario: Scenario) -> bool:
+        """The controller is on (``controller.enabled``); else u is held as the caller sets it."""
+        return bool(scenario.controller.enabled)
+
+    def ends_intervals(self, scenario: Scenario, controlled: bool) -> bool:
+        """The wave's intervals end in the loop when the controller follows the wave."""
+        return controlled and scenario.gait.reference == "wave"
+
+    def slope_terms(self, slope_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """numpy's sin and cos of each worm's slope."""
+        return np.sin(slope_rad), np.cos(slope_rad)
+
+    def new_signals(self, scenario: Scenario, batch: int) -> Signals:
+        """Every link at rest length, no force."""
+        links, l0 = scenario.worm.links, scenario.worm.rest_length
+        return Signals(length=np.full((batch, links), l0),
+                       length_ref=np.full((batch, links), l0),
+                       length_ref_rate=np.zeros((batch, links)), error_norm=np.zeros(batch),
+                       actuator_force=np.zeros((batch, links)),
+                       link_damping=np.zeros((batch, links)))
+
+    def new_bending(self, scenario: Scenario, frequency: float) -> NoBending:
+        """The line does not bend."""
+        return NoBending(amplitude=0.0)
+
+    def sample_shapes(self, batch: int, n: int) -> dict[str, tuple[tuple[int, ...], type]]:
+        """:func:`mjworm.core.loop.sample_shapes`."""
+        return sample_shapes(batch, n)
+
+    def new_samples(self, loop: ClosedLoop, columns: dict[str, np.ndarray],
+                    count: np.ndarray, *, gain_limit: float, record: bool,
+                    check: bool = True):
+        """:func:`mjworm.core.loop.new_samples` of the loop's worms."""
+        return new_samples(loop.batch, loop.n, columns, count, loop.current_gait_a,
+                           loop.slope_deg, keep_force=loop.keeps_actuator_force,
+                           gain_limit=gain_limit, record=record, check=check)
+
+
+    def gain_limit(self, scenario: Scenario) -> float:
+        """N/m, :func:`mjworm.core.params.max_stable_gain` of the scheme's step."""
+        return max_stable_gain(scenario.worm, scenario.controller, scenario.integration.dt,
+                               scenario.integration.scheme)
+
+    def gain_advice(self, scenario: Scenario, gain: float) -> str:
+        """What to do about a gain past :meth:`gain_limit`."""
+        suggestion = max_stable_dt(scenario.worm, scenario.controller, 2.0 * gain,
+                                   scenario.integration.scheme)
+        return f"see mjworm.core.params.max_stable_dt; use integration.dt <= {suggestion:.2g} s"
+
+    def checked_quantities(self, physics: Any, loop: ClosedLoop
+                           ) -> tuple[tuple[str, str, np.ndarray], ...]:
+        """(name, part, values) of what must stay finite: part names the index after the worm."""
+        return (("position x", "mass", physics.x), ("velocity v", "mass", physics.v),
+                ("actuator force u", "link", loop.actuator_force), ("gain k", "", loop.gain),
+                ("spike force F_Z", "mass", physics.ground_force))
+
+    def marks(self, scenario: Scenario, loop: ClosedLoop) -> tuple[int, ...]:
+        """No steps at which the runner must keep the positions."""
+        return ()
+
+    def summary(self, scenario: Scenario, loop: ClosedLoop, worm: int, t: float,
+                x: np.ndarray, gain: np.ndarray, maxima: Any,
+                marked: dict[int, np.ndarray]) -> dict[str, Any]:
+        """The line worm's summary.json fields at time ``t`` (positions x (B, N), gains and
+        maxima there)."""
+        x0 = loop.initial_positions()[worm]
+        xw = x[worm]
+        until = t + 0.5 * scenario.integration.dt  # the changes made up to that instant
+        return {
+            "t_end": float(t),
+            "head_distance": float(xw[0] - x0[0]),
+            "mean_distance": float(np.mean(xw) - np.mean(x0)),
+            "max_spike_force": float(np.max(maxima.spike_force[worm])),
+            "max_abs_actuator_force": float(np.max(maxima.actuator_force[worm])),
+            # m, the largest drop of any mass below its running maximum position (loop.slip)
+            "max_backward_slip": float(np.max(loop.slip.backward_slip[worm])),
+            "gain_final": float(gain[worm]),
+            "gain_max": float(maxima.gain[worm]),
+            # on a friction ground: from when no allowed gait held (mjworm.core.slip), else None
+            "no_gait_holds": _no_gait_holds(loop, worm, until),
+            "gait_changes": [c for c in loop.gait_changes[worm] if c["t"] <= until],
+            "slope_changes": [c for c in loop.slope_changes[worm] if c["t"] <= until],
+        }
+
+
+def _no_gait_holds(loop: ClosedLoop, worm: int, until: float) -> dict[str, Any] | None:
+    """``{"t", "slope_deg", "a"}``: when the slip rules found that no allowed gait holds, on
+    which slope, and the gait they settled in; None where every slope had one that holds."""
+    if loop.transitions is None:
+        return None
+    box = loop.transitions[worm]
+    slip = box.slip
+    if slip is None or slip.no_hold_since is None or slip.no_hold_since > until:
+        return None
+    return {"t": float(slip.no_hold_since), "slope_deg": float(slip.no_hold_slope_deg),
+            "a": int(box.gait.a)}
+
+
+LINE = register_body(LineBody())
+
+
+@overload(body_control_into, inline="always", jit_options=KERNEL_OPTIONS)
+def _line_control(t, x, v, state, settings):
+    if _is_line(signals_type(state)):
+        def control(t, x, v, state, settings):
+            if settings.controlled:
+                control_into(t, x, v, state.schedule, state.tracker, state.signals,
+                             settings.dt)
+        return control
+    return None
+
+
+@overload(body_physics_step, inline="always", jit_options=KERNEL_OPTIONS)
+def _line_physics_step(physics_state, signals, terrain, ground_force):
+    if _is_line(signals):
+        return lambda physics_state, signals, terrain, ground_force: physics_step(
+            physics_state, signals.actuator_force, signals.link_damping, terrain.sin_slope,
+            terrain.cos_slope, ground_force)
+    return None
+
+
+@overload(body_loads_into, inline="always", jit_options=KERNEL_OPTIONS)
+def _line_loads(ground_force, signals, dt, loads):
+    if _is_line(signals):
+        return lambda ground_force, signals, dt, loads: accumulate_loads_into(
+            ground_force, signals.actuator_force, dt, loads)
+    return None
+
+
+@overload(body_maxima_into, inline="always", jit_options=KERNEL_OPTIONS)
+def _line_maxima(ground_force, signals, gain, maxima):
+    if _is_line(signals):
+        return lambda ground_force, signals, gain, maxima: update_maxima_into(
+            ground_force, signals.actuator_force, gain, maxima)
+    return None
+
+
+@overload(body_slip_into, inline="always", jit_options=KERNEL_OPTIONS)
+def _line_slip(x, slip):
+    if isinstance(x, types.Array) and x.ndim == 2:
+        return lambda x, slip: update_slip_into(x, slip)
+    return None
+
+
+@overload(body_mean_advance, inline="always", jit_options=KERNEL_OPTIONS)
+def _line_mean_advance(x, worm):
+    if isinstance(x, types.Array) and x.ndim == 2:
+        return lambda x, worm: mean_of(x[worm])
+    return None
+
+
+@overload(body_sample_into, inline="always", jit_options=KERNEL_OPTIONS)
+def _line_sample(t, steps, x, v, ground_force, state, maxima, samples):
+    if _is_line(signals_type(state)):
+        return lambda t, steps, x, v, ground_force, state, maxima, samples: sample_into(
+            t, steps, x, v, ground_force, state.schedule, state.tracker, state.signals,
+            maxima, samples)
+    return None

@@ -1,0 +1,543 @@
+"""The planar body (``worm.body = "planar"``): the chain of N points in the ramp's plane, its
+references, the adaptive lambda-tracker on link lengths and bending angles, and its record
+samples, as the compiled parts of the one closed loop (:func:`mjworm.core.loop.closed_loop_run`).
+
+A step of a batch of planar chains is the loop's: end the rest-move intervals that are over
+(the rectilinear gait), the references (:mod:`mjworm.core.gait` for the link lengths,
+:mod:`mjworm.core.planar_gait` for the bending angles or torques), the control law and the
+gain of eq. 5 (:mod:`mjworm.core.controller`, the line worm's), one engine step
+(:func:`planar_physics_step`, registered by each engine for its state type), the maxima and,
+every ``record_every`` steps, a sample and its checks. The law, the gait generator and the gain
+are the line worm's own functions; this body only adds the bending half (docs/planar.md).
+
+**The tracker on a planar body.** The error vector stacks the link lengths' errors
+``e_j = |l_j| - l_ref,j`` (m) and the bending angles' errors scaled to a length,
+``l0 (theta_i - theta_ref,i)`` (m, the arc the angle error makes over one link), so that one
+norm ``||e||`` drives one gain ``k`` (eq. 5 as printed, with its tube ``lambda``). The axial
+actuators give ``u_j = k (e_j + kappa e_j')`` (N, a tension), the bending actuators
+``tau_i = l0 k (l0 (e_theta + kappa e_theta')))`` (N m, a moment that bends the joint back),
+each clipped at the actuators' saturation (``tau`` at ``l0`` times the force limit). Without
+the controller (``controller.enabled = false``) or with the open-loop muscle torques, ``u = 0``
+and ``tau`` is the gait's own torque.
+
+This module imports no MuJoCo.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+from numba import types
+from numba.extending import overload
+
+from mjworm.core.controller import control_law, gain_rate_into
+from mjworm.core.gait import wave_reference_into
+from mjworm.core.geometry import centre_of_mass, heading_frame, speed_window, speeds_between
+from mjworm.core.kernel import KERNEL_OPTIONS, copy_into, kernel
+from mjworm.core.loop import (
+    ClosedLoop,
+    Loads,
+    LoopState,
+    Maxima,
+    Schedule,
+    Slip,
+    Tracker,
+    all_finite,
+    body_control_into,
+    body_loads_into,
+    body_maxima_into,
+    body_mean_advance,
+    body_physics_step,
+    body_sample_into,
+    body_slip_into,
+    checked_into,
+    mean_of,
+    register_body,
+    scenario_gait,
+    signals_type,
+    start_frequency,
+)
+from mjworm.core.params import Scenario
+from mjworm.core.planar_body import joint_angle, link_frames_into
+from mjworm.core.planar_gait import (
+    MUSCLE_TORQUE,
+    PLANAR_GAIT_CODES,
+    RECTILINEAR,
+    SERPENOID,
+    arc_coordinates,
+    muscle_torque_profile,
+)
+
+
+class BendingWave(NamedTuple):
+    """The bending half of the reference: the gait's wave along the body."""
+
+    gait: int  # RECTILINEAR, SERPENOID or MUSCLE_TORQUE (mjworm.core.planar_gait)
+    omega: float  # rad/s, 2 pi f of the bending wave
+    wave_number: float  # rad, 2 pi / wave_length (per body length)
+    amplitude: float  # rad, serpenoid amplitude
+    offset: float  # rad, the steering offset of every joint
+    arc: np.ndarray  # -, s_i of the inner points (N-2,)
+    torque_profile: np.ndarray  # N m, beta(s_i) times the torque scale (N-2,)
+    ramp_up: float  # s, the ramp-up of the muscle torques and the serpenoid's amplitude
+    offset_torque: float  # N m, -k_b offset: the muscle torques' steering
+    turn: np.ndarray  # (cos, sin) of K / (N-1): the phase step from one joint to the next
+    torque_limit: float  # N m, |tau| is clipped to this (inf: none)
+
+
+class PlanarSignals(NamedTuple):
+    """The readings of the last control update and the actuators' outputs."""
+
+    length: np.ndarray  # m, |l_j| (B, N-1)
+    length_ref: np.ndarray  # m, (B, N-1)
+    length_ref_rate: np.ndarray  # m/s, (B, N-1)
+    angle: np.ndarray  # rad, theta_i (B, N-2)
+    angle_ref: np.ndarray  # rad, (B, N-2)
+    error_norm: np.ndarray  # m, ||e|| (B,)
+    axial_force: np.ndarray  # N, u_j (B, N-1), a tension
+    bending_torque: np.ndarray  # N m, tau_i (B, N-2)
+    links: np.ndarray  # the link frames of the last reading (B, N-1, 4), planar_body's
+
+
+class PlanarSamples(NamedTuple):
+    """The record samples the compiled loop writes, one row per sample."""
+
+    t: np.ndarray  # s, (C,)
+    x: np.ndarray  # m, (C, B, N, 2)
+    v: np.ndarray  # m/s, (C, B, N, 2)
+    link_length: np.ndarray  # m, (C, B, N-1)
+    bending_angle: np.ndarray  # rad, (C, B, N-2)
+    bending_angle_ref: np.ndarray  # rad, (C, B, N-2)
+    axial_force: np.ndarray  # N, (C, B, N-1)
+    bending_torque: np.ndarray  # N m, (C, B, N-2)
+    ground_force: np.ndarray  # N, (C, B, N, 2)
+    gain: np.ndarray  # N/m, (C, B)
+    error_norm: np.ndarray  # m, (C, B)
+    count: np.ndarray  # rows written, (1,) int
+    record: bool  # write a row at every sample
+    check: bool  # check the state at every sample
+    gain_limit: float  # N/m, a gain above it fails the check
+    checked_t: np.ndarray  # s, the last instant the checks found whole (1,)
+    checked_steps: np.ndarray  # its steps (1,) int, -1 before any
+    checked_x: np.ndarray  # m, the positions there (B, N, 2)
+    checked_gain: np.ndarray  # N/m, (B,)
+    checked_maxima: Maxima  # the maxima up to there
+
+
+#: The columns of :class:`PlanarSamples`: the fields of a planar run's trajectory, in order.
+PLANAR_SAMPLE_FIELDS = ("t", "x", "v", "link_length", "bending_angle", "bending_angle_ref",
+                        "axial_force", "bending_torque", "ground_force", "gain", "error_norm")
+
+
+def planar_physics_step(state: tuple, axial_force: np.ndarray, bending_torque: np.ndarray,
+                        sin_slope: float, cos_slope: float, ground_force: np.ndarray) -> bool:
+    """Advance a planar engine one step, compiled; False on a fault.
+
+    A generic function like :func:`mjworm.core.loop.physics_step`: each engine registers its
+    implementation for its state type with ``numba.extending.overload``. It advances the
+    positions and velocities (B, N, 2) in place under the actuator forces (B, N-1, tensions)
+    and torques (B, N-2) and writes each point's ground force (B, N, 2).
+    """
+    raise NotImplementedError("planar_physics_step runs compiled, inside closed_loop_run")
+
+
+@kernel(inline="always")
+def _clip(value: float, limit: float) -> float:
+    return min(max(value, -limit), limit)
+
+
+@kernel(inline="always")
+def planar_control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
+                        wave: BendingWave, tracker: Tracker, signals: PlanarSignals,
+                        dt: float, controlled: bool, read: bool) -> None:
+    """The references and actuator outputs at time ``t`` and, with the controller, k advanced
+    by dt; the readings (link lengths, bending angles, ||e||) are taken where the controller
+    needs them or ``read`` asks for them (a sample).
+
+    Along the body the wave's phase ``omega t - K s_i`` (``s_i = i / (N-1)``) falls by
+    ``K / (N-1)`` per joint: its sine and cosine are turned joint by joint
+    (:attr:`BendingWave.turn`) instead of evaluated anew.
+    """
+    l0 = schedule.rest_length
+    tracks = wave.gait != MUSCLE_TORQUE  # the gait has references the errors are taken of
+    if wave.gait == RECTILINEAR:
+        wave_reference_into(t, schedule.interval_start, schedule.frequency,
+                            schedule.displacement, schedule.moving, schedule.stroke, l0,
+                            signals.length_ref, signals.length_ref_rate)
+    kappa = tracker.kappa
+    turn_cos, turn_sin = wave.turn[0], wave.turn[1]
+    ramp = min(1.0, t / wave.ramp_up)
+    for b in range(x.shape[0]):
+        links = signals.links[b]
+        if controlled or read:
+            link_frames_into(x[b], v[b], links)
+        squares = 0.0
+        gain = tracker.gain[b]
+        for j in range(x.shape[1] - 1):
+            if controlled or read:
+                signals.length[b, j] = links[j, 2]
+            if (controlled or read) and tracks:
+                error = links[j, 2] - signals.length_ref[b, j]
+                squares += error * error
+            if controlled:
+                rate = (v[b, j, 0] - v[b, j + 1, 0]) * links[j, 0] \
+                    + (v[b, j, 1] - v[b, j + 1, 1]) * links[j, 1]
+                signals.axial_force[b, j] = _clip(
+                    control_law(gain, error, rate - signals.length_ref_rate[b, j], kappa),
+                    tracker.saturation)
+        phase = wave.omega * t - wave.wave_number * wave.arc[0]
+        sin, cos = math.sin(phase), math.cos(phase)
+        for i in range(1, x.shape[1] - 1):
+            if i > 1:  # the phase of joint i from joint i-1's: minus K / (N-1)
+                sin, cos = sin * turn_cos - cos * turn_sin, cos * turn_cos + sin * turn_sin
+            angle, angle_rate = 0.0, 0.0
+            if controlled or read:
+                angle, angle_rate = joint_angle(links, i)
+                signals.angle[b, i - 1] = angle
+            if wave.gait == MUSCLE_TORQUE:
+                signals.angle_ref[b, i - 1] = wave.offset
+                signals.bending_torque[b, i - 1] = -(ramp * wave.torque_profile[i - 1] * sin) \
+                    + wave.offset_torque
+                continue
+            if wave.gait == SERPENOID:  # its amplitude ramps up as the muscle torques do
+                reference = ramp * wave.amplitude * sin + wave.offset
+                reference_rate = ramp * wave.amplitude * wave.omega * cos
+                if t < wave.ramp_up:
+                    reference_rate += wave.amplitude * sin / wave.ramp_up
+            else:
+                reference, reference_rate = wave.offset, 0.0
+            signals.angle_ref[b, i - 1] = reference
+            error = l0 * (angle - reference)
+            if controlled or read:
+                squares += error * error
+            if controlled:
+                signals.bending_torque[b, i - 1] = _clip(
+                    l0 * control_law(gain, error, l0 * (angle_rate - reference_rate), kappa),
+                    wave.torque_limit)
+        if controlled or read:
+            signals.error_norm[b] = math.sqrt(squares)
+    if controlled:
+        gain_rate_into(t, signals.error_norm, tracker.gain, tracker.entered, tracker.inside,
+                       tracker.lam, tracker.gamma, tracker.sigma, tracker.t_d, tracker.rate)
+        for b in range(x.shape[0]):
+            tracker.gain[b] += dt * tracker.rate[b]
+
+
+@kernel
+def planar_sample_into(t: float, steps: int, x: np.ndarray, v: np.ndarray,
+                       ground_force: np.ndarray, state: LoopState, maxima: Maxima,
+                       samples: PlanarSamples) -> bool:
+    """Record (with ``samples.record``: the readings taken at ``t``, without advancing k) and
+    check the state after ``steps`` steps; True when the columns are full or the check failed
+    (a state, force or gain that is not finite, or a gain past ``samples.gain_limit``)."""
+    tracker, signals = state.tracker, state.signals
+    if samples.record:
+        planar_control_into(t, x, v, state.schedule, state.bending, tracker, signals, 0.0,
+                            False, True)
+        row = samples.count[0]
+        samples.t[row] = t
+        copy_into(x, samples.x[row])
+        copy_into(v, samples.v[row])
+        copy_into(signals.length, samples.link_length[row])
+        copy_into(signals.angle, samples.bending_angle[row])
+        copy_into(signals.angle_ref, samples.bending_angle_ref[row])
+        copy_into(signals.axial_force, samples.axial_force[row])
+        copy_into(signals.bending_torque, samples.bending_torque[row])
+        copy_into(ground_force, samples.ground_force[row])
+        copy_into(tracker.gain, samples.gain[row])
+        copy_into(signals.error_norm, samples.error_norm[row])
+        samples.count[0] = row + 1
+    if not (all_finite(x) and all_finite(v) and all_finite(tracker.gain)
+            and all_finite(signals.axial_force) and all_finite(signals.bending_torque)
+            and all_finite(ground_force)):
+        return True
+    return checked_into(t, steps, x, tracker.gain, maxima, samples)
+
+
+@kernel(inline="always")
+def planar_loads_into(ground_force: np.ndarray, signals: PlanarSignals, dt: float,
+                      loads: Loads) -> None:
+    """The running interval's loads: the largest ground force on any point (its magnitude)
+    and each link's axial force, its peak |u_j| and integral."""
+    for b in range(ground_force.shape[0]):
+        for i in range(ground_force.shape[1]):
+            force = math.hypot(ground_force[b, i, 0], ground_force[b, i, 1])
+            loads.spike_peak[b] = max(loads.spike_peak[b], force)
+        for j in range(signals.axial_force.shape[1]):
+            u = signals.axial_force[b, j]
+            loads.actuator_peak[b, j] = max(loads.actuator_peak[b, j], abs(u))
+            loads.actuator_integral[b, j] += u * dt
+        loads.interval_time[b] += dt
+
+
+@kernel(inline="always")
+def planar_maxima_into(ground_force: np.ndarray, signals: PlanarSignals, gain: np.ndarray,
+                       maxima: Maxima) -> None:
+    """The largest ground force per point (its magnitude), |u_j| per link, |tau_i| per joint
+    and k per chain, in place."""
+    for b in range(ground_force.shape[0]):
+        for i in range(ground_force.shape[1]):
+            force = math.hypot(ground_force[b, i, 0], ground_force[b, i, 1])
+            maxima.spike_force[b, i] = max(maxima.spike_force[b, i], force)
+        for j in range(signals.axial_force.shape[1]):
+            maxima.actuator_force[b, j] = max(maxima.actuator_force[b, j],
+                                              abs(signals.axial_force[b, j]))
+        for i in range(signals.bending_torque.shape[1]):
+            maxima.bending_torque[b, i] = max(maxima.bending_torque[b, i],
+                                              abs(signals.bending_torque[b, i]))
+        maxima.gain[b] = max(maxima.gain[b], gain[b])
+
+
+@kernel(inline="always")
+def planar_slip_into(x: np.ndarray, slip: Slip) -> None:
+    """The running maximum of each point's uphill coordinate x_i[0] and the drop below it."""
+    for b in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            peak = max(slip.peak_position[b, i], x[b, i, 0])
+            slip.peak_position[b, i] = peak
+            slip.backward_slip[b, i] = max(slip.backward_slip[b, i], peak - x[b, i, 0])
+
+
+def planar_controlled(scenario: Scenario) -> bool:
+    """Whether the tracker sets a planar scenario's actuators: the controller is on and the
+    gait has references to track (else the muscle torques, or the caller, set them)."""
+    return bool(scenario.controller.enabled and scenario.gait.reference != "muscle_torque")
+
+
+def straight_positions(scenario: Scenario, batch: int = 1) -> np.ndarray:
+    """m, the planar chains at rest and straight along +x, the head at x = 0 (B, N, 2)."""
+    worm = scenario.worm
+    x = np.zeros((batch, worm.n, 2))
+    x[:, :, 0] = -worm.rest_length * np.arange(worm.n)
+    return x
+
+
+class PlanarBody:
+    """The planar body's set-up for :class:`mjworm.core.loop.ClosedLoop`."""
+
+    name = "planar"
+    bends = True
+
+    def initial_positions(self, scenario: Scenario, batch: int) -> np.ndarray:
+        """:func:`straight_positions`."""
+        return straight_positions(scenario, batch)
+
+    def uphill_positions(self, x: np.ndarray) -> np.ndarray:
+        """m, each point's coordinate up the ramp (the plane's x)."""
+        return x[..., 0]
+
+    def controlled(self, scenario: Scenario) -> bool:
+        """:func:`planar_controlled`."""
+        return planar_controlled(scenario)
+
+    def ends_intervals(self, scenario: Scenario, controlled: bool) -> bool:
+        """The rectilinear gait's intervals end in the loop."""
+        return PLANAR_GAIT_CODES[scenario.gait.reference] == RECTILINEAR
+
+    def slope_terms(self, slope_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """math's sin and cos of each chain's slope."""
+        return (np.array([math.sin(a) for a in slope_rad]),
+                np.array([math.cos(a) for a in slope_rad]))
+
+    def new_signals(self, scenario: Scenario, batch: int) -> PlanarSignals:
+        """Every link at rest length and straight, no force or torque."""
+        worm = scenario.worm
+        links, joints = worm.n - 1, worm.n - 2
+        return PlanarSignals(
+            length=np.full((batch, links), worm.rest_length),
+            length_ref=np.full((batch, links), worm.rest_length),
+            length_ref_rate=np.zeros((batch, links)), angle=np.zeros((batch, joints)),
+            angle_ref=np.zeros((batch, joints)), error_norm=np.zeros(batch),
+            axial_force=np.zeros((batch, links)), bending_torque=np.zeros((batch, joints)),
+            links=np.zeros((batch, links, 4)))
+
+    def new_bending(self, scenario: Scenario, frequency: float) -> BendingWave:
+        """The gait's bending wave at ``frequency`` (Hz)."""
+        worm, gait = scenario.worm, scenario.gait
+        n, code = worm.n, PLANAR_GAIT_CODES[gait.reference]
+        arc = arc_coordinates(n)
+        profile = np.zeros(n - 2)
+        if code == MUSCLE_TORQUE:
+            profile = gait.torque_scale * muscle_torque_profile(gait.torque_coefficients, arc)
+        return BendingWave(
+            gait=code, omega=2.0 * math.pi * frequency,
+            wave_number=2.0 * math.pi / gait.wave_length, amplitude=float(gait.bending_amplitude),
+            offset=float(gait.bending_offset), arc=arc, torque_profile=profile,
+            ramp_up=gait.ramp_up_periods / frequency,
+            offset_torque=-worm.bending_stiffness * float(gait.bending_offset),
+            turn=np.array([math.cos(2.0 * math.pi / gait.wave_length / (n - 1)),
+                           math.sin(2.0 * math.pi / gait.wave_length / (n - 1))]),
+            torque_limit=scenario.transition.actuator_saturation * worm.rest_length)
+
+    def sample_shapes(self, batch: int, n: int) -> dict[str, tuple[tuple[int, ...], type]]:
+        """Each of :data:`PLANAR_SAMPLE_FIELDS`' shape per sample (float64)."""
+        shapes = {"t": (), "x": (batch, n, 2), "v": (batch, n, 2),
+                  "link_length": (batch, n - 1), "bending_angle": (batch, n - 2),
+                  "bending_angle_ref": (batch, n - 2), "axial_force": (batch, n - 1),
+                  "bending_torque": (batch, n - 2), "ground_force": (batch, n, 2),
+                  "gain": (batch,), "error_norm": (batch,)}
+        return {name: (shape, np.float64) for name, shape in shapes.items()}
+
+    def new_samples(self, loop: ClosedLoop, columns: dict[str, np.ndarray],
+                    count: np.ndarray, *, gain_limit: float, record: bool,
+                    check: bool = True) -> PlanarSamples:
+        """:class:`PlanarSamples` over ``columns`` (empty ones where missing)."""
+        b, n = loop.batch, loop.n
+        arrays = {name: columns.get(name, np.zeros((0, *shape), dtype))
+                  for name, (shape, dtype) in self.sample_shapes(b, n).items()}
+        return PlanarSamples(
+            **arrays, count=count, record=bool(record), check=bool(check),
+            gain_limit=float(gain_limit), checked_t=np.zeros(1),
+            checked_steps=np.full(1, -1, dtype=np.int64), checked_x=np.zeros((b, n, 2)),
+            checked_gain=np.zeros(b), checked_maxima=loop.new_maxima())
+
+
+    def gain_limit(self, scenario: Scenario) -> float:
+        """N/m, :func:`planar_max_gain` where the tracker acts; no limit otherwise."""
+        return planar_max_gain(scenario) if planar_controlled(scenario) else math.inf
+
+    def gain_advice(self, scenario: Scenario, gain: float) -> str:
+        """What to do about a gain past :meth:`gain_limit`."""
+        return ("the explicit planar step's limit (mjworm.core.bodies.planar.planar_max_gain); "
+                "take a smaller integration.dt or controller.kappa")
+
+    def checked_quantities(self, physics: Any, loop: ClosedLoop
+                           ) -> tuple[tuple[str, str, np.ndarray], ...]:
+        """(name, part, values) of what must stay finite: part names the index after the worm."""
+        signals = loop.signals
+        return (("position x", "point", physics.x), ("velocity v", "point", physics.v),
+                ("axial force u", "link", signals.axial_force),
+                ("bending torque tau", "joint", signals.bending_torque),
+                ("gain k", "", loop.gain), ("ground force", "point", physics.ground_force))
+
+    def marks(self, scenario: Scenario, loop: ClosedLoop) -> tuple[int, ...]:
+        """The steps of the speed window's ends (:func:`mjworm.core.geometry.speed_window`),
+        where the runner keeps the positions for the summary's speeds."""
+        window = speed_window(scenario.duration, float(loop.frequency[0]))
+        return tuple(round(bound / loop.dt) for bound in window)
+
+    def summary(self, scenario: Scenario, loop: ClosedLoop, worm: int, t: float,
+                x: np.ndarray, gain: np.ndarray, maxima: Any,
+                marked: dict[int, np.ndarray]) -> dict[str, Any]:
+        """The planar chain's summary.json fields at time ``t`` (positions x (B, N, 2), gains
+        and maxima there); its speeds from the positions ``marked`` at the window's ends."""
+        x0 = loop.initial_positions()[worm]
+        xw = x[worm]
+        forward, left = heading_frame(x0)
+        com = centre_of_mass(xw) - centre_of_mass(x0)
+        marks = self.marks(scenario, loop)
+        window = speed_window(scenario.duration, float(loop.frequency[worm]))
+        if all(m in marked for m in marks):
+            speeds = speeds_between(*window, centre_of_mass(marked[marks[0]][worm]),
+                                    centre_of_mass(marked[marks[1]][worm]), x0)
+        else:  # stopped before the window's end
+            speeds = speeds_between(window[0], window[0], x0[0], x0[0], x0)
+        summary: dict[str, Any] = {
+            "body": "planar",
+            "t_end": float(t),
+            "head_distance": float((xw[0] - x0[0]) @ forward),
+            "mean_distance": float(com @ forward),
+            "lateral_distance": float(com @ left),
+        }
+        summary.update(speeds)
+        summary.update({
+            "max_abs_actuator_force": float(np.max(maxima.actuator_force[worm])),
+            "max_abs_bending_torque": float(np.max(maxima.bending_torque[worm])),
+            "gain_final": float(gain[worm]),
+            "gain_max": float(maxima.gain[worm]),
+        })
+        return summary
+
+
+def planar_max_gain(scenario: Scenario) -> float:
+    """N/m, the largest gain k at which the planar chain's explicit step stays stable: the
+    bending joints' fastest mode with the controller's stiffness ``k l0^2`` added
+    (``16 (k_b + k l0^2) / (m l0^2) < (2 / dt)^2``), the links' with ``k`` added
+    (``4 (c + k) / m < (2 / dt)^2``) and the controller's damping ``k kappa`` (``16 k kappa / m
+    < 2 / dt``)."""
+    worm, dt = scenario.worm, scenario.integration.dt
+    l0, m = worm.rest_length, worm.mass
+    bending = m / (4.0 * dt * dt) - worm.bending_stiffness / (l0 * l0)
+    axial = m / (dt * dt) - worm.stiffness
+    damping = m / (8.0 * dt * scenario.controller.kappa)
+    return max(0.0, min(bending, axial, damping))
+
+
+def planar_frequency(scenario: Scenario) -> float:
+    """Hz, the frequency of a planar scenario's gait: its bending wave's, or the rest-move
+    wave's at the start."""
+    if PLANAR_GAIT_CODES[scenario.gait.reference] == RECTILINEAR:
+        return start_frequency(scenario, scenario_gait(scenario))
+    return float(scenario.gait.frequency)
+
+
+PLANAR = register_body(PlanarBody())
+
+
+def _is_planar(signals) -> bool:
+    return isinstance(signals, types.BaseNamedTuple) and signals.instance_class is PlanarSignals
+
+
+# Not inlined: numba 0.6x cannot inline an overload whose body inlines planar_control_into
+# ("Unsupported op-code encountered: null()"); a call per step, the same arithmetic.
+@overload(body_control_into, jit_options=KERNEL_OPTIONS)
+def _planar_control(t, x, v, state, settings):
+    if _is_planar(signals_type(state)):
+        def control(t, x, v, state, settings):
+            planar_control_into(t, x, v, state.schedule, state.bending, state.tracker,
+                                state.signals, settings.dt, settings.controlled, False)
+        return control
+    return None
+
+
+@overload(body_physics_step, jit_options=KERNEL_OPTIONS)
+def _planar_body_step(physics_state, signals, terrain, ground_force):
+    if _is_planar(signals):
+        def step(physics_state, signals, terrain, ground_force):
+            sin_slope = terrain.sin_slope[0]
+            cos_slope = terrain.cos_slope[0]
+            return planar_physics_step(physics_state, signals.axial_force,
+                                       signals.bending_torque, sin_slope, cos_slope,
+                                       ground_force)
+        return step
+    return None
+
+
+@overload(body_loads_into, inline="always", jit_options=KERNEL_OPTIONS)
+def _planar_loads(ground_force, signals, dt, loads):
+    if _is_planar(signals):
+        return lambda ground_force, signals, dt, loads: planar_loads_into(
+            ground_force, signals, dt, loads)
+    return None
+
+
+@overload(body_maxima_into, inline="always", jit_options=KERNEL_OPTIONS)
+def _planar_maxima(ground_force, signals, gain, maxima):
+    if _is_planar(signals):
+        return lambda ground_force, signals, gain, maxima: planar_maxima_into(
+            ground_force, signals, gain, maxima)
+    return None
+
+
+@overload(body_slip_into, inline="always", jit_options=KERNEL_OPTIONS)
+def _planar_slip(x, slip):
+    if isinstance(x, types.Array) and x.ndim == 3:
+        return lambda x, slip: planar_slip_into(x, slip)
+    return None
+
+
+@overload(body_mean_advance, inline="always", jit_options=KERNEL_OPTIONS)
+def _planar_mean_advance(x, worm):
+    if isinstance(x, types.Array) and x.ndim == 3:
+        return lambda x, worm: mean_of(x[worm, :, 0])
+    return None
+
+
+@overload(body_sample_into, inline="always", jit_options=KERNEL_OPTIONS)
+def _planar_sample(t, steps, x, v, ground_force, state, maxima, samples):
+    if _is_planar(signals_type(state)):
+        return lambda t, steps, x, v, ground_force, state, maxima, samples: \
+            planar_sample_into(t, steps, x, v, ground_force, state, maxima, samples)
+    return None
