@@ -286,3 +286,75 @@ def test_nan_mid_run_stops_with_time_and_quantity_and_keeps_the_trajectory(
     assert summary["max_spike_force"] >= np.max(trajectory["spike_force"][:-1])
     assert np.isfinite([summary[k] for k in ("max_spike_force", "max_abs_actuator_force",
                                               "gain_max", "mean_distance")]).all()
+
+
+# One instance of every error class of mjworm.errors, built as the library builds it;
+# test_every_error_class_has_an_example fails when a class is added without one.
+ERROR_EXAMPLES = {
+    "ParameterError": ("worm.n", 1, "must be an integer >= 2"),
+    "ScenarioError": ("worm.nn", 3, "unknown key; did you mean worm.n?"),
+    "UsageError": ("--out x: is a file, not a folder",),
+    "SimulationDiverged": (2.47, "position x is nan (mass 0)", "all finite at t = 2.46 s"),
+}
+
+
+def _error_classes() -> dict[str, type[BaseException]]:
+    import inspect
+
+    from mjworm import errors
+
+    return {name: cls for name, cls in vars(errors).items()
+            if inspect.isclass(cls) and issubclass(cls, BaseException)
+            and cls.__module__ == errors.__name__}
+
+
+def test_every_error_class_has_an_example() -> None:
+    assert set(_error_classes()) == set(ERROR_EXAMPLES)
+
+
+def _same_error(back: BaseException, error: BaseException) -> None:
+    assert type(back) is type(error)
+    assert str(back) == str(error) and back.args == error.args
+    assert vars(back) == vars(error)
+
+
+@pytest.mark.parametrize("name", sorted(ERROR_EXAMPLES))
+def test_every_error_pickles_to_an_equal_error(name) -> None:
+    """Issue 33: a ParameterError raised in a sweep's worker broke the pool when unpickled
+    (its __init__ takes three arguments, the default reduction passes one)."""
+    import copy
+    import pickle
+
+    error = _error_classes()[name](*ERROR_EXAMPLES[name])
+    error.__notes__ = ["a note added on the way"]
+    for protocol in range(pickle.HIGHEST_PROTOCOL + 1):
+        _same_error(pickle.loads(pickle.dumps(error, protocol)), error)
+    _same_error(copy.copy(error), error)
+    _same_error(copy.deepcopy(error), error)
+
+
+def test_an_error_with_an_unpicklable_value_pickles_with_its_repr() -> None:
+    import pickle
+
+    from mjworm.errors import ParameterError, short_repr
+
+    error = ParameterError("callback", lambda t: t, "must be None")
+    back = pickle.loads(pickle.dumps(error))
+    assert type(back) is ParameterError and str(back) == str(error)
+    assert back.key == "callback" and back.reason == "must be None"
+    assert repr(back.value) == short_repr(error.value)
+
+
+def test_an_error_raised_in_a_worker_process_arrives_whole() -> None:
+    """The trip a sweep's errors take: raised in a spawned worker, unpickled here."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from mjworm.errors import ParameterError
+
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(1, mp_context=context) as pool:
+        future = pool.submit(scenario.load, "example1", ["worm.n=1"])
+        with pytest.raises(ParameterError) as caught:
+            future.result()
+    assert caught.value.key == "worm.n" and caught.value.value == 1
