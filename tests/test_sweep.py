@@ -164,3 +164,58 @@ def test_ctrl_c_on_the_command_line_keeps_finished_runs(tmp_path):
     for row in table:
         if row["id"] in kept:
             assert float(row["head_distance"]) == kept[row["id"]]
+
+
+def _children(pid: int) -> list[int]:
+    """The process ids of ``pid``'s children (Linux)."""
+    text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
+    return [int(word) for word in text.split()]
+
+
+def _running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state not in ("Z", "X")
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("target", ["main process", "process group"])
+def test_an_interrupted_sweep_stops_its_workers_and_exits(tmp_path, target):
+    """Issue 33: SIGINT to ``mjworm sweep`` alone (as ``kill -INT``) left its workers
+    computing their points to the end, and the sweep waited for them at exit (minutes).
+    Now it ends its workers and exits with 130, keeping the runs that finished; with the
+    signal to the whole group (a terminal's Ctrl-C) too."""
+    command = [sys.executable, "-m", "mjworm", "sweep", "example1", "--backend", "ode",
+               "--workers", "2", "--out", str(tmp_path), "--quiet",
+               "--set", "worm.n=4", "--set", "gait.start=[0]",
+               # a short point that finishes, and two that would run for hours
+               "--grid", "duration=0.5,1e6,2e6"]
+    process = subprocess.Popen(command, start_new_session=True, stderr=subprocess.PIPE,
+                               text=True)
+    runs = tmp_path / sweep.RUNS_DIR
+    give_up = time.monotonic() + 600  # a guard against a hang, not a speed requirement
+    while not list(runs.glob("*.json")) and process.poll() is None \
+            and time.monotonic() < give_up:
+        time.sleep(0.05)
+    assert process.poll() is None, process.communicate()[1]
+    workers = _children(process.pid)
+    if target == "main process":
+        process.send_signal(signal.SIGINT)
+    else:
+        os.killpg(process.pid, signal.SIGINT)
+    try:
+        _, stderr = process.communicate(timeout=120)  # generous: it takes about a second
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.communicate()
+        pytest.fail("the interrupted sweep was still running 120 s after the signal")
+    assert process.returncode == 130, stderr
+    assert "1 finished run(s) are kept" in stderr, stderr
+    assert len(list(runs.glob("*.json"))) == 1
+    give_up = time.monotonic() + 60
+    while any(_running(pid) for pid in workers) and time.monotonic() < give_up:
+        time.sleep(0.05)
+    assert not [pid for pid in workers if _running(pid)], "a worker computes on"

@@ -25,6 +25,7 @@ import json
 import multiprocessing
 import os
 import sys
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -404,12 +405,38 @@ def _run_local(points: Sequence[SweepPoint], backend: str, workers: int | None,
     workers = workers or os.cpu_count() or 1
     pool = ProcessPoolExecutor(max_workers=min(workers, len(points)),
                                mp_context=multiprocessing.get_context("spawn"))
+    finished = False
     try:
         futures = {pool.submit(run_point, p.scenario, backend, study): p for p in points}
         for future in as_completed(futures):
             yield futures[future], _result(future.result)
+        finished = True
     finally:
+        if not finished:  # Ctrl-C, an error, or the caller stopped: no run may go on
+            stop_workers(pool)
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+#: s, how long a worker has to end after SIGTERM before it is killed
+WORKER_GRACE = 5.0
+
+
+def stop_workers(pool: ProcessPoolExecutor) -> None:
+    """End the pool's worker processes now, whatever they run (:data:`WORKER_GRACE` s after
+    SIGTERM, SIGKILL). Cancelling the futures alone leaves a running point to compute to
+    its end, and the interpreter waits for it at exit: an interrupted sweep went on for
+    minutes. The finished points are already written; the unfinished ones are run again
+    by the next sweep into the folder."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    deadline = time.monotonic() + WORKER_GRACE
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join()
 
 
 def _result(get: Callable[[], dict[str, Any]]) -> dict[str, Any]:
