@@ -182,7 +182,7 @@ def _running(pid: int) -> bool:
 
 @pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-@pytest.mark.parametrize("target", ["main process", "process group"])
+@pytest.mark.parametrize("target", ["main process", "process group", "SIGTERM", "SIGKILL"])
 def test_an_interrupted_sweep_stops_its_workers_and_exits(tmp_path, target):
     """Issue 33: SIGINT to ``mjworm sweep`` alone (as ``kill -INT``) left its workers
     computing their points to the end, and the sweep waited for them at exit (minutes).
@@ -202,18 +202,21 @@ def test_an_interrupted_sweep_stops_its_workers_and_exits(tmp_path, target):
         time.sleep(0.05)
     assert process.poll() is None, process.communicate()[1]
     workers = _children(process.pid)
-    if target == "main process":
-        process.send_signal(signal.SIGINT)
-    else:
+    if target == "process group":
         os.killpg(process.pid, signal.SIGINT)
+    else:
+        process.send_signal(getattr(signal, target, signal.SIGINT))
     try:
         _, stderr = process.communicate(timeout=120)  # generous: it takes about a second
     except subprocess.TimeoutExpired:
         os.killpg(process.pid, signal.SIGKILL)
         process.communicate()
         pytest.fail("the interrupted sweep was still running 120 s after the signal")
-    assert process.returncode == 130, stderr
-    assert "1 finished run(s) are kept" in stderr, stderr
+    if target == "SIGKILL":  # nothing to say, but its workers end with it
+        assert process.returncode == -signal.SIGKILL
+    else:
+        assert process.returncode == 130, stderr
+        assert "1 finished run(s) are kept" in stderr, stderr
     assert len(list(runs.glob("*.json"))) == 1
     give_up = time.monotonic() + 60
     while any(_running(pid) for pid in workers) and time.monotonic() < give_up:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import signal
 import sys
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
@@ -24,6 +25,26 @@ EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 #: Ctrl-C or SIGTERM; what was computed is saved.
 EXIT_INTERRUPTED = 130
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: the command stops as it does on Ctrl-C, exit code 130."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """While open, SIGTERM raises :class:`Terminated` (a KeyboardInterrupt) as Ctrl-C does,
+    instead of ending the process at once (a sweep's workers or a viewer's threads left
+    running)."""
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def add_overrides(parser: argparse.ArgumentParser) -> None:

@@ -15,6 +15,7 @@ from mjworm.cli.options import (
     add_scenario,
     lock_folder,
     print_error,
+    sigterm_as_interrupt,
 )
 from mjworm.errors import UsageError
 
@@ -59,7 +60,8 @@ def main(args: argparse.Namespace) -> int:
     out = args.out
     if out is None:
         out = Path("runs") / f"sweep_{scenario.load(args.scenario, args.overrides).name}"
-    with lock_folder(out):  # checked before the first run: writable, and not in use
+    # checked before the first run: writable, and not in use; SIGTERM stops it as Ctrl-C
+    with lock_folder(out), sigterm_as_interrupt():
         return _sweep(args, out)
 
 

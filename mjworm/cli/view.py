@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
 import socket
 from pathlib import Path
 
-from mjworm.cli.options import add_scenario
+from mjworm.cli.options import add_scenario, sigterm_as_interrupt
 from mjworm.errors import UsageError
 
 NAME = "view"
@@ -28,14 +27,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "given port that is in use is an error)")
     parser.add_argument("--native", action="store_true",
                         help="open MuJoCo's native viewer window instead (needs a display)")
-
-
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM, handled like Ctrl-C: the viewer stops, exit code 130."""
-
-
-def _on_sigterm(signum: int, frame: object) -> None:
-    raise _Terminated
 
 
 def check_host(host: str) -> None:
@@ -88,12 +79,9 @@ def main(args: argparse.Namespace) -> int:
         sc = scenario.load(args.scenario, args.overrides)
         session = viewer.live_session(sc, speed=args.speed)
         label = f"{sc.name} [mujoco, live]"
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
+    with sigterm_as_interrupt():  # SIGTERM stops the viewer as Ctrl-C does, exit 130
         if args.native:
             viewer.show_native(session, label=label)
         else:
             viewer.serve_web(session, host=args.host, port=args.port, label=label)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
     return 0

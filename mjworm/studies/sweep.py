@@ -24,6 +24,7 @@ import itertools
 import json
 import multiprocessing
 import os
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -404,7 +405,8 @@ def _run_local(points: Sequence[SweepPoint], backend: str, workers: int | None,
     """Yield (point, summary) as runs finish on a process pool over all cores."""
     workers = workers or os.cpu_count() or 1
     pool = ProcessPoolExecutor(max_workers=min(workers, len(points)),
-                               mp_context=multiprocessing.get_context("spawn"))
+                               mp_context=multiprocessing.get_context("spawn"),
+                               initializer=end_with_parent)
     finished = False
     try:
         futures = {pool.submit(run_point, p.scenario, backend, study): p for p in points}
@@ -415,6 +417,26 @@ def _run_local(points: Sequence[SweepPoint], backend: str, workers: int | None,
         if not finished:  # Ctrl-C, an error, or the caller stopped: no run may go on
             stop_workers(pool)
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+#: prctl's option that sends the calling process a signal when its parent ends (Linux)
+_PR_SET_PDEATHSIG = 1
+
+
+def end_with_parent() -> None:
+    """In a worker: get SIGTERM when the sweep's process ends, however it ends (also
+    SIGKILL), so that no worker computes on for no one (Linux; elsewhere nothing)."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes  # noqa: PLC0415 -- Linux only
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:  # the parent ended before the call: nothing would tell us
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 #: s, how long a worker has to end after SIGTERM before it is killed
