@@ -117,6 +117,32 @@ def test_view_names_a_bad_host(host, words) -> None:
     assert "in use" not in err
 
 
+@pytest.mark.parametrize("host", ["", " ", "\t", "\n"])
+def test_an_empty_or_blank_host_is_refused_not_every_network(host) -> None:
+    """Issue 33: ``--host ''`` (an unset $HOST) listened on every interface."""
+    from mjworm.cli import view
+    from mjworm.errors import UsageError
+
+    with pytest.raises(UsageError, match="must not be empty or blank.*0.0.0.0"):
+        view.check_host(host)  # before: passed, and the viewer served every network
+
+
+@pytest.mark.parametrize("host", ["", "  ", None, 8080])
+def test_the_viewer_api_refuses_an_empty_host(host) -> None:
+    pytest.importorskip("mujoco.studio")
+    from mjworm.viz import viewer
+
+    session = viewer.live_session(scenario.load("example1", ["duration=1"]))
+    with pytest.raises(ParameterError, match="^host = "):
+        viewer.serve_web(session, host=host, run_for=0.1)
+
+
+def test_every_interface_written_out_is_still_allowed() -> None:
+    from mjworm.cli import view
+
+    view.check_host("0.0.0.0")
+
+
 def test_a_bad_grid_value_is_found_before_the_product(monkeypatch) -> None:
     """A 300 x 300 grid whose bad value is last: no point is loaded before the report."""
     monkeypatch.setattr(sweep, "from_input", lambda *a: pytest.fail("expanded the product"))

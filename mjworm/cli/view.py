@@ -8,7 +8,8 @@ import socket
 from pathlib import Path
 
 from mjworm.cli.options import add_scenario, sigterm_as_interrupt
-from mjworm.errors import UsageError
+from mjworm.errors import ParameterError, UsageError
+from mjworm.viz.hosts import check_host_text
 
 NAME = "view"
 HELP = "watch a scenario live in the browser (MuJoCo Studio), or replay a run folder"
@@ -31,9 +32,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def check_host(host: str) -> None:
     """``--host`` must name an address of this machine: resolvable, and one a socket can be
-    bound to; a UsageError naming the host if not (rather than "every port is in use")."""
+    bound to; a UsageError naming the host if not (rather than "every port is in use"). An
+    empty or blank host (an unset ``$HOST`` in a script) is refused: to the socket it means
+    every interface, which must be asked for as 0.0.0.0 or ``::``."""
     try:
-        infos = socket.getaddrinfo(host or None, 0, type=socket.SOCK_STREAM,
+        check_host_text(host)
+    except ParameterError as exc:
+        raise UsageError(f"--host {host!r}: {exc.reason}") from None
+    try:
+        infos = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM,
                                    flags=socket.AI_PASSIVE)
     except (socket.gaierror, UnicodeError, ValueError) as exc:
         raise UsageError(f"--host {host}: not an address or a known host name "

@@ -70,6 +70,7 @@ from mjworm.sim.planar_run import (
 from mjworm.sim.results import RunResult
 from mjworm.sim.run import DivergenceGuard, make_physics
 from mjworm.viz import video
+from mjworm.viz.hosts import check_host_text
 from mjworm.viz.planar_video import (
     HEAD_RGBA,
     POINT_RGBA,
@@ -836,10 +837,12 @@ def serve_web(session: Session, *, host: str = DEFAULT_HOST, port: int | None = 
               run_for: float | None = None) -> None:
     """Serve ``session`` to the web viewer until Ctrl-C (KeyboardInterrupt) or ``run_for`` s.
 
-    Listens on ``host`` (127.0.0.1 by default: this machine only). ``port`` None takes the
+    Listens on ``host`` (127.0.0.1 by default: this machine only; an empty or blank host is
+    a ParameterError, every network needs 0.0.0.0 or ``::``). ``port`` None takes the
     first free one of 8080-8099; a given port that is in use is a :class:`UsageError`. Prints
     the URL to ``out`` (and calls ``on_ready(url)``) once the page is served.
     """
+    check_host_text(host)
     label = label or session.scenario.name
     panel = WormPanel(session, label)
     if not is_loopback(host):
