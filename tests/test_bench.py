@@ -31,4 +31,4 @@ def test_results_format_as_tables() -> None:
 
 def test_bad_repeats_is_a_usage_error(capsys) -> None:
     assert cli.main(["bench", "--repeats", "0"]) == 2
-    assert "--repeats = 0" in capsys.readouterr().err
+    assert "argument --repeats: '0': must be an integer >= 1" in capsys.readouterr().err

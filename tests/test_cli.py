@@ -137,3 +137,78 @@ def test_the_stream_folder_is_named_as_the_results_layer_names_it() -> None:
     from mjworm.sim import results
 
     assert cli.STREAM_NAME == results.STREAM_NAME
+
+
+def _numeric_options() -> list[tuple[str, str, list[str]]]:
+    """(command, option, positional arguments) of every option that takes a number."""
+    found = []
+    for name in NAMES:
+        parser = cli.build_parser(name)
+        sub = next(a for a in parser._actions if a.dest == "command").choices[name]
+        positionals = ["x" for a in sub._actions if not a.option_strings and a.nargs is None]
+        for action in sub._actions:
+            kind = action.type
+            if action.option_strings and kind is not None and (
+                    kind in (int, float) or getattr(kind, "__name__", "") in ("int", "float")):
+                found.append((name, action.option_strings[-1], positionals))
+    return found
+
+
+NUMERIC_OPTIONS = _numeric_options()
+
+
+def test_every_numeric_option_is_found() -> None:
+    """The list the tests below run over is not empty by mistake: every subcommand's
+    numbers (28 options when written)."""
+    options = {(name, option) for name, option, _ in NUMERIC_OPTIONS}
+    assert {("run", "--fps"), ("gaits", "--window"), ("view", "--port"), ("rank", "--n"),
+            ("sweep", "--workers"), ("train", "--seed"), ("render", "--end"),
+            ("bench", "--repeats"), ("models", "--n")} <= options
+    assert len(options) >= 25
+
+
+@pytest.mark.parametrize(("name", "option", "positionals"), NUMERIC_OPTIONS,
+                         ids=[f"{n} {o}" for n, o, _ in NUMERIC_OPTIONS])
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "1e400", "-1e400", "", "0x10"])
+def test_every_numeric_option_refuses_what_is_not_a_finite_number(
+        name, option, positionals, value, capsys) -> None:
+    """Issue 33: numeric options were argparse's bare int and float, so that NaN and
+    infinities reached the work (gaits --window nan, --slope inf: ValueError)."""
+    argv = [name, *positionals, option, value]
+    assert cli.main(argv) == cli.EXIT_BAD_INPUT, argv
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and option in err and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize(("name", "option", "value"), [
+    ("run", "--fps", "0"), ("run", "--width", "-3"), ("run", "--speed", "0"),
+    ("render", "--start", "-1"), ("render", "--end", "0"), ("view", "--port", "65536"),
+    ("view", "--speed", "-1"), ("rank", "--n", "1"), ("rank", "--transient-periods", "0"),
+    ("rank", "--threads", "0"), ("sweep", "--workers", "0"), ("train", "--envs", "0"),
+    ("train", "--seed", "-1"), ("train", "--seed", str(2**32)), ("train", "--minutes", "0"),
+    ("train", "--time-limit", "-5"), ("gaits", "--window", "0"), ("bench", "--repeats", "0"),
+    ("models", "--n", "1")])
+def test_numeric_options_are_checked_against_their_range(name, option, value, capsys) -> None:
+    positionals = next(p for n, o, p in NUMERIC_OPTIONS if (n, o) == (name, option))
+    assert cli.main([name, *positionals, option, value]) == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and f"argument {option}: {value!r}" in err, err
+
+
+@pytest.mark.parametrize(("argv", "words"), [
+    (["--window", "1e-9"], ["--window", "recorded interval"]),
+    (["--slope", "inf"], ["--slope", "finite"]),
+    (["--slope", "nan"], ["--slope", "finite"]),
+    (["--slope", "1e-9"], ["--slope", "longer than the run"]),
+    (["--slope", "30,0"], ["--slope", "(0, 90)"]),
+    (["--slope", "90"], ["--slope", "(0, 90)"]),
+])
+def test_the_gait_study_refuses_what_it_cannot_measure(argv, words, capsys, tmp_path) -> None:
+    """Issue 33: --window 1e-9 gave every speed nan and exit 0, --slope inf a math domain
+    error, --slope 1e-9 a ZeroDivisionError."""
+    out = tmp_path / "study"
+    assert cli.main(["gaits", "example2_coulomb", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    assert all(word in err for word in words), err
+    assert not out.exists()

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from mjworm import __version__
 from mjworm.cli import (
@@ -42,7 +43,7 @@ from mjworm.cli.options import (
     print_error,
 )
 from mjworm.cli.run import RESULT_FILES, STREAM_NAME, format_summary
-from mjworm.errors import ParameterError, UsageError
+from mjworm.errors import ParameterError, UsageError, one_line
 
 #: Every subcommand, in the order of ``mjworm --help``.
 COMMANDS = (run, validate, rank, gaits, sweep, plot, render, view, models, bench, train,
@@ -52,10 +53,19 @@ __all__ = ["COMMANDS", "EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_INTERRUPTED", "RES
            "STREAM_NAME", "build_parser", "check_output", "format_summary", "main"]
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser whose errors are one line, as every other bad input's (a bad
+    option value, a missing argument): ``mjworm COMMAND: error: ...``, exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message)} "
+                                  f"(see {self.prog} --help)\n")
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The argument parser with every subcommand; the options of ``command`` only, if given
     (the others are listed by name and help, without loading what they import)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="mjworm", description="Worm-like crawling robots on MuJoCo (Kraeml & Behn).")
     parser.add_argument("--version", action="version", version=f"mjworm {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")

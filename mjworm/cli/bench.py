@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from mjworm.cli.options import add_out, check_writable_file
-from mjworm.errors import UsageError
+from mjworm.cli.options import COUNT, add_out, check_writable_file
 
 NAME = "bench"
 HELP = "measure speed against raw mj_step and a plain loop"
@@ -16,7 +15,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``[--quick] [--repeats R] [--no-render] [--environments | --planar]
     [--out FILE.json [--force]]``."""
     parser.add_argument("--quick", action="store_true", help="shorter runs (about a minute)")
-    parser.add_argument("--repeats", type=int, default=3, help="rounds of measurements")
+    parser.add_argument("--repeats", type=COUNT, default=3, help="rounds of measurements")
     parser.add_argument("--no-render", action="store_true", help="skip the rendering benchmark")
     parser.add_argument("--environments", action="store_true",
                         help="only the learning environments against the runner (minutes)")
@@ -33,8 +32,6 @@ def main(args: argparse.Namespace) -> int:
     from mjworm.studies import bench
     from mjworm.suite import speed
 
-    if args.repeats < 1:
-        raise UsageError(f"--repeats = {args.repeats}: must be >= 1")
     if args.out is not None:  # before the benchmarks run, not after
         check_writable_file(args.out, "--out", force=args.force, suffixes=(".json",))
 

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from mjworm.cli.options import (
+    SECONDS,
     add_backend,
     add_out,
     add_quiet,
@@ -29,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--slope", default=None, metavar="DEG1,DEG2,...",
                         help="constant slopes to study (default: the scenario's start slope "
                              "and those of its ramp.changes)")
-    parser.add_argument("--window", type=float, default=gaits.DEFAULT_WINDOW, metavar="S",
+    parser.add_argument("--window", type=SECONDS, default=gaits.DEFAULT_WINDOW, metavar="S",
                         help=f"speed over the last S seconds (default {gaits.DEFAULT_WINDOW:g})")
     add_out(parser, "output folder for gaits.csv and gaits.json (default: "
                     "runs/<scenario name>_gaits)", force="replace an existing study")
@@ -44,6 +45,7 @@ def main(args: argparse.Namespace) -> int:
     sc = scenario.load(args.scenario, args.overrides)
     slopes = parse_list(args.slope, float, "--slope") if args.slope is not None else None
     gaits.check_window(sc, args.window)
+    gaits.check_slopes(sc, slopes)
     out = args.out if args.out is not None else Path("runs") / f"{sc.name}_gaits"
     check_output(out, gaits.STUDY_FILES, args.force)
     with lock_folder(out):

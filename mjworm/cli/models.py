@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from mjworm.cli.options import number
 from mjworm.errors import UsageError
 
 NAME = "models"
@@ -21,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--write", type=Path, default=None, metavar="DIR",
                         help=f"write worm_n{{N}}.xml for N = {sizes} into DIR "
                              f"(default: {DEFAULT_DIR})")
-    parser.add_argument("--n", type=int, default=None,
+    parser.add_argument("--n", type=number(int, at_least=2), default=None,
                         help="only the scene of N mass points: printed, or written with --write")
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import signal
 import sys
 import tempfile
@@ -65,6 +66,41 @@ def add_backend(parser: argparse.ArgumentParser, default: str = DEFAULT_BACKEND)
     """``--backend mujoco|ode``."""
     parser.add_argument("--backend", choices=BACKENDS, default=default,
                         help=f"physics backend (default: {default})")
+
+
+def number(kind: type[int] | type[float] = float, *, at_least: float | None = None,
+           above: float | None = None, at_most: float | None = None,
+           unit: str = "") -> Callable[[str], int | float]:
+    """An argparse type for every numeric option: the text as a ``kind`` (int or float),
+    finite, and within the bounds given (``at_least`` <= value, ``above`` < value, value <=
+    ``at_most``), else argparse's error naming the option, exit code 2 (as a scenario key's
+    bad value is refused, before any work)."""
+    what = "an integer" if kind is int else "a finite number"
+    bounds = [f"{sign} {int(b) if float(b).is_integer() else b}"
+              for sign, b in ((">=", at_least), (">", above), ("<=", at_most)) if b is not None]
+    wanted = " ".join([what, " and ".join(bounds), unit]).split()
+
+    def parse(text: str) -> int | float:
+        try:
+            value = kind(text)
+        except (TypeError, ValueError):
+            value = None
+        if value is not None and kind is float and not math.isfinite(value):
+            value = None
+        if value is None or (at_least is not None and value < at_least) \
+                or (above is not None and value <= above) \
+                or (at_most is not None and value > at_most):
+            raise argparse.ArgumentTypeError(f"{text!r}: must be {' '.join(wanted)}")
+        return value
+
+    parse.__name__ = kind.__name__  # argparse names the type with it
+    return parse
+
+
+#: An integer >= 1 (a count: frames per second, pixels, workers, threads, rounds).
+COUNT = number(int, at_least=1)
+#: A finite number of seconds > 0.
+SECONDS = number(float, above=0, unit="s")
 
 
 def path_argument(text: str) -> Path:
@@ -160,7 +196,7 @@ def lock_folder(folder: Path, flag: str = "--out") -> Iterator[None]:
 
 def add_threads(parser: argparse.ArgumentParser, help_text: str) -> None:
     """``--threads K``."""
-    parser.add_argument("--threads", type=int, default=None, metavar="K", help=help_text)
+    parser.add_argument("--threads", type=COUNT, default=None, metavar="K", help=help_text)
 
 
 def add_quiet(parser: argparse.ArgumentParser) -> None:
@@ -170,12 +206,12 @@ def add_quiet(parser: argparse.ArgumentParser) -> None:
 
 def add_video(parser: argparse.ArgumentParser) -> None:
     """The video options of ``run --video`` and ``render``: size, rate, camera, speed."""
-    parser.add_argument("--fps", type=int, default=30, help="video frames per second")
-    parser.add_argument("--width", type=int, default=640, help="video width in pixels")
-    parser.add_argument("--height", type=int, default=360, help="video height in pixels")
+    parser.add_argument("--fps", type=COUNT, default=30, help="video frames per second")
+    parser.add_argument("--width", type=COUNT, default=640, help="video width in pixels")
+    parser.add_argument("--height", type=COUNT, default=360, help="video height in pixels")
     parser.add_argument("--camera", default=None,
                         help="camera: side (default, follows the worm), track, chase, overview")
-    parser.add_argument("--speed", type=float, default=None,
+    parser.add_argument("--speed", type=number(above=0), default=None,
                         help="video playback speed, simulated s per video s (default: automatic)")
 
 

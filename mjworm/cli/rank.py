@@ -15,6 +15,7 @@ from mjworm.cli.options import (
     check_output,
     compute_and_write,
     lock_folder,
+    number,
 )
 from mjworm.errors import ParameterError, UsageError
 
@@ -29,12 +30,14 @@ RANKING_FILES = ("ranking.csv", "ranking.json")
 
 
 def parse_list(text: str, kind: type, option: str) -> list:
-    """``"1,4,4"`` as a list of ``kind``; a ParameterError naming ``option`` if not."""
+    """``"1,4,4"`` as a list of ``kind`` (int, or float: each finite, as every numeric option
+    is, :func:`mjworm.cli.options.number`); a ParameterError naming ``option`` if not."""
+    item = number(kind)
     try:
-        values = [kind(part) for part in text.split(",") if part.strip()]
-    except ValueError:
+        values = [item(part) for part in text.split(",") if part.strip()]
+    except argparse.ArgumentTypeError as exc:
         raise ParameterError(option, text, f"must be a comma-separated list of {kind.__name__}"
-                             ) from None
+                             f" ({exc})") from None
     if not values:
         raise ParameterError(option, text, f"must list at least one {kind.__name__}")
     return values
@@ -45,7 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from mjworm.studies import ranking
 
     base = ranking.BASE_SCENARIO
-    parser.add_argument("--n", type=int, required=True, help="number of mass points N")
+    parser.add_argument("--n", type=number(int, at_least=2), required=True,
+                        help="number of mass points N")
     parser.add_argument("--scenario", default=base,
                         help=f"base scenario (default: {base}, Table 4, 30 deg, 40 s)")
     add_overrides(parser)
@@ -54,9 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="rank only these numbers of resting points (default: 1..N-1)")
     parser.add_argument("--weights", default="1,4,4", metavar="W1,W2,W3",
                         help="w1 (gain), w2 (spikes), w3 (actuators) of eq. 9 (default 1,4,4)")
-    parser.add_argument("--transient-periods", type=float, default=1.0, metavar="P",
+    parser.add_argument("--transient-periods", type=number(above=0), default=1.0, metavar="P",
                         help="transient window: the first P periods (default 1)")
-    parser.add_argument("--stationary-periods", type=float, default=1.0, metavar="P",
+    parser.add_argument("--stationary-periods", type=number(above=0), default=1.0, metavar="P",
                         help="stationary window: the last P periods of the run (default 1)")
     parser.add_argument("--actuator-load", choices=ranking.ACTUATOR_LOADS, default="abs",
                         help="u_j,max of eq. 8 from |u_j| (default; mirror pairs tie), or the "

@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mjworm.cli.options import add_video, check_writable_file, path_argument
+from mjworm.cli.options import (
+    SECONDS,
+    add_video,
+    check_writable_file,
+    number,
+    path_argument,
+)
 from mjworm.errors import UsageError
 
 NAME = "render"
@@ -20,9 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--still", nargs=2, metavar=("T", "PNG"), action="append", default=[],
                         help="also save the frame at time T (s) as PNG (repeatable)")
     add_video(parser)
-    parser.add_argument("--start", type=float, default=0.0,
+    parser.add_argument("--start", type=number(at_least=0, unit="s"), default=0.0,
                         help="first simulated time shown, s (default 0)")
-    parser.add_argument("--end", type=float, default=None,
+    parser.add_argument("--end", type=SECONDS, default=None,
                         help="last simulated time shown, s (default: the end of the run)")
     parser.add_argument("--force", action="store_true", help="replace existing files")
 

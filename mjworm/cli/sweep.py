@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from mjworm.cli.options import (
+    COUNT,
     EXIT_FAILED,
     EXIT_INTERRUPTED,
     add_backend,
@@ -37,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
                         help="dask scheduler address, e.g. tcp://host:8786 (default: start a "
                              "LocalCluster)")
-    parser.add_argument("--workers", type=int, default=None,
+    parser.add_argument("--workers", type=COUNT, default=None,
                         help="local pool size (default: all cores)")
     parser.add_argument("--study", choices=sweep.STUDIES, default="run",
                         help="what runs at each point: the scenario (default), or the "

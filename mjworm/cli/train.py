@@ -5,7 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mjworm.cli.options import add_out, check_output, check_writable_folder
+from mjworm.cli.options import (
+    COUNT,
+    SECONDS,
+    add_out,
+    check_output,
+    check_writable_folder,
+    number,
+)
 from mjworm.errors import UsageError
 
 NAME = "train"
@@ -17,17 +24,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     [--out DIR]``."""
     parser.add_argument("task", nargs="?", default="gait",
                         help="suite task (default gait; the comparison needs the gait task)")
-    parser.add_argument("--minutes", type=float, default=45.0,
+    parser.add_argument("--minutes", type=number(above=0), default=45.0,
                         help="wall-clock budget of the learning (default 45)")
-    parser.add_argument("--timesteps", type=int, default=None,
+    parser.add_argument("--timesteps", type=COUNT, default=None,
                         help="stop after this many worm control steps instead")
-    parser.add_argument("--envs", type=int, default=16, help="worms in the vector env")
+    parser.add_argument("--envs", type=COUNT, default=16, help="worms in the vector env")
     parser.add_argument("--backend", choices=("ode", "mujoco"), default="ode",
                         help="engine of the training (evaluation runs on MuJoCo)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the learning")
-    parser.add_argument("--seeds", type=int, default=5,
+    parser.add_argument("--seed", type=number(int, at_least=0, at_most=2**32 - 1), default=0,
+                        help="seed of the learning")
+    parser.add_argument("--seeds", type=COUNT, default=5,
                         help="evaluation episodes (seeds 1000..), each policy the same starts")
-    parser.add_argument("--time-limit", type=float, default=None, metavar="S",
+    parser.add_argument("--time-limit", type=SECONDS, default=None, metavar="S",
                         help="episode length in s (default the scenario's duration)")
     parser.add_argument("--egocentric", action="store_true",
                         help="train on the egocentric observations of the -v1 ids (no time, "
@@ -43,8 +51,6 @@ def main(args: argparse.Namespace) -> int:
     from mjworm.suite import train
 
     out = args.out or Path("runs") / f"train_{args.task}"
-    if args.seeds < 1:
-        raise UsageError(f"--seeds = {args.seeds}: must be >= 1")
     train.check_task(args.task)
     task_kwargs = {} if args.time_limit is None else {"time_limit": args.time_limit}
     if args.egocentric:

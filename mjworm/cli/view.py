@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import math
 import socket
 from pathlib import Path
 
-from mjworm.cli.options import add_scenario, sigterm_as_interrupt
+from mjworm.cli.options import add_scenario, number, sigterm_as_interrupt
 from mjworm.errors import ParameterError, UsageError
 from mjworm.viz.hosts import check_host_text
 
@@ -18,12 +17,12 @@ HELP = "watch a scenario live in the browser (MuJoCo Studio), or replay a run fo
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``SCENARIO|RUN_DIR [--set KEY=VALUE] [--speed X] [--host H] [--port P] [--native]``."""
     add_scenario(parser)
-    parser.add_argument("--speed", type=float, default=1.0,
+    parser.add_argument("--speed", type=number(above=0), default=1.0,
                         help="simulated seconds per wall-clock second (default 1: real time)")
     parser.add_argument("--host", default="127.0.0.1",
                         help="address to listen on (default 127.0.0.1: this machine only; "
                              "0.0.0.0 for every network, with a warning: no authentication)")
-    parser.add_argument("--port", type=int, default=None,
+    parser.add_argument("--port", type=number(int, at_least=1, at_most=65535), default=None,
                         help="port to listen on (default: the first free one of 8080-8099; a "
                              "given port that is in use is an error)")
     parser.add_argument("--native", action="store_true",
@@ -62,10 +61,6 @@ def main(args: argparse.Namespace) -> int:
     from mjworm.sim import scenario
     from mjworm.viz import video
 
-    if not (math.isfinite(args.speed) and args.speed > 0):
-        raise UsageError(f"--speed {args.speed}: must be a number > 0")
-    if args.port is not None and not 1 <= args.port <= 65535:
-        raise UsageError(f"--port {args.port}: must be a port number in 1-65535")
     check_host(args.host)
     try:  # MuJoCo Studio comes with MuJoCo 4.1; mjworm itself runs on 3.3 too
         from mjworm.viz import viewer  # noqa: PLC0415 -- optional dependency

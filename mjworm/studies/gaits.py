@@ -70,8 +70,8 @@ class SlopeStudy:
 
 def best_row(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
     """The fastest of the rows that hold, or None where none holds."""
-    return max((row for row in rows if row["holds"]), key=lambda row: row["speed"],
-               default=None)
+    return max((row for row in rows if row["holds"] and math.isfinite(row["speed"])),
+               key=lambda row: row["speed"], default=None)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -189,15 +189,8 @@ def _run(sc: Scenario, backend: str, loop: ClosedLoop) -> tuple[dict[str, np.nda
 def study_slope(sc: Scenario, slope_deg: float, backend: str = "ode",
                 window: float = DEFAULT_WINDOW) -> SlopeStudy:
     """Every allowed gait at its f_max on a constant ``slope_deg``, and the transition."""
-    slope_rad = math.radians(slope_deg)
-    if math.sin(slope_rad) <= 0:
-        raise ParameterError("ramp.slope_deg", slope_deg,
-                             "the study runs each gait at f_max (eq. 12), which needs an "
-                             "uphill slope > 0")
+    gait_list, frequencies = gait_frequencies(sc, slope_deg)
     fixed = constant_slope(sc, slope_deg, transition=False)
-    gait_list = allowed_gaits(sc)
-    frequencies = [gaits.f_max(sc.worm.n, g.a, sc.gait.epsilon, sc.worm.rest_length,
-                               slope_rad, sc.ramp.gravity) for g in gait_list]
     loop = ClosedLoop(fixed, gait_list, frequencies)
     arrays, stats = _run(fixed, backend, loop)
     rows = []
@@ -214,7 +207,7 @@ def study_slope(sc: Scenario, slope_deg: float, backend: str = "ode",
     best = best_row(rows)
     for row in rows:
         row["best"] = row is best
-        row["relative_speed"] = row["speed"] / best["speed"] if best else math.nan
+        row["relative_speed"] = _relative(row["speed"], best)
     transition = None
     if sc.transition.enabled:
         moving = constant_slope(sc, slope_deg, transition=True)
@@ -228,7 +221,7 @@ def study_slope(sc: Scenario, slope_deg: float, backend: str = "ode",
             "start": list(box.gait.start), "direction": box.gait.direction, **motion,
             "nominal_speed": gaits.mean_velocity(sc.worm.n, box.gait.a, sc.gait.epsilon,
                                                  sc.worm.rest_length, motion["frequency"]),
-            "relative_speed": motion["speed"] / best["speed"] if best else math.nan,
+            "relative_speed": _relative(motion["speed"], best),
             "max_spike_force": float(np.max(stats.maxima.spike_force[0])),
             "max_abs_actuator_force": float(np.max(stats.maxima.actuator_force[0])),
             "best": False, "gait_shifts": max(len(run_loop_.gait_changes[0]) - 1, 0),
@@ -236,8 +229,14 @@ def study_slope(sc: Scenario, slope_deg: float, backend: str = "ode",
     return SlopeStudy(slope_deg=float(slope_deg), rows=rows, transition=transition)
 
 
+def _relative(speed: float, best: dict[str, Any] | None) -> float:
+    """A speed relative to the best fixed gait's; NaN where there is none, or it is 0."""
+    return speed / best["speed"] if best and best["speed"] else math.nan
+
+
 def check_window(sc: Scenario, window: float) -> float:
-    """s, the speed window: a number > 0 within the run's duration."""
+    """s, the speed window: a number > 0 within the run's duration, and at least one
+    recorded interval (``integration.record_dt``), over which a speed is defined."""
     if isinstance(window, bool) or not isinstance(window, int | float) \
             or not math.isfinite(window) or window <= 0:
         raise ParameterError("--window", window, "must be a finite number of seconds > 0")
@@ -245,7 +244,65 @@ def check_window(sc: Scenario, window: float) -> float:
     if window > duration * (1 + 1e-12):
         raise ParameterError("--window", window,
                              f"must lie within the run's duration, {duration:g} s")
+    record_dt = sc.integration.record_dt
+    if window < record_dt * (1 - 1e-12):
+        raise ParameterError("--window", window,
+                             f"must hold at least one recorded interval, integration.record_dt"
+                             f" = {record_dt:g} s (a shorter window has no speed)")
     return float(window)
+
+
+def gait_frequencies(sc: Scenario, slope_deg: float) -> tuple[list[gaits.Gait], list[float]]:
+    """The study's gaits (:func:`allowed_gaits`) and each one's f_max (eq. 12) in Hz on a
+    constant ``slope_deg``, checked as a scenario's frequency is: a finite slope in
+    (0, 90) deg (f_max needs an uphill slope), and f_max finite and > 0 with intervals T/N
+    of at least one step ``integration.dt`` and a period T within the run's duration (else
+    no worm moves: every speed 0). A ParameterError on ``--slope`` if not."""
+    if isinstance(slope_deg, bool) or not isinstance(slope_deg, int | float) \
+            or not (0 < slope_deg < 90):  # also refuses NaN and inf
+        raise ParameterError("--slope", slope_deg,
+                             "must be a slope in (0, 90) degrees: the study runs each gait at "
+                             "f_max (eq. 12), which needs an uphill slope > 0")
+    gait_list = allowed_gaits(sc)
+    n, dt = sc.worm.n, sc.integration.dt
+    frequencies = []
+    for g in gait_list:
+        try:
+            f = gaits.f_max(n, g.a, sc.gait.epsilon, sc.worm.rest_length,
+                            math.radians(slope_deg), sc.ramp.gravity)
+            interval = 1.0 / (f * n)
+        except ArithmeticError:
+            f, interval = math.inf, 0.0
+        if not (math.isfinite(f) and f > 0) or interval < dt:
+            raise ParameterError("--slope", slope_deg,
+                                 f"gives f_max(a = {g.a}) = {f:.4g} Hz, whose interval T/N = "
+                                 f"{interval:.3g} s is shorter than integration.dt = {dt:g} s;"
+                                 " take a steeper slope or a smaller integration.dt")
+        duration = step_count(sc) * dt
+        if 1.0 / f > duration:
+            raise ParameterError("--slope", slope_deg,
+                                 f"gives f_max(a = {g.a}) = {f:.4g} Hz, whose period "
+                                 f"{1.0 / f:.3g} s is longer than the run, duration = "
+                                 f"{duration:g} s; take a steeper slope or a longer duration")
+        frequencies.append(float(f))
+    return gait_list, frequencies
+
+
+def check_slopes(sc: Scenario, slopes: Sequence[float] | None) -> list[float]:
+    """deg, the study's slopes (default :func:`scenario_slopes`, whose errors name
+    ``ramp.slope_deg``), each checked by :func:`gait_frequencies`; at least one."""
+    own = slopes is None
+    slopes = scenario_slopes(sc) if own else list(slopes)
+    if not slopes:
+        raise ParameterError("--slope", [], "give at least one slope")
+    for slope in slopes:
+        try:
+            gait_frequencies(sc, slope)
+        except ParameterError as exc:
+            if not own:
+                raise
+            raise ParameterError("ramp.slope_deg", exc.value, exc.reason) from None
+    return [float(s) for s in slopes]
 
 
 def study(sc: Scenario, backend: str = "ode", *, slopes: Sequence[float] | None = None,
@@ -255,9 +312,7 @@ def study(sc: Scenario, backend: str = "ode", *, slopes: Sequence[float] | None 
         raise ParameterError("gait.reference", sc.gait.reference,
                              'the study runs the rest-move wave\'s gaits, "wave"')
     window = check_window(sc, window)
-    slopes = scenario_slopes(sc) if slopes is None else [float(s) for s in slopes]
-    if not slopes:
-        raise ParameterError("--slope", [], "give at least one slope")
+    slopes = check_slopes(sc, slopes)
     start = time.perf_counter()
     results = [study_slope(sc, slope, backend, window) for slope in slopes]
     return GaitStudy(scenario=sc, backend=backend, window=window,
