@@ -179,3 +179,124 @@ def test_values_right_only_together_are_not_refused_early() -> None:
 def test_simulate_refuses_a_bad_backend_before_any_work() -> None:
     with pytest.raises(ValueError, match="^backend = 'bullet'"):
         runner.simulate(scenario.load("example1"), "bullet")
+
+
+# -- issue 33, class 8: folders read back are checked for consistency ------------------------
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    """A finished run folder (example1, N = 4, 0.5 s) and its files' bytes."""
+    folder = tmp_path_factory.mktemp("finished")
+    sc = scenario.load("example1", ["worm.n=4", "gait.start=[0]", "duration=0.5"])
+    results.write_outputs(runner.simulate(sc, "ode"), folder)
+    return folder
+
+
+def _damaged_copy(source, target, *, summary=None, arrays=None):
+    """A copy of the run folder ``source`` in ``target`` with summary fields and trajectory
+    arrays replaced (a callable gets the old value)."""
+    import json
+    import shutil
+
+    shutil.copytree(source, target)
+    if summary:
+        data = json.loads((target / "summary.json").read_text())
+        data.update({k: v(data[k]) if callable(v) else v for k, v in summary.items()})
+        (target / "summary.json").write_text(json.dumps(data))
+    if arrays:
+        with np.load(target / "trajectory.npz") as archive:
+            data = {k: archive[k] for k in archive.files}
+        data.update({k: v(data[k]) if callable(v) else v for k, v in arrays.items()})
+        np.savez(target / "trajectory.npz", **data)
+    return target
+
+
+def _first(values: np.ndarray) -> np.ndarray:
+    return values[:1]
+
+
+INCONSISTENT_RUNS = {
+    "t_end past the trajectory": ({"t_end": lambda t: t + 100.0}, None, "t_end"),
+    "t_end negative": ({"t_end": -1.0}, None, "t_end"),
+    "t_end before the last sample": ({"t_end": lambda t: t / 2}, None, "last sample"),
+    "t_end past the last sample of a diverged run": (
+        {"t_end": lambda t: t + 100.0, "error": "simulation diverged"}, None, "t_end"),
+    "one sample": (None, "one", "1 sample"),
+    "complex x": (None, {"x": lambda x: x + 1e-3j}, "real numbers"),
+    "complex t": (None, {"t": lambda t: t + 0j}, "t "),
+    "boolean spike_force": (None, {"spike_force": lambda f: f > 0}, "real numbers"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(INCONSISTENT_RUNS))
+def test_an_inconsistent_run_folder_is_refused_by_every_reader(case, finished_run, tmp_path,
+                                                               capsys) -> None:
+    """Issue 33: plot and render read a summary whose t_end lay 100 s past a 22 s trajectory,
+    a negative t_end, a one-sample trajectory, a complex x (its imaginary part dropped)."""
+    import warnings
+
+    from mjworm.errors import UsageError
+    from mjworm.viz import video
+
+    summary, arrays, words = INCONSISTENT_RUNS[case]
+    if arrays == "one":
+        arrays = {k: _first for k in results.trajectory_fields()}
+    folder = _damaged_copy(finished_run, tmp_path / "run", summary=summary, arrays=arrays)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a ComplexWarning is no answer
+        with pytest.raises(UsageError, match=words.replace("(", r"\(")):
+            results.read_run(folder)
+        with pytest.raises(UsageError, match=words.replace("(", r"\(")):
+            video.load_run(folder)  # what render and view read
+    for argv in (["plot", str(folder), "--out", str(tmp_path / "figures")],
+                 ["render", str(folder), str(tmp_path / "video.mp4")]):
+        code, err = run_cli(*argv)
+        assert_one_line(code, err, "trajectory.npz", words)
+    assert not (tmp_path / "figures").exists() and not (tmp_path / "video.mp4").exists()
+
+
+def test_the_consistent_run_folder_still_reads(finished_run) -> None:
+    summary, trajectory, _ = results.read_run(finished_run)
+    assert trajectory["t"][-1] == summary["t_end"] == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("what", ["a file", "missing", "an empty folder", "a folder manifest",
+                                  "a missing field file", "a folder for a field",
+                                  "a complex field"])
+def test_read_stream_raises_only_its_documented_errors(what, tmp_path) -> None:
+    """Issue 33: read_stream of a file raised NotADirectoryError; the documented errors are
+    FileNotFoundError (nothing there) and ValueError (not a readable stream)."""
+    import json
+
+    from mjworm.sim import recording
+
+    sc = scenario.load("example1", ["worm.n=4", "gait.start=[0]", "duration=0.2"])
+    stream = tmp_path / "trajectory.stream"
+    runner.simulate(sc, "ode", stream_dir=stream)  # the stream is kept beside the result
+    if not stream.is_dir():
+        pytest.skip("the run assembled and removed its stream")
+    manifest = stream / recording.STREAM_MANIFEST
+    expected: type[Exception] = ValueError
+    if what == "a file":
+        stream = tmp_path / "file"
+        stream.write_text("not a stream")
+    elif what == "missing":
+        stream, expected = tmp_path / "nothing", FileNotFoundError
+    elif what == "an empty folder":
+        stream, expected = tmp_path / "empty", FileNotFoundError
+        stream.mkdir()
+    elif what == "a folder manifest":
+        manifest.unlink()
+        manifest.mkdir()
+    elif what == "a missing field file":
+        (stream / "x.bin").unlink()
+    elif what == "a folder for a field":
+        (stream / "x.bin").unlink()
+        (stream / "x.bin").mkdir()
+    elif what == "a complex field":
+        data = json.loads(manifest.read_text())
+        data["fields"]["x"]["dtype"] = "complex128"
+        manifest.write_text(json.dumps(data))
+    with pytest.raises(expected) as caught:
+        recording.read_stream(stream)
+    assert type(caught.value) is expected, repr(caught.value)

@@ -163,25 +163,42 @@ def read_stream(stream_dir: str | os.PathLike, worm: int | None = 0) -> dict[str
     """The samples a :class:`Recorder` streamed to ``stream_dir``, e.g. of a killed run.
 
     Every field is cut to the number of complete samples that all fields have on disk.
-    Raises FileNotFoundError if the folder holds no stream.
+    Raises FileNotFoundError if there is no such folder or it holds no stream, and
+    ValueError for anything else that is not a readable stream (a file in place of the
+    folder, a malformed manifest, a field file missing or unreadable, a field that is not of
+    real numbers), never another OSError.
     """
     folder = Path(stream_dir)
+    if not folder.is_dir():
+        if folder.exists() or folder.is_symlink():
+            raise ValueError(f"{folder}: is not a folder (a stream is a folder with "
+                             f"{STREAM_MANIFEST})")
+        raise FileNotFoundError(f"{folder}: no such stream folder")
     try:
         manifest = json.loads((folder / STREAM_MANIFEST).read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{folder / STREAM_MANIFEST}: not readable ({exc})") from None
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{folder}: holds no stream ({STREAM_MANIFEST} is missing)"
+                                ) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{folder / STREAM_MANIFEST}: not readable "
+                         f"({getattr(exc, 'strerror', None) or exc})") from None
     if not isinstance(manifest, dict) or manifest.get("format") != STREAM_FORMAT:
         raise ValueError(f"{folder}: not an {STREAM_FORMAT} stream")
     try:
         shapes = {k: (np.dtype(f["dtype"]), tuple(int(n) for n in f["shape"]))
                   for k, f in manifest["fields"].items()}
         if set(shapes) != set(TRAJECTORY_FIELDS) or any(
-                d.hasobject or d.itemsize == 0 or min(s, default=1) < 0
+                d.kind not in "iuf" or d.itemsize == 0 or min(s, default=1) < 0
                 for d, s in shapes.values()):
             raise ValueError("unexpected fields")
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise ValueError(f"{folder / STREAM_MANIFEST}: a malformed field list "
                          f"({' '.join(str(exc).split())})") from None
-    rows = min((folder / f"{k}.bin").stat().st_size // max(1, dtype.itemsize * math.prod(shape))
-               for k, (dtype, shape) in shapes.items())
-    return _map_stream(folder, shapes, rows, worm)
+    try:
+        rows = min((folder / f"{k}.bin").stat().st_size
+                   // max(1, dtype.itemsize * math.prod(shape))
+                   for k, (dtype, shape) in shapes.items())
+        return _map_stream(folder, shapes, rows, worm)
+    except OSError as exc:  # a field file missing, a folder in its place, unreadable
+        raise ValueError(f"{folder}: a field file is not readable "
+                         f"({exc.strerror or exc}: {exc.filename})") from None

@@ -207,7 +207,8 @@ def read_run(folder: str | os.PathLike) -> tuple[dict[str, Any], dict[str, np.nd
                          ) from None
     planar = scenario.worm.body == "planar"
     problem = trajectory_problem(trajectory, scenario.worm.n, planar=planar) or \
-        nonfinite_problem(trajectory, summary["t_end"], planar=planar)
+        nonfinite_problem(trajectory, summary["t_end"], planar=planar) or \
+        t_end_problem(summary, trajectory["t"], scenario)
     if problem:
         raise UsageError(f"{trajectory_path}: {problem}")
     return summary, trajectory, scenario
@@ -230,9 +231,10 @@ def trajectory_problem(trajectory: dict[str, np.ndarray], n: int, *,
     t = np.asarray(trajectory["t"])
     if t.ndim != 1 or not np.issubdtype(t.dtype, np.number):
         return f"t has shape {t.shape} and type {t.dtype}: needs one number per sample"
-    if len(t) == 0:
-        return "holds no samples"
-    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+    if len(t) < 2:  # a run records its start and its final state, at least
+        return (f"holds {len(t)} sample{'s' if len(t) != 1 else ''}: a run records at least "
+                "its start and its end; nothing to draw")
+    if t.dtype.kind not in "iuf" or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         return "t is not finite and increasing"
     shapes = {"x": (n,), "v": (n,), "spike_force": (n,), "link_length": (n - 1,),
               "link_length_ref": (n - 1,), "actuator_force": (n - 1,)}
@@ -244,9 +246,31 @@ def trajectory_problem(trajectory: dict[str, np.ndarray], n: int, *,
     for key in fields:
         value = np.asarray(trajectory[key])
         expected = (len(t), *shapes.get(key, ()))
-        if value.shape != expected or not np.issubdtype(value.dtype, np.number):
+        if value.shape != expected or value.dtype.kind not in "iuf":  # real numbers only
             return (f"{key} has shape {value.shape} and type {value.dtype}, expected "
-                    f"{expected} numbers (one worm of N = {n}, {len(t)} samples)")
+                    f"{expected} real numbers (one worm of N = {n}, {len(t)} samples)")
+    return ""
+
+
+def t_end_problem(summary: dict[str, Any], t: np.ndarray, scenario: Scenario) -> str:
+    """What is wrong with a summary's ``t_end`` against its trajectory's times ``t`` ('' if
+    nothing): it is a time of the run (0 <= t_end <= the scenario's duration), at or after
+    the first sample, and, unless the run stopped on an ``error`` (a divergence, a full disk:
+    its samples may end before or after its last finite instant), the last sample's time,
+    since the final state is always recorded."""
+    t_end = float(summary["t_end"])  # finite: nonfinite_problem checked it
+    first, last = float(t[0]), float(t[-1])
+    slack = 1e-9 * max(1.0, abs(last))
+    duration = scenario.duration
+    if not -slack <= t_end <= duration + slack * max(1.0, duration):
+        return (f"its summary's t_end = {t_end:.6g} s is not a time of the run (0 to its "
+                f"duration = {duration:g} s)")
+    if t_end < first - slack:
+        return (f"its summary's t_end = {t_end:.6g} s lies before the first sample, "
+                f"t = {first:.6g} s")
+    if not summary.get("error") and abs(t_end - last) > slack:
+        return (f"its summary's t_end = {t_end:.6g} s is not the last sample's time, "
+                f"t = {last:.6g} s: the summary and the trajectory are not of one run")
     return ""
 
 
