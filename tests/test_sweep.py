@@ -222,3 +222,15 @@ def test_an_interrupted_sweep_stops_its_workers_and_exits(tmp_path, target):
     while any(_running(pid) for pid in workers) and time.monotonic() < give_up:
         time.sleep(0.05)
     assert not [pid for pid in workers if _running(pid)], "a worker computes on"
+
+
+@pytest.mark.parametrize("summary", [None, [], "text", 3])
+def test_a_damaged_finished_record_is_run_again(summary, tmp_path) -> None:
+    """Issue 33: a kept run whose summary is not a dict was read back, and the table then
+    failed on it; it is run again instead."""
+    axes = [sweep.parse_grid("ramp.slope_deg=20")]
+    point = sweep.grid_points("example1", axes, BASE, "ode")[0]
+    path = sweep.run_path(tmp_path, point)
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"id": point.run_id, "summary": summary}))
+    assert sweep.load_finished(tmp_path, point) is None

@@ -205,14 +205,15 @@ def run_path(out: Path, point: SweepPoint) -> Path:
 
 
 def load_finished(out: Path, point: SweepPoint) -> dict[str, Any] | None:
-    """The persisted record of a finished point, or None (also for an unreadable file)."""
+    """The persisted record of a finished point, or None (also for an unreadable file, or
+    one whose summary is not a dict of fields: the point is run again)."""
     path = run_path(out, point)
     try:
         record = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
     if not isinstance(record, dict) or record.get("id") != point.run_id \
-            or "summary" not in record:
+            or not isinstance(record.get("summary"), dict):
         return None
     return record
 
