@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 from pathlib import Path
 
 import pytest
@@ -167,3 +168,32 @@ def test_a_planar_scenario_is_validated_on_its_own_quantities():
     assert report.ok, format_report(report)
     assert report.row("forward_speed").ode > 0.01
     assert "body = planar" in format_report(report)
+
+
+def test_a_quantity_no_run_defines_is_reported_undefined_not_failed(capsys) -> None:
+    """Issue 33: ``validate planar_worm --set duration=2`` failed on ``forward_speed`` NaN
+    against NaN (the run is shorter than one gait period), every other row agreeing."""
+    from mjworm.sim.scenario import load
+
+    sc = load("planar_worm", ["duration=2"])
+    report = validate.compare(sc)
+    speed = report.row("forward_speed")
+    assert math.isnan(speed.ode) and math.isnan(speed.mujoco)  # what the runs define
+    assert not speed.defined and speed.ok
+    assert all(r.ok for r in report.rows if r.defined) and report.ok
+    text = validate.format_report(report)
+    assert "forward_speed is not defined" in text and text.endswith("PASS")
+    assert cli.main(["validate", "planar_worm", "--set", "duration=2"]) == 0
+    assert "n/a" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("ode", "mujoco"), [(math.nan, 1.0), (1.0, math.nan),
+                                             (math.inf, math.inf), (math.nan, math.inf)])
+def test_a_quantity_one_backend_misses_is_a_disagreement(ode, mujoco) -> None:
+    row = validate._row("forward_speed", ode, mujoco, validate.Tolerance(relative=1.0))
+    assert row.defined and not row.ok
+
+
+def test_a_quantity_both_miss_is_undefined() -> None:
+    row = validate._row("forward_speed", math.nan, math.nan, validate.Tolerance())
+    assert not row.defined and row.ok

@@ -101,6 +101,7 @@ class Row:
     deviation: float  # |mujoco - ode|
     tolerance: Tolerance
     ok: bool
+    defined: bool = True  # False: NaN on both backends, not compared (see _row)
 
     @property
     def allowed(self) -> float:
@@ -129,11 +130,16 @@ class Report:
 
 
 def _row(quantity: str, ode: float, mujoco: float, tolerance: Tolerance) -> Row:
+    """A compared quantity. NaN on both backends is a quantity the run does not define (a
+    run shorter than the one gait period of ``forward_speed``): reported as undefined and
+    not compared, rather than as a disagreement (a run that failed is one of the report's
+    errors). NaN on one backend only is a disagreement."""
     deviation = abs(mujoco - ode)
     allowed = tolerance.relative * abs(ode) + tolerance.absolute
-    ok = math.isfinite(deviation) and deviation <= allowed
+    defined = not (math.isnan(ode) and math.isnan(mujoco))
+    ok = not defined or (math.isfinite(deviation) and deviation <= allowed)
     return Row(quantity=quantity, unit=UNITS[quantity], ode=ode, mujoco=mujoco,
-               deviation=deviation, tolerance=tolerance, ok=ok)
+               deviation=deviation, tolerance=tolerance, ok=ok, defined=defined)
 
 
 def max_trajectory_deviation(x_ode: np.ndarray, x_mujoco: np.ndarray) -> float:
@@ -205,8 +211,14 @@ def format_report(report: Report) -> str:
             ode, mj = f"{r.ode:.6g}", f"{r.mujoco:.6g}"
             rel = f"{100 * r.deviation / abs(r.ode):.2g} %" if r.ode else "-"
         name = f"{r.quantity} [{r.unit}]"
-        lines.append(f"{name:<28}{ode:>14}{mj:>14}{r.deviation:>12.3g}{rel:>10}"
-                     f"{_tolerance_text(r):>16}  {'yes' if r.ok else 'NO'}")
+        verdict, deviation = ("yes" if r.ok else "NO"), f"{r.deviation:.3g}"
+        if not r.defined:
+            ode = mj = "undefined"
+            rel, deviation, verdict = "", "", "n/a"
+        lines.append(f"{name:<28}{ode:>14}{mj:>14}{deviation:>12}{rel:>10}"
+                     f"{_tolerance_text(r):>16}  {verdict}")
+    lines.extend(f"note: {r.quantity} is not defined by these runs on either backend (too "
+                 "short to measure it); not compared" for r in report.rows if not r.defined)
     lines.extend(f"error: {e}" for e in report.errors)
     lines.append("PASS" if report.ok else "FAIL")
     return "\n".join(lines)
