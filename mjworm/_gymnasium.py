@@ -48,9 +48,18 @@ def gym_id(task: str, version: int = 0, domain: str | None = None) -> str:
     return f"{NAMESPACE}/{domain.capitalize()}{task[:1].upper()}{task[1:]}-v{version}"
 
 
+#: Every id's Gymnasium options: ``gymnasium.make`` returns the environment itself, not
+#: wrapped in Gymnasium's order enforcer and environment checker, whose shallow copies
+#: (``copy.copy``) shared the physics; the environments refuse copies themselves
+#: (:class:`mjworm.suite.copies.NotCopyable`) and a step before the first reset
+#: (``gymnasium.error.ResetNeeded``), which is what the order enforcer did.
+UNWRAPPED = {"order_enforce": False, "disable_env_checker": True}
+
+
 def register_envs() -> None:
     """Register every task's id: ``gymnasium.make`` and ``gymnasium.make_vec`` build it (the
-    snake ids with Gymnasium's own vectorisation: they have no vector entry point)."""
+    snake ids' vector entry point is Gymnasium's SyncVectorEnv of :class:`SnakeEnv`, with
+    ``num_envs`` checked)."""
     try:
         from gymnasium.envs.registration import register, registry
     except ImportError:  # pragma: no cover - gymnasium is a dependency
@@ -61,13 +70,14 @@ def register_envs() -> None:
             if env_id not in registry:
                 register(env_id, entry_point="mjworm.suite.gym:WormEnv",
                          kwargs={"task": task, **task_kwargs},
-                         vector_entry_point="mjworm.suite.gym:WormVectorEnv")
+                         vector_entry_point="mjworm.suite.gym:WormVectorEnv", **UNWRAPPED)
     for task in SNAKE_TASKS:
         for version, task_kwargs in SNAKE_VERSIONS.items():
             env_id = gym_id(task, version, "snake")
             if env_id not in registry:
                 register(env_id, entry_point="mjworm.suite.gym:SnakeEnv",
-                         kwargs={"task": task, **task_kwargs})
+                         kwargs={"task": task, **task_kwargs},
+                         vector_entry_point="mjworm.suite.gym:SnakeVectorEnv", **UNWRAPPED)
 
 
 #: The module whose import registers the ids, when gymnasium was not imported before mjworm.

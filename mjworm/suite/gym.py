@@ -29,13 +29,20 @@ of ``gymnasium.make`` go to the task::
   ``reset(seed=s)`` runs the episode of a single environment reset with
   ``seed=(s + b) mod 2**32``.
 
+- :class:`SnakeEnv` is a snake task, and :class:`SnakeVectorEnv` (the snake ids' vector
+  entry point) Gymnasium's SyncVectorEnv of ``num_envs`` of them.
+
 Episodes end by truncation at the task's time limit; a worm whose state turns non-finite (or
 a MuJoCo step that fails) ends its episode as terminated, with ``info["diverged"]``.
+``gymnasium.make`` returns the environment itself, without Gymnasium's order enforcer and
+checker wrappers (:data:`mjworm._gymnasium.UNWRAPPED`): every environment refuses a step
+before its first reset, and copies and pickles (:class:`mjworm.suite.copies.NotCopyable`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 from collections.abc import Sequence
 from typing import Any
@@ -46,7 +53,7 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mjworm._gymnasium import gym_id, register_envs
@@ -54,6 +61,7 @@ from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim.run import make_physics
 from mjworm.suite import build_environment, kernels
+from mjworm.suite.copies import NotCopyable
 from mjworm.suite.worm import Crawl, checked_action
 from mjworm.suite.worms import Worms
 from mjworm.viz import video
@@ -170,28 +178,6 @@ def _frame_label(task: str, scenario: Scenario, backend: str) -> str:
 BACKENDS = ("mujoco", "ode")
 
 
-class _NotCopyable:
-    """Copies and pickles refused with a clear TypeError: an environment holds a MuJoCo
-    model and data, compiled state and (with rendering) an OpenGL context, which do not copy
-    faithfully (dm_control's and Gymnasium's MuJoCo environments do not promise it either).
-    Build another with ``gymnasium.make(env.spec)`` (or the same keyword arguments) and
-    ``reset(seed=...)`` it; to run worms in parallel, use :class:`WormVectorEnv`."""
-
-    def _refuse(self, what: str) -> TypeError:
-        return TypeError(f"{type(self).__name__} cannot be {what}: it holds a MuJoCo "
-                         "physics and compiled state; build another with "
-                         "gymnasium.make(env.spec) and reset it with the same seed")
-
-    def __copy__(self) -> None:
-        raise self._refuse("copied")
-
-    def __deepcopy__(self, memo: dict) -> None:
-        raise self._refuse("copied")
-
-    def __reduce_ex__(self, protocol: object) -> None:
-        raise self._refuse("pickled")
-
-
 #: Bytes a worm of N = 10 of :class:`WormVectorEnv` holds after its first reset (about
 #: 30 KiB measured), with a margin; scaled by N / 10 for other sizes.
 VECTOR_ENV_BYTES_PER_WORM = 64 * 2**10
@@ -212,21 +198,40 @@ def available_memory() -> int | None:
         return None
 
 
-def check_num_envs(num_envs: object, n: int) -> int:
-    """``num_envs`` an integer >= 1 that the machine's memory can hold (worms of N points);
-    a ParameterError naming it if not."""
+#: Bytes one :class:`SnakeEnv` of N = 21 holds after its first reset (4.7 MiB measured: its
+#: MuJoCo model and data, the planar engine), with a margin; scaled by N / 21.
+SNAKE_ENV_BYTES = 8 * 2**20
+
+
+def check_num_envs(num_envs: object, n: int | None = None, *,
+                   bytes_each: float | None = None, what: str = "worms") -> int:
+    """``num_envs`` an integer >= 1 and, given the chains' ``n`` points, one that the
+    machine's memory can hold at ``bytes_each`` per environment (default: a worm of
+    :class:`WormVectorEnv`, :data:`VECTOR_ENV_BYTES_PER_WORM` scaled by N / 10); a
+    ParameterError naming it if not. The message names ``what`` of N points."""
     if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) \
             or num_envs < 1:
         raise ParameterError("num_envs", num_envs, "must be an integer >= 1")
-    needed = int(num_envs) * VECTOR_ENV_BYTES_PER_WORM * max(1.0, n / 10)
+    if n is None:
+        return int(num_envs)
+    if bytes_each is None:
+        bytes_each = VECTOR_ENV_BYTES_PER_WORM * max(1.0, n / 10)
+    needed = int(num_envs) * bytes_each
     available = available_memory()
     if available is not None and needed > available:
         raise ParameterError("num_envs", num_envs,
-                             f"needs about {needed / 2**30:.1f} GiB for worms of N = {n}, "
+                             f"needs about {needed / 2**30:.1f} GiB for {what} of N = {n}, "
                              f"more than the {available / 2**30:.1f} GiB this machine has "
-                             f"free; at most about "
-                             f"{int(available / (needed / num_envs))} here")
+                             f"free; at most about {int(available / bytes_each)} here")
     return int(num_envs)
+
+
+def check_frame_size(width: object, height: object) -> None:
+    """The frame size of an environment's ``render``: ``width`` and ``height`` integers >= 1
+    (pixels); a ParameterError naming the bad one (a 0 gave a (360, 0, 3) image)."""
+    for name, value in (("width", width), ("height", height)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+            raise ParameterError(name, value, "must be an integer >= 1 (pixels)")
 
 
 def check_seed(seed: object, num_envs: int) -> list[int] | None:
@@ -248,7 +253,7 @@ def check_seed(seed: object, num_envs: int) -> list[int] | None:
     return [int(s) for s in seed]
 
 
-class WormEnv(_NotCopyable, gymnasium.Env):
+class WormEnv(NotCopyable, gymnasium.Env):
     """One worm of a suite task as a ``gymnasium.Env``.
 
     ``task`` is a suite task name; other keyword arguments go to the task (``n``,
@@ -270,6 +275,7 @@ class WormEnv(_NotCopyable, gymnasium.Env):
                  environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
+        check_frame_size(width, height)
         if backend not in BACKENDS:
             raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
         self.task_name = task
@@ -289,7 +295,7 @@ class WormEnv(_NotCopyable, gymnasium.Env):
             self.observation_space = self.vector.single_observation_space
             self.observation_slices = self.vector.observation_slices
             self._frames = None
-            self._ended = False  # the episode ended: a step needs a reset first
+            self._ended = True  # before the first reset, or the episode ended: reset first
             return
         self.dm_env = build_environment("worm", task, task_kwargs, environment_kwargs)
         self.task: Crawl = self.dm_env.task
@@ -306,7 +312,7 @@ class WormEnv(_NotCopyable, gymnasium.Env):
                                _frame_label(task, self.scenario, backend)) \
             if render_mode else None
         self._last_physical = np.zeros(self.action_space.shape)
-        self._ended = False  # the episode ended: a step needs a reset first
+        self._ended = True  # before the first reset, or the episode ended: reset first
 
     def reset(self, *, seed: int | None = None, options: dict | None = None
               ) -> tuple[np.ndarray, dict]:
@@ -333,7 +339,8 @@ class WormEnv(_NotCopyable, gymnasium.Env):
         """
         if self._ended:
             raise gymnasium.error.ResetNeeded(
-                "step after the episode ended (terminated or truncated): call reset() first")
+                "step before the first reset or after the episode ended (terminated or "
+                "truncated): call reset() first")
         action = checked_action(action, self.task.action_spec())
         if self.vector is not None:
             return self._vector_step(action)
@@ -404,7 +411,7 @@ def _first(info: dict) -> dict:
     return out
 
 
-class WormVectorEnv(_NotCopyable, VectorEnv):
+class WormVectorEnv(NotCopyable, VectorEnv):
     """``num_envs`` worms of a suite task, stepped as one compiled batch on ``backend``.
 
     Observations, actions, rewards and episode lengths are those of :class:`WormEnv` for the
@@ -418,7 +425,8 @@ class WormVectorEnv(_NotCopyable, VectorEnv):
     def __init__(self, num_envs: int = 8, task: str = "gait", *, backend: str = "ode",
                  render_mode: str | None = None, width: int = 320, height: int = 180,
                  environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
-        check_num_envs(num_envs, 2)  # its type, before anything is built
+        check_num_envs(num_envs)  # its type, before anything is built
+        check_frame_size(width, height)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
         template = build_environment("worm", task, task_kwargs, environment_kwargs)
@@ -538,7 +546,7 @@ class WormVectorEnv(_NotCopyable, VectorEnv):
             self._frames.close()
 
 
-class SnakeEnv(_NotCopyable, gymnasium.Env):
+class SnakeEnv(NotCopyable, gymnasium.Env):
     """A snake task (``crawl`` or ``reach``, :mod:`mjworm.suite.snake`) as a ``gymnasium.Env``.
 
     The dm-control environment of the task (:attr:`dm_env`) on ``backend`` (``"mujoco"``,
@@ -563,6 +571,7 @@ class SnakeEnv(_NotCopyable, gymnasium.Env):
                  **task_kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
+        check_frame_size(width, height)
         self.task_name = task
         self.render_mode = render_mode
         self.backend = backend
@@ -656,6 +665,28 @@ class SnakeEnv(_NotCopyable, gymnasium.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+class SnakeVectorEnv(NotCopyable, SyncVectorEnv):
+    """``num_envs`` :class:`SnakeEnv` stepped in turn: Gymnasium's SyncVectorEnv, the snake
+    ids' vector entry point (``gymnasium.make_vec``), with ``num_envs`` checked before more
+    than one snake is built (an integer >= 1 that the machine's memory can hold,
+    :data:`SNAKE_ENV_BYTES` each) and copies refused. Keyword arguments go to every
+    :class:`SnakeEnv`."""
+
+    def __init__(self, num_envs: int = 1, task: str = "crawl", **kwargs: Any) -> None:
+        check_num_envs(num_envs)  # its type, before anything is built
+        first = SnakeEnv(task, **kwargs)
+        n = first.scenario.worm.n
+        try:
+            check_num_envs(num_envs, n, bytes_each=SNAKE_ENV_BYTES * max(1.0, n / 21),
+                           what="snakes")
+        except ParameterError:
+            first.close()
+            raise
+        makers = [lambda: first] + [functools.partial(SnakeEnv, task, **kwargs)
+                                    for _ in range(int(num_envs) - 1)]
+        super().__init__(makers)
 
 
 def mujoco_camera_id(physics: Any, name: str) -> int:

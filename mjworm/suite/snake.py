@@ -82,7 +82,13 @@ from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim import scenario as scenarios
 from mjworm.sim.planar_run import centre_of_mass, heading_frame, make_planar_physics
-from mjworm.suite.worm import Environment, checked_action, task_scenario_overrides
+from mjworm.suite.copies import NotCopyable
+from mjworm.suite.worm import (
+    Environment,
+    check_environment_inputs,
+    checked_action,
+    task_scenario_overrides,
+)
 
 SUITE = containers.TaggedTasks()
 
@@ -221,14 +227,17 @@ def display_spec(scenario: Scenario, target_radius: float | None = None) -> mj.M
     return spec
 
 
-class Physics(mujoco.Physics):
+class Physics(NotCopyable, mujoco.Physics):
     """The snake's physics: the planar loop on its engine, the MuJoCo scene as its display.
 
     Build it with :meth:`from_scenario`. :meth:`step` runs the planar loop on the engine
     (:attr:`engine`) with the actuator outputs of :meth:`set_control` held; the MuJoCo data
     of this Physics only shows the state (``qpos``; ``qvel`` stays 0), for rendering and
     named access. Quantities are in the ramp's plane (x up the slope, y across), head first.
+    Copies and pickles are refused, as :meth:`copy` is.
     """
+
+    rebuild = "build another with Physics.from_scenario and replay the actions"
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, backend: str = "mujoco",
@@ -601,9 +610,7 @@ def _make_task(task_class: type[Snake], scenario: str, n: int | None, time_limit
     kwargs = dict(environment_kwargs or {})
     if "n_sub_steps" not in kwargs:
         kwargs.setdefault("control_timestep", CONTROL_TIMESTEP)
-    if not (isinstance(time_limit, int | float) and not isinstance(time_limit, bool)
-            and time_limit > 0):
-        raise ParameterError("time_limit", time_limit, "must be a number > 0 s (inf: none)")
+    check_environment_inputs(time_limit, kwargs)  # as the worm's tasks
     return Environment(physics, task, time_limit=time_limit, **kwargs)
 
 

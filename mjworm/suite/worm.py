@@ -74,6 +74,7 @@ from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.errors import ParameterError, SimulationDiverged, short_repr
 from mjworm.sim import scenario as scenarios
 from mjworm.suite import kernels
+from mjworm.suite.copies import NotCopyable
 from mjworm.suite.worms import Worms
 
 SUITE = containers.TaggedTasks()
@@ -189,8 +190,13 @@ def actuator_bound(scenario: Scenario, force_bound: float = FORCE_BOUND) -> floa
     return float(force_bound) * tp.actuator_force_max
 
 
-class Environment(control.Environment):
-    """dm_control's Environment whose ``observation_spec`` also describes flat observations."""
+class Environment(NotCopyable, control.Environment):
+    """dm_control's Environment whose ``observation_spec`` also describes flat observations;
+    copies and pickles are refused (:class:`~mjworm.suite.copies.NotCopyable`: dm_control's
+    copy of its Physics lost the scenario, and a shallow copy shared the physics)."""
+
+    rebuild = ("build another with mjworm.suite.load and the same arguments (a seed as "
+               "task_kwargs['random'] gives the same episodes)")
 
     def observation_spec(self):
         """The task's spec, or the single flat array's spec with ``flat_observation=True``."""
@@ -209,15 +215,15 @@ def _make_environment(task: base.Task, physics: Physics, time_limit: float | Non
         kwargs.setdefault("control_timestep", control_timestep)
     if time_limit is None:
         time_limit = task.scenario.duration
-    _check_environment_inputs(time_limit, kwargs)
+    check_environment_inputs(time_limit, kwargs)
     env = Environment(physics, task, time_limit=time_limit, **kwargs)
     task.control_substeps = round(env.control_timestep() / physics.timestep())
     return env
 
 
-def _check_environment_inputs(time_limit: Any, kwargs: dict[str, Any]) -> None:
+def check_environment_inputs(time_limit: Any, kwargs: dict[str, Any]) -> None:
     """``time_limit`` > 0 (inf: none), ``n_sub_steps`` an integer >= 1, ``control_timestep``
-    a finite number > 0; a ParameterError naming the bad one."""
+    a finite number > 0 (every domain's tasks); a ParameterError naming the bad one."""
     def number(value: Any) -> bool:
         return isinstance(value, int | float | np.integer | np.floating) \
             and not isinstance(value, bool)
@@ -315,14 +321,17 @@ def _slope_tracker(scenario: Scenario, batch: int = 1) -> ClosedLoop:
     return ClosedLoop(scenario, [start] * batch)
 
 
-class Physics(mujoco.Physics):
+class Physics(NotCopyable, mujoco.Physics):
     """The worm's physics: named quantities, exact spikes and slope changes every physics step.
 
     Build it with :meth:`from_scenario`. Each physics step either holds the force set by
     :meth:`set_control` or, after :meth:`attach` with ``builtin_controller=True``, asks the
     attached :class:`ClosedLoop` for the forces; either way the loop's :meth:`observe` sees
     every step, so the ramp tilts as in the scenario. :meth:`reset` rebuilds the model.
+    Copies and pickles are refused, as :meth:`copy` is.
     """
+
+    rebuild = "build another with Physics.from_scenario and replay the actions"
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> Physics:

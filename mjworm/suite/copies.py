@@ -1,0 +1,30 @@
+"""Copies and pickles of the suite's environments and physics, refused with a clear error."""
+
+from __future__ import annotations
+
+from typing import NoReturn
+
+
+class NotCopyable:
+    """``copy.copy``, ``copy.deepcopy`` and ``pickle`` refused with a TypeError that says how
+    to get another: the object holds a MuJoCo model and data, compiled state outside them
+    (the closed loop, the planar engine) and perhaps an OpenGL context, which do not copy
+    faithfully (a dm_control Physics copy lost the scenario, a shallow copy shared the
+    physics; neither dm_control's nor Gymnasium's MuJoCo environments promise copies).
+    :attr:`rebuild` (the end of the message) says how to build another."""
+
+    #: How to get another instead of a copy (the message's advice).
+    rebuild = "build another with gymnasium.make(env.spec) and reset it with the same seed"
+
+    def _refuse(self, what: str) -> TypeError:
+        return TypeError(f"{type(self).__name__} cannot be {what}: it holds a MuJoCo "
+                         f"physics and compiled state; {self.rebuild}")
+
+    def __copy__(self) -> NoReturn:
+        raise self._refuse("copied")
+
+    def __deepcopy__(self, memo: dict) -> NoReturn:
+        raise self._refuse("copied")
+
+    def __reduce_ex__(self, protocol: object) -> NoReturn:
+        raise self._refuse("pickled")
