@@ -51,7 +51,7 @@ def gym_id(task: str, version: int = 0, domain: str | None = None) -> str:
 #: Every id's Gymnasium options: ``gymnasium.make`` returns the environment itself, not
 #: wrapped in Gymnasium's order enforcer and environment checker, whose shallow copies
 #: (``copy.copy``) shared the physics; the environments refuse copies themselves
-#: (:class:`mjworm.suite.copies.NotCopyable`) and a step before the first reset
+#: (:class:`mjworm.suite.checks.NotCopyable`) and a step before the first reset
 #: (``gymnasium.error.ResetNeeded``), which is what the order enforcer did.
 UNWRAPPED = {"order_enforce": False, "disable_env_checker": True}
 

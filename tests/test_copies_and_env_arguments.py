@@ -126,3 +126,14 @@ def test_every_vector_id_checks_num_envs_against_its_chains(env_id, monkeypatch)
     for bad in (0, 2.5, True, "3"):
         with pytest.raises(ParameterError, match="^num_envs = .*must be an integer >= 1"):
             gym.make_vec(env_id, num_envs=bad)
+
+
+@pytest.mark.parametrize(("domain", "task"), [("worm", "example1"), ("snake", "crawl")])
+@pytest.mark.parametrize(("size", "key"), [({"width": 0}, "width"), ({"height": 0}, "height"),
+                                           ({"width": 1.5}, "width")], ids=str)
+def test_each_domains_physics_checks_its_frame_size(domain, task, size, key) -> None:
+    """dm_control's Physics.render drew a width of 0 as a (240, 0, 3) image."""
+    physics = suite.load(domain, task).physics
+    with pytest.raises(ParameterError, match=f"^{key} = "):
+        physics.render(**size)
+    assert physics.render(height=24, width=32).shape == (24, 32, 3)

@@ -36,7 +36,7 @@ Episodes end by truncation at the task's time limit; a worm whose state turns no
 a MuJoCo step that fails) ends its episode as terminated, with ``info["diverged"]``.
 ``gymnasium.make`` returns the environment itself, without Gymnasium's order enforcer and
 checker wrappers (:data:`mjworm._gymnasium.UNWRAPPED`): every environment refuses a step
-before its first reset, and copies and pickles (:class:`mjworm.suite.copies.NotCopyable`).
+before its first reset, and copies and pickles (:class:`mjworm.suite.checks.NotCopyable`).
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim.run import make_physics
 from mjworm.suite import build_environment, kernels
-from mjworm.suite.copies import NotCopyable
+from mjworm.suite.checks import NotCopyable, check_frame_size
 from mjworm.suite.worm import Crawl, checked_action
 from mjworm.suite.worms import Worms
 from mjworm.viz import video
@@ -224,14 +224,6 @@ def check_num_envs(num_envs: object, n: int | None = None, *,
                              f"more than the {available / 2**30:.1f} GiB this machine has "
                              f"free; at most about {int(available / bytes_each)} here")
     return int(num_envs)
-
-
-def check_frame_size(width: object, height: object) -> None:
-    """The frame size of an environment's ``render``: ``width`` and ``height`` integers >= 1
-    (pixels); a ParameterError naming the bad one (a 0 gave a (360, 0, 3) image)."""
-    for name, value in (("width", width), ("height", height)):
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-            raise ParameterError(name, value, "must be an integer >= 1 (pixels)")
 
 
 def check_seed(seed: object, num_envs: int) -> list[int] | None:

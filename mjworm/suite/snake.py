@@ -82,7 +82,7 @@ from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
 from mjworm.errors import ParameterError, SimulationDiverged
 from mjworm.sim import scenario as scenarios
 from mjworm.sim.planar_run import centre_of_mass, heading_frame, make_planar_physics
-from mjworm.suite.copies import NotCopyable
+from mjworm.suite.checks import SuitePhysics
 from mjworm.suite.worm import (
     Environment,
     check_environment_inputs,
@@ -227,17 +227,15 @@ def display_spec(scenario: Scenario, target_radius: float | None = None) -> mj.M
     return spec
 
 
-class Physics(NotCopyable, mujoco.Physics):
+class Physics(SuitePhysics, mujoco.Physics):
     """The snake's physics: the planar loop on its engine, the MuJoCo scene as its display.
 
     Build it with :meth:`from_scenario`. :meth:`step` runs the planar loop on the engine
     (:attr:`engine`) with the actuator outputs of :meth:`set_control` held; the MuJoCo data
     of this Physics only shows the state (``qpos``; ``qvel`` stays 0), for rendering and
     named access. Quantities are in the ramp's plane (x up the slope, y across), head first.
-    Copies and pickles are refused, as :meth:`copy` is.
+    Copies and pickles are refused, as :meth:`copy` is (:class:`SuitePhysics`).
     """
-
-    rebuild = "build another with Physics.from_scenario and replay the actions"
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, backend: str = "mujoco",

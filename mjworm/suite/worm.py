@@ -74,7 +74,7 @@ from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.errors import ParameterError, SimulationDiverged, short_repr
 from mjworm.sim import scenario as scenarios
 from mjworm.suite import kernels
-from mjworm.suite.copies import NotCopyable
+from mjworm.suite.checks import NotCopyable, SuitePhysics
 from mjworm.suite.worms import Worms
 
 SUITE = containers.TaggedTasks()
@@ -192,7 +192,7 @@ def actuator_bound(scenario: Scenario, force_bound: float = FORCE_BOUND) -> floa
 
 class Environment(NotCopyable, control.Environment):
     """dm_control's Environment whose ``observation_spec`` also describes flat observations;
-    copies and pickles are refused (:class:`~mjworm.suite.copies.NotCopyable`: dm_control's
+    copies and pickles are refused (:class:`~mjworm.suite.checks.NotCopyable`: dm_control's
     copy of its Physics lost the scenario, and a shallow copy shared the physics)."""
 
     rebuild = ("build another with mjworm.suite.load and the same arguments (a seed as "
@@ -321,17 +321,15 @@ def _slope_tracker(scenario: Scenario, batch: int = 1) -> ClosedLoop:
     return ClosedLoop(scenario, [start] * batch)
 
 
-class Physics(NotCopyable, mujoco.Physics):
+class Physics(SuitePhysics, mujoco.Physics):
     """The worm's physics: named quantities, exact spikes and slope changes every physics step.
 
     Build it with :meth:`from_scenario`. Each physics step either holds the force set by
     :meth:`set_control` or, after :meth:`attach` with ``builtin_controller=True``, asks the
     attached :class:`ClosedLoop` for the forces; either way the loop's :meth:`observe` sees
     every step, so the ramp tilts as in the scenario. :meth:`reset` rebuilds the model.
-    Copies and pickles are refused, as :meth:`copy` is.
+    Copies and pickles are refused, as :meth:`copy` is (:class:`SuitePhysics`).
     """
-
-    rebuild = "build another with Physics.from_scenario and replay the actions"
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> Physics:
