@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from mjworm.cli.options import (
+    COUNT,
     EXIT_FAILED,
     EXIT_INTERRUPTED,
     add_backend,
@@ -15,6 +16,7 @@ from mjworm.cli.options import (
     add_scenario,
     lock_folder,
     print_error,
+    sigterm_as_interrupt,
 )
 from mjworm.errors import UsageError
 
@@ -36,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
                         help="dask scheduler address, e.g. tcp://host:8786 (default: start a "
                              "LocalCluster)")
-    parser.add_argument("--workers", type=int, default=None,
+    parser.add_argument("--workers", type=COUNT, default=None,
                         help="local pool size (default: all cores)")
     parser.add_argument("--study", choices=sweep.STUDIES, default="run",
                         help="what runs at each point: the scenario (default), or the "
@@ -59,7 +61,8 @@ def main(args: argparse.Namespace) -> int:
     out = args.out
     if out is None:
         out = Path("runs") / f"sweep_{scenario.load(args.scenario, args.overrides).name}"
-    with lock_folder(out):  # checked before the first run: writable, and not in use
+    # checked before the first run: writable, and not in use; SIGTERM stops it as Ctrl-C
+    with lock_folder(out), sigterm_as_interrupt():
         return _sweep(args, out)
 
 

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import math
-import signal
 import socket
 from pathlib import Path
 
-from mjworm.cli.options import add_scenario
-from mjworm.errors import UsageError
+from mjworm.cli.options import add_scenario, number, sigterm_as_interrupt
+from mjworm.errors import ParameterError, UsageError
+from mjworm.viz.hosts import check_host_text
 
 NAME = "view"
 HELP = "watch a scenario live in the browser (MuJoCo Studio), or replay a run folder"
@@ -18,31 +17,29 @@ HELP = "watch a scenario live in the browser (MuJoCo Studio), or replay a run fo
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``SCENARIO|RUN_DIR [--set KEY=VALUE] [--speed X] [--host H] [--port P] [--native]``."""
     add_scenario(parser)
-    parser.add_argument("--speed", type=float, default=1.0,
+    parser.add_argument("--speed", type=number(above=0), default=1.0,
                         help="simulated seconds per wall-clock second (default 1: real time)")
     parser.add_argument("--host", default="127.0.0.1",
                         help="address to listen on (default 127.0.0.1: this machine only; "
                              "0.0.0.0 for every network, with a warning: no authentication)")
-    parser.add_argument("--port", type=int, default=None,
+    parser.add_argument("--port", type=number(int, at_least=1, at_most=65535), default=None,
                         help="port to listen on (default: the first free one of 8080-8099; a "
                              "given port that is in use is an error)")
     parser.add_argument("--native", action="store_true",
                         help="open MuJoCo's native viewer window instead (needs a display)")
 
 
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM, handled like Ctrl-C: the viewer stops, exit code 130."""
-
-
-def _on_sigterm(signum: int, frame: object) -> None:
-    raise _Terminated
-
-
 def check_host(host: str) -> None:
     """``--host`` must name an address of this machine: resolvable, and one a socket can be
-    bound to; a UsageError naming the host if not (rather than "every port is in use")."""
+    bound to; a UsageError naming the host if not (rather than "every port is in use"). An
+    empty or blank host (an unset ``$HOST`` in a script) is refused: to the socket it means
+    every interface, which must be asked for as 0.0.0.0 or ``::``."""
     try:
-        infos = socket.getaddrinfo(host or None, 0, type=socket.SOCK_STREAM,
+        check_host_text(host)
+    except ParameterError as exc:
+        raise UsageError(f"--host {host!r}: {exc.reason}") from None
+    try:
+        infos = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM,
                                    flags=socket.AI_PASSIVE)
     except (socket.gaierror, UnicodeError, ValueError) as exc:
         raise UsageError(f"--host {host}: not an address or a known host name "
@@ -64,10 +61,6 @@ def main(args: argparse.Namespace) -> int:
     from mjworm.sim import scenario
     from mjworm.viz import video
 
-    if not (math.isfinite(args.speed) and args.speed > 0):
-        raise UsageError(f"--speed {args.speed}: must be a number > 0")
-    if args.port is not None and not 1 <= args.port <= 65535:
-        raise UsageError(f"--port {args.port}: must be a port number in 1-65535")
     check_host(args.host)
     try:  # MuJoCo Studio comes with MuJoCo 4.1; mjworm itself runs on 3.3 too
         from mjworm.viz import viewer  # noqa: PLC0415 -- optional dependency
@@ -88,12 +81,9 @@ def main(args: argparse.Namespace) -> int:
         sc = scenario.load(args.scenario, args.overrides)
         session = viewer.live_session(sc, speed=args.speed)
         label = f"{sc.name} [mujoco, live]"
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
+    with sigterm_as_interrupt():  # SIGTERM stops the viewer as Ctrl-C does, exit 130
         if args.native:
             viewer.show_native(session, label=label)
         else:
             viewer.serve_web(session, host=args.host, port=args.port, label=label)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
     return 0

@@ -24,7 +24,9 @@ import itertools
 import json
 import multiprocessing
 import os
+import signal
 import sys
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -203,14 +205,15 @@ def run_path(out: Path, point: SweepPoint) -> Path:
 
 
 def load_finished(out: Path, point: SweepPoint) -> dict[str, Any] | None:
-    """The persisted record of a finished point, or None (also for an unreadable file)."""
+    """The persisted record of a finished point, or None (also for an unreadable file, or
+    one whose summary is not a dict of fields: the point is run again)."""
     path = run_path(out, point)
     try:
         record = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
     if not isinstance(record, dict) or record.get("id") != point.run_id \
-            or "summary" not in record:
+            or not isinstance(record.get("summary"), dict):
         return None
     return record
 
@@ -403,13 +406,60 @@ def _run_local(points: Sequence[SweepPoint], backend: str, workers: int | None,
     """Yield (point, summary) as runs finish on a process pool over all cores."""
     workers = workers or os.cpu_count() or 1
     pool = ProcessPoolExecutor(max_workers=min(workers, len(points)),
-                               mp_context=multiprocessing.get_context("spawn"))
+                               mp_context=multiprocessing.get_context("spawn"),
+                               initializer=end_with_parent)
+    finished = False
     try:
         futures = {pool.submit(run_point, p.scenario, backend, study): p for p in points}
         for future in as_completed(futures):
             yield futures[future], _result(future.result)
+        finished = True
     finally:
+        if not finished:  # Ctrl-C, an error, or the caller stopped: no run may go on
+            stop_workers(pool)
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+#: prctl's option that sends the calling process a signal when its parent ends (Linux)
+_PR_SET_PDEATHSIG = 1
+
+
+def end_with_parent() -> None:
+    """In a worker: get SIGTERM when the sweep's process ends, however it ends (also
+    SIGKILL), so that no worker computes on for no one (Linux; elsewhere nothing)."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes  # noqa: PLC0415 -- Linux only
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:  # the parent ended before the call: nothing would tell us
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+#: s, how long a worker has to end after SIGTERM before it is killed
+WORKER_GRACE = 5.0
+
+
+def stop_workers(pool: ProcessPoolExecutor) -> None:
+    """End the pool's worker processes now, whatever they run (:data:`WORKER_GRACE` s after
+    SIGTERM, SIGKILL). Cancelling the futures alone leaves a running point to compute to
+    its end, and the interpreter waits for it at exit: an interrupted sweep went on for
+    minutes. The finished points are already written; the unfinished ones are run again
+    by the next sweep into the folder."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    deadline = time.monotonic() + WORKER_GRACE
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join()
 
 
 def _result(get: Callable[[], dict[str, Any]]) -> dict[str, Any]:
