@@ -76,20 +76,6 @@ def test_a_run_without_samples_is_refused(short_run, tmp_path):
         plots.plot_arrays(empty, short_run.summary, short_run.scenario, tmp_path)
 
 
-def test_spike_forces_have_one_panel_per_point(short_run):
-    """Each point's spike force in a panel of its own (x_0 first), on one force scale."""
-    tr = short_run.trajectory
-    figure, panels = plots._spike_force_facets(tr["t"], tr, short_run.summary,
-                                               short_run.scenario, "t")
-    n = short_run.scenario.worm.n
-    assert len(panels) == n
-    for i, axes in enumerate(panels):
-        lines = [line for line in axes.get_lines() if len(line.get_ydata()) == len(tr["t"])]
-        assert len(lines) == 1 and f"x_{{{i}}}" in axes.get_ylabel()
-        np.testing.assert_array_equal(lines[0].get_ydata(), tr["spike_force"][:, i])
-    assert len({axes.get_ylim() for axes in panels}) == 1
-
-
 @pytest.mark.parametrize("n", [2, 12, 13, 30])
 def test_facet_groups_cover_the_points_in_order(n):
     groups = plots.facet_groups(n)

@@ -153,7 +153,9 @@ def add_video(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--width", type=int, default=640, help="video width in pixels")
     parser.add_argument("--height", type=int, default=360, help="video height in pixels")
     parser.add_argument("--camera", default=None,
-                        help="camera: side (default, follows the worm), track, chase, overview")
+                        help="camera: the line worm's side (its default, follows the worm), "
+                             "track, chase, overview; a planar body's top (its default, from "
+                             "above) or side")
     parser.add_argument("--speed", type=float, default=None,
                         help="video playback speed, simulated s per video s (default: automatic)")
 

@@ -13,16 +13,19 @@ HELP = "re-draw the figures of a finished run"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``RUN_DIR [--out DIR]``."""
+    """``RUN_DIR [--out DIR] [--force]``."""
     parser.add_argument("run_dir", type=Path, help="folder with summary.json and trajectory.npz")
-    add_out(parser, "figure folder (default: RUN_DIR); its figures are re-drawn in place")
+    add_out(parser, "figure folder (default: RUN_DIR)",
+            force="replace figures that exist already (without it they are kept, and the "
+                  "command refused)")
 
 
 def main(args: argparse.Namespace) -> int:
     """Re-draw the figures of a finished run and print their paths.
 
     The run is read (and checked) first; then every figure path is checked as ``run`` checks
-    its outputs: the folder writable (created if needed), no figure name taken by a folder.
+    its outputs: the folder writable (created if needed), no figure name taken by a folder,
+    and no figure there already unless ``--force``.
     """
     from mjworm.sim.results import read_run
     from mjworm.viz import plots
@@ -33,7 +36,8 @@ def main(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     out = args.run_dir if args.out is None else args.out
     for name in plots.figure_names(scenario):  # every output is checked before the first figure
-        check_writable_file(out / name, "--out" if args.out is not None else "RUN_DIR")
+        check_writable_file(out / name, "--out" if args.out is not None else "RUN_DIR",
+                            force=args.force)
     for path in plots.plot_arrays(trajectory, summary, scenario, out):
         print(path)
     return 0

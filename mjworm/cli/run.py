@@ -198,7 +198,7 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
     stream = _prepare_output(out, args.force)
     if args.plots:  # every output is checked before the first step
         for name in plots.figure_names(sc):
-            check_writable_file(out / name, "--out")
+            check_writable_file(out / name, "--out", force=args.force)
     previous_result = any((out / name).exists() for name in RESULT_FILES)
     with _Signals() as signals:
         with progress_bar(sc.duration, f"{sc.name} [{args.backend}]") as bar:
@@ -266,39 +266,49 @@ def compile_notice() -> None:
 
 
 def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
-    """A few lines for a person."""
+    """A few lines for a person: the lines that apply to the run's body, ground and
+    controller (no spike force on a friction ground, no gain for an open-loop body)."""
+    from mjworm.core.planar_loop import planar_controlled
+    from mjworm.sim.scenario import from_dict
+    from mjworm.viz.plots import ACROSS_SIGN, ground_force_name
+
+    scenario = from_dict(summary["scenario"])
     compiling = summary.get("compile_time_s", 0.0)
     took = summary.get("simulation_time_s", summary["wall_time_s"])
     first = (f"{summary['name']} [{summary['backend']}]: {summary['t_end']:.1f} s simulated "
              f"in {took:.1f} s" + (f" (and {compiling:.1f} s compiling kernels, once)"
                                    if compiling >= 0.05 else ""))
-    if summary.get("body") == "planar":
+    gain = (f"  gain final / max       {summary['gain_final']:9.1f} / "
+            f"{summary['gain_max']:.1f} N/m")
+    if scenario.worm.body == "planar":
         window = summary.get("speed_window_s") or [math.nan, math.nan]
         lines = [
             first,
             f"  forward speed          {summary['forward_speed']:9.4f} m/s  (centre of mass, "
             f"{window[0]:g}-{window[1]:g} s)",
-            f"  lateral speed          {summary['lateral_speed']:9.4f} m/s",
+            f"  lateral speed          {summary['lateral_speed']:9.4f} m/s  ({ACROSS_SIGN})",
             f"  distance fwd / across  {summary['mean_distance']:9.3f} / "
             f"{summary['lateral_distance']:.3f} m",
-            f"  max |actuator force|   {summary['max_abs_actuator_force']:9.3g} N",
-            f"  max |bending torque|   {summary['max_abs_bending_torque']:9.3g} N m",
-            f"  gain final / max       {summary['gain_final']:9.1f} / "
-            f"{summary['gain_max']:.1f} N/m",
         ]
+        if planar_controlled(scenario):  # else nothing drives the actuators, nor the gain
+            lines += [f"  max |actuator force|   {summary['max_abs_actuator_force']:9.3g} N",
+                      gain]
+        lines.append(f"  max |bending torque|   {summary['max_abs_bending_torque']:9.3g} N m")
         lines.extend(f"  {name:<11} {path}" for name, path in (paths or {}).items())
         return "\n".join(lines)
     shifts = len(summary["gait_changes"]) - 1
+    force = f"max {ground_force_name(scenario)}"
     lines = [
         first,
         f"  head distance          {summary['head_distance']:9.3f} m",
         f"  mean distance          {summary['mean_distance']:9.3f} m",
-        f"  max spike force        {summary['max_spike_force']:9.3f} N",
+        f"  {force:<22} {summary['max_spike_force']:9.3f} N",
         f"  max |actuator force|   {summary['max_abs_actuator_force']:9.3f} N",
-        f"  gain final / max       {summary['gain_final']:9.1f} / {summary['gain_max']:.1f} N/m",
-        f"  gait shifts            {shifts:9d}",
     ]
-    if summary["scenario"]["ground"]["model"] != "spikes":
+    if scenario.controller.enabled:
+        lines.append(gain)
+    lines.append(f"  gait shifts            {shifts:9d}")
+    if scenario.ground.model != "spikes":
         lines.append(f"  max backward slip      {summary['max_backward_slip']:9.3f} m")
     no_hold = summary.get("no_gait_holds")
     if no_hold:

@@ -2,17 +2,22 @@
 
 :func:`plot_run` draws a :class:`~mjworm.sim.run.RunResult`; :func:`plot_saved` re-draws a
 finished run from its ``summary.json`` and ``trajectory.npz``
-(``mjworm plot RUN_DIR``). Every figure marks the slope changes with vertical red
-lines. The figures, one file each:
+(``mjworm plot RUN_DIR``); :func:`draw_figures` returns the figures without writing them.
+Every figure marks the slope changes with vertical red lines, and every axis holds its data
+and its limit lines. The figures, one file each:
 
-- ``gait_frequency.png``: gait a(t) and frequency f(t), with f_max(a(t)) of eq. 12 (Figs. 7a, 9a);
+- ``gait_frequency.png``: the gait a(t) above, the frequency f(t) below with the range it
+  takes over neighbouring periods (shaded) and f_max(a(t)) of eq. 12 (Figs. 7a, 9a);
 - ``gain_error.png``: gain k(t), and the error norm ||e(t)|| with the lambda tube (Fig. 5b);
 - ``positions.png``: positions x_i(t) (Fig. 5c);
-- ``velocities.png``: velocities v_i(t) (Fig. 6a);
-- ``spike_forces.png``: spike forces F_Z,i(t) with F_Z,max (Fig. 6b), one panel per point
-  x_0 (head) ... x_{N-1} (tail) on a shared time axis and force scale, so that the points
-  can be told apart (for N > 12 each panel holds a group of neighbouring points);
-- ``actuator_forces.png``: actuator forces u_j(t) with +-u_max and the saturation (Fig. 6c).
+- ``velocities.png``: velocities v_i(t) (Fig. 6a), one panel per point;
+- ``spike_forces.png``: the ground forces of the points, one panel per point x_0 (head) ...
+  x_{N-1} (tail) on a shared time axis and force scale (for N > 12 each panel holds a group
+  of neighbouring points). On spikes they are the spike forces F_Z,i with F_Z,max (Fig. 6b);
+  on a friction ground the holding (friction) forces R_i, with the static limits
+  mu_sb m g cos(alpha) and -mu_sf m g cos(alpha) of the slope at each instant;
+- ``actuator_forces.png``: actuator forces u_j(t), one panel per link, with +-u_max and the
+  saturation (Fig. 6c).
 
 A planar run (``worm.body = "planar"``, chosen by the scenario's body) has its own figures
 (:data:`PLANAR_FIGURES`):
@@ -22,11 +27,11 @@ A planar run (``worm.body = "planar"``, chosen by the scenario's body) has its o
 - ``planar_curvature.png``: the curvature theta_i / l0 (1/m) along the body over time, a
   kymograph (time across, arc coordinate s = i/(N-1) up, 0 at the head);
 - ``planar_speed.png``: the centre of mass's forward and lateral speed (along the initial
-  heading and across it, to the left), as sampled and averaged over one period, with the
+  heading and across it, > 0 to the left), as sampled and averaged over one period, with the
   summary's ``forward_speed`` over its window.
 
 The trajectory is sampled every ``record_dt``; the maxima in the titles are the summary's,
-taken over every integration step.
+taken over every integration step (the force scales reach them).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -58,9 +64,11 @@ PLANAR_FIGURES = ("planar_path.png", "planar_curvature.png", "planar_speed.png")
 OUTLINES = 6
 DPI = 120
 SIZE = (8.0, 4.2)  # inches
-FACET_HEIGHT = 0.62  # inches per panel of the faceted spike forces
-MAX_FACETS = 12  # panels of the faceted figure at most; more points share panels
+FACET_HEIGHT = 0.62  # inches per panel of a faceted figure (one panel per point)
+MAX_FACETS = 12  # panels of a faceted figure at most; more points share panels
 SLOPE_COLOR = "red"
+#: Share of a faceted figure's value range left free above and below its data and limits.
+MARGIN = 0.05
 
 
 #: The most samples a figure draws (a longer run is drawn from every k-th sample): about
@@ -89,7 +97,22 @@ def plot_saved(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = N
 def plot_arrays(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
                 scenario: Scenario, out_dir: str | os.PathLike) -> list[Path]:
     """Write the figures from trajectory arrays (the trajectory.npz fields) and a summary:
-    those of :func:`figure_names` for the scenario's body.
+    those of :func:`figure_names` for the scenario's body (:func:`draw_figures`)."""
+    figures = draw_figures(trajectory, summary, scenario)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, figure in figures.items():
+        path = out / name
+        atomic_write(path, lambda f, figure=figure: figure.savefig(f, format="png"))
+        paths.append(path)
+    return paths
+
+
+def draw_figures(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
+                 scenario: Scenario) -> dict[str, Figure]:
+    """The figures of :func:`figure_names`, drawn on an Agg canvas and not written: file name
+    to Figure, in order.
 
     A trajectory of more than :data:`MAX_PLOT_SAMPLES` samples is drawn from every k-th
     sample (and the last), so that a long run's figures fit in memory.
@@ -102,34 +125,36 @@ def plot_arrays(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
     t = np.asarray(trajectory["t"], dtype=float)
     if t.size == 0:
         raise ValueError("the run recorded no samples: nothing to plot (was record=False?)")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     title = f"{summary.get('name', scenario.name)} [{summary.get('backend', '?')}]"
     if scenario.worm.body == "planar":
-        return _planar_figures(t, trajectory, summary, scenario, title, out)
+        return _planar_figures(t, trajectory, summary, scenario, title)
     slope_changes = summary.get("slope_changes", [])
     drawers = (_gait_frequency, _gain_error, _positions, _velocities, _spike_forces,
                _actuator_forces)
-    paths = []
+    figures = {}
     for name, draw in zip(FIGURES, drawers, strict=True):
-        if draw is _spike_forces:
-            figure, panels = _spike_force_facets(t, trajectory, summary, scenario, title)
-        else:
-            figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
-            axes = figure.add_subplot()
-            draw(axes, t, trajectory, summary, scenario)
-            axes.set_title(f"{title}: {axes.get_title()}", fontsize=10)
-            panels = [axes]
+        figure, panels = draw(t, trajectory, summary, scenario, title)
         FigureCanvasAgg(figure)
         for axes in panels:
             _mark_slope_changes(axes, slope_changes)
             axes.set_xlim(t[0], t[-1])
             axes.grid(True, alpha=0.3)
         panels[-1].set_xlabel("time t [s]")
-        path = out / name
-        atomic_write(path, lambda f, figure=figure: figure.savefig(f, format="png"))
-        paths.append(path)
-    return paths
+        figures[name] = figure
+    return figures
+
+
+def _single(title: str, heading: str) -> tuple[Figure, Axes]:
+    """A figure of one panel, titled ``title: heading`` above it all (so that a legend
+    beside the panel cannot push the title out of the picture)."""
+    figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
+    figure.suptitle(f"{title}: {heading}", fontsize=10)
+    return figure, figure.add_subplot()
+
+
+def on_friction(scenario: Scenario) -> bool:
+    """Whether the line worm stands on a friction ground (else on the paper's spikes)."""
+    return scenario.ground.model != "spikes"
 
 
 def _mark_slope_changes(axes: Axes, changes: Sequence[dict]) -> None:
@@ -168,28 +193,65 @@ def _f_max_curve(a: np.ndarray, slope_deg: np.ndarray, scenario: Scenario) -> np
     return curve
 
 
-def _gait_frequency(axes: Axes, t, trajectory, summary, scenario) -> None:
+def period_envelope(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The least and the largest of ``values`` (T,) over each run of equal values (a period
+    of the frequency, which changes only at period ends) and the runs just before and after
+    it: a band that shows a frequency swinging from period to period without its comb."""
+    values = np.asarray(values, dtype=float)
+    if values.size == 0:
+        return values.copy(), values.copy()
+    starts = np.flatnonzero(np.r_[True, values[1:] != values[:-1]])
+    level = values[starts]
+    before, after = np.r_[level[:1], level[:-1]], np.r_[level[1:], level[-1:]]
+    low = np.minimum(np.minimum(before, level), after)
+    high = np.maximum(np.maximum(before, level), after)
+    run = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(values)]))
+    return low[run], high[run]
+
+
+def gait_axis_label(scenario: Scenario) -> str:
+    """The name of the gait number a: the paper's active spikes, or resting points on a
+    friction ground (which has no spikes)."""
+    return "resting points a" if on_friction(scenario) else "active spikes a"
+
+
+def _gait_frequency(t, trajectory, summary, scenario, title: str) -> tuple[Figure, list[Axes]]:
     a = np.asarray(trajectory["gait_a"]).reshape(-1)
     frequency = np.asarray(trajectory["frequency"], dtype=float).reshape(-1)
-    axes.step(t, a, where="post", color="black", linewidth=1.2, label="gait a")
-    axes.set_ylabel("active spikes a")
+    shifts = max(len(summary.get("gait_changes", [])) - 1, 0)
+    figure = Figure(figsize=(SIZE[0], SIZE[1] + 1.4), dpi=DPI, layout="constrained")
+    figure.suptitle(f"{title}: gait and frequency, {shifts} shifts", fontsize=10)
+    gait, freq = figure.subplots(2, 1, sharex=True, height_ratios=(1, 1.3))
     n = scenario.worm.n
-    axes.set_ylim(0.5, n - 0.5)
-    axes.set_yticks(range(1, n))
-    right = axes.twinx()
-    right.plot(t, frequency, color="tab:blue", linewidth=1.0, label="f")
     if scenario.gait.reference == "wave":
-        right.plot(t, _f_max_curve(a, trajectory["slope_deg"], scenario), color="tab:blue",
-                   linewidth=0.8, linestyle=":", label="f_max(a)")
-    right.set_ylabel("frequency f [Hz]", color="tab:blue")
-    right.set_ylim(bottom=0.0)
-    shifts = len(summary.get("gait_changes", [])) - 1
-    handles = axes.get_legend_handles_labels()[0] + right.get_legend_handles_labels()[0]
-    axes.legend(handles=handles, loc="upper right", fontsize=8)
-    axes.set_title(f"gait and frequency, {max(shifts, 0)} shifts")
+        gait.step(t, a, where="post", color="black", linewidth=1.2, label="gait a")
+        gait.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False)
+    else:  # the references of eq. 6 make no rest-move gait: there is no a to show
+        gait.text(0.5, 0.5, f"{scenario.gait.reference} references (eq. 6): no rest-move gait",
+                  transform=gait.transAxes, ha="center", va="center", fontsize=9)
+    gait.set_ylabel(gait_axis_label(scenario))
+    gait.set_ylim(0.5, n - 0.5)
+    gait.set_yticks(range(1, n))
+    low, high = period_envelope(frequency)
+    freq.fill_between(t, low, high, step="post", color="tab:blue", alpha=0.2, linewidth=0,
+                      label="range of f over neighbouring periods")
+    freq.step(t, frequency, where="post", color="tab:blue", linewidth=0.7, alpha=0.8,
+              label="f")
+    top = float(np.nanmax(frequency, initial=0.0))
+    if scenario.gait.reference == "wave":
+        f_max = _f_max_curve(a, trajectory["slope_deg"], scenario)
+        freq.step(t, f_max, where="post", color="black", linewidth=1.4, linestyle="--",
+                  zorder=3, label="f_max(a), eq. 12")
+        top = max(top, float(np.nanmax(f_max, initial=0.0)))
+    freq.set_ylabel("frequency f [Hz]")
+    freq.set_ylim(0.0, top * (1 + 2 * MARGIN) or 1.0)
+    freq.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False)
+    return figure, [gait, freq]
 
 
-def _gain_error(axes: Axes, t, trajectory, summary, scenario) -> None:
+def _gain_error(t, trajectory, summary, scenario, title: str) -> tuple[Figure, list[Axes]]:
+    figure, axes = _single(title, "gain and error, k_max = "
+                           f"{summary.get('gain_max', float('nan')):.0f} N/m")
     axes.plot(t, trajectory["gain"], color="black", linewidth=1.0, label="k")
     axes.set_ylabel("gain k [N/m]")
     right = axes.twinx()
@@ -201,97 +263,172 @@ def _gain_error(axes: Axes, t, trajectory, summary, scenario) -> None:
     right.set_ylim(bottom=0.0)
     handles = axes.get_legend_handles_labels()[0] + right.get_legend_handles_labels()[0]
     axes.legend(handles=handles, loc="upper right", fontsize=8)
-    axes.set_title(f"gain and error, k_max = {summary.get('gain_max', float('nan')):.0f} N/m")
+    return figure, [axes]
 
 
-def _positions(axes: Axes, t, trajectory, summary, scenario) -> None:
+def _positions(t, trajectory, summary, scenario, title: str) -> tuple[Figure, list[Axes]]:
+    figure, axes = _single(title, "positions, head "
+                           f"{summary.get('head_distance', float('nan')):.2f} m")
     _lines(axes, t, trajectory["x"], "x", 0)
     axes.set_ylabel("position x_i [m]")
-    axes.set_title(f"positions, head {summary.get('head_distance', float('nan')):.2f} m")
+    return figure, [axes]
 
 
-def _velocities(axes: Axes, t, trajectory, summary, scenario) -> None:
-    _lines(axes, t, trajectory["v"], "v", 0)
-    axes.set_ylabel("velocity v_i [m/s]")
-    axes.set_title("velocities")
+def _velocities(t, trajectory, summary, scenario, title: str) -> tuple[Figure, list[Axes]]:
+    values = np.asarray(trajectory["v"], dtype=float).reshape(len(t), -1)
+    return _facets(t, values, "v", 0, [], f"{title}: velocities v_i [m/s] of each point")
 
 
-def _spike_forces(axes: Axes, t, trajectory, summary, scenario) -> None:
-    """Stands for the faceted figure (:func:`_spike_force_facets`) in the list of drawers."""
-    raise NotImplementedError
+@dataclass(frozen=True, kw_only=True)
+class LimitLine:
+    """A limit drawn in every panel of a faceted figure: a constant, or one value per sample
+    (a limit that changes with the slope); named in the legend unless ``label`` is empty."""
+
+    value: float | np.ndarray
+    label: str
+    color: str = "black"
+    linestyle: str = "--"
 
 
 def facet_groups(n: int, most: int = MAX_FACETS) -> list[list[int]]:
-    """The points of each panel of the faceted spike forces: one each up to ``most`` points,
-    else neighbouring points in ``most`` groups at most (as equal as they come)."""
+    """The points of each panel of a faceted figure: one each up to ``most`` points, else
+    neighbouring points in ``most`` groups at most (as equal as they come)."""
     if n <= most:
         return [[i] for i in range(n)]
     return [list(group) for group in np.array_split(np.arange(n), most)]
 
 
-def _spike_force_facets(t, trajectory, summary, scenario, title: str
-                        ) -> tuple[Figure, list[Axes]]:
-    """The spike forces, one panel per point (or group of points), shared axes."""
-    forces = np.asarray(trajectory["spike_force"], dtype=float).reshape(len(t), -1)
-    n = forces.shape[1]
-    groups = facet_groups(n)
-    colors = _colors(n)
+def value_span(values: np.ndarray, limits: Sequence[LimitLine], extra: Sequence[float] = (),
+               margin: float = MARGIN) -> tuple[float, float]:
+    """The value axis of a faceted figure: from 0 or the least value to the largest, over the
+    data, the finite limit lines and ``extra`` values, widened by ``margin`` of the range."""
+    finite = [np.asarray(values, dtype=float).ravel()]
+    finite += [np.atleast_1d(np.asarray(limit.value, dtype=float)) for limit in limits]
+    finite.append(np.asarray(extra, dtype=float))
+    every = np.concatenate(finite)
+    every = every[np.isfinite(every)]
+    low = min(0.0, float(every.min(initial=0.0)))
+    high = max(0.0, float(every.max(initial=0.0)))
+    pad = margin * (high - low) or 1.0
+    return (low - pad if low < 0 else low), high + pad
+
+
+def _facets(t: np.ndarray, values: np.ndarray, symbol: str, first: int,
+            limits: Sequence[LimitLine], heading: str, extra: Sequence[float] = ()
+            ) -> tuple[Figure, list[Axes]]:
+    """``values`` (T, K), one panel per column (or group of neighbouring columns, see
+    :func:`facet_groups`) named ``symbol_{first + k}``, on shared axes that hold the data,
+    the ``limits`` (drawn in every panel, named in a legend above) and ``extra``."""
+    count = values.shape[1]
+    groups = facet_groups(count)
+    colors = _colors(count)
     figure = Figure(figsize=(SIZE[0], 1.3 + FACET_HEIGHT * len(groups)), dpi=DPI,
                     layout="constrained")
     panels = list(np.atleast_1d(figure.subplots(len(groups), 1, sharex=True, sharey=True)))
-    limit = scenario.transition.spike_force_max
     for axes, group in zip(panels, groups, strict=True):
-        for i in group:
-            axes.plot(t, forces[:, i], color=colors[i], linewidth=0.8, label=f"$x_{{{i}}}$")
-        axes.axhline(limit, color="black", linestyle="--", linewidth=0.8)
-        name = f"$x_{{{group[0]}}}$" if len(group) == 1 else \
-            f"$x_{{{group[0]}}}$–$x_{{{group[-1]}}}$"
+        for k in group:
+            axes.plot(t, values[:, k], color=colors[k], linewidth=0.8,
+                      label=f"${symbol}_{{{k + first}}}$")
+        for limit in limits:
+            if np.ndim(limit.value) == 0:
+                if math.isfinite(limit.value):
+                    axes.axhline(limit.value, color=limit.color, linestyle=limit.linestyle,
+                                 linewidth=0.8, label=limit.label or "_nolegend_")
+            else:
+                axes.step(t, limit.value, where="post", color=limit.color,
+                          linestyle=limit.linestyle, linewidth=0.8,
+                          label=limit.label or "_nolegend_")
+        name = f"${symbol}_{{{group[0] + first}}}$" if len(group) == 1 else \
+            f"${symbol}_{{{group[0] + first}}}$–${symbol}_{{{group[-1] + first}}}$"
         axes.set_ylabel(name, rotation=0, ha="right", va="center", fontsize=9)
         axes.tick_params(labelsize=7)
-        axes.set_ylim(bottom=min(0.0, float(np.nanmin(forces, initial=0.0))))
-    panels[0].annotate(f"F_Z,max = {limit:g} N (dashed)", (1.0, 1.0),
-                       xycoords="axes fraction", xytext=(-4, 2), textcoords="offset points",
-                       ha="right", va="bottom", fontsize=8)
-    figure.suptitle(f"{title}: spike forces F_Z,i [N] of each point, max "
-                    f"{summary.get('max_spike_force', float('nan')):.1f} N", fontsize=10)
+    panels[0].set_ylim(*value_span(values, limits, extra))  # shared by every panel
+    if limits:
+        handles, labels = panels[0].get_legend_handles_labels()
+        named = [(h, label) for h, label in zip(handles, labels, strict=True)
+                 if label in {limit.label for limit in limits if limit.label}]
+        panels[0].legend([h for h, _ in named], [label for _, label in named],
+                         loc="lower right", bbox_to_anchor=(1.0, 1.0), ncols=len(named),
+                         fontsize=8, frameon=False, borderaxespad=0.1)
+    figure.suptitle(heading, fontsize=10)
     return figure, panels
 
 
-def _actuator_forces(axes: Axes, t, trajectory, summary, scenario) -> None:
-    _lines(axes, t, trajectory["actuator_force"], "u", 1)
+def ground_force_limits(scenario: Scenario, slope_deg: np.ndarray) -> list[LimitLine]:
+    """The limits the ground force of a point meets: F_Z,max on spikes; on a friction ground
+    the static limits of the slope at each sample, +mu_sb m g cos(alpha) (the most a resting
+    point holds against sliding back) and -mu_sf m g cos(alpha) (the most it holds against
+    sliding forward), each where it is finite and not 0."""
+    if not on_friction(scenario):
+        limit = scenario.transition.spike_force_max
+        return [LimitLine(value=limit, label=f"F_Z,max = {limit:g} N")]
+    ground, worm = scenario.ground, scenario.worm
+    normal = worm.mass * scenario.ramp.gravity * np.cos(np.radians(
+        np.asarray(slope_deg, dtype=float).reshape(-1)))
+    backward = ground.mu_backward if ground.mu_static_backward is None \
+        else ground.mu_static_backward
+    forward = ground.mu_forward if ground.mu_static_forward is None \
+        else ground.mu_static_forward
+    limits = []
+    if math.isfinite(backward) and backward > 0:
+        limits.append(LimitLine(value=backward * normal,
+                                label=f"holding limit μ_sb m g cos α (μ_sb = {backward:g})"))
+    if math.isfinite(forward) and forward > 0:
+        limits.append(LimitLine(value=-forward * normal, linestyle=":",
+                                label=f"−μ_sf m g cos α (μ_sf = {forward:g})"))
+    return limits
+
+
+def ground_force_name(scenario: Scenario) -> str:
+    """What the ground force of a point is called: the spike force F_Z on spikes, the holding
+    (friction) force on a friction ground."""
+    return "holding (friction) force" if on_friction(scenario) else "spike force F_Z"
+
+
+def _spike_forces(t, trajectory, summary, scenario, title: str) -> tuple[Figure, list[Axes]]:
+    forces = np.asarray(trajectory["spike_force"], dtype=float).reshape(len(t), -1)
+    peak = summary.get("max_spike_force", float("nan"))
+    if on_friction(scenario):
+        heading = (f"{title}: holding (friction) forces R_i [N] of each point, > 0 against "
+                   f"sliding back; max {peak:.1f} N")
+    else:
+        heading = f"{title}: spike forces F_Z,i [N] of each point, max {peak:.1f} N"
+    return _facets(t, forces, "x", 0, ground_force_limits(scenario, trajectory["slope_deg"]),
+                   heading, extra=[peak])
+
+
+def _actuator_forces(t, trajectory, summary, scenario, title: str
+                     ) -> tuple[Figure, list[Axes]]:
+    forces = np.asarray(trajectory["actuator_force"], dtype=float).reshape(len(t), -1)
     tp = scenario.transition
-    for sign in (1.0, -1.0):
-        axes.axhline(sign * tp.actuator_force_max, color="black", linestyle="--", linewidth=1.0)
-        if tp.actuator_limit is not None:
-            axes.axhline(sign * tp.actuator_saturation, color="tab:red", linestyle=":",
-                         linewidth=1.0)
-    label = f"u_max = {tp.actuator_force_max:g} N"
+    limits = [LimitLine(value=sign * tp.actuator_force_max, label=label)
+              for sign, label in ((1.0, f"±u_max = ±{tp.actuator_force_max:g} N"), (-1.0, ""))]
     if tp.actuator_limit is not None:
-        label += f", saturation {tp.actuator_limit:g} u_max = {tp.actuator_saturation:g} N"
-    axes.annotate(label, (t[0], tp.actuator_force_max), xytext=(4, 3),
-                  textcoords="offset points", fontsize=8)
-    axes.set_ylabel("actuator force u_j [N]")
-    axes.set_title("actuator forces, max |u| "
-                   f"{summary.get('max_abs_actuator_force', float('nan')):.1f} N")
+        limits += [LimitLine(value=sign * tp.actuator_saturation, label=label,
+                             color="tab:purple", linestyle=":")
+                   for sign, label in ((1.0, f"saturation ±{tp.actuator_limit:g} u_max"),
+                                       (-1.0, ""))]
+    peak = summary.get("max_abs_actuator_force", float("nan"))
+    return _facets(t, forces, "u", 1, limits,
+                   f"{title}: actuator forces u_j [N] of each link, max |u| {peak:.1f} N",
+                   extra=[peak, -peak])
 
 
 # --- the planar body -------------------------------------------------------------------------
 
 def _planar_figures(t: np.ndarray, trajectory: dict[str, np.ndarray], summary: dict[str, Any],
-                    scenario: Scenario, title: str, out: Path) -> list[Path]:
-    """Write :data:`PLANAR_FIGURES`; returns their paths."""
+                    scenario: Scenario, title: str) -> dict[str, Figure]:
+    """:data:`PLANAR_FIGURES`, drawn: file name to Figure."""
     drawers = (_planar_path, _planar_curvature, _planar_speed)
-    paths = []
+    figures = {}
     for name, draw in zip(PLANAR_FIGURES, drawers, strict=True):
         figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
         axes = figure.add_subplot()
-        draw(figure, axes, t, trajectory, summary, scenario)
-        axes.set_title(f"{title}: {axes.get_title()}", fontsize=10)
+        heading = draw(figure, axes, t, trajectory, summary, scenario)
+        figure.suptitle(f"{title}: {heading}", fontsize=10)
         FigureCanvasAgg(figure)
-        path = out / name
-        atomic_write(path, lambda f, figure=figure: figure.savefig(f, format="png"))
-        paths.append(path)
-    return paths
+        figures[name] = figure
+    return figures
 
 
 def outline_times(t: np.ndarray, count: int = OUTLINES) -> np.ndarray:
@@ -299,7 +436,21 @@ def outline_times(t: np.ndarray, count: int = OUTLINES) -> np.ndarray:
     return np.unique(np.searchsorted(t, np.linspace(t[0], t[-1], count)).clip(0, len(t) - 1))
 
 
-def _planar_path(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> None:
+#: How the figures and the console name the lateral direction's sign.
+ACROSS_SIGN = "> 0: to the left of the initial heading"
+
+
+def plane_axis_labels(scenario: Scenario) -> tuple[str, str]:
+    """The names of the ramp plane's x and y axes: x points up the slope (on a level plane,
+    which has no up, it is just x), y across it."""
+    ramp = scenario.ramp
+    if ramp.slope_deg == 0 and not ramp.changes:
+        return "x [m] (level plane)", "y [m]"
+    slope = f"the {ramp.slope_deg:g}° slope" if not ramp.changes else "the slope"
+    return f"x [m] (up {slope})", f"y [m] (across {slope})"
+
+
+def _planar_path(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> str:
     x = np.asarray(trajectory["x"], dtype=float).reshape(len(t), scenario.worm.n, 2)
     com = centre_of_mass(x)
     rows = outline_times(t)
@@ -312,21 +463,29 @@ def _planar_path(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -
               label="head $x_0$")
     axes.plot(com[:, 0], com[:, 1], color="black", linewidth=1.4, label="centre of mass")
     axes.set_aspect("equal", adjustable="datalim")
-    axes.set_xlabel("x (up the slope) [m]")
-    axes.set_ylabel("y (across) [m]")
+    xlabel, ylabel = plane_axis_labels(scenario)
+    axes.set_xlabel(xlabel)
+    axes.set_ylabel(ylabel)
     axes.grid(True, alpha=0.3)
     axes.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False)
-    axes.set_title(f"path, {summary.get('mean_distance', float('nan')):.3f} m forward, "
-                   f"{summary.get('lateral_distance', float('nan')):.3f} m across")
+    return (f"path, {summary.get('mean_distance', float('nan')):.3f} m forward, "
+            f"{summary.get('lateral_distance', float('nan')):.3f} m across\n"
+            f"(along the initial heading and across it, {ACROSS_SIGN})")
 
 
-def _planar_curvature(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> None:
+#: The format of the largest curvature in the curvature figure's title: enough digits to
+#: name the colour bar's ends.
+CURVATURE_FORMAT = ".3g"
+
+
+def _planar_curvature(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> str:
     worm = scenario.worm
     theta = np.asarray(trajectory["bending_angle"], dtype=float).reshape(len(t), worm.n - 2)
     curvature = theta / worm.rest_length
     s = np.arange(1, worm.n - 1) / (worm.n - 1)
     ds = 1.0 / (worm.n - 1)
-    limit = float(np.nanmax(np.abs(curvature), initial=0.0)) or 1.0
+    peak = float(np.nanmax(np.abs(curvature), initial=0.0))
+    limit = peak or 1.0  # a straight body: a colour bar of +-1 1/m around its zeros
     image = axes.imshow(curvature.T, aspect="auto", origin="lower", cmap="RdBu_r",
                         vmin=-limit, vmax=limit, interpolation="nearest",
                         extent=(float(t[0]), float(t[-1]), s[0] - ds / 2, s[-1] + ds / 2))
@@ -336,7 +495,8 @@ def _planar_curvature(figure: Figure, axes: Axes, t, trajectory, summary, scenar
     axes.set_ylim(0.0, 1.0)
     axes.set_xlabel("time t [s]")
     axes.set_ylabel("arc coordinate s = i/(N-1)\n(0 head, 1 tail)")
-    axes.set_title(f"curvature along the body, max |κ| {limit:.1f} 1/m")
+    return (f"curvature along the body, max |κ| {peak:{CURVATURE_FORMAT}} 1/m "
+            + ("(the colour bar's ends)" if peak else "(the body stays straight)"))
 
 
 def com_speeds(t: np.ndarray, x: np.ndarray, v: np.ndarray, period: float
@@ -356,13 +516,14 @@ def com_speeds(t: np.ndarray, x: np.ndarray, v: np.ndarray, period: float
     return sampled, averaged
 
 
-def _planar_speed(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> None:
+def _planar_speed(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> str:
     n = scenario.worm.n
     x = np.asarray(trajectory["x"], dtype=float).reshape(len(t), n, 2)
     v = np.asarray(trajectory["v"], dtype=float).reshape(len(t), n, 2)
     period = 1.0 / planar_frequency(scenario)
     sampled, averaged = com_speeds(t, x, v, period)
-    for k, (name, colour) in enumerate((("forward", "tab:blue"), ("lateral", "tab:orange"))):
+    for k, (name, colour) in enumerate((("forward", "tab:blue"),
+                                        ("lateral (> 0 to the left)", "tab:orange"))):
         axes.plot(t, sampled[:, k], color=colour, linewidth=0.6, alpha=0.45,
                   label=f"{name}, sampled")
         axes.plot(t, averaged[:, k], color=colour, linewidth=1.6,
@@ -379,5 +540,6 @@ def _planar_speed(figure: Figure, axes: Axes, t, trajectory, summary, scenario) 
     axes.grid(True, alpha=0.3)
     axes.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False)
     lateral = summary.get("lateral_speed", float("nan"))
-    axes.set_title(f"speed of the centre of mass, {speed if speed is not None else math.nan:.4f}"
-                   f" m/s forward, {lateral:.4f} across")
+    forward = speed if speed is not None else math.nan
+    return (f"speed of the centre of mass, {forward:.4f} m/s forward, {lateral:.4f} m/s "
+            f"across\n({ACROSS_SIGN})")
