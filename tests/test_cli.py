@@ -137,3 +137,18 @@ def test_the_stream_folder_is_named_as_the_results_layer_names_it() -> None:
     from mjworm.sim import results
 
     assert cli.STREAM_NAME == results.STREAM_NAME
+
+
+@pytest.mark.parametrize("name", ["run", "render"])
+def test_camera_help_names_every_camera(name: str, capsys: pytest.CaptureFixture) -> None:
+    """--camera's help names the cameras of both bodies' models (the planar body's top too)."""
+    from mjworm.sim.scenario import load
+    from mjworm.viz.video import camera_names
+
+    assert cli.main([name, "--help"]) == 0
+    words = " ".join(capsys.readouterr().out.split())
+    help_text = words[words.rindex("--camera"):]  # the option, not the usage line
+    help_text = help_text[:help_text.index("--speed")]
+    for task in ("example1", "elastica_snake"):
+        for camera in camera_names(load(task)):
+            assert f" {camera}" in help_text, (task, camera, help_text)

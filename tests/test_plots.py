@@ -65,6 +65,22 @@ def test_plot_command_redraws_a_run(short_run, tmp_path, capsys):
     assert err.startswith("mjworm: error: ") and "summary.json" in err
 
 
+def test_plot_command_keeps_existing_figures_without_force(short_run, tmp_path, capsys):
+    """Re-drawing in place, as ``run`` refuses to overwrite: the first figure there named."""
+    run = tmp_path / "run"
+    results.write_outputs(short_run, run)
+    assert cli.main(["plot", str(run)]) == 0
+    capsys.readouterr()
+    first = run / plots.FIGURES[0]
+    first.write_bytes(b"kept")
+    assert cli.main(["plot", str(run)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mjworm: error: ") and str(first) in err and "--force" in err
+    assert first.read_bytes() == b"kept"
+    assert cli.main(["plot", str(run), "--force"]) == 0
+    assert first.read_bytes()[:8] == PNG_SIGNATURE
+
+
 def test_replot_names_a_missing_file(tmp_path):
     with pytest.raises(FileNotFoundError, match="summary.json"):
         plots.plot_saved(tmp_path)
