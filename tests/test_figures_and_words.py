@@ -281,7 +281,7 @@ def test_the_console_summary_follows_the_run(task_runs, task):
     elif sc.ground.model == "spikes":
         assert "max spike force F_Z" in text and "holding" not in text
     else:
-        assert "spike" not in text.lower() and "max holding (friction) force" in text
+        assert "spike" not in text.lower() and "max holding force" in text
     if sc.worm.body == "line":
         assert ("gain" in text) == sc.controller.enabled
 

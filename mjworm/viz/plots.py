@@ -136,7 +136,7 @@ def draw_figures(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
         figure, panels = draw(t, trajectory, summary, scenario, title)
         FigureCanvasAgg(figure)
         for axes in panels:
-            _mark_slope_changes(axes, slope_changes)
+            _mark_slope_changes(axes, slope_changes, named=axes is panels[-1])
             axes.set_xlim(t[0], t[-1])
             axes.grid(True, alpha=0.3)
         panels[-1].set_xlabel("time t [s]")
@@ -157,12 +157,15 @@ def on_friction(scenario: Scenario) -> bool:
     return scenario.ground.model != "spikes"
 
 
-def _mark_slope_changes(axes: Axes, changes: Sequence[dict]) -> None:
+def _mark_slope_changes(axes: Axes, changes: Sequence[dict], named: bool = True) -> None:
+    """A red line at each slope change, with the new slope written beside it if ``named``
+    (the bottom panel of a stack only)."""
     for change in changes:
         axes.axvline(change["t"], color=SLOPE_COLOR, linewidth=1.2)
-        axes.annotate(f"{change['slope_deg']:g}°", (change["t"], 0.0),
-                      xycoords=("data", "axes fraction"), xytext=(3, 4),
-                      textcoords="offset points", color=SLOPE_COLOR, fontsize=8)
+        if named:
+            axes.annotate(f"{change['slope_deg']:g}°", (change["t"], 0.0),
+                          xycoords=("data", "axes fraction"), xytext=(3, 4),
+                          textcoords="offset points", color=SLOPE_COLOR, fontsize=8)
 
 
 def _lines(axes: Axes, t: np.ndarray, values: np.ndarray, symbol: str, first: int) -> None:
@@ -233,9 +236,9 @@ def _gait_frequency(t, trajectory, summary, scenario, title: str) -> tuple[Figur
     gait.set_ylim(0.5, n - 0.5)
     gait.set_yticks(range(1, n))
     low, high = period_envelope(frequency)
-    freq.fill_between(t, low, high, step="post", color="tab:blue", alpha=0.2, linewidth=0,
+    freq.fill_between(t, low, high, step="post", color="tab:blue", alpha=0.3, linewidth=0,
                       label="range of f over neighbouring periods")
-    freq.step(t, frequency, where="post", color="tab:blue", linewidth=0.7, alpha=0.8,
+    freq.step(t, frequency, where="post", color="tab:blue", linewidth=0.5, alpha=0.6,
               label="f")
     top = float(np.nanmax(frequency, initial=0.0))
     if scenario.gait.reference == "wave":
@@ -314,11 +317,12 @@ def value_span(values: np.ndarray, limits: Sequence[LimitLine], extra: Sequence[
 
 
 def _facets(t: np.ndarray, values: np.ndarray, symbol: str, first: int,
-            limits: Sequence[LimitLine], heading: str, extra: Sequence[float] = ()
-            ) -> tuple[Figure, list[Axes]]:
+            limits: Sequence[LimitLine], heading: str, extra: Sequence[float] = (),
+            exceeds: float | None = None) -> tuple[Figure, list[Axes]]:
     """``values`` (T, K), one panel per column (or group of neighbouring columns, see
     :func:`facet_groups`) named ``symbol_{first + k}``, on shared axes that hold the data,
-    the ``limits`` (drawn in every panel, named in a legend above) and ``extra``."""
+    the ``limits`` (drawn in every panel, named in a legend above) and ``extra``. A panel
+    whose largest magnitude passes ``exceeds`` marks it, with its value."""
     count = values.shape[1]
     groups = facet_groups(count)
     colors = _colors(count)
@@ -338,6 +342,8 @@ def _facets(t: np.ndarray, values: np.ndarray, symbol: str, first: int,
                 axes.step(t, limit.value, where="post", color=limit.color,
                           linestyle=limit.linestyle, linewidth=0.8,
                           label=limit.label or "_nolegend_")
+        if exceeds is not None:
+            _mark_peak(axes, t, values[:, group], exceeds, t[0] + 0.5 * (t[-1] - t[0]))
         name = f"${symbol}_{{{group[0] + first}}}$" if len(group) == 1 else \
             f"${symbol}_{{{group[0] + first}}}$–${symbol}_{{{group[-1] + first}}}$"
         axes.set_ylabel(name, rotation=0, ha="right", va="center", fontsize=9)
@@ -352,6 +358,22 @@ def _facets(t: np.ndarray, values: np.ndarray, symbol: str, first: int,
                          fontsize=8, frameon=False, borderaxespad=0.1)
     figure.suptitle(heading, fontsize=10)
     return figure, panels
+
+
+def _mark_peak(axes: Axes, t: np.ndarray, values: np.ndarray, limit: float,
+               middle: float) -> None:
+    """Mark the largest magnitude of ``values`` (T, K) with a triangle and its value if it
+    passes ``limit`` (the value written on the side of the panel's middle)."""
+    magnitude = np.abs(np.nan_to_num(values, nan=0.0))
+    row, column = np.unravel_index(int(np.argmax(magnitude)), magnitude.shape)
+    if not magnitude[row, column] > limit:
+        return
+    when, value = float(t[row]), float(values[row, column])
+    axes.plot([when], [value], marker="v" if value > 0 else "^", color="black", markersize=5,
+              linestyle="none", label="_nolegend_")
+    axes.annotate(f"{value:.1f}", (when, value), xytext=(-5 if when > middle else 5, 0),
+                  textcoords="offset points", ha="right" if when > middle else "left",
+                  va="center", fontsize=7)
 
 
 def ground_force_limits(scenario: Scenario, slope_deg: np.ndarray) -> list[LimitLine]:
@@ -381,8 +403,8 @@ def ground_force_limits(scenario: Scenario, slope_deg: np.ndarray) -> list[Limit
 
 def ground_force_name(scenario: Scenario) -> str:
     """What the ground force of a point is called: the spike force F_Z on spikes, the holding
-    (friction) force on a friction ground."""
-    return "holding (friction) force" if on_friction(scenario) else "spike force F_Z"
+    force (the ground's friction) on a friction ground."""
+    return "holding force" if on_friction(scenario) else "spike force F_Z"
 
 
 def _spike_forces(t, trajectory, summary, scenario, title: str) -> tuple[Figure, list[Axes]]:
@@ -394,7 +416,8 @@ def _spike_forces(t, trajectory, summary, scenario, title: str) -> tuple[Figure,
     else:
         heading = f"{title}: spike forces F_Z,i [N] of each point, max {peak:.1f} N"
     return _facets(t, forces, "x", 0, ground_force_limits(scenario, trajectory["slope_deg"]),
-                   heading, extra=[peak])
+                   heading, extra=[peak],
+                   exceeds=None if on_friction(scenario) else scenario.transition.spike_force_max)
 
 
 def _actuator_forces(t, trajectory, summary, scenario, title: str
@@ -411,7 +434,7 @@ def _actuator_forces(t, trajectory, summary, scenario, title: str
     peak = summary.get("max_abs_actuator_force", float("nan"))
     return _facets(t, forces, "u", 1, limits,
                    f"{title}: actuator forces u_j [N] of each link, max |u| {peak:.1f} N",
-                   extra=[peak, -peak])
+                   extra=[peak, -peak], exceeds=tp.actuator_force_max)
 
 
 # --- the planar body -------------------------------------------------------------------------
