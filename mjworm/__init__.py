@@ -18,6 +18,8 @@ from importlib import import_module as _import_module  # noqa: E402
 from typing import TYPE_CHECKING  # noqa: E402
 
 from mjworm._gymnasium import register_envs_when_imported as _register_gym_ids  # noqa: E402
+from mjworm._on_import import bundled_ffmpeg_unless_found as _bundled_ffmpeg  # noqa: E402
+from mjworm._on_import import call_when_imported as _call_when_imported  # noqa: E402
 from mjworm.errors import ParameterError  # noqa: E402
 
 __version__ = "0.1.0"
@@ -63,6 +65,9 @@ def __dir__() -> list[str]:
 
 
 _register_gym_ids()  # mjworm/WormGait-v0, ...: at once, or when gymnasium is imported
+# mediapy.read_video on the videos mjworm writes works without a system ffmpeg: at once, or
+# when mediapy is imported (docs/video.md)
+_call_when_imported("mediapy", _bundled_ffmpeg)
 
 __all__ = [
     "ControllerParams",

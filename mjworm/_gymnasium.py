@@ -15,10 +15,7 @@ start, and have ``-v0`` only.
 
 from __future__ import annotations
 
-import importlib.abc
-import importlib.machinery
-import sys
-from types import ModuleType
+from mjworm._on_import import call_when_imported
 
 #: The worm domain's tasks (``mjworm.suite.TASKS_BY_DOMAIN["worm"]``; tests/test_gym.py
 #: checks the two agree).
@@ -76,40 +73,4 @@ REGISTRY_MODULE = "gymnasium.envs.registration"
 
 def register_envs_when_imported() -> None:
     """Register the ids now if gymnasium is imported, else as soon as it is."""
-    if REGISTRY_MODULE in sys.modules:
-        register_envs()
-    elif not any(isinstance(finder, _RegisterOnImport) for finder in sys.meta_path):
-        sys.meta_path.insert(0, _RegisterOnImport())
-
-
-class _RegisterOnImport(importlib.abc.MetaPathFinder):
-    """Finds gymnasium's registry module with the other finders and registers the ids right
-    after it has run; then leaves ``sys.meta_path``."""
-
-    def find_spec(self, name: str, path=None, target=None) -> importlib.machinery.ModuleSpec | None:
-        if name != REGISTRY_MODULE:
-            return None
-        sys.meta_path.remove(self)
-        for finder in sys.meta_path:
-            spec = finder.find_spec(name, path, target) if hasattr(finder, "find_spec") else None
-            if spec is not None and spec.loader is not None:
-                spec.loader = _ThenRegister(spec.loader)
-                return spec
-        return None
-
-
-class _ThenRegister(importlib.abc.Loader):
-    """A module's own loader, and :func:`register_envs` once the module has run."""
-
-    def __init__(self, loader: importlib.abc.Loader) -> None:
-        self.loader = loader
-
-    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType | None:
-        return self.loader.create_module(spec)
-
-    def exec_module(self, module: ModuleType) -> None:
-        self.loader.exec_module(module)
-        register_envs()
-
-    def __getattr__(self, name: str):  # get_source, get_filename, ...: the module's loader's
-        return getattr(self.loader, name)
+    call_when_imported(REGISTRY_MODULE, register_envs)
