@@ -66,6 +66,19 @@ def test_readme_links_every_page():
     assert {p.resolve() for p in pages} <= linked, "a docs page is not linked from README.md"
 
 
+def test_index_lists_the_pages_the_readme_does():
+    """The overview's table of pages and the README's list name the same pages (the README
+    also links the overview itself and the API reference, which the overview is and links)."""
+    def pages(text: str) -> set[str]:
+        return {Path(link).name for link in relative_links(text) if link.endswith(".md")}
+
+    readme = README.read_text(encoding="utf-8")
+    listed = readme[readme.index("## Documentation"):]
+    index = (DOCS / "index.md").read_text(encoding="utf-8")
+    table = index[index.index("## Pages"):index.index("## Quick start")]
+    assert pages(listed) - {"index.md"} == pages(table)
+
+
 def test_link_parser_finds_and_skips():
     text = ("[a](docs/a.md) ![p](docs/p.png \"t\") [web](https://x.org/y.md) [s](#top) "
             "`[c](code.md)`\n```\n[f](fenced.md)\n```\n[r]: docs/r.md#x\n")
