@@ -14,13 +14,14 @@ from mjworm.studies import gaits
 from tests.test_docs import DOCS, README, agrees
 
 
-def readme_row(label: str) -> str:
-    """The mjworm cell of the README's reproduction table in the row of ``label``."""
-    for line in README.read_text(encoding="utf-8").splitlines():
+def readme_row(label: str, page=README) -> str:
+    """The mjworm cell of the reproduction table (the README's, or ``page``'s) in the row of
+    ``label``."""
+    for line in page.read_text(encoding="utf-8").splitlines():
         cells = [cell.strip() for cell in re.split(r"(?<!\\)\|", line.strip().strip("|"))]
         if cells and cells[0] == label:
             return cells[2]
-    raise AssertionError(f"README.md has no table row {label!r}")
+    raise AssertionError(f"{page.name} has no table row {label!r}")
 
 
 def _summary(name: str) -> dict:
@@ -29,8 +30,12 @@ def _summary(name: str) -> dict:
     return result.summary
 
 
-def test_readme_quotes_example1():
-    cell = readme_row("Example 1")
+PAGES = pytest.mark.parametrize("page", [README, DOCS / "paper.md"], ids=lambda p: p.name)
+
+
+@PAGES
+def test_tables_quote_example1(page):
+    cell = readme_row("Example 1", page)
     distance, spike, actuator = re.fullmatch(
         r"([\d.]+) m; k in .*; ([\d.]+) N; ([\d.]+) N", cell).groups()
     summary = _summary("example1")
@@ -39,13 +44,18 @@ def test_readme_quotes_example1():
     assert agrees(actuator, summary["max_abs_actuator_force"])
 
 
-def test_readme_quotes_example4():
+@PAGES
+def test_tables_quote_example4(page):
     """The issue found 117.4 N quoted for 117.35 N."""
     actuator, spike = re.fullmatch(r"max \\\|u\\\| ([\d.]+) N; max F_Z ([\d.]+) N",
-                                   readme_row("Example 4")).groups()
+                                   readme_row("Example 4", page)).groups()
     summary = _summary("example4")
     assert agrees(actuator, summary["max_abs_actuator_force"])
     assert agrees(spike, summary["max_spike_force"]), (spike, summary["max_spike_force"])
+    if page.name == "paper.md":  # the text quotes it too
+        text = page.read_text(encoding="utf-8")
+        quoted = re.search(r"largest spike force is \*\*([\d.]+) N\*\*, still above", text)
+        assert quoted and agrees(quoted.group(1), summary["max_spike_force"])
 
 
 @pytest.mark.slow

@@ -251,22 +251,37 @@ def test_velocities_and_forces_have_one_panel_per_point(task_runs):
         assert len({axes.get_ylim() for axes in panels}) == 1, name
 
 
-def test_the_frequency_band_covers_neighbouring_periods():
-    f = np.array([0.5, 0.5, 0.2, 0.2, 0.2, 0.5, 0.3, 0.3])
-    low, high = plots.period_envelope(f)
-    np.testing.assert_array_equal(low, [0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.3, 0.3])
-    np.testing.assert_array_equal(high, [0.5] * 8)
-    assert all(lo <= v <= hi for lo, v, hi in zip(low, f, high, strict=True))
+def test_the_frequency_band_covers_a_period_either_side():
+    """Alternating periods give a band over both; a frequency held for many periods a band of
+    its own value, but within one period of a change."""
+    t = np.arange(0.0, 40.0, 0.01)
+    f = np.where(t < 10, np.where((t // 2) % 2 == 0, 0.5, 0.25), 1.0)
+    low, high = plots.period_envelope(t, f)
+    assert np.all(low <= f) and np.all(f <= high)
+    early = t < 6  # (0.25 Hz: a period of 4 s, which from 6 s on reaches the change)
+    assert np.all(low[early] == 0.25) and np.all(high[early] == 0.5)
+    held = t > 11.01  # a period (1 s) past the change to 1 Hz
+    assert np.all(low[held] == 1.0) and np.all(high[held] == 1.0)
+    assert np.all(low[(t > 10) & (t < 10.99)] < 1.0)
+    rng = np.random.default_rng(1)
+    values = rng.random(50)
+    first = rng.integers(0, 50, 200)
+    last = np.minimum(first + rng.integers(0, 50, 200), 49)
+    expected = [values[a:b + 1].min() for a, b in zip(first, last, strict=True)]
+    np.testing.assert_array_equal(plots._range_reduce(values, first, last, np.fmin), expected)
 
 
 def test_f_max_is_drawn_above_f(task_runs):
+    """f_max(a) dashed in black above f's range (solid blue), which holds f at every sample."""
     result = task_runs["example3"]
-    axes = draw(result)[
-        "gait_frequency.png"].axes[1]
+    axes = draw(result)["gait_frequency.png"].axes[1]
     lines = {line.get_label(): line for line in axes.get_lines()}
-    f_max, f = lines["f_max(a), eq. 12"], lines["f"]
+    f_max, f = lines["f_max(a), eq. 12"], lines["f: its range over a period either side"]
     assert f_max.get_zorder() > f.get_zorder()
     assert f_max.get_linestyle() != f.get_linestyle() and f_max.get_color() != f.get_color()
+    low = [line for line in axes.get_lines() if line.get_label() == "_nolegend_"][0]
+    frequency = result.trajectory["frequency"]
+    assert np.all(low.get_ydata() <= frequency) and np.all(frequency <= f.get_ydata())
 
 
 @pytest.mark.parametrize("task", list_tasks())

@@ -6,8 +6,10 @@ finished run from its ``summary.json`` and ``trajectory.npz``
 Every figure marks the slope changes with vertical red lines, and every axis holds its data
 and its limit lines. The figures, one file each:
 
-- ``gait_frequency.png``: the gait a(t) above, the frequency f(t) below with the range it
-  takes over neighbouring periods (shaded) and f_max(a(t)) of eq. 12 (Figs. 7a, 9a);
+- ``gait_frequency.png``: the gait a(t) above; below, the frequency f(t) as the range it
+  takes over a period either side (shaded between its least and largest value: f itself
+  would be a comb where it swings every period, and is one line where it is held), and
+  f_max(a(t)) of eq. 12 dashed on top (Figs. 7a, 9a);
 - ``gain_error.png``: gain k(t), and the error norm ||e(t)|| with the lambda tube (Fig. 5b);
 - ``positions.png``: positions x_i(t) (Fig. 5c);
 - ``velocities.png``: velocities v_i(t) (Fig. 6a), one panel per point;
@@ -196,20 +198,41 @@ def _f_max_curve(a: np.ndarray, slope_deg: np.ndarray, scenario: Scenario) -> np
     return curve
 
 
-def period_envelope(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The least and the largest of ``values`` (T,) over each run of equal values (a period
-    of the frequency, which changes only at period ends) and the runs just before and after
-    it: a band that shows a frequency swinging from period to period without its comb."""
-    values = np.asarray(values, dtype=float)
-    if values.size == 0:
-        return values.copy(), values.copy()
-    starts = np.flatnonzero(np.r_[True, values[1:] != values[:-1]])
-    level = values[starts]
-    before, after = np.r_[level[:1], level[:-1]], np.r_[level[1:], level[-1:]]
-    low = np.minimum(np.minimum(before, level), after)
-    high = np.maximum(np.maximum(before, level), after)
-    run = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(values)]))
-    return low[run], high[run]
+def period_envelope(t: np.ndarray, frequency: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Hz, the least and the largest frequency within one period either side of each sample
+    (1/f, or the time the frequency is held if shorter: the period ends where it changes): a
+    band that shows a frequency swinging from period to period without its comb, and that
+    stays on a frequency held for many periods."""
+    t = np.asarray(t, dtype=float)
+    f = np.asarray(frequency, dtype=float)
+    if f.size == 0:
+        return f.copy(), f.copy()
+    starts = np.flatnonzero(np.r_[True, f[1:] != f[:-1]])  # runs of one frequency
+    level = f[starts]
+    held = np.diff(np.r_[t[starts], t[-1]])  # s, how long each run lasts
+    run = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(f)]))
+    period = np.minimum(np.divide(1.0, f, out=np.full_like(f, np.inf), where=f > 0),
+                        held[run])
+    first = np.searchsorted(t[starts], t - period, side="right") - 1
+    last = np.searchsorted(t[starts], t + period, side="right") - 1
+    first, last = first.clip(0, len(level) - 1), last.clip(0, len(level) - 1)
+    return _range_reduce(level, first, last, np.fmin), _range_reduce(level, first, last, np.fmax)
+
+
+def _range_reduce(values: np.ndarray, first: np.ndarray, last: np.ndarray, op) -> np.ndarray:
+    """``op`` (np.fmin or np.fmax) over ``values[first[k]:last[k] + 1]`` for every k, from a
+    sparse table (levels of powers of two)."""
+    table = [values]
+    while 2 ** len(table) <= len(values):
+        step, below = 2 ** (len(table) - 1), table[-1]
+        table.append(op(below[:-step], below[step:]))
+    width = last - first + 1
+    level = np.floor(np.log2(width)).astype(int)
+    out = np.empty(len(first))
+    for k in np.unique(level):
+        rows = level == k
+        out[rows] = op(table[k][first[rows]], table[k][last[rows] - 2 ** k + 1])
+    return out
 
 
 def gait_axis_label(scenario: Scenario) -> str:
@@ -235,11 +258,14 @@ def _gait_frequency(t, trajectory, summary, scenario, title: str) -> tuple[Figur
     gait.set_ylabel(gait_axis_label(scenario))
     gait.set_ylim(0.5, n - 0.5)
     gait.set_yticks(range(1, n))
-    low, high = period_envelope(frequency)
+    low, high = period_envelope(t, frequency)
+    # f itself would be a comb where it swings every period: its least and largest value
+    # over a period either side instead (one line where it is held)
     freq.fill_between(t, low, high, step="post", color="tab:blue", alpha=0.3, linewidth=0,
-                      label="range of f over neighbouring periods")
-    freq.step(t, frequency, where="post", color="tab:blue", linewidth=0.5, alpha=0.6,
-              label="f")
+                      antialiased=False)  # (no seams between the steps)
+    freq.step(t, high, where="post", color="tab:blue", linewidth=0.9,
+              label="f: its range over a period either side")
+    freq.step(t, low, where="post", color="tab:blue", linewidth=0.9, label="_nolegend_")
     top = float(np.nanmax(frequency, initial=0.0))
     if scenario.gait.reference == "wave":
         f_max = _f_max_curve(a, trajectory["slope_deg"], scenario)
