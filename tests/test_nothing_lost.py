@@ -222,9 +222,9 @@ def test_a_long_trajectory_is_plotted_from_a_subset(finished, tmp_path, monkeypa
     drawn = []
     original = plots._positions
 
-    def spy(axes, t, trajectory, summary, scenario):
+    def spy(t, trajectory, summary, scenario, title):
         drawn.append(np.array(t))
-        return original(axes, t, trajectory, summary, scenario)
+        return original(t, trajectory, summary, scenario, title)
 
     monkeypatch.setattr(plots, "_positions", spy)
     monkeypatch.setattr(plots, "MAX_PLOT_SAMPLES", 7)
