@@ -257,7 +257,7 @@ def _gait_frequency(t, trajectory, summary, scenario, title: str) -> tuple[Figur
                   transform=gait.transAxes, ha="center", va="center", fontsize=9)
     gait.set_ylabel(gait_axis_label(scenario))
     gait.set_ylim(0.5, n - 0.5)
-    gait.set_yticks(range(1, n))
+    gait.set_yticks(range(1, n) if scenario.gait.reference == "wave" else [])
     low, high = period_envelope(t, frequency)
     # f itself would be a comb where it swings every period: its least and largest value
     # over a period either side instead (one line where it is held)
@@ -455,7 +455,8 @@ def _actuator_forces(t, trajectory, summary, scenario, title: str
     if tp.actuator_limit is not None:
         limits += [LimitLine(value=sign * tp.actuator_saturation, label=label,
                              color="tab:purple", linestyle=":")
-                   for sign, label in ((1.0, f"saturation ±{tp.actuator_limit:g} u_max"),
+                   for sign, label in ((1.0, f"saturation ±{tp.actuator_limit:g} u_max = "
+                                             f"±{tp.actuator_saturation:.4g} N"),
                                        (-1.0, ""))]
     peak = summary.get("max_abs_actuator_force", float("nan"))
     return _facets(t, forces, "u", 1, limits,
