@@ -212,3 +212,18 @@ def test_the_gait_study_refuses_what_it_cannot_measure(argv, words, capsys, tmp_
     assert len(err.strip().splitlines()) == 1, err
     assert all(word in err for word in words), err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("name", ["run", "render"])
+def test_camera_help_names_every_camera(name: str, capsys: pytest.CaptureFixture) -> None:
+    """--camera's help names the cameras of both bodies' models (the planar body's top too)."""
+    from mjworm.sim.scenario import load
+    from mjworm.viz.video import camera_names
+
+    assert cli.main([name, "--help"]) == 0
+    words = " ".join(capsys.readouterr().out.split())
+    help_text = words[words.rindex("--camera"):]  # the option, not the usage line
+    help_text = help_text[:help_text.index("--speed")]
+    for task in ("example1", "elastica_snake"):
+        for camera in camera_names(load(task)):
+            assert f" {camera}" in help_text, (task, camera, help_text)

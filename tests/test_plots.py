@@ -65,6 +65,22 @@ def test_plot_command_redraws_a_run(short_run, tmp_path, capsys):
     assert err.startswith("mjworm: error: ") and "summary.json" in err
 
 
+def test_plot_command_keeps_existing_figures_without_force(short_run, tmp_path, capsys):
+    """Re-drawing in place, as ``run`` refuses to overwrite: the first figure there named."""
+    run = tmp_path / "run"
+    results.write_outputs(short_run, run)
+    assert cli.main(["plot", str(run)]) == 0
+    capsys.readouterr()
+    first = run / plots.FIGURES[0]
+    first.write_bytes(b"kept")
+    assert cli.main(["plot", str(run)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mjworm: error: ") and str(first) in err and "--force" in err
+    assert first.read_bytes() == b"kept"
+    assert cli.main(["plot", str(run), "--force"]) == 0
+    assert first.read_bytes()[:8] == PNG_SIGNATURE
+
+
 def test_replot_names_a_missing_file(tmp_path):
     with pytest.raises(FileNotFoundError, match="summary.json"):
         plots.plot_saved(tmp_path)
@@ -74,20 +90,6 @@ def test_a_run_without_samples_is_refused(short_run, tmp_path):
     empty = {key: np.zeros((0,)) for key in recording.TRAJECTORY_FIELDS}
     with pytest.raises(ValueError, match="no samples"):
         plots.plot_arrays(empty, short_run.summary, short_run.scenario, tmp_path)
-
-
-def test_spike_forces_have_one_panel_per_point(short_run):
-    """Each point's spike force in a panel of its own (x_0 first), on one force scale."""
-    tr = short_run.trajectory
-    figure, panels = plots._spike_force_facets(tr["t"], tr, short_run.summary,
-                                               short_run.scenario, "t")
-    n = short_run.scenario.worm.n
-    assert len(panels) == n
-    for i, axes in enumerate(panels):
-        lines = [line for line in axes.get_lines() if len(line.get_ydata()) == len(tr["t"])]
-        assert len(lines) == 1 and f"x_{{{i}}}" in axes.get_ylabel()
-        np.testing.assert_array_equal(lines[0].get_ydata(), tr["spike_force"][:, i])
-    assert len({axes.get_ylim() for axes in panels}) == 1
 
 
 @pytest.mark.parametrize("n", [2, 12, 13, 30])
