@@ -91,3 +91,25 @@ def test_after_the_warm_up_a_whole_example_compiles_nothing(backend) -> None:
     assert len(result.summary["slope_changes"]) == 2 and len(result.summary["gait_changes"]) > 3
     assert clock.seconds == 0.0
     assert result.summary["compile_time_s"] == 0.0
+
+
+def test_compile_numbers_each_step_before_it_runs(capsys) -> None:
+    """``mjworm compile`` prints "kernel k of m" when a step starts (so a long compile is not
+    silent) and what it took when it ends: k counts 1..m, m is every scenario on the engine
+    plus the snake tasks' readings."""
+    assert cli.main(["compile", "--backend", "ode"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    steps = [line for line in lines if line.lstrip().startswith("kernel ")]
+    m = len(scenario.list_tasks()) + 1
+    assert [line.split()[1:4] for line in steps] == [[str(k), "of", str(m)]
+                                                    for k in range(1, m + 1)]
+    assert all(line.rstrip().endswith("s in all") for line in steps)
+    assert [line.split()[4] for line in steps[:-1]] == list(scenario.list_tasks())
+
+
+def test_compile_kernels_calls_starting_before_report() -> None:
+    calls: list[tuple] = []
+    warmup.compile_kernels(["ode"], names=["example1"],
+                           starting=lambda k, m, what: calls.append(("start", k, m)),
+                           report=lambda text: calls.append(("done", text.split()[0])))
+    assert calls == [("start", 1, 2), ("done", "compiled"), ("start", 2, 2), ("done", "compiled")]

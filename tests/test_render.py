@@ -284,6 +284,44 @@ def test_cli_render_writes_stills_and_a_video(clip_run, tmp_path, capsys) -> Non
     assert mediapy.read_video(video).shape == (11, 180, 320, 3)
 
 
+def test_cli_render_reports_frames_with_rate_and_time_left(clip_run, tmp_path, capsys,
+                                                         monkeypatch) -> None:
+    """``mjworm render`` counts its frames on stderr (here not a terminal: a line at every
+    interval, here each frame, and one at the end) with the rate and the time left; --quiet
+    prints nothing."""
+    from mjworm.sim import progress
+
+    monkeypatch.setattr(progress, "LOG_INTERVAL", 0.0)
+    results.write_outputs(clip_run, tmp_path / "run")
+    argv = ["render", str(tmp_path / "run"), str(tmp_path / "clip.mp4"), "--width", "64",
+            "--height", "36", "--fps", "10", "--speed", "1", "--end", "0.5"]
+    assert cli.main(argv) == 0
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split()[1] for line in lines] == [f"{k}/6" for k in (1, 2, 3, 4, 5, 6, 6)]
+    assert all(line.startswith("video: ") and "left" in line and "frames/s" in line
+               for line in lines)
+    assert cli.main([*argv, "--force", "--quiet"]) == 0
+    assert capsys.readouterr() == ("", "")
+
+
+def test_frames_bar_on_a_terminal_is_tqdm() -> None:
+    import io
+
+    from mjworm.sim import progress
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    stream = Terminal()
+    with progress.frames_bar(40, "video", stream) as bar:
+        assert isinstance(bar, progress.tqdm)
+        bar.update(40)
+        bar.refresh()
+    assert "40/40 frames" in stream.getvalue() and "left" in stream.getvalue()
+    assert isinstance(progress.frames_bar(4, "video", io.StringIO()), progress.LogProgress)
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["MISSING", "VIDEO"], "summary.json"),
     (["RUN", "VIDEO", "--width", "15"], "video.width = 15"),

@@ -20,12 +20,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    """Run each bundled scenario briefly on each engine; print what compiling took."""
+    """Run each bundled scenario briefly on each engine; print each step as it starts
+    (``kernel k of m``) and what compiling it took."""
     from mjworm.sim import warmup
 
     start = time.perf_counter()
-    report = None if args.quiet else (lambda text: print(text, flush=True))
-    seconds = warmup.compile_kernels(args.backend or BACKENDS, report=report)
+    report = starting = None
+    if not args.quiet:  # "kernel k of m  NAME [ENGINE]" before each step, its times after it
+        def starting(k: int, count: int, what: str) -> None:
+            print(f"  kernel {k:>{len(str(count))}} of {count}  {what}  ", end="", flush=True)
+
+        def report(text: str) -> None:
+            print(text, flush=True)
+    seconds = warmup.compile_kernels(args.backend or BACKENDS, report=report,
+                                     starting=starting)
     if not args.quiet:
         print(f"mjworm compile: kernels compiled in {seconds:.1f} s "
               f"({time.perf_counter() - start:.1f} s in all); cached for every later run")

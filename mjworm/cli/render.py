@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mjworm.cli.options import add_video, check_writable_file, path_argument
+from mjworm.cli.options import add_quiet, add_video, check_writable_file, path_argument
 from mjworm.errors import UsageError
 
 NAME = "render"
@@ -13,7 +13,8 @@ HELP = "render a finished run to a video (or stills)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``RUN_DIR [VIDEO] [--still T PNG] [--start S] [--end S]`` and the video options."""
+    """``RUN_DIR [VIDEO] [--still T PNG] [--start S] [--end S] [--quiet]`` and the video
+    options."""
     parser.add_argument("run_dir", type=Path, help="folder with summary.json, trajectory.npz")
     parser.add_argument("video", type=path_argument, nargs="?",
                         help="video file to write (.mp4, .mkv, .mov, .avi or .gif)")
@@ -25,10 +26,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--end", type=float, default=None,
                         help="last simulated time shown, s (default: the end of the run)")
     parser.add_argument("--force", action="store_true", help="replace existing files")
+    add_quiet(parser)
 
 
 def main(args: argparse.Namespace) -> int:
-    """Render the run folder: the stills, then the video; print what was written."""
+    """Render the run folder: the stills, then the video (its progress on stderr); print
+    what was written (nothing with --quiet)."""
     from mjworm.viz import video
 
     if args.video is None and not args.still:
@@ -49,12 +52,15 @@ def main(args: argparse.Namespace) -> int:
         video.check_renderer(result.scenario, options)
         label = f"{result.scenario.name} [{result.backend}]"
         for t, png in args.still:
-            print(video.save_frame(result.scenario, result.trajectory, float(t), png, options,
-                                   label=label))
+            saved = video.save_frame(result.scenario, result.trajectory, float(t), png, options,
+                                     label=label)
+            if not args.quiet:
+                print(saved)
         if args.video is not None:
             stats = video.write_video(result.scenario, result.trajectory, args.video, options,
-                                      label=label)
-            print(f"{args.video} ({stats})")
+                                      label=label, progress=not args.quiet)
+            if not args.quiet:
+                print(f"{args.video} ({stats})")
     except (FileNotFoundError, ValueError) as exc:  # a missing file, a bad option or time
         raise UsageError(str(exc)) from None
     return 0

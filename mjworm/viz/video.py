@@ -63,7 +63,7 @@ from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.engines.mujoco.planar import planar_scene_spec
 from mjworm.errors import ParameterError
-from mjworm.sim.progress import progress_bar
+from mjworm.sim.progress import frames_bar
 from mjworm.sim.results import RunResult, read_run
 
 #: The built-in camera: level with the world, following the worm's centre from the side.
@@ -815,16 +815,16 @@ def write_video(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
     frames = 0
     start = time.perf_counter()
     bar = None
-    if progress:
-        bar = progress_bar(last - first, "video", "s")
+    if progress:  # frames done, rate and time left on stderr
+        bar = frames_bar(frame_count(first, last, options.fps, speed), "video")
     try:
         with mediapy.VideoWriter(path, shape=(options.height, options.width), fps=options.fps,
                                  codec=codec, ffmpeg_args=ffmpeg_args) as writer:
-            for t, image in iter_frames(scenario, trajectory, options, label=label):
+            for _, image in iter_frames(scenario, trajectory, options, label=label):
                 writer.add_image(image)
                 frames += 1
                 if bar is not None:
-                    bar.update(t - first - bar.n)
+                    bar.update(1)
     finally:
         if bar is not None:
             bar.close()
