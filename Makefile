@@ -1,6 +1,6 @@
 # The two commands a newcomer needs: `make example` (the paper's Example 3 with its plots and
 # a video) and `make test`. Both create the virtual environment .venv on first use.
-# For developers: `make test-fast` (the tests without the `slow` marker, under 2 minutes),
+# For developers: `make test-fast` (the tests without the `slow` marker; TEST_FAST_TIME),
 # `make lint` (ruff and the import-linter contracts of pyproject.toml), `make docs` (the MkDocs
 # site in site/) and `make wheel-check` (build the wheel, install it into a fresh venv, run it).
 PYTHON ?= python3
@@ -12,11 +12,22 @@ DOCS_STAMP := $(VENV)/.docs-stamp
 .PHONY: setup browser test test-fast lint docs wheel-check example bench models clean
 
 # After installing, `mjworm compile` compiles the numba kernels of every bundled scenario on both
-# engines into numba's cache (about a minute, once), so that the first run starts at once.
+# engines into numba's cache (once), so that the first run starts at once. Each step says what
+# it does and how long it took here first: a fresh worktree on the shared 2-core machine,
+# pip's cache empty, 2026-12-22 (`uptime` load 0.9 to 6): venv 11 s; pip 5 s; the install
+# 101 s wall (59 wheels, 224 MB downloaded, 89 packages, .venv 1.2 GB); `mjworm compile` 239 s
+# wall, 113 s CPU (load 4 to 6).
 $(STAMP): pyproject.toml
+	@echo "make setup: creating the virtual environment $(VENV) (about 10 s)"
 	$(PYTHON) -m venv $(VENV)
+	@echo "make setup: upgrading pip in $(VENV) (about 5 s)"
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test]"
+	@echo "make setup: installing mjworm (editable) and its 88 dependencies with the test tools" \
+	    "(numpy, numba, mujoco, dm-control, matplotlib, pytest, ...): about 220 MB to download," \
+	    "1.2 GB in $(VENV), about 2 min"
+	$(BIN)/python -m pip install -e ".[test]"
+	@echo "make setup: compiling the numba kernels of every bundled scenario on both engines" \
+	    "(mjworm compile; about 4 min of wall time, 2 min CPU, once)"
 	$(BIN)/mjworm compile
 	touch $(STAMP)
 
@@ -44,9 +55,15 @@ browser:
 	    exit 1; \
 	fi; \
 	sudo=""; [ "$$(id -u)" -eq 0 ] || sudo="sudo"; \
-	echo "make browser: installing Debian's chromium for the browser tests (apt-get install chromium)"; \
+	echo "make browser: no Chromium found; updating apt's package lists (apt-get update)"; \
 	$$sudo apt-get update -qq >/dev/null; \
-	DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq chromium >/dev/null; \
+	plan=$$(LC_ALL=C $$sudo apt-get install --print-uris chromium 2>/dev/null \
+	    | grep -E 'newly installed|^Need to get|^After this operation' | tr '\n' ' '); \
+	upgrades=$$(LC_ALL=C $$sudo apt-get install -s chromium 2>/dev/null \
+	    | awk '/^Inst [^ ]+ \[/ {print $$2}' | tr '\n' ' '); \
+	echo "make browser: installing Debian's chromium for the browser tests (apt-get install chromium): $$plan"; \
+	[ -z "$$upgrades" ] || echo "make browser: this upgrades installed packages: $$upgrades"; \
+	DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -q chromium; \
 	command -v chromium >/dev/null
 
 # pytest exits with 5 when it collects no test: a failure here, with a message.
