@@ -6,6 +6,7 @@ is tested in tests/test_viewer.py.)"""
 from __future__ import annotations
 
 import mediapy
+import mujoco
 import numpy as np
 import pytest
 from matplotlib.image import imread
@@ -131,7 +132,8 @@ def test_the_planar_overlay_has_no_gait_shifts() -> None:
              "gain": 10.0, "controlled": False, "forward_speed": 0.0295,
              "lateral_speed": -0.0029, "speed_time": 2.0}
     text = planar_overlay_text(state)
-    assert "3.25 s" in text and "29.5 mm/s forward" in text and "-2.9 across" in text
+    assert "3.25 s" in text and "29.5 mm/s forward" in text and "-2.9 mm/s across" in text
+    assert "flat ground" in text and "slope 0\N{DEGREE SIGN}" in text
     assert "gait a" not in text and "k =" not in text and "muscle torque" in text
     assert "k = 812 N/m" in planar_overlay_text(dict(state, controlled=True, gain=812.0))
 
@@ -146,3 +148,161 @@ def test_a_damaged_planar_trajectory_is_refused(planar_run, tmp_path) -> None:
         read_run(tmp_path / "run")
     with pytest.raises(ValueError, match="expected"):
         PlanarTrajectoryRenderer(scenario, damaged)
+
+
+# --- what orients a reader: framing, fills of the rest-move gait, strain colours, marks ---
+
+@pytest.fixture(scope="module")
+def worm_run():
+    """``planar_worm`` (the rest-move wave on a 30 degree ramp) for 3 s on the ODE engine."""
+    from mjworm.sim import run as runner
+
+    return runner.simulate(load("planar_worm", ["duration=3"]), "ode")
+
+
+def body_columns(image: np.ndarray, colours) -> np.ndarray:
+    """The columns of the frame where any of the colours is drawn."""
+    drawn = np.zeros(image.shape[:2], dtype=bool)
+    for rgba in colours:
+        drawn |= near(image, rgba, 40)
+    return np.flatnonzero(drawn.any(axis=0))
+
+
+def test_the_top_camera_frames_the_body(planar_run, worm_run) -> None:
+    """The chain fills most of the frame's width (the model's camera ``top`` gave it 200 of
+    640 px, 0.31) and stays inside it, for the snake (here still bending up: 0.55) and for
+    the worm (0.72)."""
+    from mjworm.viz.planar_video import HEAD_RGBA
+
+    snake = render.load_run(planar_run / "run")
+    options = render.VideoOptions(width=WIDTH, height=HEIGHT, overlay=False)
+    for run, colours, t in ((snake, (POINT_RGBA, HEAD_RGBA), DURATION),
+                            (worm_run, (render.RESTING_RGBA, render.MOVING_RGBA), 3.0)):
+        with PlanarTrajectoryRenderer(run.scenario, run.trajectory, options) as r:
+            columns = body_columns(r.frame(t), colours)
+        span = (columns.max() - columns.min()) / WIDTH
+        assert 0.5 < span and columns.min() > 0 and columns.max() < WIDTH - 1, span
+
+
+def test_projected_points_land_on_the_rendered_points(planar_run) -> None:
+    from mjworm.viz.planar_video import HEAD_RGBA
+
+    snake = render.load_run(planar_run / "run")
+    options = render.VideoOptions(width=WIDTH, height=HEIGHT, overlay=False)
+    with PlanarTrajectoryRenderer(snake.scenario, snake.trajectory, options) as r:
+        image = r.frame(1.0)
+        x = r.state(1.0)["x"]
+        where = render.project_points(r.renderer.scene, np.column_stack([x, np.zeros(len(x))]),
+                                      WIDTH, HEIGHT)
+    def chroma(rgb):  # the colour without its brightness (the light brightens the spheres)
+        rgb = np.asarray(rgb, dtype=float)[..., :3]
+        return rgb / rgb.max(axis=-1, keepdims=True)
+
+    pixels = chroma([image[int(v), int(u)] for u, v in where])
+    head, point = chroma(HEAD_RGBA), chroma(POINT_RGBA)
+    closer_to_head = np.linalg.norm(pixels - head, axis=1) < np.linalg.norm(pixels - point,
+                                                                            axis=1)
+    assert closer_to_head.tolist() == [True] + [False] * (len(x) - 1)
+
+
+def test_the_scale_is_the_top_cameras(worm_run) -> None:
+    """At height d straight above the plane, a frame H px high shows 2 d tan(fovy/2) m."""
+    import math
+
+    with PlanarTrajectoryRenderer(worm_run.scenario, worm_run.trajectory) as r:
+        r.frame(1.0)
+        x = r.state(1.0)["x"]
+        marks = r._marks(np.column_stack([x, np.zeros(len(x))]))
+        tan = math.tan(math.radians(float(r.model.vis.global_.fovy)) / 2)
+        assert marks.px_per_m == pytest.approx(r.options.height / (2 * r.camera.distance * tan),
+                                               rel=1e-6)
+        assert marks.uphill == pytest.approx((1.0, 0.0), abs=1e-9)  # x up the slope, right
+        assert marks.uphill_text == "uphill"
+        labels = {text: np.array([u, v]) for text, u, v in marks.labels}
+        where = render.project_points(r.renderer.scene, np.column_stack([x, np.zeros(len(x))]),
+                                      r.options.width, r.options.height)
+        for i in range(len(x)):
+            assert int(np.argmin(np.linalg.norm(where - labels[str(i)], axis=1))) == i
+
+
+def test_the_snake_on_flat_ground_has_no_uphill(planar_run) -> None:
+    snake = render.load_run(planar_run / "run")
+    with PlanarTrajectoryRenderer(snake.scenario, snake.trajectory) as r:
+        r.frame(1.0)
+        x = r.state(1.0)["x"]
+        marks = r._marks(np.column_stack([x, np.zeros(len(x))]))
+    assert marks.uphill is None and marks.uphill_text == "flat ground"
+
+
+def test_the_scheduled_rest_is_the_loops_schedule(worm_run) -> None:
+    """planar_scheduled_rest at any time is the resting set of the loop's own WaveSchedule
+    stepped interval by interval from t = 0."""
+    from mjworm.core.gait import WaveSchedule
+    from mjworm.core.loop import scenario_gait
+    from mjworm.sim.planar_run import planar_frequency
+    from mjworm.viz.planar_video import planar_scheduled_rest
+
+    sc = worm_run.scenario
+    f = planar_frequency(sc)
+    schedule = WaveSchedule([scenario_gait(sc)], [f], epsilon=sc.gait.epsilon,
+                            rest_length=sc.worm.rest_length)
+    seen = set()
+    for t in np.arange(0.0, 3.0, 0.013) + 0.004:
+        while schedule.ended(t)[0]:
+            schedule.close_interval(0)
+        expected = schedule.resting[0]
+        np.testing.assert_array_equal(planar_scheduled_rest(sc, f, float(t)), expected)
+        seen.add(int(np.flatnonzero(expected)[0]))
+    assert len(seen) >= 3
+
+
+def test_the_rest_move_worm_shows_its_measured_state_and_schedule(worm_run) -> None:
+    """The planar worm's points are filled by their measured state (along the body: a point
+    that does not move is resting, one moving toward the head moving forward) and the point
+    the gait has resting has a ring."""
+    from mjworm.viz.planar_video import along_body_velocity, planar_scheduled_rest
+
+    tr = worm_run.trajectory
+    k = int(np.searchsorted(tr["t"], 2.0))
+    t = float(tr["t"][k])
+    along = along_body_velocity(tr["x"][k], tr["v"][k])
+    states = render.measured_state(np.zeros(len(along)), along)
+    assert {render.RESTING, render.MOVING} <= set(states.tolist())
+    with PlanarTrajectoryRenderer(worm_run.scenario, tr) as r:
+        image = r.frame(t)
+        scene = r.renderer.scene
+        geoms = [scene.geoms[g] for g in range(scene.ngeom)]
+        fills = {int(g.objid): np.array(g.rgba) for g in geoms
+                 if g.objtype == mujoco.mjtObj.mjOBJ_GEOM}
+        for i, state in enumerate(states):
+            np.testing.assert_allclose(fills[r.model.geom(f"body_{i}").id],
+                                       render.STATE_RGBA[state], atol=1e-6)
+        rings = [np.array(g.pos) for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_UNKNOWN
+                 and np.allclose(g.rgba, render.SCHEDULED_REST_RGBA)]
+        scheduled = planar_scheduled_rest(worm_run.scenario, r.frequency, t)
+        assert len(rings) == scheduled.sum() == worm_run.scenario.gait.a
+        point = np.array([*tr["x"][k][np.flatnonzero(scheduled)[0]], 0.0])
+        assert np.linalg.norm(rings[0][:2] - point[:2]) < 1e-5  # float32 in the scene
+    assert near(image, render.SCHEDULED_REST_RGBA, 20).sum() > 20  # the ring is on screen
+    assert near(image, render.RESTING_RGBA, 40).sum() > 20
+
+
+def test_the_snakes_links_take_the_strain_colours(planar_run) -> None:
+    """The muscle torques barely stretch the snake's links (|l/l0 - 1| ~ 1e-4, far below the
+    gait's epsilon), so the colours span the run's largest strain: at the sample where it
+    occurs that link is fully coloured, and the legend says at which l/l0."""
+    from mjworm.viz.planar_video import largest_strain
+
+    snake = render.load_run(planar_run / "run")
+    tr, sc = snake.trajectory, snake.scenario
+    strain = np.linalg.norm(np.diff(tr["x"], axis=1), axis=2) / sc.worm.rest_length - 1.0
+    k, j = np.unravel_index(np.argmax(np.abs(strain)), strain.shape)
+    assert abs(strain[k, j]) < 1e-2 * sc.gait.epsilon
+    assert largest_strain(tr["x"], sc.worm.rest_length) == pytest.approx(abs(strain[k, j]))
+    with PlanarTrajectoryRenderer(sc, tr) as r:
+        r.frame(float(tr["t"][k]))
+        full = render.STRETCHED_RGBA if strain[k, j] > 0 else render.COMPRESSED_RGBA
+        np.testing.assert_allclose(r.model.tendon_rgba[r._links[j]], full, atol=1e-6)
+        texts = [text for _, text in r._overlay.LEGEND]
+    assert any(text.startswith("link stretched (full at l/l0 = 1.0") for text in texts)
+    assert "number i: point x_i (0 head, 20 tail)" in texts

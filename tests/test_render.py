@@ -461,3 +461,119 @@ def test_a_friction_ground_run_shows_points_sliding_back_inside_their_rings() ->
         assert len(rings) == scheduled[k].sum()
         centre = r.data.xpos[r.model.body(f"segment_{point}").id]
         assert min(np.linalg.norm(ring - centre) for ring in rings) < 2 * r.radius
+
+
+# --- what orients a reader: point numbers, the head, uphill, the scale, units -------------
+
+STATE_FILLS = (render.MOVING_RGBA, render.RESTING_RGBA, render.SLIDING_BACK_RGBA)
+
+
+def closest_fill(pixel: np.ndarray) -> int:
+    """The measured state (render.MOVING, RESTING, SLIDING_BACK) whose fill is nearest."""
+    return int(np.argmin([np.linalg.norm(pixel.astype(float) - 255 * np.asarray(c[:3]))
+                          for c in STATE_FILLS]))
+
+
+@pytest.mark.parametrize("t", [0.5, 1.5])
+def test_projected_points_land_on_their_rendered_segments(clip_run, t: float) -> None:
+    """project_points puts each segment's centre on a pixel of that segment's fill as
+    OpenGL drew it (the frame without the overlay)."""
+    tr = clip_run.trajectory
+    options = render.VideoOptions(width=320, height=180, overlay=False)
+    with render.TrajectoryRenderer(clip_run.scenario, tr, options) as r:
+        image = r.frame(t)
+        state = r.state(t)
+        centres = r.data.xpos[[r.model.body(f"segment_{i}").id for i in range(10)]]
+        where = render.project_points(r.renderer.scene, centres, 320, 180)
+    states = render.measured_state(state["spike_force"], state["v"])
+    assert len(set(states.tolist())) == 2  # resting and moving points: the test can tell
+    for (u, v), expected in zip(where, states, strict=True):
+        assert closest_fill(image[int(v), int(u)]) == expected
+
+
+def test_marks_number_the_points_from_the_head_and_point_uphill(clip_run) -> None:
+    """The numbers 0..9 sit beside their own segments (each nearest its own), "head" beside
+    x_0, the arrow points up the ramp (from the tail to the head, which is uphill on the 30
+    and the 60 degree ramp), and the scale is that of the worm on the screen."""
+    tr = with_slope_change(clip_run, 1.0, 60.0)
+    with render.TrajectoryRenderer(clip_run.scenario, tr, render.VideoOptions()) as r:
+        for t in (0.5, 1.5):
+            r.frame(t)
+            marks = r._marks()
+            scene = r.renderer.scene
+            centres = r.data.xpos[[r.model.body(f"segment_{i}").id for i in range(10)]]
+            where = render.project_points(scene, centres, 640, 360)
+            labels = {text: np.array([u, v]) for text, u, v in marks.labels}
+            assert set(labels) == {*(str(i) for i in range(10)), "head"}
+            for i in range(10):
+                distances = np.linalg.norm(where - labels[str(i)], axis=1)
+                assert int(np.argmin(distances)) == i
+            assert int(np.argmin(np.linalg.norm(where - labels["head"], axis=1))) == 0
+            up = (where[0] - where[-1]) / np.linalg.norm(where[0] - where[-1])
+            assert np.dot(marks.uphill, up) > 0.99 and marks.uphill_text == "uphill"
+            worm = np.linalg.norm(centres[0] - centres[-1])
+            assert marks.px_per_m * worm == pytest.approx(np.linalg.norm(where[0] - where[-1]),
+                                                          rel=0.05)
+
+
+def test_flat_ground_has_no_uphill_arrow(clip_run) -> None:
+    sc = replace(clip_run.scenario, ramp=replace(clip_run.scenario.ramp, slope_deg=0.0))
+    tr = dict(clip_run.trajectory, slope_deg=np.zeros_like(clip_run.trajectory["slope_deg"]))
+    with render.TrajectoryRenderer(sc, tr, render.VideoOptions()) as r:
+        r.frame(0.5)
+        marks = r._marks()
+    assert marks.uphill is None and marks.uphill_text == "flat ground"
+
+
+@given(st.floats(1e-3, 1e6))
+def test_the_scale_bar_is_1_2_or_5_and_fits(px_per_m: float) -> None:
+    metres, text = render.scale_bar(px_per_m)
+    assert render.SCALE_BAR_PX / 2.5 - 1e-6 <= metres * px_per_m <= render.SCALE_BAR_PX + 1e-6
+    mantissa = metres / 10 ** math.floor(math.log10(metres) + 1e-9)
+    assert min(abs(mantissa - m) for m in (1, 2, 5)) < 1e-6
+    number, unit = text.split()
+    assert float(number) * {"m": 1.0, "cm": 0.01, "mm": 0.001}[unit] == pytest.approx(metres)
+
+
+def test_labelled_points_run_from_head_to_tail() -> None:
+    assert render.labelled_points(10) == list(range(10))
+    for n in (13, 21, 50):
+        shown = render.labelled_points(n)
+        assert shown[0] == 0 and shown[-1] == n - 1 and len(shown) <= render.MAX_POINT_LABELS + 1
+
+
+NUMBER = r"-?\d+(?:\.\d+)?"
+#: What may follow a number of the overlay: its unit, or the word that says what it counts.
+UNITS = ("s", "\N{DEGREE SIGN}", "Hz", "N/m", "mm/s", "resting")
+
+
+def numbers_without_units(text: str) -> list[str]:
+    """The numbers of ``text`` followed (directly or after a space) by none of UNITS."""
+    import re
+
+    def unit(word: str | None) -> bool:
+        return word is not None and word.rstrip(",;)") in UNITS
+
+    return [m.group(0) for m in re.finditer(NUMBER + r"(\S*)(?:\s+(\S+))?", text)
+            if not (unit(m.group(1)) or unit(m.group(2)))]
+
+
+def test_every_number_of_the_overlay_has_its_unit(clip_run) -> None:
+    from mjworm.viz.planar_video import WIDEST_STATE, planar_overlay_text
+
+    with render.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
+        assert numbers_without_units(render.overlay_text(r.state(1.0))) == []
+    for gait in ("wave", "muscle_torque"):
+        for slope in (30.0, 0.0):
+            text = planar_overlay_text(dict(WIDEST_STATE, gait=gait, slope_deg=slope))
+            assert numbers_without_units(text) == [], text
+    assert numbers_without_units("speed 29.3 mm/s forward, -2.8 across") == ["-2.8 across"]
+
+
+def test_the_legend_numbers_the_points_and_gives_the_full_strain_colours(clip_run) -> None:
+    with render.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
+        texts = [text for _, text in r._overlay.LEGEND]
+    eps = clip_run.scenario.gait.epsilon
+    assert f"link compressed (full at l/l0 = {1 - eps:g})" in texts
+    assert f"link stretched (full at l/l0 = {1 + eps:g})" in texts
+    assert "number i: point x_i (0 head, 9 tail)" in texts

@@ -75,7 +75,7 @@ RESTING_RGBA = (0.20, 0.72, 0.33, 1.0)  # segment held by its spike
 MOVING_RGBA = (0.98, 0.60, 0.12, 1.0)  # segment sliding uphill
 SLIDING_BACK_RGBA = (0.62, 0.25, 0.85, 1.0)  # segment sliding back (friction ground)
 COMPRESSED_RGBA = (0.15, 0.35, 0.95, 1.0)  # link at l/l0 = 1 - epsilon or shorter
-NEUTRAL_RGBA = (0.80, 0.80, 0.80, 1.0)  # link at rest length
+NEUTRAL_RGBA = (0.55, 0.55, 0.55, 1.0)  # link at rest length (lit, 0.8 looked white)
 STRETCHED_RGBA = (0.92, 0.12, 0.12, 1.0)  # link at l/l0 = 1 + epsilon or longer
 SKY_TOP_RGB = (0.36, 0.46, 0.58)  # background at the top of the frame
 SKY_BOTTOM_RGB = (0.13, 0.16, 0.21)  # background at the bottom of the frame
@@ -87,6 +87,8 @@ RESTING_VELOCITY = 1e-3  # m/s, a speed below this (1 mm/s) means "resting"
 ZOOM_TIME = 0.3  # s of video, time constant of the side camera's zoom after a slope change
 LINK_WIDTH = 0.5  # in units of the segment radius, link width at rest length
 RING_RADIUS = 1.7  # in units of the segment radius: the scheduled-rest ring's outer radius
+LABEL_OFFSET = 3.0  # in units of the segment radius: a point's number from its centre
+HEAD_LABEL_OFFSET = 4.0  # in units of the segment radius: the word "head" ahead of the head
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -493,13 +495,14 @@ class FrameRenderer:
         if self._sky is not None:
             self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
 
-    def _finish(self, image: np.ndarray, state: Mapping) -> np.ndarray:
-        """The rendered image with the sky painted in and the overlay drawn."""
+    def _finish(self, image: np.ndarray, state: Mapping,
+                marks: FrameMarks | None = None) -> np.ndarray:
+        """The rendered image with the sky painted in and the overlay (and ``marks``) drawn."""
         if self._sky is not None:
             nothing = (image[..., 0] | image[..., 1] | image[..., 2]) == 0
             image += self._sky * nothing[..., None]
         if self._overlay is not None:
-            image = self._overlay.draw(image, state)
+            image = self._overlay.draw(image, state, marks)
         return image
 
     def close(self) -> None:
@@ -535,7 +538,11 @@ class TrajectoryRenderer(TrajectoryPose, FrameRenderer):
         self._open_gl(m, options)
         self.camera = self._camera(options.camera)
         self._last_t: float | None = None
-        self._overlay = (_Overlay(options.width, options.height, self.label)
+        self._overlay = (_Overlay(options.width, options.height, self.label,
+                                  legend=(*_Overlay.LEGEND[:4],
+                                          *strain_legend(scenario.gait.epsilon),
+                                          (None, numbering_text(n))),
+                                  marks=True)
                          if options.overlay else None)
 
     def _camera(self, name: str | None) -> mujoco.MjvCamera | str:
@@ -596,7 +603,24 @@ class TrajectoryRenderer(TrajectoryPose, FrameRenderer):
         self._add_spikes(rest)
         if state["scheduled_rest"] is not None:
             self._add_rings(state["scheduled_rest"])
-        return self._finish(self.renderer.render(), state)
+        image = self.renderer.render()
+        return self._finish(image, state, self._marks() if self._overlay is not None else None)
+
+    def _marks(self) -> FrameMarks:
+        """The point numbers above the segments (along the ramp's normal), the uphill arrow
+        (where the world's z rises along the ramp) and the scale at the worm's centre."""
+        d, r = self.data, self.radius
+        ramp = d.xmat[self._ramp].reshape(3, 3)
+        along, normal = ramp[:, 0], ramp[:, 2]
+        centres = d.xpos[self._segment_bodies]
+        uphill = None if abs(along[2]) < 1e-9 else along * math.copysign(1.0, along[2])
+        worm = self.scenario.worm
+        return frame_marks(self.renderer.scene, self.options.width, self.options.height,
+                           anchors=centres + LABEL_OFFSET * r * normal,
+                           head_anchor=head_anchor(centres, LABEL_OFFSET * r * normal, r),
+                           centre=centres.mean(axis=0), reach=0.5 * (worm.n - 1) * worm.rest_length,
+                           uphill=uphill, uphill_text="uphill" if uphill is not None
+                           else "flat ground")
 
     def _add_spikes(self, rest: np.ndarray) -> None:
         """A spike from each resting segment backwards into the ramp."""
@@ -622,35 +646,48 @@ class TrajectoryRenderer(TrajectoryPose, FrameRenderer):
 
 
     def _add_rings(self, scheduled: np.ndarray) -> None:
-        """A ring (a thin disc just behind the segment, seen from the camera) round each
-        segment the gait has resting."""
-        scene, d = self.renderer.scene, self.data
-        eye = np.mean([scene.camera[k].pos for k in range(len(scene.camera))], axis=0)
-        r = self.radius
-        rgba = np.asarray(SCHEDULED_REST_RGBA, dtype=np.float32)
-        for i in np.flatnonzero(scheduled):
-            if scene.ngeom >= scene.maxgeom:
-                return
-            centre = d.xpos[self._segment_bodies[i]]
-            away = centre - eye
-            away /= max(float(np.linalg.norm(away)), 1e-12)
-            geom = scene.geoms[scene.ngeom]
-            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CYLINDER, np.zeros(3), np.zeros(3),
-                                np.eye(3).ravel(), rgba)
-            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CYLINDER, RING_RADIUS * r,
-                                 centre + 1.02 * r * away, centre + 1.08 * r * away)
-            geom.objtype = mujoco.mjtObj.mjOBJ_UNKNOWN
-            geom.objid = -1
-            geom.category = mujoco.mjtCatBit.mjCAT_DECOR
-            geom.segid = scene.ngeom
-            scene.ngeom += 1
+        """A ring round each segment the gait has resting (:func:`add_rings`)."""
+        add_rings(self.renderer.scene, self.data.xpos[self._segment_bodies], self.radius,
+                  scheduled)
+
+
+def add_rings(scene: mujoco.MjvScene, centres: np.ndarray, radius: float,
+              scheduled: np.ndarray, behind: float = 1.02,
+              away: np.ndarray | None = None) -> None:
+    """A ring (a thin disc ``behind`` radii behind the point, seen from the camera, or in the
+    direction ``away``) round each point (``centres`` (N, 3), m) the gait has resting
+    (``scheduled`` (N,) bool)."""
+    eye = np.mean([scene.camera[k].pos for k in range(len(scene.camera))], axis=0)
+    r = radius
+    rgba = np.asarray(SCHEDULED_REST_RGBA, dtype=np.float32)
+    for i in np.flatnonzero(scheduled):
+        if scene.ngeom >= scene.maxgeom:
+            return
+        centre = centres[i]
+        if away is None:
+            direction = centre - eye
+            direction /= max(float(np.linalg.norm(direction)), 1e-12)
+        else:
+            direction = away
+        geom = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CYLINDER, np.zeros(3), np.zeros(3),
+                            np.eye(3).ravel(), rgba)
+        mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CYLINDER, RING_RADIUS * r,
+                             centre + behind * r * direction,
+                             centre + (behind + 0.06) * r * direction)
+        geom.objtype = mujoco.mjtObj.mjOBJ_UNKNOWN
+        geom.objid = -1
+        geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+        geom.segid = scene.ngeom
+        scene.ngeom += 1
 
 
 class _Overlay:
     """Text (top left) and colour legend (bottom right) drawn on frames with Pillow.
 
     The label, the legend and the panel sizes are drawn or measured once; each frame only
-    draws the two lines of numbers and blends two small patches.
+    draws the lines of numbers and, given :class:`FrameMarks`, a row with the uphill arrow and
+    the scale bar and the point numbers on the body, and blends two small patches.
     """
 
     LEGEND = ((RESTING_RGBA, "fill: resting"), (MOVING_RGBA, "fill: moving forward"),
@@ -660,14 +697,16 @@ class _Overlay:
     RING = SCHEDULED_REST_RGBA
     WIDEST_STATE = {"t": 9999.99, "slope_deg": -88.0, "gait_a": 88, "frequency": 8.888,
                     "gain": 88888.0}
+    WIDEST_MARKS = "flat ground"  # the widest usual word of the marks row
 
     def __init__(self, width: int, height: int, label: str, *,
-                 legend: tuple[tuple[tuple[float, ...], str], ...] | None = None,
+                 legend: tuple[tuple[tuple[float, ...] | None, str], ...] | None = None,
                  text: Callable[[Mapping], str] | None = None,
-                 widest: tuple[Mapping, ...] | None = None) -> None:
+                 widest: tuple[Mapping, ...] | None = None, marks: bool = False) -> None:
         """``text(state)`` gives the lines of numbers (default :func:`overlay_text`);
         ``widest`` the states whose text is the widest (default: the line worm's); ``legend``
-        the colours and their names."""
+        the colours and their names (a colour None: a line of text); ``marks``: room for the
+        row of :meth:`draw`'s marks."""
         if legend is not None:
             self.LEGEND = legend
         self.text = text = overlay_text if text is None else text
@@ -676,24 +715,27 @@ class _Overlay:
         self.size = max(10, round(height / 24))
         self.pad = max(4, self.size // 2)
         self.line = self.size + 4
-        try:
-            self.font = ImageFont.load_default(size=self.size)
-        except TypeError:  # Pillow without FreeType
-            self.font = ImageFont.load_default()
+        self.font = _font(self.size)
+        self.label_font = _font(max(9, round(0.85 * self.size)))
         self.width, self.height = width, height
         self._measure = ImageDraw.Draw(Image.new("RGBA", (1, 1)))
         lines = [text(state).split("\n") for state in widest]
         widest_lines = [label, *(line for group in lines for line in group)]
-        self.panel, draw = self._panel(self._text_width(widest_lines), len(widest_lines), 140)
+        self.rows = 1 + max(len(group) for group in lines)  # the label and the numbers
+        self.marks_height = max(self.line, ARROW_PX + 4) if marks else 0
+        marks_width = (ARROW_PX + 3 * self.pad + self._text_width([self.WIDEST_MARKS])
+                       + SCALE_BAR_PX + self._text_width(["500 mm"])) if marks else 0
+        self.panel, draw = self._panel(max(self._text_width(widest_lines), marks_width),
+                                       self.rows, 140, extra=self.marks_height)
         draw.text((self.pad, self.pad), label, font=self.font, fill=(255, 255, 255, 255))
         self.legend = _premultiplied(np.asarray(self._legend()))
 
     def _text_width(self, lines) -> float:
         return max(self._measure.textlength(line, font=self.font) for line in lines)
 
-    def _panel(self, width: float, lines: int, alpha: int):
+    def _panel(self, width: float, lines: int, alpha: int, extra: int = 0):
         w = min(self.width, int(math.ceil(width)) + 2 * self.pad)
-        h = min(self.height, lines * self.line + 2 * self.pad)
+        h = min(self.height, lines * self.line + extra + 2 * self.pad)
         panel = Image.new("RGBA", (w, h), (0, 0, 0, alpha))
         return panel, ImageDraw.Draw(panel)
 
@@ -703,6 +745,9 @@ class _Overlay:
         panel, draw = self._panel(text_w + s + pad, len(self.LEGEND), 120)
         for k, (rgba, text) in enumerate(self.LEGEND):
             y = pad + k * self.line
+            if rgba is None:  # a line of text, no colour
+                draw.text((pad, y), text, font=self.font, fill=(255, 255, 255, 255))
+                continue
             colour = tuple(round(255 * c) for c in rgba[:3]) + (255,)
             if rgba is self.RING:
                 draw.ellipse([pad, y + 1, pad + s - 3, y + s - 2], outline=colour,
@@ -712,17 +757,71 @@ class _Overlay:
             draw.text((2 * pad + s, y), text, font=self.font, fill=(255, 255, 255, 255))
         return panel
 
-    def draw(self, image: np.ndarray, state: Mapping) -> np.ndarray:
+    def draw(self, image: np.ndarray, state: Mapping,
+             marks: FrameMarks | None = None) -> np.ndarray:
         """The frame with the overlay (the input array is modified)."""
         panel = self.panel.copy()
         draw = ImageDraw.Draw(panel)
         for k, line in enumerate(self.text(state).split("\n"), start=1):
             draw.text((self.pad, self.pad + k * self.line), line, font=self.font,
                       fill=(255, 255, 255, 255))
+        if marks is not None and self.marks_height:
+            self._draw_marks_row(draw, marks)
+            image = self._draw_labels(image, marks)
         _blend(image, _premultiplied(np.asarray(panel)), 0, 0)
         h, w = self.legend[0].shape[:2]
         _blend(image, self.legend, self.height - h, self.width - w)
         return image
+
+    def _draw_marks_row(self, draw: ImageDraw.ImageDraw, marks: FrameMarks) -> None:
+        """The uphill arrow and its word, then the scale bar and its length, in the panel's
+        last row."""
+        white = (255, 255, 255, 255)
+        pad, top = self.pad, self.pad + self.rows * self.line
+        middle = top + self.marks_height / 2
+        x = pad
+        if marks.uphill is not None:
+            dx, dy = marks.uphill
+            cx, cy, half = x + ARROW_PX / 2, middle, ARROW_PX / 2 - 1
+            tail, tip = (cx - half * dx, cy - half * dy), (cx + half * dx, cy + half * dy)
+            draw.line([tail, tip], fill=white, width=2)
+            head = 0.4 * ARROW_PX
+            for turn in (0.5, -0.5):  # the arrow head's two strokes, 0.5 rad off the shaft
+                c, s_ = math.cos(turn), math.sin(turn)
+                bx, by = -(dx * c - dy * s_), -(dx * s_ + dy * c)
+                draw.line([tip, (tip[0] + head * bx, tip[1] + head * by)], fill=white, width=2)
+            x += ARROW_PX + pad
+        draw.text((x, middle), marks.uphill_text, font=self.font, fill=white, anchor="lm")
+        x += self._text_width([marks.uphill_text]) + 2 * pad
+        metres, text = scale_bar(marks.px_per_m)
+        if not text:
+            return
+        length = metres * marks.px_per_m
+        tick = self.size / 3
+        draw.line([(x, middle), (x + length, middle)], fill=white, width=3)
+        for end in (x, x + length):
+            draw.line([(end, middle - tick), (end, middle + tick)], fill=white, width=2)
+        draw.text((x + length + pad, middle), text, font=self.font, fill=white, anchor="lm")
+
+    def _draw_labels(self, image: np.ndarray, marks: FrameMarks) -> np.ndarray:
+        """The point numbers (and "head") on the frame, white with a dark outline."""
+        if not marks.labels:
+            return image
+        picture = Image.fromarray(image)
+        draw = ImageDraw.Draw(picture)
+        for text, u, v in marks.labels:
+            draw.text((u, v), text, font=self.label_font, fill=(255, 255, 255), anchor="mm",
+                      stroke_width=2, stroke_fill=(0, 0, 0))
+        image[:] = np.asarray(picture)
+        return image
+
+
+def _font(size: int):
+    """Pillow's default font at ``size`` px (its bitmap font without FreeType)."""
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow without FreeType
+        return ImageFont.load_default()
 
 
 def _premultiplied(rgba: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -740,14 +839,134 @@ def _blend(image: np.ndarray, patch: tuple[np.ndarray, np.ndarray], top: int,
     region[:] = (region * keep + colour + 127) // 255
 
 
+#: px, the longest scale bar of the overlay.
+SCALE_BAR_PX = 90
+#: px, the length of the overlay's uphill arrow.
+ARROW_PX = 26
+#: The most point numbers drawn on a body; a longer one gets every k-th and its tail.
+MAX_POINT_LABELS = 12
+
+
+def strain_legend(scale: float) -> tuple[tuple[tuple[float, ...], str], ...]:
+    """The legend's two link colours, with the ``l/l0`` at which each is full (``1 -+
+    scale``, :func:`strain_rgba`'s epsilon)."""
+    digits = max(1, math.ceil(-math.log10(scale) - 1e-9)) + 1 if scale > 0 else 3
+    return ((COMPRESSED_RGBA, f"link compressed (full at l/l0 = {1 - scale:.{digits}g})"),
+            (STRETCHED_RGBA, f"link stretched (full at l/l0 = {1 + scale:.{digits}g})"))
+
+
+def numbering_text(n: int) -> str:
+    """The legend's line for the point numbers: those of the plots, x_0 the head."""
+    return f"number i: point x_i (0 head, {n - 1} tail)"
+
+
+def head_anchor(centres: np.ndarray, offset: np.ndarray, radius: float) -> np.ndarray:
+    """m, where the word "head" goes: :data:`HEAD_LABEL_OFFSET` radii ahead of the head
+    (away from point 1) and ``offset`` aside, as the head's number is."""
+    ahead = centres[0] - centres[1]
+    ahead /= max(float(np.linalg.norm(ahead)), 1e-12)
+    return centres[0] + HEAD_LABEL_OFFSET * radius * ahead + offset
+
+
+def project_points(scene: mujoco.MjvScene, points: np.ndarray, width: int,
+                   height: int) -> np.ndarray:
+    """px, where world points (K, 3) (m) appear in a frame of ``width`` x ``height`` rendered
+    from the scene as last updated: (K, 2), column from the left and row from the top (NaN
+    behind the camera)."""
+    cameras = [scene.camera[k] for k in range(len(scene.camera))]
+    pos = np.mean([c.pos for c in cameras], axis=0)
+    forward = np.mean([c.forward for c in cameras], axis=0)
+    up = np.mean([c.up for c in cameras], axis=0)
+    c = cameras[0]
+    rel = np.asarray(points, dtype=float).reshape(-1, 3) - pos
+    x, y, z = rel @ np.cross(forward, up), rel @ up, rel @ forward
+    if not c.orthographic:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = np.where(z > 0, c.frustum_near / z, np.nan)
+        x, y = x * scale, y * scale
+    top, bottom = c.frustum_top, c.frustum_bottom
+    half = 0.5 * width / height * (top - bottom)  # as mjr_render matches the aspect ratio
+    return np.stack([(x - c.frustum_center + half) / (2 * half) * width,
+                     (top - y) / (top - bottom) * height], axis=1)
+
+
+def labelled_points(n: int) -> list[int]:
+    """The points whose numbers a frame shows: all of at most :data:`MAX_POINT_LABELS`,
+    else every k-th from the head, and the tail."""
+    step = max(1, math.ceil((n - 1) / (MAX_POINT_LABELS - 1)))
+    points = list(range(0, n, step))
+    return points if points[-1] == n - 1 else [*points, n - 1]
+
+
+def scale_bar(px_per_m: float, longest: float = SCALE_BAR_PX) -> tuple[float, str]:
+    """The longest bar of 1, 2 or 5 times a power of ten metres within ``longest`` px at
+    ``px_per_m``: its length (m) and its label (``"2 m"``, ``"50 cm"``, ``"5 mm"``)."""
+    if not (math.isfinite(px_per_m) and px_per_m > 0):
+        return math.nan, ""
+    most = longest / px_per_m
+    decade = 10.0 ** math.floor(math.log10(most))
+    metres = max(step * decade for step in (1.0, 2.0, 5.0) if step * decade <= most * (1 + 1e-9))
+    for unit, size in (("m", 1.0), ("cm", 0.01)):
+        if metres >= size * (1 - 1e-9):
+            return metres, f"{metres / size:.3g} {unit}"
+    return metres, f"{metres / 0.001:.3g} mm"
+
+
+@dataclass(frozen=True, kw_only=True)
+class FrameMarks:
+    """What the overlay marks on one frame, in pixels of the frame."""
+
+    labels: tuple[tuple[str, float, float], ...]  # text centred at (column, row), px
+    uphill: tuple[float, float] | None  # unit vector on the screen (right, down); None: none
+    uphill_text: str  # the arrow's word ("uphill"), or what is shown instead of an arrow
+    px_per_m: float  # px per metre at the body's depth (the scale bar)
+
+
+def frame_marks(scene: mujoco.MjvScene, width: int, height: int, *, anchors: np.ndarray,
+                head_anchor: np.ndarray, centre: np.ndarray, reach: float,
+                uphill: np.ndarray | None, uphill_text: str) -> FrameMarks:
+    """The marks of a frame: the numbers of :func:`labelled_points` at their ``anchors``
+    (N, 3) (m, world) and "head" at ``head_anchor``; the direction ``uphill`` (world, or
+    None) as seen from ``centre``; the scale at ``centre`` (``reach``, m: a length of the
+    body's size to measure with)."""
+    n = len(anchors)
+    shown = labelled_points(n)
+    where = project_points(scene, np.vstack([anchors[shown], head_anchor[None]]), width,
+                           height)
+    labels = tuple((str(i), float(u), float(v)) for i, (u, v) in zip(shown, where[:-1],
+                                                                      strict=True)
+                   if np.isfinite(u) and np.isfinite(v))
+    if np.all(np.isfinite(where[-1])):
+        labels += (("head", float(where[-1, 0]), float(where[-1, 1])),)
+    cameras = [scene.camera[k] for k in range(len(scene.camera))]
+    right = np.cross(np.mean([c.forward for c in cameras], axis=0),
+                     np.mean([c.up for c in cameras], axis=0))
+    ends = [centre + reach * right]
+    if uphill is not None:
+        ends.append(centre + reach * np.asarray(uphill, dtype=float))
+    p = project_points(scene, np.vstack([centre[None], *ends]), width, height)
+    px_per_m = float(np.linalg.norm(p[1] - p[0]) / reach)
+    direction = None
+    if uphill is not None:
+        d = p[2] - p[0]
+        length = float(np.hypot(*d))
+        if np.isfinite(length) and length > 0.05 * reach * px_per_m:
+            direction = (float(d[0] / length), float(d[1] / length))
+        else:  # seen end on: the camera looks along the slope
+            uphill_text = f"{uphill_text} along the view"
+    return FrameMarks(labels=labels, uphill=direction, uphill_text=uphill_text,
+                      px_per_m=px_per_m)
+
+
 def overlay_text(state: Mapping) -> str:
-    """The overlay's lines: time, slope, gait a, frequency f and gain k; where an agent
+    """The overlay's lines: time, slope, gait a (its points resting per interval), frequency
+    f and gain k, each number with its unit; where an agent
     applies the actuator forces (``state["forces_from_agent"]``) no gait runs, and the
     second line says so."""
     first = f"t = {state['t']:7.2f} s   slope {state['slope_deg']:.0f}\N{DEGREE SIGN}"
     if state.get("forces_from_agent"):
         return f"{first}\nactuator forces from the agent (no gait)"
-    return (f"{first}\ngait a = {state['gait_a']}   f = {state['frequency']:.3f} Hz   "
+    return (f"{first}\ngait a = {state['gait_a']} resting   f = {state['frequency']:.3f} Hz   "
             f"k = {state['gain']:.0f} N/m")
 
 
