@@ -231,7 +231,7 @@ def test_the_snake_on_flat_ground_has_no_uphill(planar_run) -> None:
         r.frame(1.0)
         x = r.state(1.0)["x"]
         marks = r._marks(np.column_stack([x, np.zeros(len(x))]))
-    assert marks.uphill is None and marks.uphill_text == "flat ground"
+    assert marks.uphill is None and marks.uphill_text == render.FLAT_TEXT
 
 
 def test_the_scheduled_rest_is_the_loops_schedule(worm_run) -> None:
@@ -306,3 +306,13 @@ def test_the_snakes_links_take_the_strain_colours(planar_run) -> None:
         texts = [text for _, text in r._overlay.LEGEND]
     assert any(text.startswith("link stretched (full at l/l0 = 1.0") for text in texts)
     assert "number i: point x_i (0 head, 20 tail)" in texts
+
+
+def test_a_planar_frame_is_a_function_of_its_time(worm_run) -> None:
+    """The framing camera keeps no state: the video's frame at t is the still at t, pixel for
+    pixel, whatever came before (deterministic rendering)."""
+    options = render.VideoOptions(width=160, height=96, fps=4, speed=1.0, end=2.0)
+    frames = list(render.iter_frames(worm_run.scenario, worm_run.trajectory, options))
+    with PlanarTrajectoryRenderer(worm_run.scenario, worm_run.trajectory, options) as r:
+        for t, frame in reversed(frames):
+            np.testing.assert_array_equal(r.frame(t), frame)

@@ -522,7 +522,7 @@ def test_flat_ground_has_no_uphill_arrow(clip_run) -> None:
     with render.TrajectoryRenderer(sc, tr, render.VideoOptions()) as r:
         r.frame(0.5)
         marks = r._marks()
-    assert marks.uphill is None and marks.uphill_text == "flat ground"
+    assert marks.uphill is None and marks.uphill_text == render.FLAT_TEXT
 
 
 @given(st.floats(1e-3, 1e6))

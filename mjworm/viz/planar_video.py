@@ -36,6 +36,7 @@ from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
 from mjworm.errors import ParameterError
 from mjworm.sim.planar_run import centre_of_mass, heading_frame, planar_frequency
 from mjworm.viz.video import (
+    FLAT_TEXT,
     LABEL_OFFSET,
     LINK_WIDTH,
     MOVING_RGBA,
@@ -106,12 +107,17 @@ def planar_overlay_text(state: Mapping) -> str:
             + (f"(last {state['speed_time']:.3g} s)" if state["speed_time"] > 0 else "(sampled)"))
 
 
-def along_body_velocity(x: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """m/s, each point's velocity (N,) along the body toward the head (the tangent from the
-    neighbours, one-sided at the ends), from positions and velocities (N, 2)."""
+def body_tangents(x: np.ndarray) -> np.ndarray:
+    """Each point's unit tangent toward the head, (N, D) from positions (N, D): from its
+    neighbours, one-sided at the ends."""
     tangent = -np.gradient(np.asarray(x, dtype=float), axis=0)
-    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
-    return np.sum(np.asarray(v, dtype=float) * tangent, axis=1)
+    return tangent / np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+
+
+def along_body_velocity(x: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """m/s, each point's velocity (N,) along the body toward the head
+    (:func:`body_tangents`), from positions and velocities (N, 2)."""
+    return np.sum(np.asarray(v, dtype=float) * body_tangents(x), axis=1)
 
 
 def planar_scheduled_rest(scenario: Scenario, frequency: float, t: float) -> np.ndarray:
@@ -296,8 +302,7 @@ class PlanarTrajectoryRenderer(PlanarTrajectoryPose, FrameRenderer):
     def _marks(self, centres: np.ndarray) -> FrameMarks:
         """The point numbers beside the points (to the body's left), the uphill arrow (the
         ramp's x, the fall line; none on flat ground) and the scale at the centre of mass."""
-        tangent = -np.gradient(centres, axis=0)
-        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+        tangent = body_tangents(centres)
         left = np.column_stack([-tangent[:, 1], tangent[:, 0], np.zeros(len(centres))])
         offset = LABEL_OFFSET * self.radius * left
         slope = self.scenario.ramp.slope_deg
@@ -308,7 +313,7 @@ class PlanarTrajectoryRenderer(PlanarTrajectoryPose, FrameRenderer):
                            head_anchor=head_anchor(centres, offset[0], self.radius),
                            centre=centres.mean(axis=0),
                            reach=0.5 * (worm.n - 1) * worm.rest_length, uphill=uphill,
-                           uphill_text="uphill" if uphill is not None else "flat ground")
+                           uphill_text="uphill" if uphill is not None else FLAT_TEXT)
 
 
 def largest_strain(x: np.ndarray, rest_length: float) -> float:

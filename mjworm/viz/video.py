@@ -88,6 +88,8 @@ ZOOM_TIME = 0.3  # s of video, time constant of the side camera's zoom after a s
 LINK_WIDTH = 0.5  # in units of the segment radius, link width at rest length
 RING_RADIUS = 1.7  # in units of the segment radius: the scheduled-rest ring's outer radius
 LABEL_OFFSET = 3.0  # in units of the segment radius: a point's number from its centre
+#: The marks row's words where there is no uphill arrow (flat ground).
+FLAT_TEXT = "flat: no uphill"
 HEAD_LABEL_OFFSET = 4.0  # in units of the segment radius: the word "head" ahead of the head
 
 
@@ -620,7 +622,7 @@ class TrajectoryRenderer(TrajectoryPose, FrameRenderer):
                            head_anchor=head_anchor(centres, LABEL_OFFSET * r * normal, r),
                            centre=centres.mean(axis=0), reach=0.5 * (worm.n - 1) * worm.rest_length,
                            uphill=uphill, uphill_text="uphill" if uphill is not None
-                           else "flat ground")
+                           else FLAT_TEXT)
 
     def _add_spikes(self, rest: np.ndarray) -> None:
         """A spike from each resting segment backwards into the ramp."""
@@ -697,7 +699,7 @@ class _Overlay:
     RING = SCHEDULED_REST_RGBA
     WIDEST_STATE = {"t": 9999.99, "slope_deg": -88.0, "gait_a": 88, "frequency": 8.888,
                     "gain": 88888.0}
-    WIDEST_MARKS = "flat ground"  # the widest usual word of the marks row
+    WIDEST_MARKS = FLAT_TEXT  # the widest usual word of the marks row
 
     def __init__(self, width: int, height: int, label: str, *,
                  legend: tuple[tuple[tuple[float, ...] | None, str], ...] | None = None,
@@ -717,6 +719,7 @@ class _Overlay:
         self.line = self.size + 4
         self.font = _font(self.size)
         self.label_font = _font(max(9, round(0.85 * self.size)))
+        self._labels: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # the labels' patches
         self.width, self.height = width, height
         self._measure = ImageDraw.Draw(Image.new("RGBA", (1, 1)))
         lines = [text(state).split("\n") for state in widest]
@@ -804,16 +807,25 @@ class _Overlay:
         draw.text((x + length + pad, middle), text, font=self.font, fill=white, anchor="lm")
 
     def _draw_labels(self, image: np.ndarray, marks: FrameMarks) -> np.ndarray:
-        """The point numbers (and "head") on the frame, white with a dark outline."""
-        if not marks.labels:
-            return image
-        picture = Image.fromarray(image)
-        draw = ImageDraw.Draw(picture)
+        """The point numbers (and "head") on the frame, white with a dark outline, each
+        centred at its place (a patch drawn once per text, then only blended)."""
         for text, u, v in marks.labels:
-            draw.text((u, v), text, font=self.label_font, fill=(255, 255, 255), anchor="mm",
-                      stroke_width=2, stroke_fill=(0, 0, 0))
-        image[:] = np.asarray(picture)
+            patch = self._labels.get(text)
+            if patch is None:
+                patch = self._labels[text] = _premultiplied(np.asarray(self._label(text)))
+            h, w = patch[0].shape[:2]
+            _blend_clipped(image, patch, int(round(v - h / 2)), int(round(u - w / 2)))
         return image
+
+    def _label(self, text: str) -> Image.Image:
+        """The patch of one label: white text with a black outline on transparency."""
+        stroke = 2
+        box = self._measure.textbbox((0, 0), text, font=self.label_font, stroke_width=stroke)
+        patch = Image.new("RGBA", (box[2] - box[0] + 2, box[3] - box[1] + 2), (0, 0, 0, 0))
+        ImageDraw.Draw(patch).text((1 - box[0], 1 - box[1]), text, font=self.label_font,
+                                   fill=(255, 255, 255, 255), stroke_width=stroke,
+                                   stroke_fill=(0, 0, 0, 255))
+        return patch
 
 
 def _font(size: int):
@@ -956,6 +968,18 @@ def frame_marks(scene: mujoco.MjvScene, width: int, height: int, *, anchors: np.
             uphill_text = f"{uphill_text} along the view"
     return FrameMarks(labels=labels, uphill=direction, uphill_text=uphill_text,
                       px_per_m=px_per_m)
+
+
+def _blend_clipped(image: np.ndarray, patch: tuple[np.ndarray, np.ndarray], top: int,
+                   left: int) -> None:
+    """:func:`_blend` of the part of the patch that lies inside the image."""
+    colour, keep = patch
+    h, w = colour.shape[:2]
+    rows = slice(max(0, -top), min(h, image.shape[0] - top))
+    cols = slice(max(0, -left), min(w, image.shape[1] - left))
+    if rows.start < rows.stop and cols.start < cols.stop:
+        _blend(image, (colour[rows, cols], keep[rows, cols]), top + rows.start,
+               left + cols.start)
 
 
 def overlay_text(state: Mapping) -> str:
