@@ -237,7 +237,7 @@ def test_the_snake_on_flat_ground_has_no_uphill(planar_run) -> None:
 def test_the_scheduled_rest_is_the_loops_schedule(worm_run) -> None:
     """planar_scheduled_rest at any time is the resting set of the loop's own WaveSchedule
     stepped interval by interval from t = 0."""
-    from mjworm.sim.planar_run import planar_frequency
+    from mjworm.core.bodies.planar import planar_frequency
 
     from mjworm.core.gait import WaveSchedule
     from mjworm.core.loop import scenario_gait
