@@ -382,7 +382,7 @@ def physics_step_once(state: tuple, actuator_force: np.ndarray, link_damping: np
     return physics_step(state, actuator_force, link_damping, sin_slope, cos_slope, spike_force)
 
 
-@kernel(inline="always")
+@kernel  # not inlined: each level below calls it twice (mean_of compiled in 6.6 s CPU, now 2.8)
 def _block_sum(values: np.ndarray, start: int, count: int) -> float:
     """numpy's pairwise summation of a block of at most 128 values, operation for operation."""
     if count < 8:
