@@ -268,7 +268,7 @@ def compile_notice() -> None:
 def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
     """A few lines for a person: the lines that apply to the run's body, ground and
     controller (no spike force on a friction ground, no gain for an open-loop body)."""
-    from mjworm.core.planar_loop import planar_controlled
+    from mjworm.core.bodies.planar import planar_controlled
     from mjworm.sim.scenario import from_dict
     from mjworm.viz.plots import ACROSS_SIGN, ground_force_name
 
