@@ -194,4 +194,5 @@ def test_models_command_defaults_and_prints_one_scene(tmp_path, monkeypatch, cap
     assert cli.main(["models", "--write", "one", "--n", "4"]) == 0
     assert [p.name for p in (tmp_path / "one").iterdir()] == ["worm_n4.xml"]
     assert cli.main(["models", "--n", "1"]) == 2
-    assert "worm.n = 1" in capsys.readouterr().err
+    err = capsys.readouterr().err  # a numeric option is checked as its key (issue 33)
+    assert "--n" in err and "'1'" in err and ">= 2" in err

@@ -118,15 +118,15 @@ def test_the_gaits_study_runs_planar_chains():
     from mjworm.core import gait as gaits
     from mjworm.studies import gaits as study
 
-    sc = mjworm.load_scenario("planar_worm", ["duration=1.0", "transition.gaits=[1, 5]"])
-    window = 0.5
+    sc = mjworm.load_scenario("planar_worm", ["duration=8.0", "transition.gaits=[1, 5]"])
+    window = 2.0
     rows = study.study_slope(sc, 30.0, "ode", window).rows
     assert [row["a"] for row in rows] == [1, 5]
     f_max = gaits.f_max(sc.worm.n, 1, sc.gait.epsilon, sc.worm.rest_length,
                         np.radians(30.0), sc.ramp.gravity)
     first = study.allowed_gaits(sc)[0]
     alone = simulate(mjworm.load_scenario("planar_worm", [
-        "duration=1.0", f"gait.frequency={f_max!r}", f"gait.start={list(first.start)}",
+        "duration=8.0", f"gait.frequency={f_max!r}", f"gait.start={list(first.start)}",
         f'gait.direction="{first.direction}"']), "ode")
     t, x = alone.trajectory["t"], alone.trajectory["x"][:, :, 0].mean(axis=1)
     start = int(np.searchsorted(t, t[-1] - window - 1e-9))
