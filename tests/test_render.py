@@ -577,3 +577,24 @@ def test_the_legend_numbers_the_points_and_gives_the_full_strain_colours(clip_ru
     assert f"link compressed (full at l/l0 = {1 - eps:g})" in texts
     assert f"link stretched (full at l/l0 = {1 + eps:g})" in texts
     assert "number i: point x_i (0 head, 9 tail)" in texts
+
+
+def test_quiet_runs_and_renders_print_no_bar_on_a_terminal(clip_run, tmp_path,
+                                                           monkeypatch) -> None:
+    """On a terminal, ``--quiet`` leaves stderr empty: no bar of the run (it showed an empty
+    one) and none of the video; without it, both bars are drawn."""
+    import io
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    argv = ["run", "example1", "--backend", "ode", "--set", "duration=0.2", "--out",
+            str(tmp_path / "out"), "--video", str(tmp_path / "v.mp4"), "--width", "64",
+            "--height", "36", "--fps", "5", "--force"]
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert cli.main([*argv, "--quiet"]) == 0
+    assert terminal.getvalue() == ""
+    assert cli.main(argv) == 0
+    assert "example1 [ode]" in terminal.getvalue() and "frames" in terminal.getvalue()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import re
 import shutil
@@ -201,7 +202,9 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
             check_writable_file(out / name, "--out")
     previous_result = any((out / name).exists() for name in RESULT_FILES)
     with _Signals() as signals:
-        with progress_bar(sc.duration, f"{sc.name} [{args.backend}]") as bar:
+        bar_or_quiet = (contextlib.nullcontext() if args.quiet  # no empty bar with --quiet
+                        else progress_bar(sc.duration, f"{sc.name} [{args.backend}]"))
+        with bar_or_quiet as bar:
             def advance(t: float) -> None:
                 bar.update(t - bar.n)
 
