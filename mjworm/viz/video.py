@@ -688,8 +688,8 @@ class _Overlay:
     """Text (top left) and colour legend (bottom right) drawn on frames with Pillow.
 
     The label, the legend and the panel sizes are drawn or measured once; each frame only
-    draws the lines of numbers and, given :class:`FrameMarks`, a row with the uphill arrow and
-    the scale bar and the point numbers on the body, and blends two small patches.
+    draws the lines of numbers and, given :class:`FrameMarks`, the uphill arrow and the scale
+    bar (on the label's row) and the point numbers on the body, and blends small patches.
     """
 
     LEGEND = ((RESTING_RGBA, "fill: resting"), (MOVING_RGBA, "fill: moving forward"),
@@ -707,8 +707,8 @@ class _Overlay:
                  widest: tuple[Mapping, ...] | None = None, marks: bool = False) -> None:
         """``text(state)`` gives the lines of numbers (default :func:`overlay_text`);
         ``widest`` the states whose text is the widest (default: the line worm's); ``legend``
-        the colours and their names (a colour None: a line of text); ``marks``: room for the
-        row of :meth:`draw`'s marks."""
+        the colours and their names (a colour None: a line of text); ``marks``: room for
+        :meth:`draw`'s marks."""
         if legend is not None:
             self.LEGEND = legend
         self.text = text = overlay_text if text is None else text
@@ -724,21 +724,25 @@ class _Overlay:
         self._measure = ImageDraw.Draw(Image.new("RGBA", (1, 1)))
         lines = [text(state).split("\n") for state in widest]
         widest_lines = [label, *(line for group in lines for line in group)]
-        self.rows = 1 + max(len(group) for group in lines)  # the label and the numbers
-        self.marks_height = max(self.line, ARROW_PX + 4) if marks else 0
-        marks_width = (ARROW_PX + 3 * self.pad + self._text_width([self.WIDEST_MARKS])
-                       + SCALE_BAR_PX + self._text_width(["500 mm"])) if marks else 0
+        rows = 1 + max(len(group) for group in lines)  # the label and the numbers
+        self.marks = marks
+        #: px, where the marks start: on the label's row, after the label
+        self.marks_left = self.pad + self._text_width([label]) + 3 * self.pad
+        self.arrow = self.line  # px, the uphill arrow's length
+        marks_width = (self.marks_left + self.arrow + 3 * self.pad
+                       + self._text_width([self.WIDEST_MARKS]) + SCALE_BAR_PX
+                       + self._text_width(["500 mm"]) - self.pad) if marks else 0
         self.panel, draw = self._panel(max(self._text_width(widest_lines), marks_width),
-                                       self.rows, 140, extra=self.marks_height)
+                                       rows, 140)
         draw.text((self.pad, self.pad), label, font=self.font, fill=(255, 255, 255, 255))
         self.legend = _premultiplied(np.asarray(self._legend()))
 
     def _text_width(self, lines) -> float:
         return max(self._measure.textlength(line, font=self.font) for line in lines)
 
-    def _panel(self, width: float, lines: int, alpha: int, extra: int = 0):
+    def _panel(self, width: float, lines: int, alpha: int):
         w = min(self.width, int(math.ceil(width)) + 2 * self.pad)
-        h = min(self.height, lines * self.line + extra + 2 * self.pad)
+        h = min(self.height, lines * self.line + 2 * self.pad)
         panel = Image.new("RGBA", (w, h), (0, 0, 0, alpha))
         return panel, ImageDraw.Draw(panel)
 
@@ -768,32 +772,31 @@ class _Overlay:
         for k, line in enumerate(self.text(state).split("\n"), start=1):
             draw.text((self.pad, self.pad + k * self.line), line, font=self.font,
                       fill=(255, 255, 255, 255))
-        if marks is not None and self.marks_height:
-            self._draw_marks_row(draw, marks)
+        if marks is not None and self.marks:
+            self._draw_marks(draw, marks)
             image = self._draw_labels(image, marks)
         _blend(image, _premultiplied(np.asarray(panel)), 0, 0)
         h, w = self.legend[0].shape[:2]
         _blend(image, self.legend, self.height - h, self.width - w)
         return image
 
-    def _draw_marks_row(self, draw: ImageDraw.ImageDraw, marks: FrameMarks) -> None:
-        """The uphill arrow and its word, then the scale bar and its length, in the panel's
-        last row."""
+    def _draw_marks(self, draw: ImageDraw.ImageDraw, marks: FrameMarks) -> None:
+        """The uphill arrow and its word, then the scale bar and its length, on the label's
+        row of the panel."""
         white = (255, 255, 255, 255)
-        pad, top = self.pad, self.pad + self.rows * self.line
-        middle = top + self.marks_height / 2
-        x = pad
+        pad, middle = self.pad, self.pad + self.line / 2 - 1
+        x = self.marks_left
         if marks.uphill is not None:
             dx, dy = marks.uphill
-            cx, cy, half = x + ARROW_PX / 2, middle, ARROW_PX / 2 - 1
+            cx, cy, half = x + self.arrow / 2, middle, self.arrow / 2 - 1
             tail, tip = (cx - half * dx, cy - half * dy), (cx + half * dx, cy + half * dy)
             draw.line([tail, tip], fill=white, width=2)
-            head = 0.4 * ARROW_PX
+            head = 0.4 * self.arrow
             for turn in (0.5, -0.5):  # the arrow head's two strokes, 0.5 rad off the shaft
                 c, s_ = math.cos(turn), math.sin(turn)
                 bx, by = -(dx * c - dy * s_), -(dx * s_ + dy * c)
                 draw.line([tip, (tip[0] + head * bx, tip[1] + head * by)], fill=white, width=2)
-            x += ARROW_PX + pad
+            x += self.arrow + pad
         draw.text((x, middle), marks.uphill_text, font=self.font, fill=white, anchor="lm")
         x += self._text_width([marks.uphill_text]) + 2 * pad
         metres, text = scale_bar(marks.px_per_m)
@@ -853,8 +856,6 @@ def _blend(image: np.ndarray, patch: tuple[np.ndarray, np.ndarray], top: int,
 
 #: px, the longest scale bar of the overlay.
 SCALE_BAR_PX = 90
-#: px, the length of the overlay's uphill arrow.
-ARROW_PX = 26
 #: The most point numbers drawn on a body; a longer one gets every k-th and its tail.
 MAX_POINT_LABELS = 12
 
