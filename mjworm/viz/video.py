@@ -720,6 +720,7 @@ class _Overlay:
         self.font = _font(self.size)
         self.label_font = _font(max(9, round(0.85 * self.size)))
         self._labels: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # the labels' patches
+        self._marks_patches: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self.width, self.height = width, height
         self._measure = ImageDraw.Draw(Image.new("RGBA", (1, 1)))
         lines = [text(state).split("\n") for state in widest]
@@ -773,19 +774,37 @@ class _Overlay:
             draw.text((self.pad, self.pad + k * self.line), line, font=self.font,
                       fill=(255, 255, 255, 255))
         if marks is not None and self.marks:
-            self._draw_marks(draw, marks)
             image = self._draw_labels(image, marks)
         _blend(image, _premultiplied(np.asarray(panel)), 0, 0)
+        if marks is not None and self.marks:
+            _blend_clipped(image, self._marks_patch(marks), 0, int(self.marks_left))
         h, w = self.legend[0].shape[:2]
         _blend(image, self.legend, self.height - h, self.width - w)
         return image
 
+    def _marks_patch(self, marks: FrameMarks) -> tuple[np.ndarray, np.ndarray]:
+        """The premultiplied patch of :meth:`_draw_marks`, drawn once for each arrow (to a
+        hundredth), word and bar (to a pixel) and then only blended."""
+        metres, _ = scale_bar(marks.px_per_m)
+        arrow = None if marks.uphill is None else tuple(round(c, 2) for c in marks.uphill)
+        key = (arrow, marks.uphill_text, metres,
+               round(metres * marks.px_per_m) if math.isfinite(metres) else 0)
+        patch = self._marks_patches.get(key)
+        if patch is None:
+            if len(self._marks_patches) > 256:  # a long zoom: keep the cache small
+                self._marks_patches.clear()
+            width = self.panel.width - int(self.marks_left)
+            picture = Image.new("RGBA", (max(1, width), self.line + self.pad), (0, 0, 0, 0))
+            self._draw_marks(ImageDraw.Draw(picture), marks)
+            patch = self._marks_patches[key] = _premultiplied(np.asarray(picture))
+        return patch
+
     def _draw_marks(self, draw: ImageDraw.ImageDraw, marks: FrameMarks) -> None:
-        """The uphill arrow and its word, then the scale bar and its length, on the label's
-        row of the panel."""
+        """The uphill arrow and its word, then the scale bar and its length, on a patch of
+        the label's row from :attr:`marks_left` on."""
         white = (255, 255, 255, 255)
         pad, middle = self.pad, self.pad + self.line / 2 - 1
-        x = self.marks_left
+        x = 0.0
         if marks.uphill is not None:
             dx, dy = marks.uphill
             cx, cy, half = x + self.arrow / 2, middle, self.arrow / 2 - 1
