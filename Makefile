@@ -1,6 +1,7 @@
 # The two commands a newcomer needs: `make example` (the paper's Example 3 with its plots and
 # a video) and `make test`. Both create the virtual environment .venv on first use.
-# For developers: `make test-fast` (the tests without the `slow` marker; TEST_FAST_TIME),
+# For developers: `make test-fast` (the tests without the `slow` marker: 5 min wall, 3.5 min CPU
+# on the shared 2-core machine at load 5 to 9, 2026-12-22),
 # `make lint` (ruff and the import-linter contracts of pyproject.toml), `make docs` (the MkDocs
 # site in site/) and `make wheel-check` (build the wheel, install it into a fresh venv, run it).
 PYTHON ?= python3
