@@ -16,8 +16,9 @@ DOCS_STAMP := $(VENV)/.docs-stamp
 # engines into numba's cache (once), so that the first run starts at once. Each step says what
 # it does and how long it took here first: a fresh worktree on the shared 2-core machine,
 # pip's cache empty, 2026-12-22 (`uptime` load 0.9 to 6): venv 11 s; pip 5 s; the install
-# 101 s wall (59 wheels, 224 MB downloaded, 89 packages, .venv 1.2 GB); `mjworm compile` 239 s
-# wall, 113 s CPU (load 4 to 6).
+# 101 s wall (59 wheels, 224 MB downloaded, 89 packages, .venv 1.2 GB); `mjworm compile` from an
+# empty cache 239 s wall, 113 s CPU (load 4 to 6), and after main's issue-29 merge 197 s wall,
+# 132 s CPU (load 5 to 6).
 $(STAMP): pyproject.toml
 	@echo "make setup: creating the virtual environment $(VENV) (about 10 s)"
 	$(PYTHON) -m venv $(VENV)
@@ -28,7 +29,7 @@ $(STAMP): pyproject.toml
 	    "1.2 GB in $(VENV), about 2 min"
 	$(BIN)/python -m pip install -e ".[test]"
 	@echo "make setup: compiling the numba kernels of every bundled scenario on both engines" \
-	    "(mjworm compile; about 4 min of wall time, 2 min CPU, once)"
+	    "(mjworm compile; 3 to 4 min of wall time, about 2 min CPU, once)"
 	$(BIN)/mjworm compile
 	touch $(STAMP)
 

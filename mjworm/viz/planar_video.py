@@ -29,12 +29,12 @@ import mujoco
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from mjworm.core.bodies.planar import planar_controlled, planar_frequency
+from mjworm.core.geometry import centre_of_mass, heading_frame
 from mjworm.core.loop import scenario_gait
 from mjworm.core.params import Scenario
-from mjworm.core.planar_loop import planar_controlled
 from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
 from mjworm.errors import ParameterError
-from mjworm.sim.planar_run import centre_of_mass, heading_frame, planar_frequency
 from mjworm.viz.video import (
     FLAT_TEXT,
     LABEL_OFFSET,
