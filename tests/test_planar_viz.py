@@ -238,7 +238,6 @@ def test_the_scheduled_rest_is_the_loops_schedule(worm_run) -> None:
     """planar_scheduled_rest at any time is the resting set of the loop's own WaveSchedule
     stepped interval by interval from t = 0."""
     from mjworm.core.bodies.planar import planar_frequency
-
     from mjworm.core.gait import WaveSchedule
     from mjworm.core.loop import scenario_gait
     from mjworm.viz.planar_video import planar_scheduled_rest
