@@ -236,7 +236,7 @@ def test_an_inconsistent_run_folder_is_refused_by_every_reader(case, finished_ru
     import warnings
 
     from mjworm.errors import UsageError
-    from mjworm.viz import video
+    from mjworm.viz import render
 
     summary, arrays, words = INCONSISTENT_RUNS[case]
     if arrays == "one":
@@ -247,7 +247,7 @@ def test_an_inconsistent_run_folder_is_refused_by_every_reader(case, finished_ru
         with pytest.raises(UsageError, match=words.replace("(", r"\(")):
             results.read_run(folder)
         with pytest.raises(UsageError, match=words.replace("(", r"\(")):
-            video.load_run(folder)  # what render and view read
+            render.load_run(folder)  # what render and view read
     for argv in (["plot", str(folder), "--out", str(tmp_path / "figures")],
                  ["render", str(folder), str(tmp_path / "video.mp4")]):
         code, err = run_cli(*argv)

@@ -132,3 +132,15 @@ def test_the_gaits_study_runs_planar_chains():
     start = int(np.searchsorted(t, t[-1] - window - 1e-9))
     assert rows[0]["speed"] == pytest.approx((x[-1] - x[start]) / (t[-1] - t[start]),
                                              rel=1e-12)
+
+
+def test_the_package_has_no_import_cycle():
+    """No module of mjworm imports, directly or not, a module that imports it (before issue
+    29 the line and planar videos imported each other)."""
+    import grimp
+
+    graph = grimp.build_graph("mjworm")
+    cycles = [(module, imported) for module in sorted(graph.modules)
+              for imported in graph.find_modules_directly_imported_by(module)
+              if graph.chain_exists(importer=imported, imported=module)]
+    assert not cycles

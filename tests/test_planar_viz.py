@@ -15,8 +15,7 @@ from mjworm import cli
 from mjworm.sim import results
 from mjworm.sim.results import read_run
 from mjworm.sim.scenario import load
-from mjworm.viz import plots
-from mjworm.viz import video as render
+from mjworm.viz import plots, render, video
 from mjworm.viz.planar_video import (
     POINT_RGBA,
     PlanarTrajectoryPose,
@@ -48,7 +47,7 @@ def near(frames: np.ndarray, rgba, tol: float = 50.0) -> np.ndarray:
 
 
 def test_the_video_shows_the_chain_from_above(planar_run) -> None:
-    render.use_bundled_ffmpeg()
+    video.use_bundled_ffmpeg()
     frames = mediapy.read_video(planar_run / "snake.mp4")
     assert frames.shape == (round(DURATION * FPS) + 1, HEIGHT, WIDTH, 3)
     # the top camera follows the centre of mass: the points are in the middle of every frame
@@ -85,13 +84,13 @@ def test_plot_and_render_a_planar_run_folder(planar_run, tmp_path, capsys) -> No
     image = imread(still)
     assert image.shape[:2] == (360, 640)  # the default size
     assert near((255 * image[..., :3]).astype(np.uint8), POINT_RGBA).sum() > 40
-    render.use_bundled_ffmpeg()
+    video.use_bundled_ffmpeg()
     assert mediapy.read_video(clip).shape == (16, 96, 160, 3)  # 0.5 s at 30 fps
 
 
 def test_a_planar_video_has_the_planar_cameras(planar_run, tmp_path, capsys) -> None:
     scenario = read_run(planar_run / "run")[2]
-    assert render.camera_names(scenario) == ["top", "side"]
+    assert video.camera_names(scenario) == ["top", "side"]
     code = cli.main(["render", str(planar_run / "run"), "--still", "1.0",
                      str(tmp_path / "x.png"), "--camera", "track"])
     assert code == 2
@@ -104,7 +103,7 @@ def test_a_planar_video_has_the_planar_cameras(planar_run, tmp_path, capsys) -> 
 def test_the_line_worm_keeps_its_figures_and_camera() -> None:
     line = load("example1")
     assert plots.figure_names(line) == plots.FIGURES
-    assert render.camera_names(line)[0] == render.SIDE_CAMERA
+    assert video.camera_names(line)[0] == video.SIDE_CAMERA
     assert plots.figure_names(load("elastica_snake")) == plots.PLANAR_FIGURES
 
 
@@ -175,9 +174,9 @@ def test_the_top_camera_frames_the_body(planar_run, worm_run) -> None:
     from mjworm.viz.planar_video import HEAD_RGBA
 
     snake = render.load_run(planar_run / "run")
-    options = render.VideoOptions(width=WIDTH, height=HEIGHT, overlay=False)
+    options = video.VideoOptions(width=WIDTH, height=HEIGHT, overlay=False)
     for run, colours, t in ((snake, (POINT_RGBA, HEAD_RGBA), DURATION),
-                            (worm_run, (render.RESTING_RGBA, render.MOVING_RGBA), 3.0)):
+                            (worm_run, (video.RESTING_RGBA, video.MOVING_RGBA), 3.0)):
         with PlanarTrajectoryRenderer(run.scenario, run.trajectory, options) as r:
             columns = body_columns(r.frame(t), colours)
         span = (columns.max() - columns.min()) / WIDTH
@@ -188,11 +187,11 @@ def test_projected_points_land_on_the_rendered_points(planar_run) -> None:
     from mjworm.viz.planar_video import HEAD_RGBA
 
     snake = render.load_run(planar_run / "run")
-    options = render.VideoOptions(width=WIDTH, height=HEIGHT, overlay=False)
+    options = video.VideoOptions(width=WIDTH, height=HEIGHT, overlay=False)
     with PlanarTrajectoryRenderer(snake.scenario, snake.trajectory, options) as r:
         image = r.frame(1.0)
         x = r.state(1.0)["x"]
-        where = render.project_points(r.renderer.scene, np.column_stack([x, np.zeros(len(x))]),
+        where = video.project_points(r.renderer.scene, np.column_stack([x, np.zeros(len(x))]),
                                       WIDTH, HEIGHT)
     def chroma(rgb):  # the colour without its brightness (the light brightens the spheres)
         rgb = np.asarray(rgb, dtype=float)[..., :3]
@@ -219,7 +218,7 @@ def test_the_scale_is_the_top_cameras(worm_run) -> None:
         assert marks.uphill == pytest.approx((1.0, 0.0), abs=1e-9)  # x up the slope, right
         assert marks.uphill_text == "uphill"
         labels = {text: np.array([u, v]) for text, u, v in marks.labels}
-        where = render.project_points(r.renderer.scene, np.column_stack([x, np.zeros(len(x))]),
+        where = video.project_points(r.renderer.scene, np.column_stack([x, np.zeros(len(x))]),
                                       r.options.width, r.options.height)
         for i in range(len(x)):
             assert int(np.argmin(np.linalg.norm(where - labels[str(i)], axis=1))) == i
@@ -231,7 +230,7 @@ def test_the_snake_on_flat_ground_has_no_uphill(planar_run) -> None:
         r.frame(1.0)
         x = r.state(1.0)["x"]
         marks = r._marks(np.column_stack([x, np.zeros(len(x))]))
-    assert marks.uphill is None and marks.uphill_text == render.FLAT_TEXT
+    assert marks.uphill is None and marks.uphill_text == video.FLAT_TEXT
 
 
 def test_the_scheduled_rest_is_the_loops_schedule(worm_run) -> None:
@@ -266,8 +265,8 @@ def test_the_rest_move_worm_shows_its_measured_state_and_schedule(worm_run) -> N
     k = int(np.searchsorted(tr["t"], 2.0))
     t = float(tr["t"][k])
     along = along_body_velocity(tr["x"][k], tr["v"][k])
-    states = render.measured_state(np.zeros(len(along)), along)
-    assert {render.RESTING, render.MOVING} <= set(states.tolist())
+    states = video.measured_state(np.zeros(len(along)), along)
+    assert {video.RESTING, video.MOVING} <= set(states.tolist())
     with PlanarTrajectoryRenderer(worm_run.scenario, tr) as r:
         image = r.frame(t)
         scene = r.renderer.scene
@@ -276,15 +275,15 @@ def test_the_rest_move_worm_shows_its_measured_state_and_schedule(worm_run) -> N
                  if g.objtype == mujoco.mjtObj.mjOBJ_GEOM}
         for i, state in enumerate(states):
             np.testing.assert_allclose(fills[r.model.geom(f"body_{i}").id],
-                                       render.STATE_RGBA[state], atol=1e-6)
+                                       video.STATE_RGBA[state], atol=1e-6)
         rings = [np.array(g.pos) for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_UNKNOWN
-                 and np.allclose(g.rgba, render.SCHEDULED_REST_RGBA)]
+                 and np.allclose(g.rgba, video.SCHEDULED_REST_RGBA)]
         scheduled = planar_scheduled_rest(worm_run.scenario, r.frequency, t)
         assert len(rings) == scheduled.sum() == worm_run.scenario.gait.a
         point = np.array([*tr["x"][k][np.flatnonzero(scheduled)[0]], 0.0])
         assert np.linalg.norm(rings[0][:2] - point[:2]) < 1e-5  # float32 in the scene
-    assert near(image, render.SCHEDULED_REST_RGBA, 20).sum() > 20  # the ring is on screen
-    assert near(image, render.RESTING_RGBA, 40).sum() > 20
+    assert near(image, video.SCHEDULED_REST_RGBA, 20).sum() > 20  # the ring is on screen
+    assert near(image, video.RESTING_RGBA, 40).sum() > 20
 
 
 def test_the_snakes_links_take_the_strain_colours(planar_run) -> None:
@@ -301,7 +300,7 @@ def test_the_snakes_links_take_the_strain_colours(planar_run) -> None:
     assert largest_strain(tr["x"], sc.worm.rest_length) == pytest.approx(abs(strain[k, j]))
     with PlanarTrajectoryRenderer(sc, tr) as r:
         r.frame(float(tr["t"][k]))
-        full = render.STRETCHED_RGBA if strain[k, j] > 0 else render.COMPRESSED_RGBA
+        full = video.STRETCHED_RGBA if strain[k, j] > 0 else video.COMPRESSED_RGBA
         np.testing.assert_allclose(r.model.tendon_rgba[r._links[j]], full, atol=1e-6)
         texts = [text for _, text in r._overlay.LEGEND]
     assert any(text.startswith("link stretched (full at l/l0 = 1.0") for text in texts)
@@ -311,7 +310,7 @@ def test_the_snakes_links_take_the_strain_colours(planar_run) -> None:
 def test_a_planar_frame_is_a_function_of_its_time(worm_run) -> None:
     """The framing camera keeps no state: the video's frame at t is the still at t, pixel for
     pixel, whatever came before (deterministic rendering)."""
-    options = render.VideoOptions(width=160, height=96, fps=4, speed=1.0, end=2.0)
+    options = video.VideoOptions(width=160, height=96, fps=4, speed=1.0, end=2.0)
     frames = list(render.iter_frames(worm_run.scenario, worm_run.trajectory, options))
     with PlanarTrajectoryRenderer(worm_run.scenario, worm_run.trajectory, options) as r:
         for t, frame in reversed(frames):

@@ -27,7 +27,7 @@ from mjworm.core.params import GaitParams, IntegrationParams, Scenario, WormPara
 from mjworm.errors import ParameterError
 from mjworm.sim import results
 from mjworm.sim import run as runner
-from mjworm.viz import video as render
+from mjworm.viz import render, video
 
 CLIP = 2.0  # s
 FPS = 30
@@ -46,7 +46,7 @@ def clip_run():
 def clip_video(clip_run, tmp_path_factory):
     path = tmp_path_factory.mktemp("video") / "clip.mp4"
     text = render.render_run(clip_run, path, fps=FPS, speed=1.0, progress=False)
-    render.use_bundled_ffmpeg()
+    video.use_bundled_ffmpeg()
     return text, mediapy.read_video(path)
 
 
@@ -72,8 +72,8 @@ def test_clip_frames_are_not_blank(clip_video) -> None:
     scene = frames.copy()
     scene[:, :45, :150] = 0  # the text box (top left, 300 x 90 px at full size)
     scene[:, 125:, 230:] = 0  # the legend (bottom right, from 460 x 250 px)
-    orange = near(scene, render.MOVING_RGBA).sum(axis=(1, 2))
-    green = near(scene, render.RESTING_RGBA).sum(axis=(1, 2))
+    orange = near(scene, video.MOVING_RGBA).sum(axis=(1, 2))
+    green = near(scene, video.RESTING_RGBA).sum(axis=(1, 2))
     segments = orange + green
     assert segments.min() > 0.7 * segments.max()  # all ten segments in view in every frame
     assert green.min() > 5  # with a = 1 a segment rests at any time (all, until t ~ 0.15 s)
@@ -90,38 +90,38 @@ def test_clip_frames_change_over_time(clip_video) -> None:
 
 
 def test_frame_times() -> None:
-    t = render.frame_times(1.0, 3.0, 30, 1.0)
+    t = video.frame_times(1.0, 3.0, 30, 1.0)
     assert len(t) == 61 and t[0] == 1.0 and t[-1] == pytest.approx(3.0)
     np.testing.assert_allclose(np.diff(t), 1 / 30)
-    fast = render.frame_times(0.0, 40.0, 25, 4.0)
+    fast = video.frame_times(0.0, 40.0, 25, 4.0)
     assert len(fast) == 251
     np.testing.assert_allclose(np.diff(fast), 4 / 25)
 
 
 @given(st.floats(min_value=0.01, max_value=1e6))
 def test_auto_speed_keeps_videos_within_a_minute(duration: float) -> None:
-    speed = render.auto_speed(duration)
+    speed = video.auto_speed(duration)
     assert speed >= 1.0
-    assert duration / speed <= render.AUTO_SPEED_MAX_VIDEO * (1 + 1e-9)
-    if duration > render.AUTO_SPEED_MAX_VIDEO:
-        assert duration / speed >= render.AUTO_SPEED_MAX_VIDEO / 2  # not needlessly fast
+    assert duration / speed <= video.AUTO_SPEED_MAX_VIDEO * (1 + 1e-9)
+    if duration > video.AUTO_SPEED_MAX_VIDEO:
+        assert duration / speed >= video.AUTO_SPEED_MAX_VIDEO / 2  # not needlessly fast
 
 
 @given(st.floats(min_value=0.0, max_value=3.0), st.floats(min_value=0.0, max_value=3.0))
 def test_link_colour_is_monotone_in_strain(a: float, b: float) -> None:
     eps = 0.4
     short, long = sorted((a, b))
-    c_short, c_long = render.strain_rgba(short, eps), render.strain_rgba(long, eps)
+    c_short, c_long = video.strain_rgba(short, eps), video.strain_rgba(long, eps)
     assert c_long[0] >= c_short[0] - 1e-12  # redder when longer
     assert c_long[2] <= c_short[2] + 1e-12  # less blue when longer
 
 
 def test_link_colour_anchors() -> None:
     eps = 0.4
-    np.testing.assert_allclose(render.strain_rgba(1.0, eps), render.NEUTRAL_RGBA)
-    np.testing.assert_allclose(render.strain_rgba(1 + eps, eps), render.STRETCHED_RGBA)
-    np.testing.assert_allclose(render.strain_rgba(1 - eps, eps), render.COMPRESSED_RGBA)
-    np.testing.assert_allclose(render.strain_rgba(3.0, eps), render.STRETCHED_RGBA)
+    np.testing.assert_allclose(video.strain_rgba(1.0, eps), video.NEUTRAL_RGBA)
+    np.testing.assert_allclose(video.strain_rgba(1 + eps, eps), video.STRETCHED_RGBA)
+    np.testing.assert_allclose(video.strain_rgba(1 - eps, eps), video.COMPRESSED_RGBA)
+    np.testing.assert_allclose(video.strain_rgba(3.0, eps), video.STRETCHED_RGBA)
 
 
 def with_slope_change(result, at: float, slope_deg: float) -> dict:
@@ -131,7 +131,7 @@ def with_slope_change(result, at: float, slope_deg: float) -> dict:
     return tr
 
 
-def ramp_pitch_deg(r: render.TrajectoryRenderer) -> float:
+def ramp_pitch_deg(r: video.TrajectoryRenderer) -> float:
     axis = r.data.xmat[r.model.body("ramp").id].reshape(3, 3)[:, 0]
     return math.degrees(math.atan2(axis[2], axis[0]))
 
@@ -139,7 +139,7 @@ def ramp_pitch_deg(r: render.TrajectoryRenderer) -> float:
 def test_replay_matches_the_trajectory(clip_run) -> None:
     tr = with_slope_change(clip_run, 1.0, 60.0)
     n = clip_run.scenario.worm.n
-    with render.TrajectoryRenderer(clip_run.scenario, tr, render.VideoOptions()) as r:
+    with video.TrajectoryRenderer(clip_run.scenario, tr, video.VideoOptions()) as r:
         bodies = [r.model.body(f"segment_{i}").id for i in range(n)]
         for t, slope in ((0.5, 30.0), (1.5, 60.0), (0.25, 30.0)):  # last: back in time
             state = r.pose(t)
@@ -162,24 +162,24 @@ def test_segments_coloured_by_state(clip_run) -> None:
     k = int(np.flatnonzero((tr["spike_force"] > 0).sum(axis=1) == 1)[len(tr["t"]) // 4])
     rest = int(np.argmax(tr["spike_force"][k]))
     assert np.all(tr["v"][k][np.arange(10) != rest] > 0)
-    with render.TrajectoryRenderer(clip_run.scenario, tr, render.VideoOptions()) as r:
+    with video.TrajectoryRenderer(clip_run.scenario, tr, video.VideoOptions()) as r:
         r.frame(float(tr["t"][k]))
         scene = r.renderer.scene
         geoms = [scene.geoms[g] for g in range(scene.ngeom)]
         colours = {int(g.objid): np.array(g.rgba) for g in geoms
                    if g.objtype == mujoco.mjtObj.mjOBJ_GEOM}
         for i in range(10):
-            expected = render.RESTING_RGBA if i == rest else render.MOVING_RGBA
+            expected = video.RESTING_RGBA if i == rest else video.MOVING_RGBA
             np.testing.assert_allclose(colours[r.model.geom(f"body_{i}").id], expected,
                                        atol=1e-6)
         spikes = [g for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_UNKNOWN
-                  and np.allclose(g.rgba, render.SPIKE_RGBA)]
+                  and np.allclose(g.rgba, video.SPIKE_RGBA)]
         assert len(spikes) == 1
 
 
 @pytest.mark.parametrize("camera", ["track", "chase", "overview"])
 def test_model_cameras_render(clip_run, camera: str) -> None:
-    options = render.VideoOptions(width=160, height=96, camera=camera, overlay=False)
+    options = video.VideoOptions(width=160, height=96, camera=camera, overlay=False)
     frames = render.render_trajectory(clip_run.scenario, clip_run.trajectory,
                                       replace(options, end=0.1))
     assert frames.shape == (4, 96, 160, 3)
@@ -187,8 +187,8 @@ def test_model_cameras_render(clip_run, camera: str) -> None:
 
 
 def test_overlay_text_shows_the_state(clip_run) -> None:
-    with render.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
-        text = render.overlay_text(r.state(1.0))
+    with video.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
+        text = video.overlay_text(r.state(1.0))
     assert "t =    1.00 s" in text
     assert "slope 30\N{DEGREE SIGN}" in text
     assert "gait a = 1" in text
@@ -200,11 +200,11 @@ def test_overlay_text_shows_the_state(clip_run) -> None:
 def test_shadows_follow_the_gl_and_the_option(clip_run) -> None:
     sc, tr = clip_run.scenario, clip_run.trajectory
     flag = mujoco.mjtRndFlag.mjRND_SHADOW
-    with render.TrajectoryRenderer(sc, tr, render.VideoOptions(width=64, height=36)) as r:
+    with video.TrajectoryRenderer(sc, tr, video.VideoOptions(width=64, height=36)) as r:
         assert r.shadows == (not r.software_gl)
         assert r.renderer.scene.flags[flag] == int(r.shadows)
-    options = render.VideoOptions(width=64, height=36, shadows=True)
-    with render.TrajectoryRenderer(sc, tr, options) as r:
+    options = video.VideoOptions(width=64, height=36, shadows=True)
+    with video.TrajectoryRenderer(sc, tr, options) as r:
         assert r.renderer.scene.flags[flag] == 1
         assert r.frame(0.0).std() > 5.0
 
@@ -213,16 +213,16 @@ def test_shadows_follow_the_gl_and_the_option(clip_run) -> None:
                                               ("speed", -1.0), ("start", -1.0)])
 def test_bad_options_name_the_value(field: str, value) -> None:
     with pytest.raises(ParameterError, match=rf"video\.{field} = {value}"):
-        render.VideoOptions(**{field: value})
+        video.VideoOptions(**{field: value})
 
 
 def test_bad_camera_and_trajectory(clip_run) -> None:
     sc, tr = clip_run.scenario, clip_run.trajectory
     with pytest.raises(ParameterError, match="camera = 'nope'.*side, overview, track, chase"):
-        render.TrajectoryRenderer(sc, tr, render.VideoOptions(camera="nope"))
+        video.TrajectoryRenderer(sc, tr, video.VideoOptions(camera="nope"))
     other = replace(sc, worm=WormParams(n=4), gait=GaitParams(a=1, start=(1,)))
     with pytest.raises(ValueError, match=r"x has shape \(201, 10\): expected \(201, 4\)"):
-        render.TrajectoryRenderer(other, tr)
+        video.TrajectoryRenderer(other, tr)
 
 
 def test_saved_run_folder_renders(clip_run, tmp_path) -> None:
@@ -232,7 +232,7 @@ def test_saved_run_folder_renders(clip_run, tmp_path) -> None:
     for key, value in clip_run.trajectory.items():
         np.testing.assert_array_equal(loaded.trajectory[key], value)
     png = render.save_frame(loaded.scenario, loaded.trajectory, 1.0, tmp_path / "still.png",
-                            render.VideoOptions(width=320, height=180))
+                            video.VideoOptions(width=320, height=180))
     assert mediapy.read_image(png).shape == (180, 320, 3)
     with pytest.raises(FileNotFoundError, match="summary.json"):
         render.load_run(tmp_path / "missing")
@@ -241,23 +241,23 @@ def test_saved_run_folder_renders(clip_run, tmp_path) -> None:
 def test_mujoco_run_renders_like_the_ode_run(clip_run) -> None:
     sc = replace(clip_run.scenario, duration=0.5)
     mj = runner.simulate(sc, "mujoco")
-    options = render.VideoOptions(width=320, height=180, overlay=False)
-    with render.TrajectoryRenderer(sc, mj.trajectory, options) as r:
+    options = video.VideoOptions(width=320, height=180, overlay=False)
+    with video.TrajectoryRenderer(sc, mj.trajectory, options) as r:
         frame_mj = r.frame(0.5).astype(float)
-    with render.TrajectoryRenderer(sc, clip_run.trajectory, options) as r:
+    with video.TrajectoryRenderer(sc, clip_run.trajectory, options) as r:
         frame_ode = r.frame(0.5).astype(float)
     assert frame_mj.std() > 10.0
     assert np.abs(frame_mj - frame_ode).mean() < 1.0  # the backends agree, so do the pictures
 
 
 def test_cli_run_writes_a_video(tmp_path) -> None:
-    video = tmp_path / "run.mp4"
+    path = tmp_path / "run.mp4"
     code = cli.main(["run", "example1", "--backend", "ode", "--set", "duration=1.0",
-                     "--out", str(tmp_path / "out"), "--video", str(video),
+                     "--out", str(tmp_path / "out"), "--video", str(path),
                      "--width", "320", "--height", "180", "--fps", "20", "--quiet"])
     assert code == 0
-    render.use_bundled_ffmpeg()
-    assert mediapy.read_video(video).shape == (21, 180, 320, 3)
+    video.use_bundled_ffmpeg()
+    assert mediapy.read_video(path).shape == (21, 180, 320, 3)
 
 
 def test_cli_refuses_a_bad_camera_before_running(tmp_path, capsys) -> None:
@@ -272,16 +272,16 @@ def test_cli_refuses_a_bad_camera_before_running(tmp_path, capsys) -> None:
 def test_cli_render_writes_stills_and_a_video(clip_run, tmp_path, capsys) -> None:
     """``mjworm render RUN_DIR VIDEO --still T PNG`` (what was ``python -m ...video``)."""
     results.write_outputs(clip_run, tmp_path / "run")
-    video, still = tmp_path / "clip.mp4", tmp_path / "still.png"
-    code = cli.main(["render", str(tmp_path / "run"), str(video), "--still", "1.0", str(still),
+    clip, still = tmp_path / "clip.mp4", tmp_path / "still.png"
+    code = cli.main(["render", str(tmp_path / "run"), str(clip), "--still", "1.0", str(still),
                      "--width", "320", "--height", "180", "--fps", "10", "--speed", "1",
                      "--start", "0.5", "--end", "1.5"])
     assert code == 0
     out = capsys.readouterr().out
-    assert str(still) in out and f"{video} (11 frames, 320x180 at 10 fps" in out
+    assert str(still) in out and f"{clip} (11 frames, 320x180 at 10 fps" in out
     assert mediapy.read_image(still).shape == (180, 320, 3)
-    render.use_bundled_ffmpeg()
-    assert mediapy.read_video(video).shape == (11, 180, 320, 3)
+    video.use_bundled_ffmpeg()
+    assert mediapy.read_video(clip).shape == (11, 180, 320, 3)
 
 
 def test_cli_render_reports_frames_with_rate_and_time_left(clip_run, tmp_path, capsys,
@@ -347,14 +347,14 @@ def test_headless_without_mujoco_gl(tmp_path) -> None:
     code = (
         "import os, numpy as np\n"
         "import mjworm\n"
-        "from mjworm.viz import video as render\n"
+        "from mjworm.viz import video\n"
         "from mjworm.core.params import Scenario, WormParams\n"
         "sc = Scenario(worm=WormParams(n=3))\n"
         "z = np.zeros((1, 3))\n"
         "tr = dict(t=np.zeros(1), x=-np.arange(3.0)[None], v=z, spike_force=z,\n"
         "          slope_deg=np.full(1, 30.0), gait_a=np.ones(1), frequency=np.ones(1),\n"
         "          gain=np.full(1, 10.0))\n"
-        "with render.TrajectoryRenderer(sc, tr) as r:\n"
+        "with video.TrajectoryRenderer(sc, tr) as r:\n"
         "    print(os.environ['MUJOCO_GL'], r.frame(0.0).std())\n"
     )
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
@@ -383,7 +383,7 @@ def test_scheduled_rest_is_the_gaits_rest_table(clip_run) -> None:
     """The rings' mask, derived from the reference link lengths, runs through the rows of
     the gait's own rest table (Gait.resting) in order, one interval after the other."""
     tr, sc = clip_run.trajectory, clip_run.scenario
-    masks = render.scheduled_rest(tr["link_length_ref"], sc.worm.rest_length)
+    masks = video.scheduled_rest(tr["link_length_ref"], sc.worm.rest_length)
     assert masks.shape == tr["x"].shape
     assert np.mean(masks.sum(axis=1) == sc.gait.a) > 0.97
     table = scenario_gait(sc).rest_table()
@@ -409,28 +409,28 @@ def test_ring_marks_the_scheduled_rest_and_the_fill_the_measured_state(clip_run)
     scheduled = np.zeros((1, 10), dtype=bool)
     scheduled[0, [2, 3]] = True
     sample["scheduled_rest"] = scheduled
-    with render.TrajectoryRenderer(sc, sample, render.VideoOptions()) as r:
+    with video.TrajectoryRenderer(sc, sample, video.VideoOptions()) as r:
         image = r.frame(0.0)
         scene = r.renderer.scene
         geoms = [scene.geoms[g] for g in range(scene.ngeom)]
         fills = {int(g.objid): np.array(g.rgba) for g in geoms
                  if g.objtype == mujoco.mjtObj.mjOBJ_GEOM}
         for i in range(10):
-            expected = render.SLIDING_BACK_RGBA if i == 2 else \
-                render.MOVING_RGBA if i == 5 else render.RESTING_RGBA
+            expected = video.SLIDING_BACK_RGBA if i == 2 else \
+                video.MOVING_RGBA if i == 5 else video.RESTING_RGBA
             np.testing.assert_allclose(fills[r.model.geom(f"body_{i}").id], expected,
                                        atol=1e-6)
         rings = [g for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_UNKNOWN
-                 and np.allclose(g.rgba, render.SCHEDULED_REST_RGBA)]
+                 and np.allclose(g.rgba, video.SCHEDULED_REST_RGBA)]
         assert len(rings) == 2
         centres = r.data.xpos[[r.model.body(f"segment_{i}").id for i in (2, 3)]]
         for ring in rings:
             assert min(np.linalg.norm(np.array(ring.pos) - c) for c in centres) < 2 * r.radius
-    assert near(image, render.SLIDING_BACK_RGBA, 20).sum() > 20  # purple fill on screen
+    assert near(image, video.SLIDING_BACK_RGBA, 20).sum() > 20  # purple fill on screen
 
 
 def test_overlay_of_agent_forces_names_no_gait() -> None:
-    text = render.overlay_text({"t": 1.0, "slope_deg": 30.0, "gait_a": 1, "frequency": 0.147,
+    text = video.overlay_text({"t": 1.0, "slope_deg": 30.0, "gait_a": 1, "frequency": 0.147,
                                 "gain": 10.0, "forces_from_agent": True})
     assert "from the agent" in text and "gait a" not in text and "Hz" not in text
 
@@ -444,20 +444,20 @@ def test_a_friction_ground_run_shows_points_sliding_back_inside_their_rings() ->
     sc = load("example3_coulomb", ["duration=30"])
     run = runner.simulate(sc, "ode")
     tr = run.trajectory
-    scheduled = render.scheduled_rest(tr["link_length_ref"], sc.worm.rest_length)
-    slipping = render.sliding_back(tr["v"]) & scheduled
+    scheduled = video.scheduled_rest(tr["link_length_ref"], sc.worm.rest_length)
+    slipping = video.sliding_back(tr["v"]) & scheduled
     assert slipping.any(axis=1).mean() > 0.1  # the schedule's resting points slide back
     k = int(np.flatnonzero(slipping.any(axis=1))[0])
     point = int(np.flatnonzero(slipping[k])[0])
-    with render.TrajectoryRenderer(sc, tr, render.VideoOptions()) as r:
+    with video.TrajectoryRenderer(sc, tr, video.VideoOptions()) as r:
         r.frame(float(tr["t"][k]))
         scene = r.renderer.scene
         geoms = [scene.geoms[g] for g in range(scene.ngeom)]
         fill = next(np.array(g.rgba) for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_GEOM
                     and g.objid == r.model.geom(f"body_{point}").id)
-        np.testing.assert_allclose(fill, render.SLIDING_BACK_RGBA, atol=1e-6)
+        np.testing.assert_allclose(fill, video.SLIDING_BACK_RGBA, atol=1e-6)
         rings = [np.array(g.pos) for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_UNKNOWN
-                 and np.allclose(g.rgba, render.SCHEDULED_REST_RGBA)]
+                 and np.allclose(g.rgba, video.SCHEDULED_REST_RGBA)]
         assert len(rings) == scheduled[k].sum()
         centre = r.data.xpos[r.model.body(f"segment_{point}").id]
         assert min(np.linalg.norm(ring - centre) for ring in rings) < 2 * r.radius
@@ -465,11 +465,11 @@ def test_a_friction_ground_run_shows_points_sliding_back_inside_their_rings() ->
 
 # --- what orients a reader: point numbers, the head, uphill, the scale, units -------------
 
-STATE_FILLS = (render.MOVING_RGBA, render.RESTING_RGBA, render.SLIDING_BACK_RGBA)
+STATE_FILLS = (video.MOVING_RGBA, video.RESTING_RGBA, video.SLIDING_BACK_RGBA)
 
 
 def closest_fill(pixel: np.ndarray) -> int:
-    """The measured state (render.MOVING, RESTING, SLIDING_BACK) whose fill is nearest."""
+    """The measured state (video.MOVING, RESTING, SLIDING_BACK) whose fill is nearest."""
     return int(np.argmin([np.linalg.norm(pixel.astype(float) - 255 * np.asarray(c[:3]))
                           for c in STATE_FILLS]))
 
@@ -479,13 +479,13 @@ def test_projected_points_land_on_their_rendered_segments(clip_run, t: float) ->
     """project_points puts each segment's centre on a pixel of that segment's fill as
     OpenGL drew it (the frame without the overlay)."""
     tr = clip_run.trajectory
-    options = render.VideoOptions(width=320, height=180, overlay=False)
-    with render.TrajectoryRenderer(clip_run.scenario, tr, options) as r:
+    options = video.VideoOptions(width=320, height=180, overlay=False)
+    with video.TrajectoryRenderer(clip_run.scenario, tr, options) as r:
         image = r.frame(t)
         state = r.state(t)
         centres = r.data.xpos[[r.model.body(f"segment_{i}").id for i in range(10)]]
-        where = render.project_points(r.renderer.scene, centres, 320, 180)
-    states = render.measured_state(state["spike_force"], state["v"])
+        where = video.project_points(r.renderer.scene, centres, 320, 180)
+    states = video.measured_state(state["spike_force"], state["v"])
     assert len(set(states.tolist())) == 2  # resting and moving points: the test can tell
     for (u, v), expected in zip(where, states, strict=True):
         assert closest_fill(image[int(v), int(u)]) == expected
@@ -496,13 +496,13 @@ def test_marks_number_the_points_from_the_head_and_point_uphill(clip_run) -> Non
     x_0, the arrow points up the ramp (from the tail to the head, which is uphill on the 30
     and the 60 degree ramp), and the scale is that of the worm on the screen."""
     tr = with_slope_change(clip_run, 1.0, 60.0)
-    with render.TrajectoryRenderer(clip_run.scenario, tr, render.VideoOptions()) as r:
+    with video.TrajectoryRenderer(clip_run.scenario, tr, video.VideoOptions()) as r:
         for t in (0.5, 1.5):
             r.frame(t)
             marks = r._marks()
             scene = r.renderer.scene
             centres = r.data.xpos[[r.model.body(f"segment_{i}").id for i in range(10)]]
-            where = render.project_points(scene, centres, 640, 360)
+            where = video.project_points(scene, centres, 640, 360)
             labels = {text: np.array([u, v]) for text, u, v in marks.labels}
             assert set(labels) == {*(str(i) for i in range(10)), "head"}
             for i in range(10):
@@ -519,16 +519,16 @@ def test_marks_number_the_points_from_the_head_and_point_uphill(clip_run) -> Non
 def test_flat_ground_has_no_uphill_arrow(clip_run) -> None:
     sc = replace(clip_run.scenario, ramp=replace(clip_run.scenario.ramp, slope_deg=0.0))
     tr = dict(clip_run.trajectory, slope_deg=np.zeros_like(clip_run.trajectory["slope_deg"]))
-    with render.TrajectoryRenderer(sc, tr, render.VideoOptions()) as r:
+    with video.TrajectoryRenderer(sc, tr, video.VideoOptions()) as r:
         r.frame(0.5)
         marks = r._marks()
-    assert marks.uphill is None and marks.uphill_text == render.FLAT_TEXT
+    assert marks.uphill is None and marks.uphill_text == video.FLAT_TEXT
 
 
 @given(st.floats(1e-3, 1e6))
 def test_the_scale_bar_is_1_2_or_5_and_fits(px_per_m: float) -> None:
-    metres, text = render.scale_bar(px_per_m)
-    assert render.SCALE_BAR_PX / 2.5 - 1e-6 <= metres * px_per_m <= render.SCALE_BAR_PX + 1e-6
+    metres, text = video.scale_bar(px_per_m)
+    assert video.SCALE_BAR_PX / 2.5 - 1e-6 <= metres * px_per_m <= video.SCALE_BAR_PX + 1e-6
     mantissa = metres / 10 ** math.floor(math.log10(metres) + 1e-9)
     assert min(abs(mantissa - m) for m in (1, 2, 5)) < 1e-6
     number, unit = text.split()
@@ -536,10 +536,10 @@ def test_the_scale_bar_is_1_2_or_5_and_fits(px_per_m: float) -> None:
 
 
 def test_labelled_points_run_from_head_to_tail() -> None:
-    assert render.labelled_points(10) == list(range(10))
+    assert video.labelled_points(10) == list(range(10))
     for n in (13, 21, 50):
-        shown = render.labelled_points(n)
-        assert shown[0] == 0 and shown[-1] == n - 1 and len(shown) <= render.MAX_POINT_LABELS + 1
+        shown = video.labelled_points(n)
+        assert shown[0] == 0 and shown[-1] == n - 1 and len(shown) <= video.MAX_POINT_LABELS + 1
 
 
 NUMBER = r"-?\d+(?:\.\d+)?"
@@ -561,8 +561,8 @@ def numbers_without_units(text: str) -> list[str]:
 def test_every_number_of_the_overlay_has_its_unit(clip_run) -> None:
     from mjworm.viz.planar_video import WIDEST_STATE, planar_overlay_text
 
-    with render.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
-        assert numbers_without_units(render.overlay_text(r.state(1.0))) == []
+    with video.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
+        assert numbers_without_units(video.overlay_text(r.state(1.0))) == []
     for gait in ("wave", "muscle_torque"):
         for slope in (30.0, 0.0):
             text = planar_overlay_text(dict(WIDEST_STATE, gait=gait, slope_deg=slope))
@@ -571,7 +571,7 @@ def test_every_number_of_the_overlay_has_its_unit(clip_run) -> None:
 
 
 def test_the_legend_numbers_the_points_and_gives_the_full_strain_colours(clip_run) -> None:
-    with render.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
+    with video.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
         texts = [text for _, text in r._overlay.LEGEND]
     eps = clip_run.scenario.gait.epsilon
     assert f"link compressed (full at l/l0 = {1 - eps:g})" in texts

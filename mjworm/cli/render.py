@@ -39,12 +39,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     """Render the run folder: the stills, then the video (its progress on stderr); print
     what was written (nothing with --quiet)."""
-    from mjworm.viz import video
+    from mjworm.viz import render, video
 
     if args.video is None and not args.still:
         raise UsageError("render: nothing to do; give a VIDEO file, or --still T PNG")
     try:
-        result = video.load_run(args.run_dir)
+        result = render.load_run(args.run_dir)
         options = video.VideoOptions(fps=args.fps, width=args.width, height=args.height,
                                      camera=args.camera, speed=args.speed, start=args.start,
                                      end=args.end)
@@ -59,12 +59,12 @@ def main(args: argparse.Namespace) -> int:
         video.check_renderer(result.scenario, options)
         label = f"{result.scenario.name} [{result.backend}]"
         for t, png in args.still:
-            saved = video.save_frame(result.scenario, result.trajectory, float(t), png, options,
+            saved = render.save_frame(result.scenario, result.trajectory, float(t), png, options,
                                      label=label)
             if not args.quiet:
                 print(saved)
         if args.video is not None:
-            stats = video.write_video(result.scenario, result.trajectory, args.video, options,
+            stats = render.write_video(result.scenario, result.trajectory, args.video, options,
                                       label=label, progress=not args.quiet)
             if not args.quiet:
                 print(f"{args.video} ({stats})")

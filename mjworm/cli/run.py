@@ -168,7 +168,7 @@ def _save(result: runner.RunResult, out: Path, stream: Path, previous_result: bo
 def main(args: argparse.Namespace) -> int:
     """Simulate, write the outputs, print a short summary."""
     from mjworm.sim import scenario
-    from mjworm.viz import video as render
+    from mjworm.viz import video
 
     sc = scenario.load(args.scenario, args.overrides)
     if args.out is None and not _SAFE_NAME.fullmatch(sc.name):
@@ -179,12 +179,12 @@ def main(args: argparse.Namespace) -> int:
         if getattr(args, flag) <= 0:
             raise UsageError(f"--{flag} = {getattr(args, flag)}: must be > 0")
     if args.video is not None:  # every output is checked before the first step
-        options = render.VideoOptions(fps=args.fps, width=args.width, height=args.height,
+        options = video.VideoOptions(fps=args.fps, width=args.width, height=args.height,
                                       camera=args.camera, speed=args.speed)
-        render.check_options(sc, options)
+        video.check_options(sc, options)
         check_writable_file(args.video, "--video", force=args.force,
-                            suffixes=render.VIDEO_SUFFIXES)
-        render.check_renderer(sc, options)
+                            suffixes=video.VIDEO_SUFFIXES)
+        video.check_renderer(sc, options)
     with lock_folder(out):  # a second run into this folder is refused here
         return _run_locked(args, sc, out)
 
@@ -193,8 +193,7 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
     """The run into the output folder this process holds."""
     from mjworm.sim import run as runner
     from mjworm.sim.progress import progress_bar
-    from mjworm.viz import plots
-    from mjworm.viz import video as render
+    from mjworm.viz import plots, render
 
     stream = _prepare_output(out, args.force)
     if args.plots:  # every output is checked before the first step

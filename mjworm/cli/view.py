@@ -59,7 +59,7 @@ def check_host(host: str) -> None:
 def main(args: argparse.Namespace) -> int:
     """Serve the live run (or the replay) until Ctrl-C; exit code 130 then."""
     from mjworm.sim import scenario
-    from mjworm.viz import video
+    from mjworm.viz import render
 
     check_host(args.host)
     try:  # MuJoCo Studio comes with MuJoCo 4.1; mjworm itself runs on 3.3 too
@@ -72,7 +72,7 @@ def main(args: argparse.Namespace) -> int:
         if args.overrides:
             raise UsageError(f"--set: a run folder ({folder}) is replayed as it was recorded")
         try:
-            result = video.load_run(folder)
+            result = render.load_run(folder)
             session = viewer.replay_session(result, speed=args.speed)
         except (FileNotFoundError, ValueError) as exc:
             raise UsageError(str(exc)) from None

@@ -48,7 +48,7 @@ from mjworm.sim import batch, scenario
 from mjworm.sim import run as runner
 from mjworm.studies import elastica, ranking
 from mjworm.studies.plain import plain_planar_snake, plain_run
-from mjworm.viz import video as render
+from mjworm.viz import render, video
 
 
 @dataclass
@@ -148,7 +148,7 @@ def render_rate(frames: int = 30) -> tuple[Callable[[], float], int]:
     """A timer of rendering ``frames`` frames of an Example 1 trajectory (640x360)."""
     sc = _scenario(frames / 30.0)
     result = runner.simulate(sc, "ode")
-    options = render.VideoOptions(fps=30, speed=1.0)
+    options = video.VideoOptions(fps=30, speed=1.0)
 
     counted: list[int] = []
 
