@@ -448,3 +448,78 @@ def test_the_server_listens_on_loopback_only_by_default() -> None:
         assert code == 130, err
     finally:
         served.close()
+
+
+# What MuJoCo Studio's viewer thread does when it closes, made slower than the 5 s its own
+# close waits for it (as on a loaded machine or with a slow browser); it leaves a file when
+# it has closed the viewer (the web server, the UI) completely.
+SLOW_STUDIO = """
+import sys, time
+from pathlib import Path
+from mujoco.studio import web_viewer
+
+delay, marker, wait = float(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
+close = web_viewer.WebViewer.close
+
+def slow_close(self):
+    time.sleep(delay)
+    close(self)
+    marker.write_text("closed")
+
+web_viewer.WebViewer.close = slow_close
+from mjworm import cli
+from mjworm.viz import viewer
+
+if wait != "default":
+    viewer.TEARDOWN_WAIT = float(wait)
+sys.exit(cli.main(sys.argv[4:]))
+"""
+
+
+def _slow_studio(tmp_path: Path, wait: str, interrupts: int) -> tuple[int, str, bool]:
+    """``mjworm view elastica_snake`` whose Studio takes 7 s to close, interrupted
+    ``interrupts`` times (0.5 s apart); its exit code, stderr and whether Studio closed."""
+    script = tmp_path / "slow_studio.py"
+    script.write_text(SLOW_STUDIO)
+    marker = tmp_path / "closed"
+    process = subprocess.Popen(
+        [sys.executable, str(script), "7", str(marker), wait, "view", "elastica_snake",
+         "--port", str(_free_port())], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    try:
+        for line in process.stdout:
+            if URL_LINE.search(line):
+                break
+        for _ in range(interrupts):  # the first Ctrl-C, then more while Studio closes
+            process.send_signal(signal.SIGINT)
+            time.sleep(0.5)
+        _, err = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    return process.returncode, err, marker.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("interrupts", [1, 6])
+def test_ctrl_c_waits_for_studios_threads_to_end(tmp_path, interrupts) -> None:
+    """Issue 33: ``mjworm view`` could end in a segmentation fault after "mjworm:
+    interrupted": it returned once Studio's close had waited 5 s for its viewer thread, and
+    the interpreter was torn down under that thread, still in Studio's C++ code. Now it
+    waits until Studio's threads have ended, also when Ctrl-C comes again meanwhile (a
+    KeyboardInterrupt inside Thread.join marked the running thread as ended)."""
+    code, err, closed = _slow_studio(tmp_path, "default", interrupts)
+    assert code == 130, err
+    assert closed, f"the process ended before Studio had closed: {err}"
+    assert "Traceback" not in err and "Segmentation" not in err, err
+
+
+@pytest.mark.slow
+def test_threads_that_outlive_the_wait_end_the_process_without_teardown(tmp_path) -> None:
+    """Past viewer.TEARDOWN_WAIT (1 s here) the process ends by os._exit, saying so, not by
+    tearing the interpreter down under Studio's threads."""
+    code, err, closed = _slow_studio(tmp_path, "1", 1)
+    assert code == 130, err
+    assert not closed and "did not end within 1 s" in err and "interrupted" in err, err
+    assert "Traceback" not in err and "Segmentation" not in err, err

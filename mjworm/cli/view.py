@@ -3,10 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import os
 import socket
+import sys
 from pathlib import Path
+from typing import NoReturn
 
-from mjworm.cli.options import add_scenario, number, sigterm_as_interrupt
+from mjworm.cli.options import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    add_scenario,
+    number,
+    sigterm_as_interrupt,
+)
 from mjworm.errors import ParameterError, UsageError
 from mjworm.viz.hosts import check_host_text
 
@@ -81,9 +90,26 @@ def main(args: argparse.Namespace) -> int:
         sc = scenario.load(args.scenario, args.overrides)
         session = viewer.live_session(sc, speed=args.speed)
         label = f"{sc.name} [mujoco, live]"
-    with sigterm_as_interrupt():  # SIGTERM stops the viewer as Ctrl-C does, exit 130
-        if args.native:
-            viewer.show_native(session, label=label)
-        else:
-            viewer.serve_web(session, host=args.host, port=args.port, label=label)
+    try:
+        with sigterm_as_interrupt():  # SIGTERM stops the viewer as Ctrl-C does, exit 130
+            if args.native:
+                viewer.show_native(session, label=label)
+            else:
+                viewer.serve_web(session, host=args.host, port=args.port, label=label)
+    finally:
+        if viewer.lingering_threads():
+            _exit_now(isinstance(sys.exc_info()[1], KeyboardInterrupt), viewer.TEARDOWN_WAIT)
     return 0
+
+
+def _exit_now(interrupted: bool, waited: float) -> NoReturn:
+    """End the process without tearing the interpreter down: MuJoCo Studio's threads are
+    still running (:func:`mjworm.viz.viewer.lingering_threads`), and finalizing under them
+    could crash. Says so; exit code 130 if interrupted, else 1."""
+    print(f"mjworm view: the viewer's threads did not end within "
+          f"{waited:g} s; exiting without waiting longer", file=sys.stderr)
+    if interrupted:
+        print("mjworm: interrupted", file=sys.stderr)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(EXIT_INTERRUPTED if interrupted else EXIT_FAILED)

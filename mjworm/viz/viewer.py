@@ -38,6 +38,7 @@ given (:func:`serve_web`), and then prints a warning.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
@@ -45,12 +46,12 @@ import queue
 import sys
 import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import TextIO
 
 import mujoco
 import numpy as np
-from mujoco.studio import launch_web, messages, plugin, viewer_protocol
+from mujoco.studio import launch_web, messages, plugin, viewer_handle, viewer_protocol
 from mujoco.studio.dear_imgui import dear_imgui as imgui
 from mujoco.studio.web import web_server
 
@@ -68,7 +69,7 @@ from mjworm.sim.planar_run import (
     planar_frequency,
 )
 from mjworm.sim.results import RunResult
-from mjworm.sim.run import DivergenceGuard, make_physics
+from mjworm.sim.run import DivergenceGuard, _DeferredSignals, make_physics
 from mjworm.viz import video
 from mjworm.viz.hosts import check_host_text
 from mjworm.viz.planar_video import (
@@ -107,6 +108,9 @@ MAX_FRAME_TIME = 0.1  # s of wall time one frame may advance at most (no catch-u
 SPEED_RANGE = (0.05, 20.0)  # the speed slider's range
 SEGMENT_HALO = 1.08  # radius of the coloured segment spheres, in segment radii
 PAGE_GAP = 2.0  # s of wall time without a panel frame after which the page counts as closed
+#: s of wall time the viewer waits, when it stops, for the threads MuJoCo Studio started (the
+#: viewer's, its web server's) to end: Studio's own close waits only 5 s for each
+TEARDOWN_WAIT = 60.0
 HEARTBEAT = 0.25  # s of wall time between the panel's "alive" commands
 RING_RADIUS = 1.6  # radius of the scheduled-rest ring round a segment, in segment radii
 RING_WIDTH = 0.12  # the ring's thickness, in segment radii
@@ -831,6 +835,58 @@ def url_of(host: str, port: int) -> str:
     return f"http://[{host}]:{port}/" if ":" in host else f"http://{host}:{port}/"
 
 
+#: Threads a viewer started that were still running when it gave up waiting for them.
+_lingering: list[threading.Thread] = []
+
+
+def lingering_threads() -> list[threading.Thread]:
+    """The threads a stopped viewer (:func:`serve_web`, :func:`show_native`) started that
+    are still running after :data:`TEARDOWN_WAIT`: the interpreter must not be torn down
+    under them (``mjworm view`` then ends with ``os._exit``)."""
+    _lingering[:] = [thread for thread in _lingering if thread.is_alive()]
+    return list(_lingering)
+
+
+@contextlib.contextmanager
+def _closed(handle: viewer_handle.ViewerHandle) -> Iterator[None]:
+    """``with handle:``, with Ctrl-C and SIGTERM held back while the handle closes (Studio
+    tells its viewer thread to stop and waits for it): a KeyboardInterrupt inside CPython
+    3.11's ``Thread.join`` marks the running thread as ended, so the wait of
+    :func:`_threads_end` would pass it by. A signal held is delivered after the close,
+    unless an exception (the first Ctrl-C) is on its way already."""
+    try:
+        yield
+    finally:
+        with _DeferredSignals() as held:
+            handle.__exit__(*sys.exc_info())
+        if sys.exc_info()[1] is None:
+            held.deliver()
+
+
+@contextlib.contextmanager
+def _threads_end() -> Iterator[None]:
+    """Every thread started inside the block has ended when it exits, however it exits:
+    MuJoCo Studio's viewer and web-server threads are daemons that its close waits for only
+    5 s each, so under load (or a slow browser) a Ctrl-C let the process tear the
+    interpreter down while they were still in Studio's C++ code, which could crash it
+    (a segmentation fault in libpython after "mjworm: interrupted"). A Ctrl-C or SIGTERM
+    during the wait is held back (see :func:`_closed`) and delivered once the threads have
+    ended; threads still running after :data:`TEARDOWN_WAIT` s are kept in
+    :func:`lingering_threads`."""
+    before = set(threading.enumerate())
+    try:
+        yield
+    finally:
+        with _DeferredSignals() as held:
+            deadline = time.monotonic() + TEARDOWN_WAIT
+            started = [t for t in threading.enumerate() if t not in before]
+            for thread in started:
+                thread.join(max(0.0, deadline - time.monotonic()))
+            _lingering.extend(t for t in started if t.is_alive())
+        if sys.exc_info()[1] is None:
+            held.deliver()
+
+
 def serve_web(session: Session, *, host: str = DEFAULT_HOST, port: int | None = None,
               label: str = "", out: TextIO = sys.stdout,
               on_ready: Callable[[str], None] | None = None,
@@ -840,9 +896,18 @@ def serve_web(session: Session, *, host: str = DEFAULT_HOST, port: int | None = 
     Listens on ``host`` (127.0.0.1 by default: this machine only; an empty or blank host is
     a ParameterError, every network needs 0.0.0.0 or ``::``). ``port`` None takes the
     first free one of 8080-8099; a given port that is in use is a :class:`UsageError`. Prints
-    the URL to ``out`` (and calls ``on_ready(url)``) once the page is served.
+    the URL to ``out`` (and calls ``on_ready(url)``) once the page is served. Returns (or
+    raises) only once MuJoCo Studio's threads have ended (:func:`_threads_end`).
     """
     check_host_text(host)
+    with _threads_end():
+        _serve_web(session, host=host, port=port, label=label, out=out, on_ready=on_ready,
+                   run_for=run_for)
+
+
+def _serve_web(session: Session, *, host: str, port: int | None, label: str, out: TextIO,
+               on_ready: Callable[[str], None] | None, run_for: float | None) -> None:
+    """:func:`serve_web` without its checks and its wait for Studio's threads."""
     label = label or session.scenario.name
     panel = WormPanel(session, label)
     if not is_loopback(host):
@@ -864,9 +929,10 @@ def serve_web(session: Session, *, host: str = DEFAULT_HOST, port: int | None = 
                     if handle.is_running():
                         banner.wait()
                 except BaseException:
-                    handle.close()
+                    with _DeferredSignals():  # see _closed
+                        handle.close()
                     raise
-        with handle:
+        with _closed(handle):
             if not handle.is_running() or panel.address is None:
                 return
             shown = "127.0.0.1" if is_loopback(host) else host
@@ -1007,8 +1073,8 @@ def show_native(session: Session, *, label: str = "") -> None:
                 keys.put(("seek", values["t"] + sign * step))
 
     session.show(display)
-    with mujoco.viewer.launch_passive(display.model, display.data, key_callback=on_key,
-                                      show_left_ui=False) as window:
+    with _threads_end(), mujoco.viewer.launch_passive(
+            display.model, display.data, key_callback=on_key, show_left_ui=False) as window:
         (top_camera if session.planar else side_camera)(display.model, session.scenario,
                                                          window.cam)
         period = 1.0 / FRAME_RATE
