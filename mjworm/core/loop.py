@@ -658,8 +658,9 @@ def closed_loop_run(physics_state: tuple, x: np.ndarray, v: np.ndarray,
         step += 1
         if not ok:
             return step, _FAULT
-        for b in range(batch):
-            if body_mean_advance(x, b) - terrain.mean_start[b] >= terrain.next_change_at[b]:
+        for b in range(batch):  # the mean only where a slope change lies ahead
+            if terrain.next_change_at[b] < math.inf and \
+                    body_mean_advance(x, b) - terrain.mean_start[b] >= terrain.next_change_at[b]:
                 return step, _SLOPE
         if settings.record_every > 0 and step % settings.record_every == 0:
             if not samples.check or body_sample_into(step * dt, step, x, v, ground_force,

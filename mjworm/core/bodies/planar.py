@@ -148,7 +148,7 @@ def _clip(value: float, limit: float) -> float:
     return min(max(value, -limit), limit)
 
 
-@kernel(inline="always")
+@kernel
 def planar_control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
                         wave: BendingWave, tracker: Tracker, signals: PlanarSignals,
                         dt: float, controlled: bool, read: bool) -> None:
@@ -263,8 +263,8 @@ def planar_loads_into(ground_force: np.ndarray, signals: PlanarSignals, dt: floa
     and each link's axial force, its peak |u_j| and integral."""
     for b in range(ground_force.shape[0]):
         for i in range(ground_force.shape[1]):
-            force = math.hypot(ground_force[b, i, 0], ground_force[b, i, 1])
-            loads.spike_peak[b] = max(loads.spike_peak[b], force)
+            fx, fy = ground_force[b, i, 0], ground_force[b, i, 1]
+            loads.spike_peak[b] = max(loads.spike_peak[b], math.sqrt(fx * fx + fy * fy))
         for j in range(signals.axial_force.shape[1]):
             u = signals.axial_force[b, j]
             loads.actuator_peak[b, j] = max(loads.actuator_peak[b, j], abs(u))
@@ -278,9 +278,12 @@ def planar_maxima_into(ground_force: np.ndarray, signals: PlanarSignals, gain: n
     """The largest ground force per point (its magnitude), |u_j| per link, |tau_i| per joint
     and k per chain, in place."""
     for b in range(ground_force.shape[0]):
-        for i in range(ground_force.shape[1]):
-            force = math.hypot(ground_force[b, i, 0], ground_force[b, i, 1])
-            maxima.spike_force[b, i] = max(maxima.spike_force[b, i], force)
+        for i in range(ground_force.shape[1]):  # the magnitude only where it is a new largest
+            fx, fy = ground_force[b, i, 0], ground_force[b, i, 1]
+            squared = fx * fx + fy * fy
+            largest = maxima.spike_force[b, i]
+            if squared > largest * largest:
+                maxima.spike_force[b, i] = math.sqrt(squared)
         for j in range(signals.axial_force.shape[1]):
             maxima.actuator_force[b, j] = max(maxima.actuator_force[b, j],
                                               abs(signals.axial_force[b, j]))
@@ -480,9 +483,7 @@ def _is_planar(signals) -> bool:
     return isinstance(signals, types.BaseNamedTuple) and signals.instance_class is PlanarSignals
 
 
-# Not inlined: numba 0.6x cannot inline an overload whose body inlines planar_control_into
-# ("Unsupported op-code encountered: null()"); a call per step, the same arithmetic.
-@overload(body_control_into, jit_options=KERNEL_OPTIONS)
+@overload(body_control_into, inline="always", jit_options=KERNEL_OPTIONS)
 def _planar_control(t, x, v, state, settings):
     if _is_planar(signals_type(state)):
         def control(t, x, v, state, settings):
