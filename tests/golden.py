@@ -26,6 +26,8 @@ UNHASHED = frozenset({"wall_time_s", "compile_time_s", "simulation_time_s", "sce
 #: s, the simulated time of each bundled task in the short cases
 SHORT_DURATION = 2.0
 BACKENDS = ("ode", "mujoco")
+#: The key of the stack's versions in golden_hashes.json.
+VERSIONS = "_versions"
 
 
 def array_digest(value: Any) -> str:
@@ -123,9 +125,17 @@ def cases() -> Iterator[tuple[str, Callable[[], dict[str, str]]]]:
     yield "gym-WormGait-v1-vector", _vector_rollout
 
 
+def stack_versions() -> dict[str, str]:
+    """The versions the digests depend on: a new MuJoCo, numba or numpy may round otherwise."""
+    import mujoco
+    import numba
+
+    return {"mujoco": mujoco.__version__, "numba": numba.__version__, "numpy": np.__version__}
+
+
 def compute() -> dict[str, dict[str, str]]:
-    """Every case's digests."""
-    return {name: function() for name, function in cases()}
+    """Every case's digests, and under ``VERSIONS`` the stack they were computed on."""
+    return {VERSIONS: stack_versions(), **{name: function() for name, function in cases()}}
 
 
 if __name__ == "__main__":

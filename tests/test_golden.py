@@ -13,6 +13,7 @@ import pytest
 from tests import golden
 
 EXPECTED = json.loads(golden.HASHES.read_text())
+COMPUTED_ON = EXPECTED.pop(golden.VERSIONS)
 CASES = dict(golden.cases())
 
 
@@ -22,6 +23,10 @@ def test_every_case_has_digests():
 
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_bitwise(name):
+    here = golden.stack_versions()
+    if here != COMPUTED_ON:  # another MuJoCo, numba or numpy may round otherwise
+        pytest.skip(f"the digests were computed on {COMPUTED_ON}, this is {here}: check the "
+                    "numbers on the new stack, then python -m tests.golden --write")
     digests = CASES[name]()
     expected = EXPECTED.get(name)
     assert expected is not None, f"{name}: no committed digests"
