@@ -199,7 +199,6 @@ def test_numeric_options_are_checked_against_their_range(name, option, value, ca
     (["--window", "1e-9"], ["--window", "recorded interval"]),
     (["--slope", "inf"], ["--slope", "finite"]),
     (["--slope", "nan"], ["--slope", "finite"]),
-    (["--slope", "1e-9"], ["--slope", "longer than the run"]),
     (["--slope", "30,0"], ["--slope", "(0, 90)"]),
     (["--slope", "90"], ["--slope", "(0, 90)"]),
 ])
@@ -212,3 +211,19 @@ def test_the_gait_study_refuses_what_it_cannot_measure(argv, words, capsys, tmp_
     assert len(err.strip().splitlines()) == 1, err
     assert all(word in err for word in words), err
     assert not out.exists()
+
+
+def test_a_slope_where_no_gait_moves_is_studied_without_dividing_by_zero(tmp_path) -> None:
+    """Issue 33: --slope 1e-9 (f_max about 1e-6 Hz: no worm moves in the run, every speed
+    0) raised ZeroDivisionError on the speeds relative to the best; they are NaN."""
+    import json
+    import math
+
+    out = tmp_path / "study"
+    argv = ["gaits", "example2_coulomb", "--slope", "1e-9", "--set", "duration=1",
+            "--window", "0.5", "--out", str(out), "--quiet"]
+    assert cli.main(argv) == 0
+    rows = json.loads((out / "gaits.json").read_text())["rows"]
+    assert rows and all(row["speed"] == 0.0 for row in rows)
+    assert all(row["relative_speed"] is None or math.isnan(row["relative_speed"])
+               for row in rows)

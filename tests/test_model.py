@@ -194,4 +194,4 @@ def test_models_command_defaults_and_prints_one_scene(tmp_path, monkeypatch, cap
     assert cli.main(["models", "--write", "one", "--n", "4"]) == 0
     assert [p.name for p in (tmp_path / "one").iterdir()] == ["worm_n4.xml"]
     assert cli.main(["models", "--n", "1"]) == 2
-    assert "worm.n = 1" in capsys.readouterr().err
+    assert "argument --n: '1': must be an integer >= 2" in capsys.readouterr().err

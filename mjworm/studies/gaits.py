@@ -257,8 +257,7 @@ def gait_frequencies(sc: Scenario, slope_deg: float) -> tuple[list[gaits.Gait], 
     """The study's gaits (:func:`allowed_gaits`) and each one's f_max (eq. 12) in Hz on a
     constant ``slope_deg``, checked as a scenario's frequency is: a finite slope in
     (0, 90) deg (f_max needs an uphill slope), and f_max finite and > 0 with intervals T/N
-    of at least one step ``integration.dt`` and a period T within the run's duration (else
-    no worm moves: every speed 0). A ParameterError on ``--slope`` if not."""
+    of at least one step ``integration.dt``. A ParameterError on ``--slope`` if not."""
     if isinstance(slope_deg, bool) or not isinstance(slope_deg, int | float) \
             or not (0 < slope_deg < 90):  # also refuses NaN and inf
         raise ParameterError("--slope", slope_deg,
@@ -279,12 +278,6 @@ def gait_frequencies(sc: Scenario, slope_deg: float) -> tuple[list[gaits.Gait], 
                                  f"gives f_max(a = {g.a}) = {f:.4g} Hz, whose interval T/N = "
                                  f"{interval:.3g} s is shorter than integration.dt = {dt:g} s;"
                                  " take a steeper slope or a smaller integration.dt")
-        duration = step_count(sc) * dt
-        if 1.0 / f > duration:
-            raise ParameterError("--slope", slope_deg,
-                                 f"gives f_max(a = {g.a}) = {f:.4g} Hz, whose period "
-                                 f"{1.0 / f:.3g} s is longer than the run, duration = "
-                                 f"{duration:g} s; take a steeper slope or a longer duration")
         frequencies.append(float(f))
     return gait_list, frequencies
 
