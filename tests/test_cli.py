@@ -159,7 +159,7 @@ NUMERIC_OPTIONS = _numeric_options()
 
 def test_every_numeric_option_is_found() -> None:
     """The list the tests below run over is not empty by mistake: every subcommand's
-    numbers (28 options when written)."""
+    numbers (26 options when written)."""
     options = {(name, option) for name, option, _ in NUMERIC_OPTIONS}
     assert {("run", "--fps"), ("gaits", "--window"), ("view", "--port"), ("rank", "--n"),
             ("sweep", "--workers"), ("train", "--seed"), ("render", "--end"),
