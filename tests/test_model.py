@@ -194,5 +194,4 @@ def test_models_command_defaults_and_prints_one_scene(tmp_path, monkeypatch, cap
     assert cli.main(["models", "--write", "one", "--n", "4"]) == 0
     assert [p.name for p in (tmp_path / "one").iterdir()] == ["worm_n4.xml"]
     assert cli.main(["models", "--n", "1"]) == 2
-    err = capsys.readouterr().err  # a numeric option is checked as its key (issue 33)
-    assert "--n" in err and "'1'" in err and ">= 2" in err
+    assert "argument --n: '1': must be an integer >= 2" in capsys.readouterr().err
