@@ -20,14 +20,16 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import inspect
 import math
 import operator
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from enum import IntEnum
 from typing import NamedTuple, Protocol
 
 import numpy as np
 from numba.core import types as numba_types
+from numba.extending import overload
 
 from mjworm.core import gait as gaits
 from mjworm.core.controller import LambdaTracker, gain_rate_into, tracking_force_into
@@ -40,7 +42,7 @@ from mjworm.core.gait import (
     sinusoid_reference_into,
     wave_reference_into,
 )
-from mjworm.core.kernel import copy_into, kernel
+from mjworm.core.kernel import KERNEL_OPTIONS, copy_into, kernel
 from mjworm.core.params import FREQUENCY_MAX, Scenario
 from mjworm.core.transition import GaitTransition, IntervalLoads
 from mjworm.errors import ParameterError, SimulationDiverged
@@ -562,9 +564,46 @@ def signals_type(state: numba_types.BaseNamedTuple) -> numba_types.Type | None:
     return None
 
 
-# The parts of a step that differ by body. Each body registers its implementations for the
-# type of its readings (``state.signals``, or the positions' dimensions) with numba's
-# ``overload`` (mjworm.core.bodies), as each engine registers its ``physics_step``.
+def body_part(stub: Callable, accepts: Callable[..., bool], *, inline: str = "always"
+              ) -> Callable[[Callable], Callable]:
+    """A decorator: the decorated function becomes the compiled implementation, inlined, of
+    the ``body_*`` function ``stub`` for the argument types that ``accepts`` takes (those of
+    one body: its readings' type, or its positions' dimensions); numba's ``overload``, with
+    the stub's own signature."""
+    def register(implementation: Callable) -> Callable:
+        def typer(*argument_types):
+            return implementation if accepts(*argument_types) else None
+        stub_signature = inspect.signature(stub)  # numba compares it with the implementation's
+        typer.__signature__ = stub_signature.replace(
+            parameters=[p.replace(annotation=inspect.Parameter.empty)
+                        for p in stub_signature.parameters.values()],
+            return_annotation=inspect.Signature.empty)
+        overload(stub, inline=inline, jit_options=KERNEL_OPTIONS)(typer)
+        return implementation
+    return register
+
+
+def readings_are(readings: type, index: int, *, in_state: bool = False
+                 ) -> Callable[..., bool]:
+    """For :func:`body_part`: whether the argument at ``index`` is a ``readings`` bundle (the
+    type of a body's signals), or with ``in_state`` a :class:`LoopState` holding one."""
+    def accepts(*argument_types) -> bool:
+        kind = argument_types[index]
+        if in_state:
+            kind = signals_type(kind)
+        return isinstance(kind, numba_types.BaseNamedTuple) and kind.instance_class is readings
+    return accepts
+
+
+def positions_are(ndim: int) -> Callable[..., bool]:
+    """For :func:`body_part`: whether the positions (the first argument) have ``ndim``
+    dimensions ((B, N) on the line, (B, N, 2) in the plane)."""
+    return lambda *argument_types: (isinstance(argument_types[0], numba_types.Array)
+                                    and argument_types[0].ndim == ndim)
+
+
+# The parts of a step that differ by body. Each body registers its implementations with
+# :func:`body_part` (mjworm.core.bodies), as each engine registers its ``physics_step``.
 
 
 def body_control_into(t: float, x: np.ndarray, v: np.ndarray, state: LoopState,

@@ -11,10 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numba import types
-from numba.extending import overload
 
-from mjworm.core.kernel import KERNEL_OPTIONS
 from mjworm.core.loop import (
     ClosedLoop,
     NoBending,
@@ -24,6 +21,7 @@ from mjworm.core.loop import (
     body_loads_into,
     body_maxima_into,
     body_mean_advance,
+    body_part,
     body_physics_step,
     body_sample_into,
     body_slip_into,
@@ -31,18 +29,15 @@ from mjworm.core.loop import (
     mean_of,
     new_samples,
     physics_step,
+    positions_are,
+    readings_are,
     register_body,
     sample_into,
     sample_shapes,
-    signals_type,
     update_maxima_into,
     update_slip_into,
 )
 from mjworm.core.params import Scenario, max_stable_dt, max_stable_gain
-
-
-def _is_line(signals) -> bool:
-    return isinstance(signals, types.BaseNamedTuple) and signals.instance_class is Signals
 
 
 class LineBody:
@@ -161,60 +156,39 @@ def _no_gait_holds(loop: ClosedLoop, worm: int, until: float) -> dict[str, Any] 
 LINE = register_body(LineBody())
 
 
-@overload(body_control_into, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_control_into, readings_are(Signals, 3, in_state=True))
 def _line_control(t, x, v, state, settings):
-    if _is_line(signals_type(state)):
-        def control(t, x, v, state, settings):
-            if settings.controlled:
-                control_into(t, x, v, state.schedule, state.tracker, state.signals,
-                             settings.dt)
-        return control
-    return None
+    if settings.controlled:
+        control_into(t, x, v, state.schedule, state.tracker, state.signals, settings.dt)
 
 
-@overload(body_physics_step, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_physics_step, readings_are(Signals, 1))
 def _line_physics_step(physics_state, signals, terrain, ground_force):
-    if _is_line(signals):
-        return lambda physics_state, signals, terrain, ground_force: physics_step(
-            physics_state, signals.actuator_force, signals.link_damping, terrain.sin_slope,
-            terrain.cos_slope, ground_force)
-    return None
+    return physics_step(physics_state, signals.actuator_force, signals.link_damping,
+                        terrain.sin_slope, terrain.cos_slope, ground_force)
 
 
-@overload(body_loads_into, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_loads_into, readings_are(Signals, 1))
 def _line_loads(ground_force, signals, dt, loads):
-    if _is_line(signals):
-        return lambda ground_force, signals, dt, loads: accumulate_loads_into(
-            ground_force, signals.actuator_force, dt, loads)
-    return None
+    accumulate_loads_into(ground_force, signals.actuator_force, dt, loads)
 
 
-@overload(body_maxima_into, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_maxima_into, readings_are(Signals, 1))
 def _line_maxima(ground_force, signals, gain, maxima):
-    if _is_line(signals):
-        return lambda ground_force, signals, gain, maxima: update_maxima_into(
-            ground_force, signals.actuator_force, gain, maxima)
-    return None
+    update_maxima_into(ground_force, signals.actuator_force, gain, maxima)
 
 
-@overload(body_slip_into, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_slip_into, positions_are(2))
 def _line_slip(x, slip):
-    if isinstance(x, types.Array) and x.ndim == 2:
-        return lambda x, slip: update_slip_into(x, slip)
-    return None
+    update_slip_into(x, slip)
 
 
-@overload(body_mean_advance, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_mean_advance, positions_are(2))
 def _line_mean_advance(x, worm):
-    if isinstance(x, types.Array) and x.ndim == 2:
-        return lambda x, worm: mean_of(x[worm])
-    return None
+    return mean_of(x[worm])
 
 
-@overload(body_sample_into, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_sample_into, readings_are(Signals, 5, in_state=True))
 def _line_sample(t, steps, x, v, ground_force, state, maxima, samples):
-    if _is_line(signals_type(state)):
-        return lambda t, steps, x, v, ground_force, state, maxima, samples: sample_into(
-            t, steps, x, v, ground_force, state.schedule, state.tracker, state.signals,
-            maxima, samples)
-    return None
+    return sample_into(t, steps, x, v, ground_force, state.schedule, state.tracker,
+                       state.signals, maxima, samples)

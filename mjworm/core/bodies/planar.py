@@ -29,13 +29,11 @@ import math
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import types
-from numba.extending import overload
 
 from mjworm.core.controller import control_law, gain_rate_into
 from mjworm.core.gait import wave_reference_into
 from mjworm.core.geometry import centre_of_mass, heading_frame, speed_window, speeds_between
-from mjworm.core.kernel import KERNEL_OPTIONS, copy_into, kernel
+from mjworm.core.kernel import copy_into, kernel
 from mjworm.core.loop import (
     ClosedLoop,
     Loads,
@@ -49,14 +47,16 @@ from mjworm.core.loop import (
     body_loads_into,
     body_maxima_into,
     body_mean_advance,
+    body_part,
     body_physics_step,
     body_sample_into,
     body_slip_into,
     checked_into,
     mean_of,
+    positions_are,
+    readings_are,
     register_body,
     scenario_gait,
-    signals_type,
     start_frequency,
 )
 from mjworm.core.params import Scenario
@@ -479,66 +479,41 @@ def planar_frequency(scenario: Scenario) -> float:
 PLANAR = register_body(PlanarBody())
 
 
-def _is_planar(signals) -> bool:
-    return isinstance(signals, types.BaseNamedTuple) and signals.instance_class is PlanarSignals
-
-
-@overload(body_control_into, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_control_into, readings_are(PlanarSignals, 3, in_state=True))
 def _planar_control(t, x, v, state, settings):
-    if _is_planar(signals_type(state)):
-        def control(t, x, v, state, settings):
-            planar_control_into(t, x, v, state.schedule, state.bending, state.tracker,
-                                state.signals, settings.dt, settings.controlled, False)
-        return control
-    return None
+    planar_control_into(t, x, v, state.schedule, state.bending, state.tracker, state.signals,
+                        settings.dt, settings.controlled, False)
 
 
-@overload(body_physics_step, jit_options=KERNEL_OPTIONS)
+# compiled apart, called once a step: inlined, the snake's ODE loop ran about 20 % slower
+@body_part(body_physics_step, readings_are(PlanarSignals, 1), inline="never")
 def _planar_body_step(physics_state, signals, terrain, ground_force):
-    if _is_planar(signals):
-        def step(physics_state, signals, terrain, ground_force):
-            sin_slope = terrain.sin_slope[0]
-            cos_slope = terrain.cos_slope[0]
-            return planar_physics_step(physics_state, signals.axial_force,
-                                       signals.bending_torque, sin_slope, cos_slope,
-                                       ground_force)
-        return step
-    return None
+    sin_slope = terrain.sin_slope[0]
+    cos_slope = terrain.cos_slope[0]
+    return planar_physics_step(physics_state, signals.axial_force, signals.bending_torque,
+                               sin_slope, cos_slope, ground_force)
 
 
-@overload(body_loads_into, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_loads_into, readings_are(PlanarSignals, 1))
 def _planar_loads(ground_force, signals, dt, loads):
-    if _is_planar(signals):
-        return lambda ground_force, signals, dt, loads: planar_loads_into(
-            ground_force, signals, dt, loads)
-    return None
+    planar_loads_into(ground_force, signals, dt, loads)
 
 
-@overload(body_maxima_into, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_maxima_into, readings_are(PlanarSignals, 1))
 def _planar_maxima(ground_force, signals, gain, maxima):
-    if _is_planar(signals):
-        return lambda ground_force, signals, gain, maxima: planar_maxima_into(
-            ground_force, signals, gain, maxima)
-    return None
+    planar_maxima_into(ground_force, signals, gain, maxima)
 
 
-@overload(body_slip_into, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_slip_into, positions_are(3))
 def _planar_slip(x, slip):
-    if isinstance(x, types.Array) and x.ndim == 3:
-        return lambda x, slip: planar_slip_into(x, slip)
-    return None
+    planar_slip_into(x, slip)
 
 
-@overload(body_mean_advance, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_mean_advance, positions_are(3))
 def _planar_mean_advance(x, worm):
-    if isinstance(x, types.Array) and x.ndim == 3:
-        return lambda x, worm: mean_of(x[worm, :, 0])
-    return None
+    return mean_of(x[worm, :, 0])
 
 
-@overload(body_sample_into, inline="always", jit_options=KERNEL_OPTIONS)
+@body_part(body_sample_into, readings_are(PlanarSignals, 5, in_state=True))
 def _planar_sample(t, steps, x, v, ground_force, state, maxima, samples):
-    if _is_planar(signals_type(state)):
-        return lambda t, steps, x, v, ground_force, state, maxima, samples: \
-            planar_sample_into(t, steps, x, v, ground_force, state, maxima, samples)
-    return None
+    return planar_sample_into(t, steps, x, v, ground_force, state, maxima, samples)
