@@ -242,3 +242,18 @@ def test_a_slope_where_no_gait_moves_is_studied_without_dividing_by_zero(tmp_pat
     assert rows and all(row["speed"] == 0.0 for row in rows)
     assert all(row["relative_speed"] is None or math.isnan(row["relative_speed"])
                for row in rows)
+
+
+def test_a_run_without_figures_or_video_loads_neither(tmp_path) -> None:
+    """``mjworm run`` imports matplotlib and mediapy only for ``--plots`` and ``--video``
+    (they cost about 0.7 s of CPU in a run of 0.3 s; issue 32)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from mjworm import cli; "
+            "code = cli.main(['run', 'example1', '--backend', 'ode', '--set', 'duration=0.5', "
+            f"'--out', {str(tmp_path / 'out')!r}, '--quiet']); "
+            "print(code, *(m in sys.modules for m in ('matplotlib', 'mediapy')))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["0", "False", "False"], done.stdout

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import math
 import re
 import shutil
@@ -168,7 +169,6 @@ def _save(result: runner.RunResult, out: Path, stream: Path, previous_result: bo
 def main(args: argparse.Namespace) -> int:
     """Simulate, write the outputs, print a short summary."""
     from mjworm.sim import scenario
-    from mjworm.viz import video
 
     sc = scenario.load(args.scenario, args.overrides)
     if args.out is None and not _SAFE_NAME.fullmatch(sc.name):
@@ -179,6 +179,8 @@ def main(args: argparse.Namespace) -> int:
         if getattr(args, flag) <= 0:
             raise UsageError(f"--{flag} = {getattr(args, flag)}: must be > 0")
     if args.video is not None:  # every output is checked before the first step
+        from mjworm.viz import video  # only here: a run without --video loads no renderer
+
         options = video.VideoOptions(fps=args.fps, width=args.width, height=args.height,
                                       camera=args.camera, speed=args.speed)
         video.check_options(sc, options)
@@ -193,8 +195,10 @@ def _run_locked(args: argparse.Namespace, sc: Scenario, out: Path) -> int:
     """The run into the output folder this process holds."""
     from mjworm.sim import run as runner
     from mjworm.sim.progress import progress_bar
-    from mjworm.viz import plots, render
 
+    # the figures and the video only where asked for (matplotlib and mediapy cost 0.7 s CPU)
+    plots = importlib.import_module("mjworm.viz.plots") if args.plots else None
+    render = importlib.import_module("mjworm.viz.render") if args.video is not None else None
     stream = _prepare_output(out, args.force)
     if args.plots:  # every output is checked before the first step
         for name in plots.figure_names(sc):
@@ -272,7 +276,7 @@ def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
     controller (no spike force on a friction ground, no gain for an open-loop body)."""
     from mjworm.core.bodies.planar import planar_controlled
     from mjworm.sim.scenario import from_dict
-    from mjworm.viz.plots import ACROSS_SIGN, ground_force_name
+    from mjworm.viz.words import ACROSS_SIGN, ground_force_name
 
     scenario = from_dict(summary["scenario"])
     compiling = summary.get("compile_time_s", 0.0)

@@ -57,6 +57,7 @@ from mjworm.core.geometry import centre_of_mass, heading_frame
 from mjworm.core.params import Scenario
 from mjworm.sim.files import atomic_write
 from mjworm.sim.results import read_run
+from mjworm.viz.words import ACROSS_SIGN, on_friction
 
 #: The files :func:`plot_run` writes for the line worm, in order.
 FIGURES = ("gait_frequency.png", "gain_error.png", "positions.png", "velocities.png",
@@ -153,11 +154,6 @@ def _single(title: str, heading: str) -> tuple[Figure, Axes]:
     figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
     figure.suptitle(f"{title}: {heading}", fontsize=10)
     return figure, figure.add_subplot()
-
-
-def on_friction(scenario: Scenario) -> bool:
-    """Whether the line worm stands on a friction ground (else on the paper's spikes)."""
-    return scenario.ground.model != "spikes"
 
 
 def _mark_slope_changes(axes: Axes, changes: Sequence[dict], named: bool = True) -> None:
@@ -428,12 +424,6 @@ def ground_force_limits(scenario: Scenario, slope_deg: np.ndarray) -> list[Limit
     return limits
 
 
-def ground_force_name(scenario: Scenario) -> str:
-    """What the ground force of a point is called: the spike force F_Z on spikes, the holding
-    force (the ground's friction) on a friction ground."""
-    return "holding force" if on_friction(scenario) else "spike force F_Z"
-
-
 def _spike_forces(t, trajectory, summary, scenario, title: str) -> tuple[Figure, list[Axes]]:
     forces = np.asarray(trajectory["spike_force"], dtype=float).reshape(len(t), -1)
     peak = summary.get("max_spike_force", float("nan"))
@@ -488,7 +478,6 @@ def outline_times(t: np.ndarray, count: int = OUTLINES) -> np.ndarray:
 
 
 #: How the figures and the console name the lateral direction's sign.
-ACROSS_SIGN = "> 0: to the left of the initial heading"
 
 
 def plane_axis_labels(scenario: Scenario) -> tuple[str, str]:
