@@ -32,6 +32,7 @@ from numba.core import types as numba_types
 from numba.extending import overload
 
 from mjworm.core import gait as gaits
+from mjworm.core import params
 from mjworm.core.controller import LambdaTracker, gain_rate_into, tracking_force_into
 from mjworm.core.gait import (
     Gait,
@@ -811,6 +812,22 @@ class Body(Protocol):
 
     name: str  # the value of worm.body
     bends: bool  # its joints bend (bending torques, their maxima)
+    own_keys: tuple[str, ...]  # the keys it alone reads ("section.name"), refused elsewhere
+    min_points: int  # the fewest points it needs
+    #: what it cannot do (a study, a task: "ranking", "bending"), each with why
+    lacks: dict[str, str]
+
+    def check(self, scenario: Scenario) -> None:
+        """What it asks of the scenario's other sections; ParameterError naming the key."""
+        ...
+
+    def check_step(self, scenario: Scenario) -> None:
+        """``integration.dt`` against the stability of its step; ParameterError if not."""
+        ...
+
+    def validation_mode(self, scenario: Scenario) -> str:
+        """The engines' agreement it is held to (a key of mjworm.studies.validate's table)."""
+        ...
 
     def initial_positions(self, scenario: Scenario, batch: int) -> np.ndarray:
         """m, the worms' starting positions."""
@@ -856,8 +873,12 @@ BODIES: dict[str, Body] = {}
 
 
 def register_body(body: Body) -> Body:
-    """Add ``body`` to :data:`BODIES` under its name."""
+    """Add ``body`` to :data:`BODIES` under its name, with its checks of a scenario
+    (:data:`mjworm.core.params.BODY_CHECKS` and the keys it alone reads)."""
     BODIES[body.name] = body
+    params.BODY_CHECKS[body.name] = body.check
+    params.BODY_KEYS[body.name] = body.own_keys
+    params.BODY_MIN_POINTS[body.name] = body.min_points
     return body
 
 
@@ -868,6 +889,14 @@ def body_named(name: str) -> Body:
     except KeyError:
         raise ParameterError("worm.body", name,
                              f"must be one of {', '.join(sorted(BODIES))}") from None
+
+
+def require(scenario: Scenario, what: str) -> None:
+    """ParameterError on ``worm.body`` if the scenario's body lacks ``what``
+    (:attr:`Body.lacks`), saying why."""
+    body = body_named(scenario.worm.body)
+    if what in body.lacks:
+        raise ParameterError("worm.body", body.name, body.lacks[what])
 
 
 def scenario_gait(scenario: Scenario) -> Gait:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -89,8 +90,10 @@ class WormParams:
             raise ParameterError("worm.body", self.body, 'must be "line" or "planar"')
         for name in ("bending_stiffness", "bending_damping"):  # the line refuses them
             _check_nonnegative("worm", name, getattr(self, name))
-        if self.body == "planar" and self.n < 3:
-            raise ParameterError("worm.n", self.n, "a planar body needs at least 3 points")
+        if self.n < BODY_MIN_POINTS.get(self.body, 2):
+            raise ParameterError("worm.n", self.n,
+                                 f"a {self.body} body needs at least "
+                                 f"{BODY_MIN_POINTS[self.body]} points")
 
     @property
     def links(self) -> int:
@@ -644,88 +647,33 @@ class Scenario:
                 raise ParameterError(section, value,
                                      f"must be a mjworm.core.params.{kind.__name__} (a table "
                                      "of a scenario file is read by load_scenario)")
-        if self.worm.body == "planar":
-            self._check_planar()
-        elif self.gait.reference not in ("wave", "sinusoid"):
-            raise ParameterError("gait.reference", self.gait.reference,
-                                 'is a gait of the planar body (worm.body = "planar"); the '
-                                 'line body has "wave" and "sinusoid"')
-        else:
-            self._check_line()
-        if self.integration.scheme == "implicit" and self.worm.body == "line":
-            # the implicit step solves the ground itself: MuJoCo's own constraints are outside
-            fix = 'set integration.scheme = "explicit" and integration.dt = 2e-4 with it'
-            if self.spikes.mode != "exact":
-                raise ParameterError("spikes.mode", self.spikes.mode,
-                                     "is MuJoCo's own constraint, outside the implicit "
-                                     f'integration.scheme; {fix}')
-            if self.ground.solver != "exact":
-                raise ParameterError("ground.solver", self.ground.solver,
-                                     "is MuJoCo's own contact, outside the implicit "
-                                     f'integration.scheme; {fix}')
+        BODY_CHECKS[self.worm.body](self)
 
 
-    def _check_line(self) -> None:
-        """The planar body's keys mean nothing on the line: one set away from its default is
-        refused, naming it."""
-        for key in PLANAR_ONLY_KEYS:
+def refuse_other_bodies_keys(scenario: Scenario) -> None:
+    """A key that only another body reads (:data:`BODY_KEYS`), set away from its default on
+    ``scenario``, is refused, naming it."""
+    own = BODY_KEYS.get(scenario.worm.body, ())
+    for body, keys in BODY_KEYS.items():
+        for key in keys:
+            if key in own:
+                continue
             section, name = key.split(".")
-            params = getattr(self, section)
+            params = getattr(scenario, section)
             default = next(f.default for f in dataclasses.fields(params) if f.name == name)
             value = getattr(params, name)
             if value != default:
                 raise ParameterError(key, list(value) if isinstance(value, tuple) else value,
-                                     'is used only with worm.body = "planar"')
-
-    def _check_planar(self) -> None:
-        """What a planar body asks of the other sections (docs/planar.md)."""
-        ground = self.ground
-        if ground.model != "coulomb":
-            raise ParameterError("ground.model", ground.model,
-                                 'a planar body slides on friction: set ground.model = '
-                                 '"coulomb" with mu_forward, mu_backward and mu_lateral')
-        if ground.mu_lateral is None:
-            raise ParameterError("ground.mu_lateral", None,
-                                 "a planar body needs the coefficient across its axis")
-        if ground.solver != "exact":
-            raise ParameterError("ground.solver", ground.solver,
-                                 'a planar body has the exact ground law only')
-        if ground.friction_set != "box" and (ground.mu_forward <= 0
-                                                 or ground.mu_lateral <= 0):
-            key = "mu_forward" if ground.mu_forward <= 0 else "mu_lateral"
-            raise ParameterError(f"ground.{key}", getattr(ground, key),
-                                 f'must be > 0 with ground.friction_set = '
-                                 f'"{ground.friction_set}" (a frictionless direction needs '
-                                 'friction_set = "box")')
-        if self.gait.reference not in PLANAR_REFERENCES:
-            raise ParameterError("gait.reference", self.gait.reference,
-                                 "a planar body's gaits are "
-                                 + ", ".join(f'"{r}"' for r in PLANAR_REFERENCES))
-        if self.gait.reference != "wave" and self.gait.frequency == FREQUENCY_MAX:
-            raise ParameterError("gait.frequency", self.gait.frequency,
-                                 f'gait.reference = "{self.gait.reference}" needs a '
-                                 'frequency in Hz, not "max"')
-        if self.integration.scheme != "explicit":
-            raise ParameterError("integration.scheme", self.integration.scheme,
-                                 'a planar body has the explicit scheme only: set '
-                                 'integration.scheme = "explicit" (and a dt of about 1e-4 s)')
-        if self.transition.enabled:
-            raise ParameterError("transition.enabled", True,
-                                 "the gait transition is for the line body; a planar body "
-                                 "keeps its gait (docs/planar.md)")
-        if self.ramp.changes:
-            raise ParameterError("ramp.changes", [c.slope_deg for c in self.ramp.changes],
-                                 "a planar body stays on one slope (no slope changes yet)")
-        if self.spikes.mode != "exact":
-            raise ParameterError("spikes.mode", self.spikes.mode,
-                                 "a planar body has the exact ground law only")
+                                     f'is used only with worm.body = "{body}"')
 
 
-#: The keys that only the planar body reads (the line body refuses them, :class:`Scenario`).
-PLANAR_ONLY_KEYS = ("worm.bending_stiffness", "worm.bending_damping", "gait.wave_length",
-                    "gait.bending_amplitude", "gait.bending_offset", "gait.torque_coefficients",
-                    "gait.torque_scale", "gait.ramp_up_periods", "ground.mu_lateral",
-                    "ground.mu_static_lateral", "ground.friction_set")
+#: What each body asks of a scenario's other sections (``Body.check`` of
+#: :mod:`mjworm.core.bodies`, which fill these as they register; importing mjworm.core does).
+BODY_CHECKS: dict[str, Callable[[Scenario], None]] = {}
+#: The keys that each body alone reads (refused on the other bodies).
+BODY_KEYS: dict[str, tuple[str, ...]] = {}
+#: The fewest points each body needs (a chain has at least 2).
+BODY_MIN_POINTS: dict[str, int] = {}
 
 #: The parameter groups of a :class:`Scenario`, each with its class.
 _SECTION_TYPES = {"worm": WormParams, "controller": ControllerParams, "gait": GaitParams,

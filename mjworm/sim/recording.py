@@ -13,15 +13,14 @@ from typing import Any
 
 import numpy as np
 
-from mjworm.core.bodies.planar import PLANAR_SAMPLE_FIELDS
-from mjworm.core.loop import SAMPLE_FIELDS
+from mjworm.core.loop import BODIES, SAMPLE_FIELDS
 from mjworm.sim.files import atomic_write
 
 #: The arrays of a line worm's trajectory.npz, with their shapes per sample (N points,
 #: L = N-1 links).
 TRAJECTORY_FIELDS = SAMPLE_FIELDS
 #: The field sets a stream may hold: one body's record fields.
-STREAM_FIELD_SETS = (frozenset(SAMPLE_FIELDS), frozenset(PLANAR_SAMPLE_FIELDS))
+STREAM_FIELD_SETS = tuple(frozenset(body.sample_shapes(1, 3)) for body in BODIES.values())
 
 
 #: Samples a Recorder holds in memory before it appends them to its stream files.

@@ -11,12 +11,11 @@ from typing import Any
 
 import numpy as np
 
-from mjworm.core.bodies.planar import PLANAR_SAMPLE_FIELDS
-from mjworm.core.loop import ClosedLoop, Maxima, Physics
+from mjworm.core.loop import ClosedLoop, Maxima, Physics, body_named
 from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError, UsageError
 from mjworm.sim.files import atomic_write_all
-from mjworm.sim.recording import TRAJECTORY_FIELDS, read_stream
+from mjworm.sim.recording import read_stream
 from mjworm.sim.scenario import from_dict, to_dict
 
 
@@ -178,27 +177,32 @@ def read_run(folder: str | os.PathLike) -> tuple[dict[str, Any], dict[str, np.nd
     except Exception as exc:  # noqa: BLE001 -- a corrupt archive raises zlib, zip, numpy errors
         raise UsageError(f"{trajectory_path}: not a readable trajectory ({_one_line(exc)})"
                          ) from None
-    planar = scenario.worm.body == "planar"
-    problem = trajectory_problem(trajectory, scenario.worm.n, planar=planar) or \
-        nonfinite_problem(trajectory, summary["t_end"], planar=planar) or \
+    body = scenario.worm.body
+    problem = trajectory_problem(trajectory, scenario.worm.n, body=body) or \
+        nonfinite_problem(trajectory, summary["t_end"], body=body) or \
         t_end_problem(summary, trajectory["t"], scenario)
     if problem:
         raise UsageError(f"{trajectory_path}: {problem}")
     return summary, trajectory, scenario
 
 
-def trajectory_fields(planar: bool = False) -> tuple[str, ...]:
-    """The arrays of a run's trajectory: the line worm's, or (``planar``) the planar body's
-    (:data:`mjworm.core.bodies.planar.PLANAR_SAMPLE_FIELDS`)."""
-    return PLANAR_SAMPLE_FIELDS if planar else TRAJECTORY_FIELDS
+def trajectory_shapes(n: int, body: str = "line") -> dict[str, tuple[int, ...]]:
+    """The arrays of a trajectory of one worm of ``n`` points of ``body``, each with its shape
+    per sample (the body's record fields, :meth:`mjworm.core.loop.Body.sample_shapes`)."""
+    return {name: shape[1:] for name, (shape, _) in body_named(body).sample_shapes(1, n).items()}
+
+
+def trajectory_fields(body: str = "line") -> tuple[str, ...]:
+    """The arrays of a trajectory of ``body`` (worm.body)."""
+    return tuple(trajectory_shapes(3, body))
 
 
 def trajectory_problem(trajectory: dict[str, np.ndarray], n: int, *,
-                       planar: bool = False) -> str:
-    """What is wrong with a trajectory of one worm of ``n`` points ('' if nothing); a
-    ``planar`` one has the planar body's arrays, positions (N, 2)."""
-    fields = trajectory_fields(planar)
-    missing = [k for k in fields if k not in trajectory]
+                       body: str = "line") -> str:
+    """What is wrong with a trajectory of one worm of ``n`` points of ``body`` ('' if
+    nothing)."""
+    shapes = trajectory_shapes(n, body)
+    missing = [k for k in shapes if k not in trajectory]
     if missing:
         return f"lacks the arrays {', '.join(missing)}"
     t = np.asarray(trajectory["t"])
@@ -209,16 +213,9 @@ def trajectory_problem(trajectory: dict[str, np.ndarray], n: int, *,
                 "its start and its end; nothing to draw")
     if t.dtype.kind not in "iuf" or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         return "t is not finite and increasing"
-    shapes = {"x": (n,), "v": (n,), "spike_force": (n,), "link_length": (n - 1,),
-              "link_length_ref": (n - 1,), "actuator_force": (n - 1,)}
-    if planar:
-        shapes = {"x": (n, 2), "v": (n, 2), "link_length": (n - 1,),
-                  "bending_angle": (n - 2,), "bending_angle_ref": (n - 2,),
-                  "axial_force": (n - 1,), "bending_torque": (n - 2,),
-                  "ground_force": (n, 2)}
-    for key in fields:
+    for key, shape in shapes.items():
         value = np.asarray(trajectory[key])
-        expected = (len(t), *shapes.get(key, ()))
+        expected = (len(t), *shape)
         if value.shape != expected or value.dtype.kind not in "iuf":  # real numbers only
             return (f"{key} has shape {value.shape} and type {value.dtype}, expected "
                     f"{expected} real numbers (one worm of N = {n}, {len(t)} samples)")
@@ -248,7 +245,7 @@ def t_end_problem(summary: dict[str, Any], t: np.ndarray, scenario: Scenario) ->
 
 
 def nonfinite_problem(trajectory: dict[str, np.ndarray], t_end: Any, *,
-                      planar: bool = False) -> str:
+                      body: str = "line") -> str:
     """What is not finite in a (well-formed) trajectory up to ``t_end``, the last instant its
     run found finite ('' if nothing): a run's samples are finite up to there, so a NaN there
     is a damaged file, which would draw as a blank figure or video."""
@@ -257,7 +254,7 @@ def nonfinite_problem(trajectory: dict[str, np.ndarray], t_end: Any, *,
         return f"its summary's t_end = {t_end!r} is not a finite time"
     t = np.asarray(trajectory["t"], dtype=float)
     upto = int(np.searchsorted(t, float(t_end) * (1 + 1e-12) + 1e-12, side="right"))
-    for key in trajectory_fields(planar):
+    for key in trajectory_fields(body):
         value = np.asarray(trajectory[key])[:upto]
         if value.size and not np.all(np.isfinite(value)):
             bad = np.flatnonzero(~np.isfinite(value).reshape(len(value), -1).all(axis=1))[0]

@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from mjworm.core import gait as gaits
-from mjworm.core.loop import scenario_gait, start_frequency
+from mjworm.core.loop import body_named, scenario_gait, start_frequency
 from mjworm.core.params import (
     ControllerParams,
     GaitParams,
@@ -50,8 +50,6 @@ from mjworm.core.params import (
     SpikeParams,
     TransitionParams,
     WormParams,
-    expected_gain,
-    max_stable_dt,
 )
 from mjworm.errors import ParameterError, ScenarioError, short_repr
 
@@ -423,7 +421,7 @@ def check(scenario: Scenario) -> None:
         step_count(scenario)
         _check_ground(scenario)
         _check_gaits(scenario)
-        _check_time_step(scenario)
+        body_named(scenario.worm.body).check_step(scenario)
     except ParameterError as exc:
         raise ScenarioError(exc.key, exc.value, exc.reason) from None
     except ArithmeticError as exc:  # extreme but finite values, e.g. 1e-300 * 1e-300
@@ -515,49 +513,6 @@ def _check_frequency(scenario: Scenario, frequency: float, what: str = "") -> No
         raise ParameterError("gait.frequency", value,
                              f"an interval T/N = {interval:.3g} s{label} is shorter than "
                              f"integration.dt = {dt:g} s")
-
-
-def _check_time_step(scenario: Scenario) -> None:
-    """``dt`` must be stable at the gain the controller is expected to reach."""
-
-    dt = scenario.integration.dt
-    if scenario.worm.body == "planar":
-        _check_planar_time_step(scenario)
-        return
-    scheme = scenario.integration.scheme
-    gain = expected_gain(scenario)
-    limit = max_stable_dt(scenario.worm, scenario.controller, gain, scheme)
-    if dt >= limit and limit < 1e-6 * dt:  # no step anyone would take: blame the worm
-        worm = scenario.worm
-        bound = f"{limit:.3g} s" if limit > 0 else "a bound that underflows to 0 s"
-        raise ParameterError(
-            "worm.mass", worm.mass,
-            f"too small against worm.stiffness = {worm.stiffness:g} N/m and worm.damping = "
-            f"{worm.damping:g} N s/m (and the expected gain k = {gain:.3g} N/m): a stable "
-            f"{scheme} step would need dt < {bound} (see mjworm.core.params.max_stable_dt)")
-    if dt >= limit:
-        raise ParameterError(
-            "integration.dt", dt,
-            f"too large for a stable run: the {scheme} step needs dt < {limit:.3g} s at the "
-            f"expected gain k = {gain:.0f} N/m (see mjworm.core.params.max_stable_dt"
-            + ('; integration.scheme = "implicit" takes far larger steps)'
-               if scheme == "explicit" else ")"))
-
-
-def _check_planar_time_step(scenario: Scenario) -> None:
-    """``dt`` against the planar chain's fastest mode: symplectic Euler needs
-    ``dt < 2 / omega_max`` with ``omega_max^2 = 4 c / m + 16 k_b / (m l0^2)`` (the axial and
-    the bending springs' highest modes of a chain of equal masses)."""
-    worm = scenario.worm
-    omega = math.sqrt(4.0 * worm.stiffness / worm.mass
-                      + 16.0 * worm.bending_stiffness / (worm.mass * worm.rest_length ** 2))
-    limit = 2.0 / omega
-    if scenario.integration.dt >= limit:
-        raise ParameterError(
-            "integration.dt", scenario.integration.dt,
-            f"too large for the planar chain: its fastest mode (omega = {omega:.4g} rad/s, "
-            f"from worm.stiffness, worm.bending_stiffness and worm.mass) needs dt < "
-            f"{limit:.3g} s")
 
 
 def load(name_or_path: str | os.PathLike, overrides: list[str] | tuple[str, ...] = ()

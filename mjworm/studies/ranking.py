@@ -37,7 +37,7 @@ import numpy as np
 
 from mjworm.core import gait as gaits
 from mjworm.core.gait import Gait
-from mjworm.core.loop import ClosedLoop, start_frequency
+from mjworm.core.loop import ClosedLoop, require, start_frequency
 from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError
 from mjworm.sim import batch, scenario
@@ -234,10 +234,7 @@ def ranking_scenario(n: int, overrides: Sequence[str] = (),
 
 def check_ranking_scenario(sc: Scenario) -> None:
     """The ranking runs every gait at a fixed frequency on the rest-move wave, on the line."""
-    if sc.worm.body != "line":
-        raise ParameterError("worm.body", sc.worm.body,
-                             "the ranking weighs the line worm's spike and actuator loads "
-                             '(eq. 8-9); it needs worm.body = "line"')
+    require(sc, "ranking")
     if sc.gait.reference != "wave":
         raise ParameterError("gait.reference", sc.gait.reference,
                              'the ranking needs the rest-move wave, "wave"')

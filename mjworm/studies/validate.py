@@ -12,10 +12,12 @@ prints the table and exits with 1 when any deviation exceeds its tolerance.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from mjworm.core.loop import body_named
 from mjworm.core.params import Scenario
 from mjworm.sim import run as runner
 
@@ -80,14 +82,23 @@ TOLERANCES: dict[str, dict[str, Tolerance]] = {
 
 
 def scenario_mode(scenario: Scenario) -> str:
-    """The key of :data:`TOLERANCES` for a scenario: "planar", "contact", or its spike
-    mode."""
-    if scenario.worm.body == "planar":
-        return "planar"
-    ground = scenario.ground
-    if ground.model == "coulomb" and ground.solver == "contact":
-        return "contact"
-    return scenario.spikes.mode
+    """The key of :data:`TOLERANCES` for a scenario: its body's
+    (:meth:`mjworm.core.loop.Body.validation_mode`: "planar", "contact", or the spike mode)."""
+    return body_named(scenario.worm.body).validation_mode(scenario)
+
+
+def _spikes_words(sc: Scenario) -> str:
+    ground = sc.ground
+    return f"spikes = {scenario_mode(sc)}" + (
+        f", ground = {ground.model} (mu {ground.mu_forward:g} / {ground.mu_backward:g})"
+        if ground.model != "spikes" else "")
+
+
+#: What the runs of each mode were compared on, for the report's first line.
+SETTING_WORDS: dict[str, Callable[[Scenario], str]] = {
+    "exact": _spikes_words, "ratchet": _spikes_words, "contact": _spikes_words,
+    "planar": lambda sc: f"body = planar ({sc.ground.friction_set} friction)",
+}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -168,7 +179,7 @@ def compare(scenario: Scenario,
         errors.append(f"the runs recorded {len(ode.trajectory['t'])} and "
                       f"{len(mj.trajectory['t'])} samples")
     rows = []
-    for quantity in PLANAR_QUANTITIES if mode == "planar" else QUANTITIES:
+    for quantity in tolerances:  # the mode's quantities, in table order
         if quantity == "max_abs_dx":
             dx = max_trajectory_deviation(ode.trajectory["x"], mj.trajectory["x"])
             rows.append(_row(quantity, 0.0, dx, tolerances[quantity]))
@@ -196,11 +207,7 @@ def format_report(report: Report) -> str:
     lines = [
         f"validate {sc.name}: N = {sc.worm.n}, slope {sc.ramp.slope_deg:g} deg, "
         f"{sc.duration:g} s, dt = {sc.integration.dt:g} s, "
-        + (f"body = planar ({sc.ground.friction_set} friction)" if report.mode == "planar"
-           else f"spikes = {report.mode}")
-        + (f", ground = {sc.ground.model} (mu {sc.ground.mu_forward:g} / "
-           f"{sc.ground.mu_backward:g})" if sc.ground.model != "spikes"
-           and report.mode != "planar" else ""),
+        + SETTING_WORDS[report.mode](sc),
         f"{'quantity':<28}{'ode':>14}{'mujoco':>14}{'deviation':>12}{'rel':>10}"
         f"{'tolerance':>16}  ok",
     ]

@@ -37,7 +37,17 @@ from mjworm.core.loop import (
     update_maxima_into,
     update_slip_into,
 )
-from mjworm.core.params import Scenario, max_stable_dt, max_stable_gain
+from mjworm.core.params import (
+    Scenario,
+    expected_gain,
+    max_stable_dt,
+    max_stable_gain,
+    refuse_other_bodies_keys,
+)
+from mjworm.errors import ParameterError
+
+#: The line body's references (the planar body's others are refused, naming them).
+LINE_REFERENCES = ("wave", "sinusoid")
 
 
 class LineBody:
@@ -45,6 +55,62 @@ class LineBody:
 
     name = "line"
     bends = False
+    own_keys = ()  # every key it reads is read by the planar body too
+    min_points = 2
+    lacks = {"bending": 'the line does not bend: bending torques need worm.body = "planar"'}
+
+    def check(self, scenario: Scenario) -> None:
+        """What the line body asks of the scenario's other sections: its references, no key
+        of another body, and MuJoCo's own constraints outside the implicit scheme."""
+        if scenario.gait.reference not in LINE_REFERENCES:
+            raise ParameterError("gait.reference", scenario.gait.reference,
+                                 'is a gait of the planar body (worm.body = "planar"); the '
+                                 'line body has "wave" and "sinusoid"')
+        refuse_other_bodies_keys(scenario)
+        if scenario.integration.scheme == "implicit":
+            # the implicit step solves the ground itself: MuJoCo's own constraints are outside
+            fix = 'set integration.scheme = "explicit" and integration.dt = 2e-4 with it'
+            if scenario.spikes.mode != "exact":
+                raise ParameterError("spikes.mode", scenario.spikes.mode,
+                                     "is MuJoCo's own constraint, outside the implicit "
+                                     f'integration.scheme; {fix}')
+            if scenario.ground.solver != "exact":
+                raise ParameterError("ground.solver", scenario.ground.solver,
+                                     "is MuJoCo's own contact, outside the implicit "
+                                     f'integration.scheme; {fix}')
+
+    def check_step(self, scenario: Scenario) -> None:
+        """``dt`` against the stability bound of the scheme's step
+        (:func:`mjworm.core.params.max_stable_dt`) at the gain the controller is expected to
+        reach (:func:`mjworm.core.params.expected_gain`)."""
+        dt = scenario.integration.dt
+        scheme = scenario.integration.scheme
+        gain = expected_gain(scenario)
+        limit = max_stable_dt(scenario.worm, scenario.controller, gain, scheme)
+        if dt >= limit and limit < 1e-6 * dt:  # no step anyone would take: blame the worm
+            worm = scenario.worm
+            bound = f"{limit:.3g} s" if limit > 0 else "a bound that underflows to 0 s"
+            raise ParameterError(
+                "worm.mass", worm.mass,
+                f"too small against worm.stiffness = {worm.stiffness:g} N/m and worm.damping "
+                f"= {worm.damping:g} N s/m (and the expected gain k = {gain:.3g} N/m): a "
+                f"stable {scheme} step would need dt < {bound} (see "
+                "mjworm.core.params.max_stable_dt)")
+        if dt >= limit:
+            raise ParameterError(
+                "integration.dt", dt,
+                f"too large for a stable run: the {scheme} step needs dt < {limit:.3g} s at "
+                f"the expected gain k = {gain:.0f} N/m (see mjworm.core.params.max_stable_dt"
+                + ('; integration.scheme = "implicit" takes far larger steps)'
+                   if scheme == "explicit" else ")"))
+
+    def validation_mode(self, scenario: Scenario) -> str:
+        """How MuJoCo realises the ground (mjworm.studies.validate's tolerances): "contact"
+        for its own contact friction, else the spike mode ("exact" or "ratchet")."""
+        ground = scenario.ground
+        if ground.model == "coulomb" and ground.solver == "contact":
+            return "contact"
+        return scenario.spikes.mode
 
     def initial_positions(self, scenario: Scenario, batch: int) -> np.ndarray:
         """m, x_i(0) = -i l0 for every worm, (B, N)."""

@@ -59,7 +59,12 @@ from mjworm.core.loop import (
     scenario_gait,
     start_frequency,
 )
-from mjworm.core.params import Scenario
+from mjworm.core.params import (
+    FREQUENCY_MAX,
+    PLANAR_REFERENCES,
+    Scenario,
+    refuse_other_bodies_keys,
+)
 from mjworm.core.planar_body import joint_angle, link_frames_into
 from mjworm.core.planar_gait import (
     MUSCLE_TORQUE,
@@ -69,6 +74,7 @@ from mjworm.core.planar_gait import (
     arc_coordinates,
     muscle_torque_profile,
 )
+from mjworm.errors import ParameterError
 
 
 class BendingWave(NamedTuple):
@@ -322,6 +328,76 @@ class PlanarBody:
 
     name = "planar"
     bends = True
+    own_keys = ("worm.bending_stiffness", "worm.bending_damping", "gait.wave_length",
+                "gait.bending_amplitude", "gait.bending_offset", "gait.torque_coefficients",
+                "gait.torque_scale", "gait.ramp_up_periods", "ground.mu_lateral",
+                "ground.mu_static_lateral", "ground.friction_set")
+    min_points = 3
+    lacks = {"ranking": "the ranking weighs the line worm's spike and actuator loads "
+                        '(eq. 8-9); it needs worm.body = "line"'}
+
+    def check(self, scenario: Scenario) -> None:
+        """What a planar body asks of the other sections (docs/planar.md)."""
+        ground = scenario.ground
+        if ground.model != "coulomb":
+            raise ParameterError("ground.model", ground.model,
+                                 'a planar body slides on friction: set ground.model = '
+                                 '"coulomb" with mu_forward, mu_backward and mu_lateral')
+        if ground.mu_lateral is None:
+            raise ParameterError("ground.mu_lateral", None,
+                                 "a planar body needs the coefficient across its axis")
+        if ground.solver != "exact":
+            raise ParameterError("ground.solver", ground.solver,
+                                 'a planar body has the exact ground law only')
+        if ground.friction_set != "box" and (ground.mu_forward <= 0
+                                                 or ground.mu_lateral <= 0):
+            key = "mu_forward" if ground.mu_forward <= 0 else "mu_lateral"
+            raise ParameterError(f"ground.{key}", getattr(ground, key),
+                                 f'must be > 0 with ground.friction_set = '
+                                 f'"{ground.friction_set}" (a frictionless direction needs '
+                                 'friction_set = "box")')
+        if scenario.gait.reference not in PLANAR_REFERENCES:
+            raise ParameterError("gait.reference", scenario.gait.reference,
+                                 "a planar body's gaits are "
+                                 + ", ".join(f'"{r}"' for r in PLANAR_REFERENCES))
+        if scenario.gait.reference != "wave" and scenario.gait.frequency == FREQUENCY_MAX:
+            raise ParameterError("gait.frequency", scenario.gait.frequency,
+                                 f'gait.reference = "{scenario.gait.reference}" needs a '
+                                 'frequency in Hz, not "max"')
+        if scenario.integration.scheme != "explicit":
+            raise ParameterError("integration.scheme", scenario.integration.scheme,
+                                 'a planar body has the explicit scheme only: set '
+                                 'integration.scheme = "explicit" (and a dt of about 1e-4 s)')
+        if scenario.transition.enabled:
+            raise ParameterError("transition.enabled", True,
+                                 "the gait transition is for the line body; a planar body "
+                                 "keeps its gait (docs/planar.md)")
+        if scenario.ramp.changes:
+            raise ParameterError("ramp.changes", [c.slope_deg for c in scenario.ramp.changes],
+                                 "a planar body stays on one slope (no slope changes yet)")
+        if scenario.spikes.mode != "exact":
+            raise ParameterError("spikes.mode", scenario.spikes.mode,
+                                 "a planar body has the exact ground law only")
+        refuse_other_bodies_keys(scenario)
+
+    def check_step(self, scenario: Scenario) -> None:
+        """``dt`` against the planar chain's fastest mode: symplectic Euler needs
+        ``dt < 2 / omega_max`` with ``omega_max^2 = 4 c / m + 16 k_b / (m l0^2)`` (the axial and
+        the bending springs' highest modes of a chain of equal masses)."""
+        worm = scenario.worm
+        omega = math.sqrt(4.0 * worm.stiffness / worm.mass
+                          + 16.0 * worm.bending_stiffness / (worm.mass * worm.rest_length ** 2))
+        limit = 2.0 / omega
+        if scenario.integration.dt >= limit:
+            raise ParameterError(
+                "integration.dt", scenario.integration.dt,
+                f"too large for the planar chain: its fastest mode (omega = {omega:.4g} rad/s, "
+                f"from worm.stiffness, worm.bending_stiffness and worm.mass) needs dt < "
+                f"{limit:.3g} s")
+
+    def validation_mode(self, scenario: Scenario) -> str:
+        """"planar": one ground law on both engines (mjworm.studies.validate's tolerances)."""
+        return "planar"
 
     def initial_positions(self, scenario: Scenario, batch: int) -> np.ndarray:
         """:func:`straight_positions`."""
