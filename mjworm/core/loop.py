@@ -825,6 +825,10 @@ class Body(Protocol):
         """``integration.dt`` against the stability of its step; ParameterError if not."""
         ...
 
+    def runaway(self, scenario: Scenario, physics: Physics) -> str:
+        """What shows a finite state has diverged all the same ('' if nothing)."""
+        ...
+
     def validation_mode(self, scenario: Scenario) -> str:
         """The engines' agreement it is held to (a key of mjworm.studies.validate's table)."""
         ...

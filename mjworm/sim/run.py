@@ -163,20 +163,17 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
                     if mark > step:
                         stop = min(stop, mark)
                         break
-                step, reason = loop.advance(physics, step, stop, stats.maxima,
-                                            record_every=check_every, samples=samples)
+                try:
+                    step, reason = loop.advance(physics, step, stop, stats.maxima,
+                                                record_every=check_every, samples=samples)
+                finally:  # also before an engine's fault: the last instant the loop checked
+                    checked = _take_checked(samples, checked, guard, stats)
             t = step * dt
             stats.steps = step
             stats.t = t
             if step in marks and step not in stats.marked:
                 stats.marked[step] = np.array(physics.x)
             if not hooked:
-                if samples.checked_steps[0] != checked:  # the loop checked an instant
-                    checked = int(samples.checked_steps[0])
-                    guard.t_ok = float(samples.checked_t[0])
-                    stats.last_finite = Instant.capture(
-                        guard.t_ok, checked, samples.checked_x, samples.checked_gain,
-                        samples.checked_maxima)
                 if reason == StopReason.RECORD:  # the samples are full, or a check failed
                     if recorder is not None:
                         recorder.flush()
@@ -193,6 +190,19 @@ def run_loop(scenario: Scenario, physics: Physics, loop: ClosedLoop, *,
         guard.check(stats.t, physics, loop, stats)
         signals.deliver()
     return stats
+
+
+def _take_checked(samples: Samples, checked: int, guard: DivergenceGuard,
+                  stats: RunStats) -> int:
+    """The steps of the last instant the compiled loop checked; a new one becomes the run's
+    last finite instant."""
+    if samples.checked_steps[0] == checked:
+        return checked
+    guard.t_ok = float(samples.checked_t[0])
+    stats.last_finite = Instant.capture(guard.t_ok, int(samples.checked_steps[0]),
+                                        samples.checked_x, samples.checked_gain,
+                                        samples.checked_maxima)
+    return int(samples.checked_steps[0])
 
 
 #: Worm-steps after which a stretch of :func:`run_loop` returns to Python at the latest.
@@ -264,6 +274,9 @@ class DivergenceGuard:
             also = f"; also not finite: {', '.join(b[0] for b in bad[1:])}" if bad[1:] else ""
             raise SimulationDiverged(t, f"{name} is {value[index]}{where}",
                                      f"all finite at t = {self.t_ok:.6g} s{also}")
+        runaway = self.body.runaway(self.scenario, physics)
+        if runaway:
+            raise SimulationDiverged(t, runaway, f"within bounds at t = {self.t_ok:.6g} s")
         worm = int(np.argmax(loop.gain))
         gain = float(loop.gain[worm])
         if gain > self.gain_limit:

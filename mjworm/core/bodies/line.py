@@ -177,6 +177,11 @@ class LineBody:
                 ("actuator force u", "link", loop.actuator_force), ("gain k", "", loop.gain),
                 ("spike force F_Z", "mass", physics.ground_force))
 
+    def runaway(self, scenario: Scenario, physics: Any) -> str:
+        """Nothing beyond the finite checks: the line's points cannot pass each other unseen
+        (a link of length 0 is the engines' fault)."""
+        return ""
+
     def marks(self, scenario: Scenario, loop: ClosedLoop) -> tuple[int, ...]:
         """No steps at which the runner must keep the positions."""
         return ()

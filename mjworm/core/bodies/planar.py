@@ -125,11 +125,31 @@ class PlanarSamples(NamedTuple):
     record: bool  # write a row at every sample
     check: bool  # check the state at every sample
     gain_limit: float  # N/m, a gain above it fails the check
+    longest_link: float  # m, a link longer fails the check: the chain tore (RUNAWAY_STRETCH)
     checked_t: np.ndarray  # s, the last instant the checks found whole (1,)
     checked_steps: np.ndarray  # its steps (1,) int, -1 before any
     checked_x: np.ndarray  # m, the positions there (B, N, 2)
     checked_gain: np.ndarray  # N/m, (B,)
     checked_maxima: Maxima  # the maxima up to there
+
+
+#: A link this many times its rest length means a torn chain: the run has diverged (a link of
+#: a chain that crawls stretches by a few per cent; a blown-up one by orders of magnitude
+#: before its numbers overflow).
+RUNAWAY_STRETCH = 10.0
+
+
+@kernel
+def longest_link_of(x: np.ndarray) -> tuple[int, int, float]:
+    """(chain, link row, m): the longest link of all chains of (finite) positions x (B, N, 2)."""
+    worm, row, squared_max = 0, 0, -1.0
+    for b in range(x.shape[0]):
+        for j in range(x.shape[1] - 1):
+            dx, dy = x[b, j, 0] - x[b, j + 1, 0], x[b, j, 1] - x[b, j + 1, 1]
+            squared = dx * dx + dy * dy
+            if squared > squared_max:
+                worm, row, squared_max = b, j, squared
+    return worm, row, math.sqrt(squared_max)
 
 
 #: The columns of :class:`PlanarSamples`: the fields of a planar run's trajectory, in order.
@@ -259,6 +279,8 @@ def planar_sample_into(t: float, steps: int, x: np.ndarray, v: np.ndarray,
             and all_finite(signals.axial_force) and all_finite(signals.bending_torque)
             and all_finite(ground_force)):
         return True
+    if longest_link_of(x)[2] > samples.longest_link:
+        return True
     return checked_into(t, steps, x, tracker.gain, maxima, samples)
 
 
@@ -381,18 +403,15 @@ class PlanarBody:
         refuse_other_bodies_keys(scenario)
 
     def check_step(self, scenario: Scenario) -> None:
-        """``dt`` against the planar chain's fastest mode: symplectic Euler needs
-        ``dt < 2 / omega_max`` with ``omega_max^2 = 4 c / m + 16 k_b / (m l0^2)`` (the axial and
-        the bending springs' highest modes of a chain of equal masses)."""
+        """``dt`` against :func:`planar_stable_dt`, the fastest mode's bound with its dampers."""
         worm = scenario.worm
-        omega = math.sqrt(4.0 * worm.stiffness / worm.mass
-                          + 16.0 * worm.bending_stiffness / (worm.mass * worm.rest_length ** 2))
-        limit = 2.0 / omega
+        limit, omega, rate = planar_stable_dt(worm)
         if scenario.integration.dt >= limit:
             raise ParameterError(
                 "integration.dt", scenario.integration.dt,
                 f"too large for the planar chain: its fastest mode (omega = {omega:.4g} rad/s, "
-                f"from worm.stiffness, worm.bending_stiffness and worm.mass) needs dt < "
+                f"from worm.stiffness, worm.bending_stiffness and worm.mass, damped at "
+                f"{rate:.4g} 1/s by worm.damping and worm.bending_damping) needs dt < "
                 f"{limit:.3g} s")
 
     def validation_mode(self, scenario: Scenario) -> str:
@@ -468,7 +487,8 @@ class PlanarBody:
                   for name, (shape, dtype) in self.sample_shapes(b, n).items()}
         return PlanarSamples(
             **arrays, count=count, record=bool(record), check=bool(check),
-            gain_limit=float(gain_limit), checked_t=np.zeros(1),
+            gain_limit=float(gain_limit),
+            longest_link=RUNAWAY_STRETCH * loop.scenario.worm.rest_length, checked_t=np.zeros(1),
             checked_steps=np.full(1, -1, dtype=np.int64), checked_x=np.zeros((b, n, 2)),
             checked_gain=np.zeros(b), checked_maxima=loop.new_maxima())
 
@@ -490,6 +510,18 @@ class PlanarBody:
                 ("axial force u", "link", signals.axial_force),
                 ("bending torque tau", "joint", signals.bending_torque),
                 ("gain k", "", loop.gain), ("ground force", "point", physics.ground_force))
+
+    def runaway(self, scenario: Scenario, physics: Any) -> str:
+        """A torn chain ('' if none): a link past :data:`RUNAWAY_STRETCH` times its rest
+        length."""
+        worm, row, longest = longest_link_of(physics.x)
+        l0 = scenario.worm.rest_length
+        if longest <= RUNAWAY_STRETCH * l0:
+            return ""
+        where = f" of chain {worm}" if physics.x.shape[0] > 1 else ""
+        return (f"link {row + 1}{where} is {longest:.4g} m long, {longest / l0:.3g} x its rest "
+                f"length worm.rest_length = {l0:g} m (the chain tore: more than "
+                f"{RUNAWAY_STRETCH:g} x)")
 
     def marks(self, scenario: Scenario, loop: ClosedLoop) -> tuple[int, ...]:
         """The steps of the speed window's ends (:func:`mjworm.core.geometry.speed_window`),
@@ -528,6 +560,22 @@ class PlanarBody:
             "gain_max": float(maxima.gain[worm]),
         })
         return summary
+
+
+def planar_stable_dt(worm: Any) -> tuple[float, float, float]:
+    """(s, rad/s, 1/s): the largest stable step of the chain's fastest mode under symplectic
+    Euler, with that mode's angular frequency ``omega`` and damping rate ``gamma``.
+
+    The mode ``x'' + gamma x' + omega^2 x = 0`` steps stably while ``omega^2 dt^2 + 2 gamma dt
+    < 4`` (and ``gamma dt < 2``, which follows), that is ``dt < (sqrt(gamma^2 + 4 omega^2) -
+    gamma) / omega^2``: ``2 / omega`` undamped. The chain's highest modes bound both terms:
+    ``omega^2 = 4 c / m + 16 k_b / (m l0^2)`` and ``gamma = 4 d / m + 16 d_b / (m l0^2)`` (the
+    links' and the joints' springs and dampers, docs/planar.md)."""
+    m, l0 = worm.mass, worm.rest_length
+    omega_squared = 4.0 * worm.stiffness / m + 16.0 * worm.bending_stiffness / (m * l0 * l0)
+    rate = 4.0 * worm.damping / m + 16.0 * worm.bending_damping / (m * l0 * l0)
+    limit = (math.sqrt(rate * rate + 4.0 * omega_squared) - rate) / omega_squared
+    return limit, math.sqrt(omega_squared), rate
 
 
 def planar_max_gain(scenario: Scenario) -> float:
