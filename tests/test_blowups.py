@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 import mjworm
 from mjworm.core.bodies.planar import RUNAWAY_STRETCH, planar_stable_dt
 from mjworm.core.params import WormParams
-from mjworm.errors import ScenarioError, SimulationDiverged
+from mjworm.errors import ScenarioError
 from mjworm.sim.run import simulate
 
 
