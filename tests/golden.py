@@ -5,8 +5,8 @@ tasks and the Gymnasium vector env (``tests/test_golden.py`` compares them with
 
 A refactoring must leave these bitwise unchanged; a change of a number on purpose rewrites the
 file (``python -m tests.golden --write``) in a commit that says which cases changed and why.
-Summaries are hashed without their timings and without the scenario dict (the input, which
-gains keys as the project grows).
+Summaries are hashed field by field, without their timings and without the scenario dict (the
+input, which gains keys as the project grows).
 """
 
 from __future__ import annotations
@@ -38,17 +38,19 @@ def array_digest(value: Any) -> str:
     return digest.hexdigest()
 
 
-def summary_digest(summary: dict[str, Any]) -> str:
-    """sha256 of a summary's results (floats exactly, by repr), timings and scenario aside."""
-    kept = {key: value for key, value in summary.items() if key not in UNHASHED}
-    return hashlib.sha256(json.dumps(kept, sort_keys=True, default=repr).encode()).hexdigest()
+def value_digest(value: Any) -> str:
+    """sha256 of one summary value (floats exactly, by repr)."""
+    return hashlib.sha256(json.dumps(value, sort_keys=True, default=repr).encode()).hexdigest()
 
 
 def run_digests(result: Any) -> dict[str, str]:
-    """The digests of one :class:`mjworm.sim.results.RunResult`."""
+    """The digests of one :class:`mjworm.sim.results.RunResult`: each trajectory array's and
+    each summary field's (timings and scenario aside), so that a field added on purpose shows
+    as a new key while every old one keeps its digest."""
     digests = {f"trajectory.{name}": array_digest(value)
                for name, value in sorted(result.trajectory.items())}
-    digests["summary"] = summary_digest(result.summary)
+    digests.update({f"summary.{key}": value_digest(value)
+                    for key, value in sorted(result.summary.items()) if key not in UNHASHED})
     return digests
 
 
