@@ -150,7 +150,7 @@ def test_the_snake_scenario_is_the_rod_as_a_chain():
 
 
 @pytest.mark.parametrize(("overrides", "key"), [
-    (["worm.body=\"planar\""], "ground.model"),
+    (["worm.body=\"planar\""], "ground.mu_lateral"),  # on spikes too (issue 30)
     (["worm.body=\"planar\"", "ground.model=\"coulomb\"", "ground.mu_forward=0.1",
       "ground.mu_backward=0.2"], "ground.mu_lateral"),
     (["ground.mu_lateral=0.3"], "ground.mu_lateral"),
@@ -177,7 +177,7 @@ def test_a_scenario_that_mixes_the_bodies_names_the_key(overrides, key):
 @pytest.mark.parametrize(("overrides", "key"), [
     (["integration.scheme=\"implicit\""], "integration.scheme"),
     (["integration.dt=1e-3", "integration.record_dt=0.01", "duration=22.0"], "integration.dt"),
-    (["transition.enabled=true"], "transition.enabled"),
+    (["transition.enabled=true"], "gait.reference"),  # the transition shifts the wave's gaits
     (["gait.frequency=\"max\""], "gait.frequency"),
     (["gait.torque_coefficients=[1e-3, 2e-3]"], "gait.torque_coefficients"),
     (["ground.friction_set=\"ellipse\"", "ground.mu_forward=0.0"], "ground.mu_forward"),

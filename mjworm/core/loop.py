@@ -25,7 +25,7 @@ import math
 import operator
 from collections.abc import Callable, Sequence
 from enum import IntEnum
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numba.core import types as numba_types
@@ -895,6 +895,36 @@ def body_named(name: str) -> Body:
                              f"must be one of {', '.join(sorted(BODIES))}") from None
 
 
+def ground_and_gait_fields(loop: ClosedLoop, worm: int, t: float, maxima: Maxima
+                           ) -> dict[str, Any]:
+    """The summary fields every body has of its ground and its gaits at time ``t``: the
+    largest spike (or ground) force, the largest backward slip, and the gait and slope
+    changes made up to ``t``."""
+    until = t + 0.5 * loop.dt  # the changes made up to that instant
+    return {
+        "max_spike_force": float(np.max(maxima.spike_force[worm])),
+        # m, the largest drop of any mass below its running maximum uphill position (loop.slip)
+        "max_backward_slip": float(np.max(loop.slip.backward_slip[worm])),
+        # on a friction ground: from when no allowed gait held (mjworm.core.slip), else None
+        "no_gait_holds": _no_gait_holds(loop, worm, until),
+        "gait_changes": [c for c in loop.gait_changes[worm] if c["t"] <= until],
+        "slope_changes": [c for c in loop.slope_changes[worm] if c["t"] <= until],
+    }
+
+
+def _no_gait_holds(loop: ClosedLoop, worm: int, until: float) -> dict[str, Any] | None:
+    """``{"t", "slope_deg", "a"}``: when the slip rules found that no allowed gait holds, on
+    which slope, and the gait they settled in; None where every slope had one that holds."""
+    if loop.transitions is None:
+        return None
+    box = loop.transitions[worm]
+    slip = box.slip
+    if slip is None or slip.no_hold_since is None or slip.no_hold_since > until:
+        return None
+    return {"t": float(slip.no_hold_since), "slope_deg": float(slip.no_hold_slope_deg),
+            "a": int(box.gait.a)}
+
+
 def require(scenario: Scenario, what: str) -> None:
     """ParameterError on ``worm.body`` if the scenario's body lacks ``what``
     (:attr:`Body.lacks`), saying why."""
@@ -1267,8 +1297,8 @@ class ClosedLoop:
     def end_intervals(self, t: float, x: np.ndarray | None = None) -> None:
         """End every interval that is over at time ``t``: eq. 10 and the gear shifts.
 
-        ``x`` (B, N) are the positions at ``t``, which the slip rules of a friction ground
-        read (:mod:`mjworm.core.slip`); without them those rules wait.
+        ``x`` (the body's positions, (B, N) or (B, N, 2)) are the positions at ``t``, whose
+        mean uphill coordinate the slip rules of a friction ground read (:mod:`mjworm.core.slip`); without them those rules wait.
         """
         ended = self.reference.ended(t)
         if ended.any():
@@ -1285,7 +1315,8 @@ class ClosedLoop:
                 continue
             loads = self._pop_loads(worm)
             if x is not None and self.transitions[worm].slip is not None:
-                loads = dataclasses.replace(loads, mean_position=float(np.mean(x[worm])))
+                uphill = np.ascontiguousarray(self.body.uphill_positions(np.asarray(x))[worm])
+                loads = dataclasses.replace(loads, mean_position=float(np.mean(uphill)))
             decision = self.transitions[worm].decide(
                 frequency, loads, float(self.slope_rad[worm]), period_end)
             boundary = float(schedule.interval_end()[worm])
@@ -1329,12 +1360,14 @@ class ClosedLoop:
         return self.update_slope(t, x)
 
     def update_slope(self, t: float, x: np.ndarray) -> bool:
-        """Apply the slope changes the worms' mean positions (B, N) have reached; True if any."""
+        """Apply the slope changes the worms' mean uphill positions have reached (positions x
+        of the body, (B, N) or (B, N, 2)); True if any."""
         changes = self.scenario.ramp.changes
         if not changes:
             return False
         advance = np.empty(self.batch)
-        mean_advance_into(np.asarray(x, dtype=float), self.mean_start, advance)
+        mean_advance_into(self.body.uphill_positions(np.asarray(x, dtype=float)),
+                          self.mean_start, advance)
         due = advance >= self.terrain.next_change_at
         if not due.any():
             return False
@@ -1365,7 +1398,8 @@ class ClosedLoop:
         if slope_deg == self.slope_deg[worm]:
             return False
         advance = np.empty(self.batch)
-        mean_advance_into(np.asarray(x, dtype=float), self.mean_start, advance)
+        mean_advance_into(self.body.uphill_positions(np.asarray(x, dtype=float)),
+                          self.mean_start, advance)
         self.slope_deg[worm] = slope_deg
         self.slope_changes[worm].append(
             {"t": float(t), "slope_deg": slope_deg, "mean_distance": float(advance[worm])})

@@ -451,7 +451,7 @@ class GroundParams:
                                      "set by spikes.mode")
             default = GroundParams.__dataclass_fields__
             for name in ("mu_forward", "mu_backward", "mu_static_forward",
-                         "mu_static_backward", "mu_lateral", "mu_static_lateral"):
+                         "mu_static_backward"):  # the lateral ones: a planar body's on spikes
                 if getattr(self, name) != default[name].default:
                     raise ParameterError(f"ground.{name}", getattr(self, name),
                                          'is used only with ground.model = "coulomb"')

@@ -58,6 +58,7 @@ from typing import NamedTuple
 from mjworm.core.ground import coulomb_velocity
 from mjworm.core.kernel import kernel
 from mjworm.core.params import GroundParams
+from mjworm.core.spikes import spike_velocity
 from mjworm.errors import ParameterError
 
 #: The most steps of the sliding direction's solve (Newton's, bracketed; a bisection alone
@@ -157,8 +158,9 @@ def planar_coulomb_velocity(free_t: float, free_n: float, normal: float, mass: f
     return 0.0, w, (mass / dt) * (0.0 - free_t), force_n
 
 
-#: Codes of the friction sets in :class:`PlanarGround` (``ground.friction_set``).
-ELLIPSE, BOX, DIRECTIONAL = 0, 1, 2
+#: Codes of the friction sets in :class:`PlanarGround` (``ground.friction_set``), and of the
+#: spikes (``ground.model = "spikes"``), whose set is that of :func:`spiked_velocity`.
+ELLIPSE, BOX, DIRECTIONAL, SPIKES = 0, 1, 2, 3
 FRICTION_SET_CODES = {"ellipse": ELLIPSE, "box": BOX, "directional": DIRECTIONAL}
 
 
@@ -171,7 +173,7 @@ class PlanarGround(NamedTuple):
     mu_static_forward: float  # -
     mu_static_backward: float  # -
     mu_static_lateral: float  # -
-    friction_set: int  # ELLIPSE, BOX or DIRECTIONAL
+    friction_set: int  # ELLIPSE, BOX, DIRECTIONAL, or SPIKES
     gravity: float  # m/s^2, g of the normal force m g cos(alpha)
 
 
@@ -186,7 +188,8 @@ def planar_ground(ground: GroundParams, gravity: float) -> PlanarGround:
                         mu_static_forward=float(ground.static_forward),
                         mu_static_backward=float(ground.static_backward),
                         mu_static_lateral=float(ground.static_lateral),
-                        friction_set=FRICTION_SET_CODES[ground.friction_set],
+                        friction_set=SPIKES if ground.model == "spikes"
+                        else FRICTION_SET_CODES[ground.friction_set],
                         gravity=float(gravity))
 
 
@@ -209,9 +212,29 @@ def box_coulomb_velocity(free_t: float, free_n: float, normal: float, mass: floa
 
 
 @kernel(inline="always")
+def spiked_velocity(free_t: float, free_n: float, normal: float, mass: float, dt: float,
+                    law: PlanarGround) -> tuple[float, float, float, float]:
+    """(u+, w+, R_t, R_n) on spikes: along the tangent the ideal spike of the paper's eq. 2-3
+    (:func:`mjworm.core.spikes.spike_velocity`: no backward motion, no forward friction, a
+    holding force ``R_t >= 0`` of any size), across it Coulomb friction with ``mu_lateral``.
+
+    The force set is the product of the half-line ``R_t >= 0`` and the interval
+    ``|R_n| <= mu_l N``: maximum dissipation on a product set separates into the two 1D
+    problems (as on the box), and each is solved exactly over the step. Along the axis
+    (``free_n = 0``) it is the line worm's spike, bitwise.
+    """
+    u, force_t = spike_velocity(free_t, mass, dt)
+    w, force_n = coulomb_velocity(free_n, normal, mass, dt, law.mu_lateral, law.mu_lateral,
+                                  law.mu_static_lateral, law.mu_static_lateral)
+    return u, w, force_t, force_n
+
+
+@kernel(inline="always")
 def planar_ground_velocity(free_t: float, free_n: float, normal: float, mass: float,
                            dt: float, law: PlanarGround) -> tuple[float, float, float, float]:
     """(u+, w+, R_t, R_n) of one mass under the law's friction set."""
+    if law.friction_set == SPIKES:
+        return spiked_velocity(free_t, free_n, normal, mass, dt, law)
     if law.friction_set == BOX:
         return box_coulomb_velocity(free_t, free_n, normal, mass, dt, law)
     if law.friction_set == DIRECTIONAL:

@@ -23,6 +23,13 @@ def spike_step_into(velocity: np.ndarray, force: np.ndarray, mass: float, dt: fl
     for b in range(velocity.shape[0]):
         for i in range(velocity.shape[1]):
             free = velocity[b, i] + (dt / mass) * force[b, i]
-            new = max(free, 0.0)
-            spike_force[b, i] = (mass / dt) * (new - free)
+            new, spike_force[b, i] = spike_velocity(free, mass, dt)
             new_velocity[b, i] = new
+
+
+@kernel(inline="always")
+def spike_velocity(free: float, mass: float, dt: float) -> tuple[float, float]:
+    """(v+, F_Z): one mass's velocity after the step and its spike force, from its free
+    velocity ``free``: ``v+ = max(free, 0)``, ``F_Z = m (v+ - free) / dt >= 0``."""
+    new = max(free, 0.0)
+    return new, (mass / dt) * (new - free)

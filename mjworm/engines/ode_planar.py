@@ -45,19 +45,20 @@ class PlanarOdeState(NamedTuple):
 
 @kernel(inline="always")
 def planar_ode_step(state: PlanarOdeState, axial_force: np.ndarray,
-                    bending_torque: np.ndarray, sin_slope: float, cos_slope: float,
+                    bending_torque: np.ndarray, sin_slope: np.ndarray, cos_slope: np.ndarray,
                     ground_force: np.ndarray) -> bool:
-    """One symplectic Euler step of every chain with the exact planar ground."""
+    """One symplectic Euler step of every chain, each on its slope, with the exact planar
+    ground."""
     x, v, force = state.x, state.v, state.force
-    weight = -state.mass * state.ground.gravity * sin_slope
     for b in range(x.shape[0]):
+        weight = -state.mass * state.ground.gravity * sin_slope[b]
         for k in range(x.shape[1]):
             force[k, 0] = weight
             force[k, 1] = 0.0
         chain_forces_into(x[b], v[b], state.rest_length, state.stiffness, state.damping,
                           axial_force[b], state.bending_stiffness, state.bending_damping,
                           state.rest_angle, bending_torque[b], force, state.links)
-        planar_step_into(x[b], v[b], force, state.mass, state.dt, cos_slope, state.ground,
+        planar_step_into(x[b], v[b], force, state.mass, state.dt, cos_slope[b], state.ground,
                          ground_force[b], state.links)
     return True
 

@@ -26,6 +26,7 @@ from mjworm.core.loop import (
     body_sample_into,
     body_slip_into,
     control_into,
+    ground_and_gait_fields,
     mean_of,
     new_samples,
     physics_step,
@@ -193,35 +194,15 @@ class LineBody:
         maxima there)."""
         x0 = loop.initial_positions()[worm]
         xw = x[worm]
-        until = t + 0.5 * scenario.integration.dt  # the changes made up to that instant
         return {
             "t_end": float(t),
             "head_distance": float(xw[0] - x0[0]),
             "mean_distance": float(np.mean(xw) - np.mean(x0)),
-            "max_spike_force": float(np.max(maxima.spike_force[worm])),
             "max_abs_actuator_force": float(np.max(maxima.actuator_force[worm])),
-            # m, the largest drop of any mass below its running maximum position (loop.slip)
-            "max_backward_slip": float(np.max(loop.slip.backward_slip[worm])),
             "gain_final": float(gain[worm]),
             "gain_max": float(maxima.gain[worm]),
-            # on a friction ground: from when no allowed gait held (mjworm.core.slip), else None
-            "no_gait_holds": _no_gait_holds(loop, worm, until),
-            "gait_changes": [c for c in loop.gait_changes[worm] if c["t"] <= until],
-            "slope_changes": [c for c in loop.slope_changes[worm] if c["t"] <= until],
+            **ground_and_gait_fields(loop, worm, t, maxima),
         }
-
-
-def _no_gait_holds(loop: ClosedLoop, worm: int, until: float) -> dict[str, Any] | None:
-    """``{"t", "slope_deg", "a"}``: when the slip rules found that no allowed gait holds, on
-    which slope, and the gait they settled in; None where every slope had one that holds."""
-    if loop.transitions is None:
-        return None
-    box = loop.transitions[worm]
-    slip = box.slip
-    if slip is None or slip.no_hold_since is None or slip.no_hold_since > until:
-        return None
-    return {"t": float(slip.no_hold_since), "slope_deg": float(slip.no_hold_slope_deg),
-            "a": int(box.gait.a)}
 
 
 LINE = register_body(LineBody())

@@ -52,6 +52,7 @@ from mjworm.core.loop import (
     body_sample_into,
     body_slip_into,
     checked_into,
+    ground_and_gait_fields,
     mean_of,
     positions_are,
     readings_are,
@@ -158,13 +159,15 @@ PLANAR_SAMPLE_FIELDS = ("t", "x", "v", "link_length", "bending_angle", "bending_
 
 
 def planar_physics_step(state: tuple, axial_force: np.ndarray, bending_torque: np.ndarray,
-                        sin_slope: float, cos_slope: float, ground_force: np.ndarray) -> bool:
+                        sin_slope: np.ndarray, cos_slope: np.ndarray,
+                        ground_force: np.ndarray) -> bool:
     """Advance a planar engine one step, compiled; False on a fault.
 
     A generic function like :func:`mjworm.core.loop.physics_step`: each engine registers its
     implementation for its state type with ``numba.extending.overload``. It advances the
     positions and velocities (B, N, 2) in place under the actuator forces (B, N-1, tensions)
-    and torques (B, N-2) and writes each point's ground force (B, N, 2).
+    and torques (B, N-2) on each chain's slope (its sine and cosine, (B,)) and writes each
+    point's ground force (B, N, 2).
     """
     raise NotImplementedError("planar_physics_step runs compiled, inside closed_loop_run")
 
@@ -361,18 +364,19 @@ class PlanarBody:
     def check(self, scenario: Scenario) -> None:
         """What a planar body asks of the other sections (docs/planar.md)."""
         ground = scenario.ground
-        if ground.model != "coulomb":
-            raise ParameterError("ground.model", ground.model,
-                                 'a planar body slides on friction: set ground.model = '
-                                 '"coulomb" with mu_forward, mu_backward and mu_lateral')
         if ground.mu_lateral is None:
             raise ParameterError("ground.mu_lateral", None,
-                                 "a planar body needs the coefficient across its axis")
+                                 "a planar body needs the coefficient across its axis (on "
+                                 "spikes too: they hold it only against sliding backward)")
         if ground.solver != "exact":
             raise ParameterError("ground.solver", ground.solver,
                                  'a planar body has the exact ground law only')
-        if ground.friction_set != "box" and (ground.mu_forward <= 0
-                                                 or ground.mu_lateral <= 0):
+        if ground.model == "spikes" and ground.friction_set != "ellipse":
+            raise ParameterError("ground.friction_set", ground.friction_set,
+                                 'is for ground.model = "coulomb"; on spikes the lateral '
+                                 "friction is Coulomb's with mu_lateral (docs/planar.md)")
+        if ground.model == "coulomb" and ground.friction_set != "box" and (
+                ground.mu_forward <= 0 or ground.mu_lateral <= 0):
             key = "mu_forward" if ground.mu_forward <= 0 else "mu_lateral"
             raise ParameterError(f"ground.{key}", getattr(ground, key),
                                  f'must be > 0 with ground.friction_set = '
@@ -390,13 +394,10 @@ class PlanarBody:
             raise ParameterError("integration.scheme", scenario.integration.scheme,
                                  'a planar body has the explicit scheme only: set '
                                  'integration.scheme = "explicit" (and a dt of about 1e-4 s)')
-        if scenario.transition.enabled:
-            raise ParameterError("transition.enabled", True,
-                                 "the gait transition is for the line body; a planar body "
-                                 "keeps its gait (docs/planar.md)")
-        if scenario.ramp.changes:
-            raise ParameterError("ramp.changes", [c.slope_deg for c in scenario.ramp.changes],
-                                 "a planar body stays on one slope (no slope changes yet)")
+        if scenario.transition.enabled and scenario.gait.reference != "wave":
+            raise ParameterError("gait.reference", scenario.gait.reference,
+                                 "the gait transition shifts the rest-move wave's gaits: it "
+                                 'needs gait.reference = "wave"')
         if scenario.spikes.mode != "exact":
             raise ParameterError("spikes.mode", scenario.spikes.mode,
                                  "a planar body has the exact ground law only")
@@ -558,6 +559,7 @@ class PlanarBody:
             "max_abs_bending_torque": float(np.max(maxima.bending_torque[worm])),
             "gain_final": float(gain[worm]),
             "gain_max": float(maxima.gain[worm]),
+            **ground_and_gait_fields(loop, worm, t, maxima),
         })
         return summary
 
@@ -612,10 +614,8 @@ def _planar_control(t, x, v, state, settings):
 # compiled apart, called once a step: inlined, the snake's ODE loop ran about 20 % slower
 @body_part(body_physics_step, readings_are(PlanarSignals, 1), inline="never")
 def _planar_body_step(physics_state, signals, terrain, ground_force):
-    sin_slope = terrain.sin_slope[0]
-    cos_slope = terrain.cos_slope[0]
     return planar_physics_step(physics_state, signals.axial_force, signals.bending_torque,
-                               sin_slope, cos_slope, ground_force)
+                               terrain.sin_slope, terrain.cos_slope, ground_force)
 
 
 @body_part(body_loads_into, readings_are(PlanarSignals, 1))

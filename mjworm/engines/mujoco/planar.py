@@ -326,9 +326,10 @@ def planar_mujoco_step(state: PlanarMujocoState, axial_force: np.ndarray,
 @overload(planar_physics_step, inline="always", jit_options=KERNEL_OPTIONS)
 def _planar_mujoco_physics_step(state, axial_force, bending_torque, sin_slope, cos_slope,
                                 ground_force):
+    # one slope for all chains of a model (set_slope): the first chain's
     if isinstance(state, types.BaseNamedTuple) and state.instance_class is PlanarMujocoState:
         return lambda state, axial_force, bending_torque, sin_slope, cos_slope, ground_force: \
-            planar_mujoco_step(state, axial_force, bending_torque, cos_slope, ground_force)
+            planar_mujoco_step(state, axial_force, bending_torque, cos_slope[0], ground_force)
     return None
 
 
