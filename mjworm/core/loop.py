@@ -1298,7 +1298,8 @@ class ClosedLoop:
         """End every interval that is over at time ``t``: eq. 10 and the gear shifts.
 
         ``x`` (the body's positions, (B, N) or (B, N, 2)) are the positions at ``t``, whose
-        mean uphill coordinate the slip rules of a friction ground read (:mod:`mjworm.core.slip`); without them those rules wait.
+        mean uphill coordinate the slip rules of a friction ground read
+        (:mod:`mjworm.core.slip`); without them those rules wait.
         """
         ended = self.reference.ended(t)
         if ended.any():
