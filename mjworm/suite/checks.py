@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from typing import Any, NoReturn
+from typing import NoReturn
 
 import numpy as np
 
@@ -42,16 +42,3 @@ def check_frame_size(width: object, height: object) -> None:
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
             raise ParameterError(name, value, "must be an integer >= 1 (pixels)")
 
-
-class SuitePhysics(NotCopyable):
-    """A suite domain's dm_control Physics (mixed in before ``mujoco.Physics``): copies
-    refused, and :meth:`render` checks its frame size (dm_control's drew a width of 0 as an
-    empty image)."""
-
-    rebuild = "build another with Physics.from_scenario and replay the actions"
-
-    def render(self, height: int = 240, width: int = 320, *args: Any, **kwargs: Any
-               ) -> np.ndarray:
-        """dm_control's ``Physics.render``, its ``height`` and ``width`` checked first."""
-        check_frame_size(width, height)
-        return super().render(height, width, *args, **kwargs)  # type: ignore[misc]

@@ -59,10 +59,12 @@ from gymnasium.vector.utils import batch_space
 from mjworm._gymnasium import gym_id, register_envs
 from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError, SimulationDiverged
+from mjworm.sim import BACKENDS
 from mjworm.sim.run import make_physics
 from mjworm.suite import build_environment, kernels
 from mjworm.suite.checks import NotCopyable, check_frame_size
-from mjworm.suite.worm import Crawl, checked_action
+from mjworm.suite.domain import DomainTask, checked_action
+from mjworm.suite.worm import Crawl
 from mjworm.suite.worms import Worms
 from mjworm.viz import video
 
@@ -71,20 +73,25 @@ __all__ = ["SnakeEnv", "WormEnv", "WormVectorEnv", "gym_id", "register_envs"]
 RENDER_FPS = 30  # frames per second that render_mode "rgb_array" advertises
 
 
-def _spaces(task: Crawl, physics_obs: dict[str, np.ndarray]
-            ) -> tuple[spaces.Box, spaces.Box, dict[str, slice]]:
+def _spaces(task: DomainTask) -> tuple[spaces.Box, spaces.Box, dict[str, slice]]:
     """The action and observation spaces of a task, and where each observation lies."""
     spec = task.action_spec()
     dtype = np.float64 if task.physical_actions else np.float32
     action_space = spaces.Box(spec.minimum.astype(dtype), spec.maximum.astype(dtype),
                               shape=spec.shape, dtype=dtype)
     slices, offset = {}, 0
-    for name, value in physics_obs.items():
-        size = int(np.prod(np.shape(value)))
+    for name, value in task.observation_spec().items():
+        size = int(np.prod(value.shape))
         slices[name] = slice(offset, offset + size)
         offset += size
     observation_space = spaces.Box(-np.inf, np.inf, shape=(offset,), dtype=np.float64)
     return action_space, observation_space, slices
+
+
+def _physical_space(task: DomainTask) -> spaces.Box:
+    """The task's action in physical units, as a space."""
+    spec = task.physical_action_spec()
+    return spaces.Box(spec.minimum, spec.maximum, dtype=np.float64)
 
 
 class _Frames:
@@ -174,9 +181,6 @@ def _frame_label(task: str, scenario: Scenario, backend: str) -> str:
     return f"worm/{task} task ({scenario.name}) [{backend}]"
 
 
-BACKENDS = ("mujoco", "ode")
-
-
 #: Bytes a worm of N = 10 of :class:`WormVectorEnv` holds after its first reset (about
 #: 30 KiB measured), with a margin; scaled by N / 10 for other sizes.
 VECTOR_ENV_BYTES_PER_WORM = 64 * 2**10
@@ -244,66 +248,39 @@ def check_seed(seed: object, num_envs: int) -> list[int] | None:
     return [int(s) for s in seed]
 
 
-class WormEnv(NotCopyable, gymnasium.Env):
-    """One worm of a suite task as a ``gymnasium.Env``.
-
-    ``task`` is a suite task name; other keyword arguments go to the task (``n``,
-    ``overrides``, ``ground``, ``time_limit``, ``physical_actions``, ``exact_start``,
-    ``egocentric``, ...), and ``environment_kwargs`` to dm_control's Environment
-    (``control_timestep``, ``n_sub_steps``). ``render_mode="rgb_array"`` renders with mjworm's
-    video renderer (``width`` x ``height``), headless through EGL.
-
-    ``backend="mujoco"`` (the default) steps the dm-control environment (:attr:`dm_env`,
-    :attr:`time_step`); ``backend="ode"`` one worm of :class:`WormVectorEnv` on the ODE
-    engine, the same episodes (bitwise those of the vector environment, to rounding those
-    of MuJoCo) at a fraction of the cost, without ``dm_env`` and ``time_step`` (None).
-    """
+class _TaskEnv(NotCopyable, gymnasium.Env):
+    """A suite task's dm-control environment (:attr:`dm_env`) as a ``gymnasium.Env``: what
+    :class:`WormEnv` and :class:`SnakeEnv` share. The observation is the dm-control
+    observation flattened in spec order (:attr:`observation_slices` names the parts), the
+    action the task's (normalised unless ``physical_actions``); a step after the episode
+    ended raises ``ResetNeeded``, a step whose physics fails ends the episode as terminated
+    with ``info["diverged"]``. A domain supplies :meth:`_info` and the rendering."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
-    def __init__(self, task: str = "gait", *, backend: str = "mujoco",
-                 render_mode: str | None = None, width: int = 640, height: int = 360,
-                 environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
+    def _check_render(self, render_mode: str | None, width: int, height: int) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
         check_frame_size(width, height)
-        if backend not in BACKENDS:
-            raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
-        self.task_name = task
         self.render_mode = render_mode
-        self.backend = backend
-        #: The one-worm vector environment behind ``backend="ode"`` (None on MuJoCo).
-        self.vector: WormVectorEnv | None = None
-        if backend == "ode":
-            self.vector = WormVectorEnv(1, task, backend="ode", render_mode=render_mode,
-                                        width=width, height=height,
-                                        environment_kwargs=environment_kwargs, **task_kwargs)
-            self.dm_env = self.time_step = None
-            self.task = self.vector.task
-            self.scenario = self.vector.scenario
-            self.physical_action_space = self.vector.physical_action_space
-            self.action_space = self.vector.single_action_space
-            self.observation_space = self.vector.single_observation_space
-            self.observation_slices = self.vector.observation_slices
-            self._frames = None
-            self._ended = True  # before the first reset, or the episode ended: reset first
-            return
-        self.dm_env = build_environment("worm", task, task_kwargs, environment_kwargs)
-        self.task: Crawl = self.dm_env.task
+
+    def _build(self, domain: str, task: str, task_kwargs: dict[str, Any],
+               environment_kwargs: dict | None) -> None:
+        """The dm-control environment of ``task`` in ``domain``, and the spaces of its task."""
+        self.dm_env = build_environment(domain, task, task_kwargs, environment_kwargs)
+        self.task: DomainTask = self.dm_env.task
         self.scenario = self.task.scenario
-        self.physical_action_space = spaces.Box(
-            self.task.physical_action_spec().minimum, self.task.physical_action_spec().maximum,
-            dtype=np.float64)
-        #: dm-control's TimeStep of the last reset or step (for policies that read it)
-        self.time_step = self.dm_env.reset()
-        first = self.time_step.observation
+        self.physical_action_space = _physical_space(self.task)
         self.action_space, self.observation_space, self.observation_slices = \
-            _spaces(self.task, first)
-        self._frames = _Frames(self.scenario, width, height,
-                               _frame_label(task, self.scenario, backend)) \
-            if render_mode else None
+            _spaces(self.task)
+        #: dm-control's TimeStep of the last reset or step (for policies that read it)
+        self.time_step = None
         self._last_physical = np.zeros(self.action_space.shape)
         self._ended = True  # before the first reset, or the episode ended: reset first
+
+    def _flat(self, observation: dict) -> np.ndarray:
+        """The observation flattened in spec order (a new array)."""
+        return np.concatenate([np.ravel(value) for value in observation.values()])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None
               ) -> tuple[np.ndarray, dict]:
@@ -311,15 +288,12 @@ class WormEnv(NotCopyable, gymnasium.Env):
         if seed is not None:
             check_seed(seed, 1)
         super().reset(seed=seed)
-        self._ended = False
-        if self.vector is not None:
-            observation, info = self.vector.reset(seed=seed)
-            return observation[0], _first(info)
         if seed is not None:
             self.task._random = np.random.RandomState(seed)  # dm_control's Task keeps it here
         self.time_step = self.dm_env.reset()
         self._ended = False
-        return self.task.flat_observation.copy(), self._info()
+        self._last_physical = np.zeros(self.action_space.shape)
+        return self._flat(self.time_step.observation), self._info()
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         """One control step: observation, reward in [0, 1], terminated, truncated, info.
@@ -339,16 +313,86 @@ class WormEnv(NotCopyable, gymnasium.Env):
         try:
             step = self.time_step = self.dm_env.step(action)
         except control.PhysicsError as exc:
-            self.task.get_observation(self.dm_env.physics)
-            observation = self.task.flat_observation.copy()
             self._ended = True
+            self._last_physical = self.task.physical_action
+            observation = self._flat(self.task.get_observation(self.dm_env.physics))
             return observation, 0.0, True, False, self._info(diverged=str(exc))
         self._ended = bool(step.last())
         physical = self.task.physical_action  # None if dm_control reset instead of a step
         self._last_physical = self.task.to_physical(action) if physical is None else physical
-        # the flat observation behind step.observation (that of the reset after a last step)
-        return (self.task.flat_observation.copy(), float(step.reward), False,
-                bool(step.last()), self._info())
+        terminated = bool(step.last() and step.discount == 0.0)
+        return (self._flat(step.observation), float(step.reward), terminated,
+                self._ended and not terminated, self._info())
+
+    #: The one-worm vector environment that steps instead of dm-control (None: dm-control).
+    vector = None
+
+    def _vector_step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        raise NotImplementedError
+
+    def _info(self, **extra: Any) -> dict:
+        raise NotImplementedError
+
+
+class WormEnv(_TaskEnv):
+    """One worm of a suite task as a ``gymnasium.Env``.
+
+    ``task`` is a suite task name; other keyword arguments go to the task (``n``,
+    ``overrides``, ``ground``, ``time_limit``, ``physical_actions``, ``exact_start``,
+    ``egocentric``, ...), and ``environment_kwargs`` to dm_control's Environment
+    (``control_timestep``, ``n_sub_steps``). ``render_mode="rgb_array"`` renders with mjworm's
+    video renderer (``width`` x ``height``), headless through EGL.
+
+    ``backend="mujoco"`` (the default) steps the dm-control environment (:attr:`dm_env`,
+    :attr:`time_step`); ``backend="ode"`` one worm of :class:`WormVectorEnv` on the ODE
+    engine, the same episodes (bitwise those of the vector environment, to rounding those
+    of MuJoCo) at a fraction of the cost, without ``dm_env`` and ``time_step`` (None).
+    """
+
+    def __init__(self, task: str = "gait", *, backend: str = "mujoco",
+                 render_mode: str | None = None, width: int = 640, height: int = 360,
+                 environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
+        self._check_render(render_mode, width, height)
+        if backend not in BACKENDS:
+            raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
+        self.task_name = task
+        self.backend = backend
+        self._frames = None
+        if backend == "ode":
+            #: The one-worm vector environment behind ``backend="ode"`` (None on MuJoCo).
+            self.vector = WormVectorEnv(1, task, backend="ode", render_mode=render_mode,
+                                        width=width, height=height,
+                                        environment_kwargs=environment_kwargs, **task_kwargs)
+            self.dm_env = self.time_step = None
+            self.task = self.vector.task
+            self.scenario = self.vector.scenario
+            self.physical_action_space = self.vector.physical_action_space
+            self.action_space = self.vector.single_action_space
+            self.observation_space = self.vector.single_observation_space
+            self.observation_slices = self.vector.observation_slices
+            self._ended = True  # before the first reset, or the episode ended: reset first
+            return
+        self._build("worm", task, task_kwargs, environment_kwargs)
+        self.time_step = self.dm_env.reset()
+        if render_mode:
+            self._frames = _Frames(self.scenario, width, height,
+                                   _frame_label(task, self.scenario, backend))
+
+    def _flat(self, observation: dict) -> np.ndarray:
+        """The task's flat observation behind ``observation`` (a copy)."""
+        return self.task.flat_observation.copy()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None
+              ) -> tuple[np.ndarray, dict]:
+        """A new episode; ``seed`` fixes its random start (the task's random state)."""
+        if self.vector is None:
+            return super().reset(seed=seed, options=options)
+        if seed is not None:
+            check_seed(seed, 1)
+        gymnasium.Env.reset(self, seed=seed)
+        self._ended = False
+        observation, info = self.vector.reset(seed=seed)
+        return observation[0], _first(info)
 
     def _vector_step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         """:meth:`step` on the one-worm vector environment: its row, and at the end of the
@@ -431,17 +475,16 @@ class WormVectorEnv(NotCopyable, VectorEnv):
         self.substeps = self.task.control_substeps
         # dm_control's episode length in control steps (an episode ends when it is reached)
         self.step_limit = template._step_limit  # noqa: SLF001 -- set by its constructor
+        template.reset()
         self.single_action_space, self.single_observation_space, self.observation_slices = \
-            _spaces(self.task, template.reset().observation)
+            _spaces(self.task)
         # the task now serves the batch (its loop and gearboxes), not the template
         loop = self.task.make_loop(num_envs)
         engine = make_physics(self.scenario, backend, loop.initial_positions())
         self.worms = Worms(engine, loop, builtin_controller=self.task.builtin_controller)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self.physical_action_space = spaces.Box(
-            self.task.physical_action_spec().minimum, self.task.physical_action_spec().maximum,
-            dtype=np.float64)
+        self.physical_action_space = _physical_space(self.task)
         self.elapsed = np.zeros(num_envs, dtype=np.int64)  # control steps of each episode
         self._randoms = [np.random.RandomState() for _ in range(num_envs)]
         self._last_physical = np.zeros((num_envs,) + self.physical_action_space.shape)
@@ -537,7 +580,7 @@ class WormVectorEnv(NotCopyable, VectorEnv):
             self._frames.close()
 
 
-class SnakeEnv(NotCopyable, gymnasium.Env):
+class SnakeEnv(_TaskEnv):
     """A snake task (``crawl`` or ``reach``, :mod:`mjworm.suite.snake`) as a ``gymnasium.Env``.
 
     The dm-control environment of the task (:attr:`dm_env`) on ``backend`` (``"mujoco"``,
@@ -554,79 +597,18 @@ class SnakeEnv(NotCopyable, gymnasium.Env):
     ends the episode as terminated, with ``info["diverged"]``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
-
     def __init__(self, task: str = "crawl", *, backend: str = "mujoco",
                  render_mode: str | None = None, width: int = 640, height: int = 360,
                  camera: str = "top", environment_kwargs: dict | None = None,
                  **task_kwargs: Any) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
-        check_frame_size(width, height)
+        self._check_render(render_mode, width, height)
         self.task_name = task
-        self.render_mode = render_mode
         self.backend = backend
         self.width, self.height, self.camera = width, height, camera
-        self.dm_env = build_environment("snake", task, {**task_kwargs, "backend": backend},
-                                        environment_kwargs)
-        self.task = self.dm_env.task
-        self.scenario = self.task.scenario
+        self._build("snake", task, {**task_kwargs, "backend": backend}, environment_kwargs)
         if render_mode is not None and mujoco_camera_id(self.dm_env.physics, camera) < 0:
             raise ParameterError("camera", camera, "must be 'top', 'side' or 'overview'")
-        physical = self.task.physical_action_spec()
-        self.physical_action_space = spaces.Box(physical.minimum, physical.maximum,
-                                                dtype=np.float64)
-        spec = self.task.action_spec()
-        dtype = np.float64 if self.task.physical_actions else np.float32
-        self.action_space = spaces.Box(spec.minimum.astype(dtype), spec.maximum.astype(dtype),
-                                       shape=spec.shape, dtype=dtype)
-        self.observation_slices, offset = {}, 0
-        for name, array in self.task.observation_spec().items():
-            size = int(np.prod(array.shape))
-            self.observation_slices[name] = slice(offset, offset + size)
-            offset += size
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(offset,), dtype=np.float64)
-        #: dm-control's TimeStep of the last reset or step
-        self.time_step = None
-        self._last_physical = np.zeros(self.action_space.shape)
-        self._ended = True  # a step needs a reset first
         self._renderer: mj.Renderer | None = None
-
-    def _flat(self, observation: dict) -> np.ndarray:
-        return np.concatenate([np.ravel(value) for value in observation.values()])
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None
-              ) -> tuple[np.ndarray, dict]:
-        """A new episode; ``seed`` fixes its random start and target (the task's random
-        state)."""
-        if seed is not None:
-            check_seed(seed, 1)
-        super().reset(seed=seed)
-        if seed is not None:
-            self.task._random = np.random.RandomState(seed)  # dm_control's Task keeps it here
-        self.time_step = self.dm_env.reset()
-        self._ended = False
-        self._last_physical = np.zeros(self.action_space.shape)
-        return self._flat(self.time_step.observation), self._info()
-
-    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
-        """One control step: observation, reward in [0, 1], terminated, truncated, info."""
-        if self._ended:
-            raise gymnasium.error.ResetNeeded(
-                "step before a reset or after the episode ended: call reset() first")
-        action = checked_action(action, self.task.action_spec())
-        self._last_physical = self.task.to_physical(action)
-        try:
-            step = self.time_step = self.dm_env.step(action)
-        except control.PhysicsError as exc:
-            self._ended = True
-            observation = self.task.get_observation(self.dm_env.physics)
-            return self._flat(observation), 0.0, True, False, self._info(diverged=str(exc))
-        self._ended = bool(step.last())
-        terminated = bool(step.last() and step.discount == 0.0)
-        truncated = bool(step.last() and not terminated)
-        return (self._flat(step.observation), float(step.reward), terminated, truncated,
-                self._info())
 
     def _info(self, **extra: Any) -> dict:
         physics = self.dm_env.physics

@@ -67,28 +67,27 @@ from typing import Any
 
 import mujoco as mj
 import numpy as np
-from dm_control import mujoco
-from dm_control.mujoco import wrapper
-from dm_control.rl import control
-from dm_control.suite import base
 from dm_control.utils import containers, rewards
 from dm_env import specs
 
+from mjworm.core.bodies import PLANAR
 from mjworm.core.bodies.planar import straight_positions
 from mjworm.core.geometry import centre_of_mass, heading_frame
-from mjworm.core.loop import ClosedLoop, all_finite
+from mjworm.core.loop import ClosedLoop
 from mjworm.core.params import Scenario
 from mjworm.core.planar_body import bending_angles_into, rod_chain
 from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
-from mjworm.errors import ParameterError, SimulationDiverged
+from mjworm.errors import ParameterError
 from mjworm.sim import scenario as scenarios
-from mjworm.sim.run import make_physics
-from mjworm.suite.checks import SuitePhysics
-from mjworm.suite.worm import (
+from mjworm.suite.domain import (
+    DomainPhysics,
+    DomainTask,
     Environment,
-    check_environment_inputs,
-    checked_action,
-    task_scenario_overrides,
+    checked_body,
+    checked_n,
+    checked_overrides,
+    make_environment,
+    task_raw,
 )
 
 SUITE = containers.TaggedTasks()
@@ -96,7 +95,6 @@ SUITE = containers.TaggedTasks()
 DEFAULT_SCENARIO = "elastica_snake"
 #: Set before the task's own overrides: the planar loop leaves the actuators to the agent.
 SNAKE_OVERRIDES = ("controller.enabled=false", 'gait.reference="serpenoid"')
-BACKENDS = ("mujoco", "ode")
 
 CONTROL_TIMESTEP = 0.02  # s, the agent's step
 CRAWL_TIME_LIMIT = 20.0  # s, 10 periods of PyElastica's 0.5 Hz wave
@@ -123,10 +121,8 @@ def snake_scenario(name: str = DEFAULT_SCENARIO, n: int | None = None,
     an override of ``worm.bending_damping`` takes precedence. A scenario whose controller or
     muscle torques would set the actuators is refused: the agent's actions would not hold.
     """
-    overrides = task_scenario_overrides(overrides)
-    raw = scenarios.apply_overrides(scenarios.load_raw(scenarios.checked_name(name)),
-                                    [*SNAKE_OVERRIDES, *overrides])
-    scenarios.check_written(raw)
+    overrides = checked_overrides(overrides)
+    raw = task_raw(name, overrides, SNAKE_OVERRIDES)
     if n is not None:
         raw = _resized_rod(raw, n)
     try:
@@ -136,9 +132,7 @@ def snake_scenario(name: str = DEFAULT_SCENARIO, n: int | None = None,
             raise
         raise ParameterError("n", n, f"{exc.reason}; give a smaller step, e.g. overrides="
                              "['integration.dt=2e-4']") from None
-    if scenario.worm.body != "planar":
-        raise ParameterError("worm.body", scenario.worm.body,
-                             'the snake tasks need a planar scenario (worm.body = "planar")')
+    checked_body(scenario, PLANAR, "snake")
     if scenario.controller.enabled or scenario.gait.reference == "muscle_torque":
         key = "controller.enabled" if scenario.controller.enabled else "gait.reference"
         value = getattr(scenario.controller if key == "controller.enabled" else scenario.gait,
@@ -193,8 +187,7 @@ def _check_damped_step(scenario: Scenario) -> None:
 
 def _resized_rod(raw: dict[str, Any], n: int) -> dict[str, Any]:
     """``raw`` with its chain re-divided into ``n`` points (the rod it stands for kept)."""
-    if not isinstance(n, int) or isinstance(n, bool) or n < 3:
-        raise ParameterError("n", n, "must be an integer >= 3 (the points of the chain)")
+    checked_n(n, 3)
     worm = scenarios.from_dict(raw).worm
     if not (worm.stiffness > 0 and worm.bending_stiffness > 0):
         raise ParameterError("n", n, "needs a rod: worm.stiffness and worm.bending_stiffness "
@@ -228,28 +221,25 @@ def display_spec(scenario: Scenario, target_radius: float | None = None) -> mj.M
     return spec
 
 
-class Physics(SuitePhysics, mujoco.Physics):
+class Physics(DomainPhysics):
     """The snake's physics: the planar loop on its engine, the MuJoCo scene as its display.
 
     Build it with :meth:`from_scenario`. :meth:`step` runs the planar loop on the engine
     (:attr:`engine`) with the actuator outputs of :meth:`set_control` held; the MuJoCo data
     of this Physics only shows the state (``qpos``; ``qvel`` stays 0), for rendering and
     named access. Quantities are in the ramp's plane (x up the slope, y across), head first.
-    Copies and pickles are refused, as :meth:`copy` is (:class:`SuitePhysics`).
     """
+
+    domain = "snake"
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, backend: str = "mujoco",
                       target_radius: float | None = None) -> Physics:
         """The physics of the scenario's chain on ``backend``, straight along +x at rest."""
-        if backend not in BACKENDS:
-            raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
         model = display_spec(scenario, target_radius).compile()
-        physics = cls(wrapper.MjData(mj.MjData(model)))
-        physics.scenario = scenario
-        physics.backend = backend
-        physics.engine = make_physics(scenario, backend, straight_positions(scenario))
-        physics.start_at(straight_positions(scenario)[0])
+        physics = cls._built(scenario, backend, straight_positions(scenario),
+                             lambda engine: mj.MjData(model))
+        physics._restart()
         return physics
 
     def start_at(self, x0: np.ndarray) -> None:
@@ -270,17 +260,9 @@ class Physics(SuitePhysics, mujoco.Physics):
         self.data.time = self.time()
         mj.mj_fwdPosition(self.model.ptr, self.data.ptr)
 
-    def reset(self, keyframe_id=None) -> None:
-        """Back to the straight chain at rest along +x (:meth:`start_at`)."""
-        if keyframe_id is not None:
-            raise ValueError(f"keyframe_id = {keyframe_id!r}: the snake model has no keyframes")
-        mj.mj_resetData(self.model.ptr, self.data.ptr)
+    def _restart(self) -> None:
+        """The straight chain at rest along +x (:meth:`start_at`)."""
         self.start_at(straight_positions(self.scenario)[0])
-
-    def copy(self, share_model=False):
-        """Not supported: the state lives in the planar engine, outside this MjData."""
-        raise NotImplementedError("snake Physics cannot be copied; build a new one with "
-                                  "Physics.from_scenario and replay the actions")
 
     def set_control(self, control) -> None:
         """Hold the actuator outputs (2N-3,) for the next steps: the N-1 axial tensions u_j
@@ -298,27 +280,12 @@ class Physics(SuitePhysics, mujoco.Physics):
         if site >= 0:
             self.model.site_pos[site, :2] = target
 
-    def step(self, nstep: int = 1) -> None:
-        """Advance ``nstep`` physics steps of dt as one compiled stretch of the planar loop."""
+    def _advance(self, nstep: int) -> None:
+        """``nstep`` steps of the planar loop, the actuator outputs held."""
         start = self._steps
         self._com_before = self.centre_of_mass()
-        try:
-            stop, _ = self.loop.advance(self.engine, start, start + nstep, self._maxima)
-        except SimulationDiverged as exc:  # the engine warned, or two points met
-            raise control.PhysicsError(f"the {self.backend} engine: {exc}") from None
+        stop, _ = self.loop.advance(self.engine, start, start + nstep, self._maxima)
         self._steps, self._last_steps = stop, stop - start
-        if not (all_finite(self.engine.x) and all_finite(self.engine.v)):
-            raise control.PhysicsError(f"the planar state is not finite at t = "
-                                       f"{self.time():.6g} s")
-        self._show()
-
-    def timestep(self) -> float:
-        """s, the engine's step dt."""
-        return self.scenario.integration.dt
-
-    def time(self) -> float:
-        """s, elapsed time: physics steps times dt (exact)."""
-        return self._steps * self.scenario.integration.dt
 
     def steps(self) -> int:
         """Physics steps taken since the start."""
@@ -327,18 +294,6 @@ class Physics(SuitePhysics, mujoco.Physics):
     def last_step_duration(self) -> float:
         """s, the time the last :meth:`step` call advanced."""
         return self._last_steps * self.scenario.integration.dt
-
-    def positions(self) -> np.ndarray:
-        """m, the points' positions (N, 2), head first."""
-        return self.engine.x[0].copy()
-
-    def velocities(self) -> np.ndarray:
-        """m/s, the points' velocities (N, 2)."""
-        return self.engine.v[0].copy()
-
-    def head_position(self) -> np.ndarray:
-        """m, the head's position (2,)."""
-        return self.engine.x[0, 0].copy()
 
     def centre_of_mass(self) -> np.ndarray:
         """m, the centre of mass (2,) (equal point masses)."""
@@ -387,28 +342,19 @@ class Physics(SuitePhysics, mujoco.Physics):
         return self.engine.ground_force[0].copy()
 
 
-def _array(shape: tuple[int, ...], name: str) -> specs.Array:
-    return specs.Array(shape, np.float64, name=name)
-
-
-class Snake(base.Task):
+class Snake(DomainTask):
     """The snake tasks' common part: start, action and observations (module docstring)."""
 
     def __init__(self, scenario: Scenario, random=None, *, torque_bound: float = TORQUE_BOUND,
                  axial_force_bound: float | None = None, physical_actions: bool = False,
                  start_noise: float = START_NOISE) -> None:
-        super().__init__(random=random)
-        self.scenario = scenario
-        self.n = scenario.worm.n
+        super().__init__(scenario, random, physical_actions=physical_actions)
         self.body_length = (self.n - 1) * scenario.worm.rest_length
         self.torque_bound = _positive("torque_bound", torque_bound, "N m")
         self.axial_force_bound = None if axial_force_bound is None else \
             _positive("axial_force_bound", axial_force_bound, "N")
-        if not isinstance(physical_actions, bool):
-            raise ParameterError("physical_actions", physical_actions, "must be True or False")
         if not (isinstance(start_noise, int | float) and 0 <= start_noise <= 0.5):
             raise ParameterError("start_noise", start_noise, "must be a number in [0, 0.5] rad")
-        self.physical_actions = physical_actions
         self.start_noise = float(start_noise)
         #: The frame of the initial heading: rows forward (+x) and left (+y) (2, 2).
         self.frame = np.array(heading_frame(straight_positions(scenario)[0]))
@@ -418,13 +364,6 @@ class Snake(base.Task):
             bounds = np.concatenate([bounds, np.full(self.n - 1, self.axial_force_bound)])
         #: The physical value of a normalised action of 1, per component.
         self.action_scale = bounds
-        name = "bending_torques" if self.axial_force_bound is None else \
-            "bending_torques_and_axial_forces"
-        self._physical_spec = specs.BoundedArray(bounds.shape, np.float64, -bounds, bounds,
-                                                 name=name)
-        ones = np.ones(bounds.shape)
-        self._action_spec = self._physical_spec if physical_actions else specs.BoundedArray(
-            bounds.shape, np.float64, -ones, ones, name=f"{name}_normalized")
         #: The last action applied, normalised to [-1, 1] (A,) (for the control cost).
         self.normalised_action = np.zeros(bounds.shape)
 
@@ -439,41 +378,30 @@ class Snake(base.Task):
     def initialize_episode(self, physics: Physics) -> None:
         """The chain at :meth:`initial_positions`, at rest."""
         physics.start_at(self.initial_positions(self.random))
-        self.normalised_action = np.zeros(self._action_spec.shape)
+        self.normalised_action = np.zeros(self.action_scale.shape)
         super().initialize_episode(physics)
 
-    def action_spec(self, physics: Physics | None = None) -> specs.BoundedArray:
-        """The action's spec: [-1, 1], or physical (N m, N) with ``physical_actions``."""
-        return self._action_spec
+    def _make_action_spec(self) -> specs.BoundedArray:
+        """Bending torques tau_i in N m (then axial tensions u_j in N), within the bounds."""
+        bounds = self.action_scale
+        name = "bending_torques" if self.axial_force_bound is None else \
+            "bending_torques_and_axial_forces"
+        return specs.BoundedArray(bounds.shape, np.float64, -bounds, bounds, name=name)
 
-    def physical_action_spec(self) -> specs.BoundedArray:
-        """The action in physical units and its bounds."""
-        return self._physical_spec
-
-    def to_physical(self, action: np.ndarray) -> np.ndarray:
-        """The action clipped to the spec, in physical units (A,)."""
-        spec = self._action_spec
-        clipped = np.clip(np.asarray(action, dtype=float), spec.minimum, spec.maximum)
-        return clipped if self.physical_actions else clipped * self.action_scale
-
-    def before_step(self, action, physics: Physics) -> None:
-        """Hold the action (checked, clipped to the spec) over the control step."""
-        physical = self.to_physical(checked_action(action, self._action_spec))
+    def _hold(self, action: np.ndarray, physics: Physics) -> np.ndarray:
+        """The torques (and tensions) of the action, held over the control step."""
+        physical = self.to_physical(action)
         self.normalised_action = physical / self.action_scale
         joints = self.n - 2
         forces = physical[joints:] if self.axial_force_bound is not None else \
             np.zeros(self.n - 1)
         physics.set_control(np.concatenate([forces, physical[:joints]]))
+        return physical
 
-    def observation_spec(self, physics: Physics | None = None) -> collections.OrderedDict:
-        """Shapes of :meth:`get_observation` (all float64)."""
+    def _shapes(self) -> dict[str, tuple[int, ...]]:
         n = self.n
-        shapes = {"positions": (n, 2), "velocities": (n, 2), "bending_angles": (n - 2,),
-                  "bending_rates": (n - 2,), "com_velocity": (2,), **self._extra_shapes()}
-        return collections.OrderedDict((k, _array(s, k)) for k, s in shapes.items())
-
-    def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
-        return {}
+        return {"positions": (n, 2), "velocities": (n, 2), "bending_angles": (n - 2,),
+                "bending_rates": (n - 2,), "com_velocity": (2,)}
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         """The chain's shape and motion in the frame of the initial heading: positions
@@ -602,11 +530,7 @@ def _make_task(task_class: type[Snake], scenario: str, n: int | None, time_limit
     task = task_class(sc, random=random, **task_kwargs)
     radius = task.target_radius if isinstance(task, Reach) else None
     physics = Physics.from_scenario(sc, backend, target_radius=radius)
-    kwargs = dict(environment_kwargs or {})
-    if "n_sub_steps" not in kwargs:
-        kwargs.setdefault("control_timestep", CONTROL_TIMESTEP)
-    check_environment_inputs(time_limit, kwargs)  # as the worm's tasks
-    return Environment(physics, task, time_limit=time_limit, **kwargs)
+    return make_environment(task, physics, time_limit, CONTROL_TIMESTEP, environment_kwargs)
 
 
 @SUITE.add("benchmarking")

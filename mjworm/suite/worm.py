@@ -57,24 +57,29 @@ from typing import Any
 
 import mujoco as mj
 import numpy as np
-from dm_control import mujoco
-from dm_control.mujoco import wrapper
-from dm_control.rl import control
-from dm_control.suite import base
 from dm_control.utils import containers
 from dm_env import specs
 
 from mjworm.core import gait as gaits
+from mjworm.core.bodies import LINE
 from mjworm.core.gait import Gait
-from mjworm.core.loop import ClosedLoop, all_finite, requested_frequency, scenario_gait
+from mjworm.core.loop import ClosedLoop, requested_frequency, scenario_gait
 from mjworm.core.params import GroundParams, Scenario, WormParams
 from mjworm.core.transition import Decision, GaitTransition, IntervalLoads
 from mjworm.engines.mujoco import model as mjcf
-from mjworm.engines.mujoco.physics import MujocoPhysics
-from mjworm.errors import ParameterError, SimulationDiverged, short_repr
+from mjworm.errors import ParameterError
 from mjworm.sim import scenario as scenarios
 from mjworm.suite import kernels
-from mjworm.suite.checks import NotCopyable, SuitePhysics
+from mjworm.suite.domain import (
+    DomainPhysics,
+    DomainTask,
+    Environment,
+    checked_body,
+    checked_n,
+    checked_overrides,
+    make_environment,
+    task_raw,
+)
 from mjworm.suite.worms import Worms
 
 SUITE = containers.TaggedTasks()
@@ -104,10 +109,8 @@ def task_scenario(name: str, n: int | None = None, overrides: Sequence[str] = ()
     default) gait of ``a' = min(a, n-1)`` resting points, the allowed gaits drop those with
     ``a >= n``, and a gait table is dropped.
     """
-    overrides = task_scenario_overrides(overrides)
-    raw = scenarios.apply_overrides(scenarios.load_raw(scenarios.checked_name(name)),
-                                    list(overrides))
-    scenarios.check_written(raw)
+    overrides = checked_overrides(overrides)
+    raw = task_raw(name, overrides)
     for override in overrides:  # a keyword and an override of one key must agree
         key, value = scenarios.parse_override(override)
         given = {"worm.n": n, "ramp.slope_deg": slope_deg}.get(key)
@@ -121,7 +124,7 @@ def task_scenario(name: str, n: int | None = None, overrides: Sequence[str] = ()
         raw = {**raw, "ramp": {**raw.get("ramp", {}), "slope_deg": slope_deg}}
     if ground is not None:
         raw = {**raw, "ground": {**raw.get("ground", {}), **task_ground(ground)}}
-    return scenarios.from_dict(raw)
+    return checked_body(scenarios.from_dict(raw), LINE, "worm")
 
 
 def task_ground(ground: Any) -> dict[str, Any]:
@@ -141,14 +144,8 @@ def task_ground(ground: Any) -> dict[str, Any]:
                          "a GroundParams")
 
 
-def task_scenario_overrides(overrides: Sequence[str]) -> tuple[str, ...]:
-    """``overrides`` checked: a list of ``"KEY=VALUE"`` strings (not one string)."""
-    return tuple(scenarios.checked_overrides(overrides))
-
-
 def _resized(raw: dict[str, Any], n: int) -> dict[str, Any]:
-    if not isinstance(n, int) or isinstance(n, bool):
-        raise ParameterError("n", n, "must be an integer (the number of mass points)")
+    checked_n(n, 2)
     worm = dict(raw.get("worm", {}))
     if worm.get("n", WormParams().n) == n:
         return raw
@@ -190,57 +187,6 @@ def actuator_bound(scenario: Scenario, force_bound: float = FORCE_BOUND) -> floa
     return float(force_bound) * tp.actuator_force_max
 
 
-class Environment(NotCopyable, control.Environment):
-    """dm_control's Environment whose ``observation_spec`` also describes flat observations;
-    copies and pickles are refused (:class:`~mjworm.suite.checks.NotCopyable`: dm_control's
-    copy of its Physics lost the scenario, and a shallow copy shared the physics)."""
-
-    rebuild = ("build another with mjworm.suite.load and the same arguments (a seed as "
-               "task_kwargs['random'] gives the same episodes)")
-
-    def observation_spec(self):
-        """The task's spec, or the single flat array's spec with ``flat_observation=True``."""
-        spec = super().observation_spec()
-        if not self._flat_observation:
-            return spec
-        size = sum(int(np.prod(s.shape)) for s in spec.values())
-        key = control.FLAT_OBSERVATION_KEY
-        return collections.OrderedDict([(key, specs.Array((size,), np.float64, name=key))])
-
-
-def _make_environment(task: base.Task, physics: Physics, time_limit: float | None,
-                      control_timestep: float, environment_kwargs: dict | None) -> Environment:
-    kwargs = dict(environment_kwargs or {})
-    if "n_sub_steps" not in kwargs:
-        kwargs.setdefault("control_timestep", control_timestep)
-    if time_limit is None:
-        time_limit = task.scenario.duration
-    check_environment_inputs(time_limit, kwargs)
-    env = Environment(physics, task, time_limit=time_limit, **kwargs)
-    task.control_substeps = round(env.control_timestep() / physics.timestep())
-    return env
-
-
-def check_environment_inputs(time_limit: Any, kwargs: dict[str, Any]) -> None:
-    """``time_limit`` > 0 (inf: none), ``n_sub_steps`` an integer >= 1, ``control_timestep``
-    a finite number > 0 (every domain's tasks); a ParameterError naming the bad one."""
-    def number(value: Any) -> bool:
-        return isinstance(value, int | float | np.integer | np.floating) \
-            and not isinstance(value, bool)
-
-    if not (number(time_limit) and time_limit > 0):  # also refuses NaN
-        raise ParameterError("time_limit", time_limit, "must be a number > 0 s (inf: none)")
-    steps = kwargs.get("n_sub_steps")
-    if steps is not None and not (isinstance(steps, int | np.integer)
-                                  and not isinstance(steps, bool) and steps >= 1):
-        raise ParameterError("environment_kwargs.n_sub_steps", steps,
-                             "must be an integer >= 1")
-    timestep = kwargs.get("control_timestep")
-    if timestep is not None and not (number(timestep) and 0 < timestep < math.inf):
-        raise ParameterError("environment_kwargs.control_timestep", timestep,
-                             "must be a finite number > 0 s")
-
-
 #: The force-level tasks step explicitly at 2e-4 s, as the paper's runs did: the agent's force
 #: comes with no velocity gain that the implicit scheme could take inside the step, and an
 #: agent that acts like the paper's PD law would make a 1e-3 s step unstable. ``overrides``
@@ -251,12 +197,12 @@ FORCE_TASK_INTEGRATION = ('integration.scheme="explicit"', "integration.dt=2e-4"
 def _make_force_task(name: str, n: int | None, time_limit: float | None, random: Any,
                      overrides: Sequence[str], environment_kwargs: dict | None,
                      **task_kwargs: Any) -> Environment:
-    overrides = (*FORCE_TASK_INTEGRATION, *task_scenario_overrides(overrides))
+    overrides = (*FORCE_TASK_INTEGRATION, *checked_overrides(overrides))
     scenario = task_scenario(name, n, overrides, slope_deg=task_kwargs.pop("slope_deg", None),
                              ground=task_kwargs.pop("ground", None))
     physics = Physics.from_scenario(scenario)
     task = Crawl(scenario, random=random, **task_kwargs)
-    return _make_environment(task, physics, time_limit, CONTROL_TIMESTEP, environment_kwargs)
+    return make_environment(task, physics, time_limit, CONTROL_TIMESTEP, environment_kwargs)
 
 
 @SUITE.add("paper", "force", "benchmarking")
@@ -307,7 +253,7 @@ def gait(n=None, scenario="example3", time_limit=None, random=None, overrides=()
                        ground=task_kwargs.pop("ground", None))
     physics = Physics.from_scenario(sc)
     task = GaitSelection(sc, random=random, **task_kwargs)
-    return _make_environment(task, physics, time_limit, GAIT_CONTROL_TIMESTEP,
+    return make_environment(task, physics, time_limit, GAIT_CONTROL_TIMESTEP,
                              environment_kwargs)
 
 
@@ -321,30 +267,28 @@ def _slope_tracker(scenario: Scenario, batch: int = 1) -> ClosedLoop:
     return ClosedLoop(scenario, [start] * batch)
 
 
-class Physics(SuitePhysics, mujoco.Physics):
+class Physics(DomainPhysics):
     """The worm's physics: named quantities, exact spikes and slope changes every physics step.
 
-    Build it with :meth:`from_scenario`. Each physics step either holds the force set by
-    :meth:`set_control` or, after :meth:`attach` with ``builtin_controller=True``, asks the
-    attached :class:`ClosedLoop` for the forces; either way the loop's :meth:`observe` sees
-    every step, so the ramp tilts as in the scenario. :meth:`reset` rebuilds the model.
-    Copies and pickles are refused, as :meth:`copy` is (:class:`SuitePhysics`).
+    Build it with :meth:`from_scenario`: the line worm on the MuJoCo engine, whose MjData this
+    Physics is. Each physics step either holds the force set by :meth:`set_control` or, after
+    :meth:`attach` with ``builtin_controller=True``, asks the attached :class:`ClosedLoop`
+    for the forces; either way the loop's :meth:`observe` sees every step, so the ramp tilts
+    as in the scenario. The model is built once: a :meth:`reset` clears the data and puts the
+    worm's row and ramp back as built (:meth:`MujocoPhysics.reset_worm`), the state a new
+    build starts in. Quantities are along the ramp (uphill positive), head first.
     """
+
+    domain = "worm"
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> Physics:
         """The physics of the scenario's single worm on its ramp, in the initial state."""
         loop = _slope_tracker(scenario)
-        backend = MujocoPhysics(scenario, x0=loop.initial_positions())
-        physics = cls(wrapper.MjData(backend.data))
-        physics._start(scenario, backend, loop)
+        physics = cls._built(scenario, "mujoco", loop.initial_positions(),
+                             lambda engine: engine.data)
+        physics.worms = Worms(physics.engine, loop)
         return physics
-
-    def _start(self, scenario: Scenario, backend: MujocoPhysics, loop: ClosedLoop) -> None:
-        self.scenario = scenario
-        self._backend = backend
-        self._dt = scenario.integration.dt
-        self.worms = Worms(backend, loop)
 
     @property
     def closed_loop(self) -> ClosedLoop:
@@ -365,82 +309,41 @@ class Physics(SuitePhysics, mujoco.Physics):
     def start_at(self, x0: np.ndarray, slope_deg: float | None = None) -> None:
         """Put the worm at rest at positions x0 (N,) in m on ``slope_deg`` (the episode's start)."""
         self.worms.reset_worm(0, x0, slope_deg)
-        self._mean_start = self.mean_position()
         self.data.time = 0.0
 
-    def reset(self, keyframe_id=None) -> None:
-        """Back to the initial state: starting slope, the worm at rest at ``-i l0``, no history.
-
-        The model is built once (:meth:`from_scenario`): a reset clears the data
-        (``mj_resetData``) and puts the worm's row and ramp back as built
-        (:meth:`MujocoPhysics.reset_worm`), the state a new build starts in.
-        """
-        if keyframe_id is not None:
-            raise ValueError(f"keyframe_id = {keyframe_id!r}: the worm model has no keyframes")
+    def _restart(self) -> None:
+        """The starting slope, the worm at rest at ``-i l0``, no history."""
         loop = _slope_tracker(self.scenario)
-        backend = self._backend
-        mj.mj_resetData(self.model.ptr, self.data.ptr)
-        backend.reset_worm(0, loop.initial_positions()[0])
+        self.engine.reset_worm(0, loop.initial_positions()[0])
         mj.mj_forward(self.model.ptr, self.data.ptr)
-        self._start(self.scenario, backend, loop)
-
-    def copy(self, share_model=False):
-        """Not supported: the slope and controller state live outside MjData."""
-        raise NotImplementedError("worm Physics cannot be copied; build a new one "
-                                  "with Physics.from_scenario and replay the actions")
+        self.worms = Worms(self.engine, loop)
 
     def set_control(self, control) -> None:
         """Hold actuator forces u (N-1,) in N for the next steps (without the built-in loop)."""
         self.worms.held_force[0] = control
 
-    def step(self, nstep: int = 1) -> None:
-        """Advance ``nstep`` physics steps of dt as one compiled stretch of the closed loop.
+    def _advance(self, nstep: int) -> None:
+        """Spikes, slope changes and (with the built-in controller) the controller and the
+        interval ends at every step, as in the runner (:meth:`Worms.step`)."""
+        self.worms.step(nstep)
 
-        Spikes, slope changes and (with the built-in controller) the controller and the
-        interval ends run at every step, as in the runner (:meth:`ClosedLoop.advance`).
-        """
-        try:
-            self.worms.step(nstep)
-        except SimulationDiverged as exc:
-            raise control.PhysicsError(str(exc)) from exc
-        finally:
-            self.data.time = self.time()
+    def _show(self) -> None:
         if self.legacy_step:
             mj.mj_step1(self.model.ptr, self.data.ptr)
-
-    def time(self) -> float:
-        """s, elapsed time: physics steps times dt (exact, as in the runner)."""
-        return int(self.worms.steps[0]) * self._dt
 
     def steps(self) -> int:
         """Physics steps taken since the reset."""
         return int(self.worms.steps[0])
 
-    def positions(self) -> np.ndarray:
-        """m, positions x_i along the ramp (uphill positive), head first, (N,)."""
-        return self._backend.x[0].copy()
-
-    def velocities(self) -> np.ndarray:
-        """m/s, velocities x_i', (N,)."""
-        return self._backend.v[0].copy()
-
     def link_lengths(self) -> np.ndarray:
         """m, link lengths l_j = x_{j-1} - x_j, (N-1,)."""
-        x = self._backend.x[0]
+        x = self.engine.x[0]
         return x[:-1] - x[1:]
 
     def link_velocities(self) -> np.ndarray:
         """m/s, link length rates l_j', (N-1,)."""
-        v = self._backend.v[0]
+        v = self.engine.v[0]
         return v[:-1] - v[1:]
-
-    def head_position(self) -> float:
-        """m, position of the head x_0."""
-        return float(self._backend.x[0, 0])
-
-    def head_velocity(self) -> float:
-        """m/s, velocity of the head x_0'."""
-        return float(self._backend.v[0, 0])
 
     def mean_position(self) -> float:
         """m, mean position of the mass points (the centre of mass for equal masses)."""
@@ -456,7 +359,7 @@ class Physics(SuitePhysics, mujoco.Physics):
 
     def spike_forces(self) -> np.ndarray:
         """N, spike forces F_Z,i >= 0 of the last physics step, (N,)."""
-        return self._backend.spike_force[0].copy()
+        return self.engine.spike_force[0].copy()
 
     def peak_spike_forces(self) -> np.ndarray:
         """N, each point's largest spike force during the last :meth:`step` call, (N,)."""
@@ -497,42 +400,15 @@ def crawl_reward(speed, spike_force, actuator_force, *, reference_speed: float,
     return out[()]
 
 
-def checked_action(action: Any, spec: specs.Array, name: str = "action") -> np.ndarray:
-    """The action as a float array of the spec's shape; a bad one (complex, not numbers,
-    misshapen, not finite) raises a ValueError naming it. The suite's tasks, :class:`WormEnv`
-    and :class:`WormVectorEnv` (:mod:`mjworm.suite.gym`) all check their actions here."""
-    if type(action) is np.ndarray and action.dtype == np.float64 \
-            and action.shape == spec.shape:  # the usual case, checked at once
-        value = action
-    else:
-        try:
-            if np.iscomplexobj(action) or np.asarray(action).dtype.kind not in "biuf":
-                raise TypeError
-            value = np.asarray(action, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} = {short_repr(action)}: must be an array of real "
-                             "numbers") from None
-        if value.shape != spec.shape:
-            raise ValueError(f"{name} = {short_repr(action)}: must have shape {spec.shape} "
-                             f"({spec.name})")
-    if not all_finite(value):
-        raise ValueError(f"{name} = {short_repr(action)}: must be finite")
-    return value
-
-
-def _array(shape: tuple[int, ...], name: str) -> specs.Array:
-    return specs.Array(shape, np.float64, name=name)
-
-
-class Crawl(base.Task):
+class Crawl(DomainTask):
     """Crawl uphill: the action is the actuator forces; reward as in the module docstring.
 
     Actions lie in [-1, 1] (:meth:`action_spec`), mapped linearly onto the physical bounds of
-    :meth:`physical_action_spec` (N); with ``physical_actions=True`` the action is in physical
-    units. Each episode starts from :meth:`initial_state`: the paper's start with each point
-    moved by up to ``start_noise * l0`` (uniform, from the task's random state) and, where the
-    ramp's slope changes, the starting slope tilted by up to ``slope_noise_deg``;
-    ``exact_start=True`` keeps the paper's start exactly.
+    :meth:`physical_action_spec` (N), as in every domain (:class:`DomainTask`). Each episode
+    starts from :meth:`initial_state`: the paper's start with each point moved by up to
+    ``start_noise * l0`` (uniform, from the task's random state) and, where the ramp's slope
+    changes, the starting slope tilted by up to ``slope_noise_deg``; ``exact_start=True``
+    keeps the paper's start exactly.
 
     The methods on :class:`~mjworm.suite.worms.Worms` (:meth:`start_worm`,
     :meth:`apply_actions`, :meth:`observe`, :meth:`rewards`) work on a batch of worms, one row
@@ -544,9 +420,7 @@ class Crawl(base.Task):
                  penalty_margin: float = PENALTY_MARGIN, physical_actions: bool = False,
                  exact_start: bool = False, start_noise: float = START_NOISE,
                  slope_noise_deg: float = SLOPE_NOISE_DEG, egocentric: bool = False) -> None:
-        super().__init__(random=random)
-        self.scenario = scenario
-        self.n = scenario.worm.n
+        super().__init__(scenario, random, physical_actions=physical_actions)
         self.force_bound = actuator_bound(scenario, force_bound)
         if reference_speed is None:
             reference_speed = uphill_reference_speed(scenario)
@@ -554,8 +428,7 @@ class Crawl(base.Task):
             raise ParameterError("reference_speed", reference_speed, "must be a number > 0 m/s")
         if not (isinstance(penalty_margin, int | float) and penalty_margin > 0):
             raise ParameterError("penalty_margin", penalty_margin, "must be a number > 0")
-        for name, value in (("physical_actions", physical_actions),
-                            ("exact_start", exact_start), ("egocentric", egocentric)):
+        for name, value in (("exact_start", exact_start), ("egocentric", egocentric)):
             if not isinstance(value, bool):
                 raise ParameterError(name, value, "must be True or False")
         if not (isinstance(start_noise, int | float) and 0 <= start_noise < 0.5):
@@ -566,7 +439,6 @@ class Crawl(base.Task):
                                  "must be a number in [0, 10] degrees")
         self.reference_speed = float(reference_speed)
         self.penalty_margin = float(penalty_margin)
-        self.physical_actions = physical_actions
         self.exact_start = exact_start
         #: The ``-v1`` observations: translation-invariant (no time, positions relative to
         #: the centre of mass) with each point's backward slip (:meth:`observation_spec`).
@@ -575,19 +447,13 @@ class Crawl(base.Task):
         self.slope_noise_deg = float(slope_noise_deg)
         #: Whether ``slope`` is observed: only where the ramp's slope changes.
         self.observes_slope = bool(scenario.ramp.changes)
-        self.control_substeps = 1
         self._rest_positions = -np.arange(self.n) * scenario.worm.rest_length  # m, x_i = -i l0
-        self._action_spec: specs.BoundedArray | None = None
-        self._physical_spec: specs.BoundedArray | None = None
-        self._action_map: tuple[np.ndarray, ...] | None = None  # bounds, centre, half-range
         #: Where each observation lies in a flat row: names, keys into a row (D,), keys into
         #: a batch (B, D), and D (built from :meth:`observation_spec` on first use).
         self._layout: tuple[tuple[str, ...], tuple, tuple, int] | None = None
         #: The flat observation (D,) behind the last :meth:`get_observation`: its arrays are
         #: views of it, in spec order.
         self.flat_observation: np.ndarray | None = None
-        #: The action (A,) in physical units that the last :meth:`before_step` applied.
-        self.physical_action: np.ndarray | None = None
 
     #: Whether the physics steps the task's closed loop for the forces (the gait task).
     builtin_controller = False
@@ -621,26 +487,6 @@ class Crawl(base.Task):
         starts = [self.initial_state(random) for random in randoms]
         worms.reset_worms(indices, np.array([x0 for x0, _ in starts]),
                           [slope for _, slope in starts])
-
-    def to_physical(self, action: np.ndarray) -> np.ndarray:
-        """The actions (..., A), clipped to the action spec, in physical units.
-
-        Normalised actions map linearly from [-1, 1] onto :meth:`physical_action_spec`.
-        """
-        action = np.asarray(action, dtype=float)
-        actions = action.reshape(-1, action.shape[-1])
-        physical = np.empty(actions.shape)
-        self._physical_into(actions, physical)
-        return physical.reshape(action.shape)
-
-    def _physical_into(self, actions: np.ndarray, out: np.ndarray) -> None:
-        """:meth:`to_physical` of float actions (B, A), into ``out`` (B, A)."""
-        if self._action_map is None:
-            spec, physical = self.action_spec(), self.physical_action_spec()
-            low, high = physical.minimum, physical.maximum
-            self._action_map = (spec.minimum, spec.maximum, (high + low) / 2, (high - low) / 2)
-        low, high, centre, half = self._action_map
-        kernels.physical_into(actions, low, high, centre, half, not self.physical_actions, out)
 
     def apply_actions(self, actions: np.ndarray, worms: Worms) -> np.ndarray:
         """Hold each worm's actuator forces (B, N-1), clipped to the bound, over the step;
@@ -705,37 +551,21 @@ class Crawl(base.Task):
         self.start_worm(physics.worms, 0, self.random)
         super().initialize_episode(physics)
 
-    def action_spec(self, physics: Physics | None = None) -> specs.BoundedArray:
-        """The action's spec (built once): [-1, 1], or physical with ``physical_actions``."""
-        if self._action_spec is None:
-            physical = self.physical_action_spec()
-            self._action_spec = physical if self.physical_actions else specs.BoundedArray(
-                physical.shape, np.float64, -np.ones(physical.shape), np.ones(physical.shape),
-                name=f"{physical.name}_normalized")
-        return self._action_spec
-
-    def physical_action_spec(self) -> specs.BoundedArray:
-        """The action in physical units and its bounds (built once)."""
-        if self._physical_spec is None:
-            self._physical_spec = self._make_action_spec()
-        return self._physical_spec
-
     def _make_action_spec(self) -> specs.BoundedArray:
         """Actuator forces u_j in N, within the hard actuator bound."""
         bound = np.full(self.n - 1, self.force_bound)
         return specs.BoundedArray((self.n - 1,), np.float64, -bound, bound,
                                   name="actuator_forces")
 
-    def before_step(self, action, physics: Physics) -> None:
-        """Apply the action (checked, clipped to the spec) over the control step."""
-        action = checked_action(action, self.action_spec(physics))
-        self.physical_action = self.apply_actions(action[None, :], physics.worms)[0]
+    def _hold(self, action: np.ndarray, physics: Physics) -> np.ndarray:
+        """The actuator forces of :meth:`apply_actions`, held over the control step."""
+        return self.apply_actions(action[None, :], physics.worms)[0]
 
     def after_step(self, physics: Physics) -> None:
         """Nothing: the worm model has no reward-coloured materials."""
 
-    def observation_spec(self, physics: Physics) -> collections.OrderedDict:
-        """Shapes of :meth:`get_observation` (all float64).
+    def _shapes(self) -> dict[str, tuple[int, ...]]:
+        """The shapes of :meth:`get_observation`.
 
         With ``egocentric`` (the ``-v1`` ids) ``time`` is left out, ``relative_positions``
         (x_i minus the mean position) replace ``positions``, and ``backward_slip`` (N,) follows
@@ -751,11 +581,7 @@ class Crawl(base.Task):
             shapes["backward_slip"] = (n,)
         if self.observes_slope:
             shapes["slope"] = ()
-        shapes.update(self._extra_shapes())
-        return collections.OrderedDict((k, _array(s, k)) for k, s in shapes.items())
-
-    def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
-        return {}
+        return shapes
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         """Time, state, link lengths and rates, loads of the last control step and slope.
