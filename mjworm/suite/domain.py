@@ -59,6 +59,27 @@ def checked_n(n: Any, minimum: int) -> int:
     return n
 
 
+def checked_number(name: str, value: Any, low: float, high: float = math.inf, unit: str = "",
+                   *, above: bool = False, below: bool = False) -> float:
+    """``value`` as a float if it is a real number (not a bool) from ``low`` (excluded if
+    ``above``) to ``high`` (excluded if ``below``, or infinite); else a ParameterError."""
+    below = below or high == math.inf
+    if not (isinstance(value, int | float) and not isinstance(value, bool)
+            and (low < value if above else low <= value)
+            and (value < high if below else value <= high)):
+        interval = f"finite number {'>' if above else '>='} {low:g}" if high == math.inf \
+            else f"number in {'(' if above else '['}{low:g}, {high:g}{')' if below else ']'}"
+        raise ParameterError(name, value, f"must be a {interval} {unit}".rstrip())
+    return float(value)
+
+
+def checked_bool(name: str, value: Any) -> bool:
+    """``value`` if it is True or False; else a ParameterError naming ``name``."""
+    if not isinstance(value, bool):
+        raise ParameterError(name, value, "must be True or False")
+    return value
+
+
 def checked_body(scenario: Scenario, body: Body, domain: str) -> Scenario:
     """``scenario`` if its body (``worm.body``, :func:`mjworm.core.loop.body_named`) is the
     domain's ``body``; else a ParameterError naming ``worm.body``."""
@@ -160,7 +181,7 @@ class DomainPhysics(NotCopyable, mujoco.Physics):
     """
 
     #: The domain's name, in messages.
-    domain = ""
+    domain_name = ""
     rebuild = "build another with Physics.from_scenario and replay the actions"
     scenario: Scenario
     backend: str
@@ -181,7 +202,7 @@ class DomainPhysics(NotCopyable, mujoco.Physics):
     def reset(self, keyframe_id=None) -> None:
         """Back to the initial state (:meth:`_restart`); the model is kept, its data cleared."""
         if keyframe_id is not None:
-            raise ValueError(f"keyframe_id = {keyframe_id!r}: the {self.domain} model has no "
+            raise ValueError(f"keyframe_id = {keyframe_id!r}: the {self.domain_name} model has no "
                              "keyframes")
         mj.mj_resetData(self.model.ptr, self.data.ptr)
         self._restart()
@@ -192,7 +213,7 @@ class DomainPhysics(NotCopyable, mujoco.Physics):
 
     def copy(self, share_model=False):
         """Not supported: the loop and the engine's state live outside this MjData."""
-        raise NotImplementedError(f"{self.domain} Physics cannot be copied; {self.rebuild}")
+        raise NotImplementedError(f"{self.domain_name} Physics cannot be copied; {self.rebuild}")
 
     def render(self, height: int = 240, width: int = 320, *args: Any, **kwargs: Any
                ) -> np.ndarray:
@@ -209,7 +230,7 @@ class DomainPhysics(NotCopyable, mujoco.Physics):
         finally:
             self.data.time = self.time()
         if not (all_finite(self.engine.x) and all_finite(self.engine.v)):
-            raise control.PhysicsError(f"the {self.domain}'s state is not finite at "
+            raise control.PhysicsError(f"the {self.domain_name}'s state is not finite at "
                                        f"t = {self.time():.6g} s")
         self._show()
 
@@ -262,11 +283,9 @@ class DomainTask(base.Task):
     def __init__(self, scenario: Scenario, random=None, *, physical_actions: bool = False
                  ) -> None:
         super().__init__(random=random)
-        if not isinstance(physical_actions, bool):
-            raise ParameterError("physical_actions", physical_actions, "must be True or False")
         self.scenario = scenario
         self.n = scenario.worm.n
-        self.physical_actions = physical_actions
+        self.physical_actions = checked_bool("physical_actions", physical_actions)
         #: Physics steps per control step (set by :func:`make_environment`).
         self.control_substeps = 1
         self._action_spec: specs.BoundedArray | None = None

@@ -147,6 +147,14 @@ def _info_arrays(worms: Worms) -> np.ndarray:
     return out
 
 
+def _check_render(env: Any, render_mode: str | None, width: int, height: int) -> None:
+    """``env.render_mode``: None or one of its metadata's, the frame size checked first."""
+    check_frame_size(width, height)
+    if render_mode is not None and render_mode not in env.metadata["render_modes"]:
+        raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
+    env.render_mode = render_mode
+
+
 def _warn_no_render_mode(env: Any) -> None:
     """Gymnasium's warning for ``render()`` without a render mode (as its own envs give)."""
     gymnasium.logger.warn(
@@ -254,25 +262,17 @@ class _TaskEnv(NotCopyable, gymnasium.Env):
     observation flattened in spec order (:attr:`observation_slices` names the parts), the
     action the task's (normalised unless ``physical_actions``); a step after the episode
     ended raises ``ResetNeeded``, a step whose physics fails ends the episode as terminated
-    with ``info["diverged"]``. A domain supplies :meth:`_info` and the rendering."""
+    with ``info["diverged"]``; ``info["physical_action"]`` is the action applied. A domain
+    supplies :meth:`_info` and the rendering."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
-    def _check_render(self, render_mode: str | None, width: int, height: int) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
-        check_frame_size(width, height)
-        self.render_mode = render_mode
-
-    def _build(self, domain: str, task: str, task_kwargs: dict[str, Any],
-               environment_kwargs: dict | None) -> None:
-        """The dm-control environment of ``task`` in ``domain``, and the spaces of its task."""
-        self.dm_env = build_environment(domain, task, task_kwargs, environment_kwargs)
-        self.task: DomainTask = self.dm_env.task
-        self.scenario = self.task.scenario
-        self.physical_action_space = _physical_space(self.task)
-        self.action_space, self.observation_space, self.observation_slices = \
-            _spaces(self.task)
+    def _serve(self, task: DomainTask) -> None:
+        """Serve ``task``: its scenario and spaces, no episode yet."""
+        self.task = task
+        self.scenario = task.scenario
+        self.physical_action_space = _physical_space(task)
+        self.action_space, self.observation_space, self.observation_slices = _spaces(task)
         #: dm-control's TimeStep of the last reset or step (for policies that read it)
         self.time_step = None
         self._last_physical = np.zeros(self.action_space.shape)
@@ -313,13 +313,14 @@ class _TaskEnv(NotCopyable, gymnasium.Env):
         try:
             step = self.time_step = self.dm_env.step(action)
         except control.PhysicsError as exc:
-            self._ended = True
-            self._last_physical = self.task.physical_action
-            observation = self._flat(self.task.get_observation(self.dm_env.physics))
-            return observation, 0.0, True, False, self._info(diverged=str(exc))
-        self._ended = bool(step.last())
+            step, diverged = None, str(exc)
         physical = self.task.physical_action  # None if dm_control reset instead of a step
         self._last_physical = self.task.to_physical(action) if physical is None else physical
+        if step is None:
+            self._ended = True
+            observation = self._flat(self.task.get_observation(self.dm_env.physics))
+            return observation, 0.0, True, False, self._info(diverged=diverged)
+        self._ended = bool(step.last())
         terminated = bool(step.last() and step.discount == 0.0)
         return (self._flat(step.observation), float(step.reward), terminated,
                 self._ended and not terminated, self._info())
@@ -352,7 +353,7 @@ class WormEnv(_TaskEnv):
     def __init__(self, task: str = "gait", *, backend: str = "mujoco",
                  render_mode: str | None = None, width: int = 640, height: int = 360,
                  environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
-        self._check_render(render_mode, width, height)
+        _check_render(self, render_mode, width, height)
         if backend not in BACKENDS:
             raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
         self.task_name = task
@@ -363,16 +364,11 @@ class WormEnv(_TaskEnv):
             self.vector = WormVectorEnv(1, task, backend="ode", render_mode=render_mode,
                                         width=width, height=height,
                                         environment_kwargs=environment_kwargs, **task_kwargs)
-            self.dm_env = self.time_step = None
-            self.task = self.vector.task
-            self.scenario = self.vector.scenario
-            self.physical_action_space = self.vector.physical_action_space
-            self.action_space = self.vector.single_action_space
-            self.observation_space = self.vector.single_observation_space
-            self.observation_slices = self.vector.observation_slices
-            self._ended = True  # before the first reset, or the episode ended: reset first
+            self.dm_env = None
+            self._serve(self.vector.task)
             return
-        self._build("worm", task, task_kwargs, environment_kwargs)
+        self.dm_env = build_environment("worm", task, task_kwargs, environment_kwargs)
+        self._serve(self.dm_env.task)
         self.time_step = self.dm_env.reset()
         if render_mode:
             self._frames = _Frames(self.scenario, width, height,
@@ -461,9 +457,7 @@ class WormVectorEnv(NotCopyable, VectorEnv):
                  render_mode: str | None = None, width: int = 320, height: int = 180,
                  environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
         check_num_envs(num_envs)  # its type, before anything is built
-        check_frame_size(width, height)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
+        _check_render(self, render_mode, width, height)
         template = build_environment("worm", task, task_kwargs, environment_kwargs)
         self.task_name = task
         self.task: Crawl = template.task
@@ -471,7 +465,6 @@ class WormVectorEnv(NotCopyable, VectorEnv):
         num_envs = check_num_envs(num_envs, self.scenario.worm.n)  # the memory it needs
         self.backend = backend
         self.num_envs = num_envs
-        self.render_mode = render_mode
         self.substeps = self.task.control_substeps
         # dm_control's episode length in control steps (an episode ends when it is reached)
         self.step_limit = template._step_limit  # noqa: SLF001 -- set by its constructor
@@ -584,28 +577,27 @@ class SnakeEnv(_TaskEnv):
     """A snake task (``crawl`` or ``reach``, :mod:`mjworm.suite.snake`) as a ``gymnasium.Env``.
 
     The dm-control environment of the task (:attr:`dm_env`) on ``backend`` (``"mujoco"``,
-    the default, or ``"ode"``: the planar engine under the planar loop). The observation is
-    the dm-control observation flattened in spec order (:attr:`observation_slices`), the
-    action the normalised bending torques in [-1, 1] (``physical_actions=True``: N m);
-    ``info["physical_action"]`` is the action applied. Other keyword arguments go to the task
-    (``scenario``, ``n``, ``overrides``, ``time_limit``, ``torque_bound``, ...),
-    ``environment_kwargs`` to dm_control's Environment. ``render_mode="rgb_array"`` renders
-    the planar MuJoCo scene from ``camera`` (``top``, ``side`` or ``overview``), headless.
-
-    Episodes end by truncation at the time limit, or (``reach`` with
-    ``terminate_at_target=True``) as terminated at the target; a step whose physics fails
-    ends the episode as terminated, with ``info["diverged"]``.
+    the default, or ``"ode"``: the planar engine under the planar loop), as
+    :class:`_TaskEnv` steps it; the action is the normalised bending torques in [-1, 1]
+    (``physical_actions=True``: N m). Other keyword arguments go to the task (``scenario``,
+    ``n``, ``overrides``, ``time_limit``, ``torque_bound``, ...), ``environment_kwargs`` to
+    dm_control's Environment. ``render_mode="rgb_array"`` renders the planar MuJoCo scene
+    from ``camera`` (``top``, ``side`` or ``overview``), headless. Episodes end by truncation
+    at the time limit, or (``reach`` with ``terminate_at_target=True``) as terminated at the
+    target.
     """
 
     def __init__(self, task: str = "crawl", *, backend: str = "mujoco",
                  render_mode: str | None = None, width: int = 640, height: int = 360,
                  camera: str = "top", environment_kwargs: dict | None = None,
                  **task_kwargs: Any) -> None:
-        self._check_render(render_mode, width, height)
+        _check_render(self, render_mode, width, height)
         self.task_name = task
         self.backend = backend
         self.width, self.height, self.camera = width, height, camera
-        self._build("snake", task, {**task_kwargs, "backend": backend}, environment_kwargs)
+        self.dm_env = build_environment("snake", task, {**task_kwargs, "backend": backend},
+                                        environment_kwargs)
+        self._serve(self.dm_env.task)
         if render_mode is not None and mujoco_camera_id(self.dm_env.physics, camera) < 0:
             raise ParameterError("camera", camera, "must be 'top', 'side' or 'overview'")
         self._renderer: mj.Renderer | None = None

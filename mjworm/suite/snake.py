@@ -79,16 +79,8 @@ from mjworm.core.planar_body import bending_angles_into, rod_chain
 from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
 from mjworm.errors import ParameterError
 from mjworm.sim import scenario as scenarios
-from mjworm.suite.domain import (
-    DomainPhysics,
-    DomainTask,
-    Environment,
-    checked_body,
-    checked_n,
-    checked_overrides,
-    make_environment,
-    task_raw,
-)
+from mjworm.suite import domain
+from mjworm.suite.domain import checked_bool, checked_number
 
 SUITE = containers.TaggedTasks()
 
@@ -121,8 +113,8 @@ def snake_scenario(name: str = DEFAULT_SCENARIO, n: int | None = None,
     an override of ``worm.bending_damping`` takes precedence. A scenario whose controller or
     muscle torques would set the actuators is refused: the agent's actions would not hold.
     """
-    overrides = checked_overrides(overrides)
-    raw = task_raw(name, overrides, SNAKE_OVERRIDES)
+    overrides = domain.checked_overrides(overrides)
+    raw = domain.task_raw(name, overrides, SNAKE_OVERRIDES)
     if n is not None:
         raw = _resized_rod(raw, n)
     try:
@@ -132,7 +124,7 @@ def snake_scenario(name: str = DEFAULT_SCENARIO, n: int | None = None,
             raise
         raise ParameterError("n", n, f"{exc.reason}; give a smaller step, e.g. overrides="
                              "['integration.dt=2e-4']") from None
-    checked_body(scenario, PLANAR, "snake")
+    domain.checked_body(scenario, PLANAR, "snake")
     if scenario.controller.enabled or scenario.gait.reference == "muscle_torque":
         key = "controller.enabled" if scenario.controller.enabled else "gait.reference"
         value = getattr(scenario.controller if key == "controller.enabled" else scenario.gait,
@@ -187,7 +179,7 @@ def _check_damped_step(scenario: Scenario) -> None:
 
 def _resized_rod(raw: dict[str, Any], n: int) -> dict[str, Any]:
     """``raw`` with its chain re-divided into ``n`` points (the rod it stands for kept)."""
-    checked_n(n, 3)
+    domain.checked_n(n, 3)
     worm = scenarios.from_dict(raw).worm
     if not (worm.stiffness > 0 and worm.bending_stiffness > 0):
         raise ParameterError("n", n, "needs a rod: worm.stiffness and worm.bending_stiffness "
@@ -221,7 +213,7 @@ def display_spec(scenario: Scenario, target_radius: float | None = None) -> mj.M
     return spec
 
 
-class Physics(DomainPhysics):
+class Physics(domain.DomainPhysics):
     """The snake's physics: the planar loop on its engine, the MuJoCo scene as its display.
 
     Build it with :meth:`from_scenario`. :meth:`step` runs the planar loop on the engine
@@ -230,7 +222,7 @@ class Physics(DomainPhysics):
     named access. Quantities are in the ramp's plane (x up the slope, y across), head first.
     """
 
-    domain = "snake"
+    domain_name = "snake"
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, backend: str = "mujoco",
@@ -342,7 +334,7 @@ class Physics(DomainPhysics):
         return self.engine.ground_force[0].copy()
 
 
-class Snake(DomainTask):
+class Snake(domain.DomainTask):
     """The snake tasks' common part: start, action and observations (module docstring)."""
 
     def __init__(self, scenario: Scenario, random=None, *, torque_bound: float = TORQUE_BOUND,
@@ -350,12 +342,11 @@ class Snake(DomainTask):
                  start_noise: float = START_NOISE) -> None:
         super().__init__(scenario, random, physical_actions=physical_actions)
         self.body_length = (self.n - 1) * scenario.worm.rest_length
-        self.torque_bound = _positive("torque_bound", torque_bound, "N m")
+        self.torque_bound = checked_number("torque_bound", torque_bound, 0, unit="N m",
+                                           above=True)
         self.axial_force_bound = None if axial_force_bound is None else \
-            _positive("axial_force_bound", axial_force_bound, "N")
-        if not (isinstance(start_noise, int | float) and 0 <= start_noise <= 0.5):
-            raise ParameterError("start_noise", start_noise, "must be a number in [0, 0.5] rad")
-        self.start_noise = float(start_noise)
+            checked_number("axial_force_bound", axial_force_bound, 0, unit="N", above=True)
+        self.start_noise = checked_number("start_noise", start_noise, 0, 0.5, "rad")
         #: The frame of the initial heading: rows forward (+x) and left (+y) (2, 2).
         self.frame = np.array(heading_frame(straight_positions(scenario)[0]))
         joints = self.n - 2
@@ -420,13 +411,6 @@ class Snake(DomainTask):
         return {}
 
 
-def _positive(name: str, value: Any, unit: str) -> float:
-    if not (isinstance(value, int | float) and not isinstance(value, bool)
-            and 0 < value < math.inf):
-        raise ParameterError(name, value, f"must be a finite number > 0 {unit}")
-    return float(value)
-
-
 class Crawl(Snake):
     """Crawl forward along the initial heading: reward as in the module docstring."""
 
@@ -434,10 +418,9 @@ class Crawl(Snake):
                  reference_speed: float = REFERENCE_SPEED, control_cost: float = CONTROL_COST,
                  **kwargs: Any) -> None:
         super().__init__(scenario, random, **kwargs)
-        self.reference_speed = _positive("reference_speed", reference_speed, "m/s")
-        if not (isinstance(control_cost, int | float) and 0 <= control_cost <= 1):
-            raise ParameterError("control_cost", control_cost, "must be a number in [0, 1]")
-        self.control_cost = float(control_cost)
+        self.reference_speed = checked_number("reference_speed", reference_speed, 0,
+                                              unit="m/s", above=True)
+        self.control_cost = checked_number("control_cost", control_cost, 0, 1)
 
     def forward_speed(self, physics: Physics) -> float:
         """m/s, the centre of mass's mean forward speed over the last control step."""
@@ -467,9 +450,11 @@ class Reach(Snake):
         super().__init__(scenario, random, **kwargs)
         length = self.body_length
         #: m, the reward is 1 within this distance of the target.
-        self.target_radius = _positive("target_radius", target_radius, "body lengths") * length
+        self.target_radius = checked_number("target_radius", target_radius, 0, unit="body "
+                                            "lengths", above=True) * length
         #: m, beyond the radius, where the reward has fallen to 0.
-        self.margin = _positive("margin", margin, "body lengths") * length
+        self.margin = checked_number("margin", margin, 0, unit="body lengths",
+                                     above=True) * length
         if not (isinstance(target_distance, Sequence) and len(target_distance) == 2
                 and all(isinstance(d, int | float) for d in target_distance)
                 and 0 <= target_distance[0] <= target_distance[1] < math.inf):
@@ -478,14 +463,9 @@ class Reach(Snake):
         #: m, the range of the target's distance from the starting centre of mass.
         self.target_distance = (float(target_distance[0]) * length,
                                 float(target_distance[1]) * length)
-        if not (isinstance(target_angle_deg, int | float) and 0 <= target_angle_deg <= 180):
-            raise ParameterError("target_angle_deg", target_angle_deg,
-                                 "must be a number in [0, 180] degrees")
-        self.target_angle = math.radians(target_angle_deg)
-        if not isinstance(terminate_at_target, bool):
-            raise ParameterError("terminate_at_target", terminate_at_target,
-                                 "must be True or False")
-        self.terminate_at_target = terminate_at_target
+        self.target_angle = math.radians(checked_number("target_angle_deg", target_angle_deg,
+                                                        0, 180, "degrees"))
+        self.terminate_at_target = checked_bool("terminate_at_target", terminate_at_target)
         #: m, the episode's target on the ramp (2,).
         self.target = np.zeros(2)
 
@@ -524,13 +504,13 @@ class Reach(Snake):
 
 def _make_task(task_class: type[Snake], scenario: str, n: int | None, time_limit: float,
                random: Any, overrides: Sequence[str], backend: str,
-               environment_kwargs: dict | None, **task_kwargs: Any) -> Environment:
+               environment_kwargs: dict | None, **task_kwargs: Any) -> domain.Environment:
     damping = task_kwargs.pop("bending_damping", "critical")
     sc = snake_scenario(scenario, n, overrides, bending_damping=damping)
     task = task_class(sc, random=random, **task_kwargs)
     radius = task.target_radius if isinstance(task, Reach) else None
     physics = Physics.from_scenario(sc, backend, target_radius=radius)
-    return make_environment(task, physics, time_limit, CONTROL_TIMESTEP, environment_kwargs)
+    return domain.make_environment(task, physics, time_limit, CONTROL_TIMESTEP, environment_kwargs)
 
 
 @SUITE.add("benchmarking")

@@ -20,6 +20,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from dm_control import suite as dm_suite
@@ -34,19 +35,23 @@ def random_actions(minimum, maximum, shape, steps: int, seed: int = 0) -> np.nda
     return np.random.RandomState(seed).uniform(minimum, maximum, size=(steps, *shape))
 
 
-def dm_env_timer(env, steps: int) -> Callable[[], float]:
-    """A timer of a dm-control environment: reset, then ``steps`` random actions."""
-    spec = env.action_spec()
-    actions = random_actions(spec.minimum, spec.maximum, spec.shape, steps)
+def _timer(env, actions: np.ndarray, **reset_kwargs: Any) -> Callable[[], float]:
+    """A timer of an environment: reset (with ``reset_kwargs``), then step ``actions``."""
 
     def run() -> float:
         start = time.perf_counter()
-        env.reset()
+        env.reset(**reset_kwargs)
         for action in actions:
             env.step(action)
         return time.perf_counter() - start
 
     return run
+
+
+def dm_env_timer(env, steps: int) -> Callable[[], float]:
+    """A timer of a dm-control environment: reset, then ``steps`` random actions."""
+    spec = env.action_spec()
+    return _timer(env, random_actions(spec.minimum, spec.maximum, spec.shape, steps))
 
 
 def runner_timer(scenario, backend: str = "mujoco") -> Callable[[], float]:
@@ -65,15 +70,7 @@ def gym_timer(env: WormEnv | WormVectorEnv, steps: int) -> Callable[[], float]:
     random (batched) actions."""
     space = env.action_space
     actions = random_actions(space.low, space.high, space.shape, steps).astype(space.dtype)
-
-    def run() -> float:
-        start = time.perf_counter()
-        env.reset(seed=0)
-        for action in actions:
-            env.step(action)
-        return time.perf_counter() - start
-
-    return run
+    return _timer(env, actions, seed=0)
 
 
 def measure_environments(quick: bool = False, repeats: int = 3, worms: int = 64,

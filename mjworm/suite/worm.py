@@ -66,20 +66,10 @@ from mjworm.core.gait import Gait
 from mjworm.core.loop import ClosedLoop, requested_frequency, scenario_gait
 from mjworm.core.params import GroundParams, Scenario, WormParams
 from mjworm.core.transition import Decision, GaitTransition, IntervalLoads
-from mjworm.engines.mujoco import model as mjcf
 from mjworm.errors import ParameterError
 from mjworm.sim import scenario as scenarios
-from mjworm.suite import kernels
-from mjworm.suite.domain import (
-    DomainPhysics,
-    DomainTask,
-    Environment,
-    checked_body,
-    checked_n,
-    checked_overrides,
-    make_environment,
-    task_raw,
-)
+from mjworm.suite import domain, kernels
+from mjworm.suite.domain import checked_bool, checked_number
 from mjworm.suite.worms import Worms
 
 SUITE = containers.TaggedTasks()
@@ -90,11 +80,6 @@ FORCE_BOUND = 2.0  # hard actuator bound in units of u_max where the scenario ha
 PENALTY_MARGIN = 0.5  # relative excess over a limit at which the reward reaches 0
 START_NOISE = 0.01  # of l0: a random start moves each point by up to this (uniform)
 SLOPE_NOISE_DEG = 1.0  # deg: a random start tilts a changing ramp's first slope by up to this
-
-
-def get_model(scenario: Scenario) -> mj.MjModel:
-    """The compiled MuJoCo model of the scenario's worm and ramp (one worm)."""
-    return mjcf.build_model(scenario)
 
 
 def task_scenario(name: str, n: int | None = None, overrides: Sequence[str] = (), *,
@@ -109,8 +94,8 @@ def task_scenario(name: str, n: int | None = None, overrides: Sequence[str] = ()
     default) gait of ``a' = min(a, n-1)`` resting points, the allowed gaits drop those with
     ``a >= n``, and a gait table is dropped.
     """
-    overrides = checked_overrides(overrides)
-    raw = task_raw(name, overrides)
+    overrides = domain.checked_overrides(overrides)
+    raw = domain.task_raw(name, overrides)
     for override in overrides:  # a keyword and an override of one key must agree
         key, value = scenarios.parse_override(override)
         given = {"worm.n": n, "ramp.slope_deg": slope_deg}.get(key)
@@ -124,7 +109,7 @@ def task_scenario(name: str, n: int | None = None, overrides: Sequence[str] = ()
         raw = {**raw, "ramp": {**raw.get("ramp", {}), "slope_deg": slope_deg}}
     if ground is not None:
         raw = {**raw, "ground": {**raw.get("ground", {}), **task_ground(ground)}}
-    return checked_body(scenarios.from_dict(raw), LINE, "worm")
+    return domain.checked_body(scenarios.from_dict(raw), LINE, "worm")
 
 
 def task_ground(ground: Any) -> dict[str, Any]:
@@ -145,7 +130,7 @@ def task_ground(ground: Any) -> dict[str, Any]:
 
 
 def _resized(raw: dict[str, Any], n: int) -> dict[str, Any]:
-    checked_n(n, 2)
+    domain.checked_n(n, 2)
     worm = dict(raw.get("worm", {}))
     if worm.get("n", WormParams().n) == n:
         return raw
@@ -182,9 +167,7 @@ def actuator_bound(scenario: Scenario, force_bound: float = FORCE_BOUND) -> floa
     tp = scenario.transition
     if math.isfinite(tp.actuator_saturation):
         return tp.actuator_saturation
-    if not (isinstance(force_bound, int | float) and force_bound > 0):
-        raise ParameterError("force_bound", force_bound, "must be a number > 0")
-    return float(force_bound) * tp.actuator_force_max
+    return checked_number("force_bound", force_bound, 0, above=True) * tp.actuator_force_max
 
 
 #: The force-level tasks step explicitly at 2e-4 s, as the paper's runs did: the agent's force
@@ -194,67 +177,49 @@ def actuator_bound(scenario: Scenario, force_bound: float = FORCE_BOUND) -> floa
 FORCE_TASK_INTEGRATION = ('integration.scheme="explicit"', "integration.dt=2e-4")
 
 
-def _make_force_task(name: str, n: int | None, time_limit: float | None, random: Any,
-                     overrides: Sequence[str], environment_kwargs: dict | None,
-                     **task_kwargs: Any) -> Environment:
-    overrides = (*FORCE_TASK_INTEGRATION, *checked_overrides(overrides))
-    scenario = task_scenario(name, n, overrides, slope_deg=task_kwargs.pop("slope_deg", None),
-                             ground=task_kwargs.pop("ground", None))
-    physics = Physics.from_scenario(scenario)
-    task = Crawl(scenario, random=random, **task_kwargs)
-    return make_environment(task, physics, time_limit, CONTROL_TIMESTEP, environment_kwargs)
+def _make_task(task_class: type[Crawl], scenario: str, n: int | None,
+               time_limit: float | None, random: Any, overrides: Sequence[str],
+               environment_kwargs: dict | None, control_timestep: float,
+               **task_kwargs: Any) -> domain.Environment:
+    sc = task_scenario(scenario, n, overrides, slope_deg=task_kwargs.pop("slope_deg", None),
+                       ground=task_kwargs.pop("ground", None))
+    task = task_class(sc, random=random, **task_kwargs)
+    return domain.make_environment(task, Physics.from_scenario(sc), time_limit,
+                                   control_timestep, environment_kwargs)
 
 
-@SUITE.add("paper", "force", "benchmarking")
-def example1(n=None, time_limit=None, random=None, overrides=(), environment_kwargs=None,
-             **task_kwargs):
-    """Example 1: constant 30 deg ramp; the agent gives the actuator forces."""
-    return _make_force_task("example1", n, time_limit, random, overrides, environment_kwargs,
-                            **task_kwargs)
+def _force_task(name: str, summary: str) -> Any:
+    """The factory of the force-level task of the paper's scenario ``name``."""
+    def factory(n=None, time_limit=None, random=None, overrides=(), environment_kwargs=None,
+                **task_kwargs):
+        return _make_task(Crawl, name, n, time_limit, random,
+                          (*FORCE_TASK_INTEGRATION, *domain.checked_overrides(overrides)),
+                          environment_kwargs, CONTROL_TIMESTEP, **task_kwargs)
+
+    factory.__name__ = factory.__qualname__ = name
+    factory.__doc__ = f"{summary}; the agent gives the actuator forces."
+    return factory
 
 
-@SUITE.add("paper", "force")
-def example2(n=None, time_limit=None, random=None, overrides=(), environment_kwargs=None,
-             **task_kwargs):
-    """Example 2: constant 30 deg ramp, starting in the slowest gait."""
-    return _make_force_task("example2", n, time_limit, random, overrides, environment_kwargs,
-                            **task_kwargs)
-
-
-@SUITE.add("paper", "force", "benchmarking")
-def example3(n=None, time_limit=None, random=None, overrides=(), environment_kwargs=None,
-             **task_kwargs):
-    """Example 3: 30 deg, 60 deg from 25 m, 30 deg from 50 m of mean advance."""
-    return _make_force_task("example3", n, time_limit, random, overrides, environment_kwargs,
-                            **task_kwargs)
-
-
-@SUITE.add("paper", "force")
-def example4(n=None, time_limit=None, random=None, overrides=(), environment_kwargs=None,
-             **task_kwargs):
-    """Example 4: Example 3 with the actuators saturated at 0.99 u_max."""
-    return _make_force_task("example4", n, time_limit, random, overrides, environment_kwargs,
-                            **task_kwargs)
-
-
-@SUITE.add("paper", "force")
-def example5(n=None, time_limit=None, random=None, overrides=(), environment_kwargs=None,
-             **task_kwargs):
-    """Example 5: Example 3's ramp, gaits a in {2, 5, 8}."""
-    return _make_force_task("example5", n, time_limit, random, overrides, environment_kwargs,
-                            **task_kwargs)
+example1 = SUITE.add("paper", "force", "benchmarking")(
+    _force_task("example1", "Example 1: constant 30 deg ramp"))
+example2 = SUITE.add("paper", "force")(
+    _force_task("example2", "Example 2: constant 30 deg ramp, starting in the slowest gait"))
+example3 = SUITE.add("paper", "force", "benchmarking")(
+    _force_task("example3", "Example 3: 30 deg, 60 deg from 25 m, 30 deg from 50 m of mean "
+                "advance"))
+example4 = SUITE.add("paper", "force")(
+    _force_task("example4", "Example 4: Example 3 with the actuators saturated at 0.99 u_max"))
+example5 = SUITE.add("paper", "force")(
+    _force_task("example5", "Example 5: Example 3's ramp, gaits a in {2, 5, 8}"))
 
 
 @SUITE.add("gait", "benchmarking")
 def gait(n=None, scenario="example3", time_limit=None, random=None, overrides=(),
          environment_kwargs=None, **task_kwargs):
     """Gait-level task: the agent picks (a, f); the adaptive controller tracks the gait."""
-    sc = task_scenario(scenario, n, overrides, slope_deg=task_kwargs.pop("slope_deg", None),
-                       ground=task_kwargs.pop("ground", None))
-    physics = Physics.from_scenario(sc)
-    task = GaitSelection(sc, random=random, **task_kwargs)
-    return make_environment(task, physics, time_limit, GAIT_CONTROL_TIMESTEP,
-                             environment_kwargs)
+    return _make_task(GaitSelection, scenario, n, time_limit, random, overrides,
+                      environment_kwargs, GAIT_CONTROL_TIMESTEP, **task_kwargs)
 
 
 def _slope_tracker(scenario: Scenario, batch: int = 1) -> ClosedLoop:
@@ -267,7 +232,7 @@ def _slope_tracker(scenario: Scenario, batch: int = 1) -> ClosedLoop:
     return ClosedLoop(scenario, [start] * batch)
 
 
-class Physics(DomainPhysics):
+class Physics(domain.DomainPhysics):
     """The worm's physics: named quantities, exact spikes and slope changes every physics step.
 
     Build it with :meth:`from_scenario`: the line worm on the MuJoCo engine, whose MjData this
@@ -279,7 +244,7 @@ class Physics(DomainPhysics):
     build starts in. Quantities are along the ramp (uphill positive), head first.
     """
 
-    domain = "worm"
+    domain_name = "worm"
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> Physics:
@@ -400,7 +365,7 @@ def crawl_reward(speed, spike_force, actuator_force, *, reference_speed: float,
     return out[()]
 
 
-class Crawl(DomainTask):
+class Crawl(domain.DomainTask):
     """Crawl uphill: the action is the actuator forces; reward as in the module docstring.
 
     Actions lie in [-1, 1] (:meth:`action_spec`), mapped linearly onto the physical bounds of
@@ -424,27 +389,17 @@ class Crawl(DomainTask):
         self.force_bound = actuator_bound(scenario, force_bound)
         if reference_speed is None:
             reference_speed = uphill_reference_speed(scenario)
-        if not (isinstance(reference_speed, int | float) and reference_speed > 0):
-            raise ParameterError("reference_speed", reference_speed, "must be a number > 0 m/s")
-        if not (isinstance(penalty_margin, int | float) and penalty_margin > 0):
-            raise ParameterError("penalty_margin", penalty_margin, "must be a number > 0")
-        for name, value in (("exact_start", exact_start), ("egocentric", egocentric)):
-            if not isinstance(value, bool):
-                raise ParameterError(name, value, "must be True or False")
-        if not (isinstance(start_noise, int | float) and 0 <= start_noise < 0.5):
-            raise ParameterError("start_noise", start_noise,
-                                 "must be a number in [0, 0.5) (a fraction of l0)")
-        if not (isinstance(slope_noise_deg, int | float) and 0 <= slope_noise_deg <= 10):
-            raise ParameterError("slope_noise_deg", slope_noise_deg,
-                                 "must be a number in [0, 10] degrees")
-        self.reference_speed = float(reference_speed)
-        self.penalty_margin = float(penalty_margin)
-        self.exact_start = exact_start
+        self.reference_speed = checked_number("reference_speed", reference_speed, 0, unit="m/s",
+                                              above=True)
+        self.penalty_margin = checked_number("penalty_margin", penalty_margin, 0, above=True)
+        self.exact_start = checked_bool("exact_start", exact_start)
         #: The ``-v1`` observations: translation-invariant (no time, positions relative to
         #: the centre of mass) with each point's backward slip (:meth:`observation_spec`).
-        self.egocentric = egocentric
-        self.start_noise = float(start_noise)
-        self.slope_noise_deg = float(slope_noise_deg)
+        self.egocentric = checked_bool("egocentric", egocentric)
+        self.start_noise = checked_number("start_noise", start_noise, 0, 0.5,
+                                          "(a fraction of l0)", below=True)
+        self.slope_noise_deg = checked_number("slope_noise_deg", slope_noise_deg, 0, 10,
+                                              "degrees")
         #: Whether ``slope`` is observed: only where the ramp's slope changes.
         self.observes_slope = bool(scenario.ramp.changes)
         self._rest_positions = -np.arange(self.n) * scenario.worm.rest_length  # m, x_i = -i l0
@@ -701,9 +656,7 @@ class GaitSelection(Crawl):
 
     def _frequency_bound(self, frequency_max: float | None) -> float:
         if frequency_max is not None:
-            if not (isinstance(frequency_max, int | float) and 0 < frequency_max < math.inf):
-                raise ParameterError("frequency_max", frequency_max, "must be a number > 0 Hz")
-            return float(frequency_max)
+            return checked_number("frequency_max", frequency_max, 0, unit="Hz", above=True)
         ramp = self.scenario.ramp
         slopes = [ramp.slope_deg] + [c.slope_deg for c in ramp.changes]
         uphill = [math.radians(s) for s in slopes if math.sin(math.radians(s)) > 0]
