@@ -515,3 +515,28 @@ def test_physics_names_quantities():
                                physics.link_lengths())
     replaced = dataclasses.replace(sc, duration=1.0)
     assert worm.Physics.from_scenario(replaced).time() == 0.0
+
+
+def test_a_worm_task_refuses_a_planar_scenario_naming_the_body():
+    """The worm's tasks take the line body only (on a planar scenario the gait task died in the
+    engine: 'x0 must have shape (batch, 21), got (1, 21, 2)'); the snake's the planar body only."""
+    with pytest.raises(ParameterError) as info:
+        suite.load("worm", "gait", {"scenario": "elastica_snake"})
+    assert info.value.key == "worm.body" and "'line'" in str(info.value)
+    with pytest.raises(ParameterError) as info:
+        worm.task_scenario("elastica_snake")
+    assert info.value.key == "worm.body"
+    with pytest.raises(ParameterError):  # the snake's preset gait is a planar one
+        suite.load("snake", "crawl", {"scenario": "example1"})
+
+
+@pytest.mark.parametrize("domain, task, key, value", [
+    ("worm", "example1", "reference_speed", math.inf), ("worm", "example1", "force_bound", True),
+    ("worm", "gait", "frequency_max", True), ("worm", "example1", "start_noise", False),
+    ("snake", "crawl", "control_cost", True), ("snake", "reach", "target_angle_deg", True)])
+def test_task_numbers_refuse_bools_and_infinite_bounds(domain, task, key, value):
+    """Both domains check their numbers alike (domain.checked_number): a bool is no number
+    and a bound must be finite (these were taken: True as 1, inf as a reference speed)."""
+    with pytest.raises(ParameterError) as info:
+        suite.load(domain, task, {key: value})
+    assert info.value.key == key
