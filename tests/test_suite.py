@@ -528,6 +528,13 @@ def test_a_worm_task_refuses_a_planar_scenario_naming_the_body():
     assert info.value.key == "worm.body"
     with pytest.raises(ParameterError):  # the snake's preset gait is a planar one
         suite.load("snake", "crawl", {"scenario": "example1"})
+    from mjworm.suite import snake
+
+    line, planar = scenarios.load("example1"), scenarios.load("elastica_snake")
+    for physics, scenario in ((worm.Physics, planar), (snake.Physics, line)):
+        with pytest.raises(ParameterError) as info:
+            physics.from_scenario(scenario)
+        assert info.value.key == "worm.body" and physics.body.name in str(info.value)
 
 
 @pytest.mark.parametrize("domain, task, key, value", [

@@ -1,9 +1,9 @@
 """What the suite's domains share, each supplying only its body's parts.
 
 :mod:`mjworm.suite.worm` is the line body's domain, :mod:`mjworm.suite.snake` the planar
-body's. Both load a task's scenario from ``tasks/`` (:func:`task_raw`, then
-:func:`checked_body`: a scenario of another body is refused naming ``worm.body``), build their
-dm-control :class:`DomainPhysics` (one chain on the engine of :data:`mjworm.sim.run.ENGINES`,
+body's. Both load a task's scenario from ``tasks/`` (:func:`task_raw`), build their
+dm-control :class:`DomainPhysics` (a scenario of another body than the domain's is refused
+naming ``worm.body``; one chain on the engine of :data:`mjworm.sim.run.ENGINES`,
 stepped by the one :class:`~mjworm.core.loop.ClosedLoop` in compiled stretches, the MjData
 showing its state), derive their tasks from :class:`DomainTask` (the action's specs, check and
 mapping, the observation spec) and wrap them in one :class:`Environment`
@@ -78,16 +78,6 @@ def checked_bool(name: str, value: Any) -> bool:
     if not isinstance(value, bool):
         raise ParameterError(name, value, "must be True or False")
     return value
-
-
-def checked_body(scenario: Scenario, body: Body, domain: str) -> Scenario:
-    """``scenario`` if its body (``worm.body``, :func:`mjworm.core.loop.body_named`) is the
-    domain's ``body``; else a ParameterError naming ``worm.body``."""
-    if body_named(scenario.worm.body) is not body:
-        raise ParameterError("worm.body", scenario.worm.body,
-                             f"the {domain} tasks need a scenario of worm.body = "
-                             f"{body.name!r}")
-    return scenario
 
 
 def checked_action(action: Any, spec: specs.Array, name: str = "action") -> np.ndarray:
@@ -182,6 +172,8 @@ class DomainPhysics(NotCopyable, mujoco.Physics):
 
     #: The domain's name, in messages.
     domain_name = ""
+    #: The body of the domain's chain (:data:`mjworm.core.loop.BODIES`).
+    body: Body
     rebuild = "build another with Physics.from_scenario and replay the actions"
     scenario: Scenario
     backend: str
@@ -190,14 +182,26 @@ class DomainPhysics(NotCopyable, mujoco.Physics):
     @classmethod
     def _built(cls, scenario: Scenario, backend: str, x0: np.ndarray,
                display: Callable[[Engine], mj.MjData]) -> DomainPhysics:
-        """The physics of ``scenario`` on ``backend``'s engine started at ``x0`` (B = 1),
-        showing it in the MjData that ``display`` gives for the engine."""
+        """The physics of ``scenario`` on ``backend``'s engine built at ``x0`` (B = 1),
+        showing it in the MjData that ``display`` gives for the engine, in its initial state
+        (:meth:`_restart`)."""
         if backend not in BACKENDS:
             raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
-        engine = make_physics(scenario, backend, x0)
+        engine = make_physics(cls.checked(scenario), backend, x0)
         physics = cls(wrapper.MjData(display(engine)))
         physics.scenario, physics.backend, physics.engine = scenario, backend, engine
+        physics._restart()
         return physics
+
+    @classmethod
+    def checked(cls, scenario: Scenario) -> Scenario:
+        """``scenario`` if its body (``worm.body``, :func:`mjworm.core.loop.body_named`) is
+        the domain's :attr:`body`; else a ParameterError naming ``worm.body``."""
+        if body_named(scenario.worm.body) is not cls.body:
+            raise ParameterError("worm.body", scenario.worm.body,
+                                 f"the {cls.domain_name} tasks need a scenario of worm.body = "
+                                 f"{cls.body.name!r}")
+        return scenario
 
     def reset(self, keyframe_id=None) -> None:
         """Back to the initial state (:meth:`_restart`); the model is kept, its data cleared."""

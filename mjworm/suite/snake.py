@@ -124,7 +124,7 @@ def snake_scenario(name: str = DEFAULT_SCENARIO, n: int | None = None,
             raise
         raise ParameterError("n", n, f"{exc.reason}; give a smaller step, e.g. overrides="
                              "['integration.dt=2e-4']") from None
-    domain.checked_body(scenario, PLANAR, "snake")
+    Physics.checked(scenario)
     if scenario.controller.enabled or scenario.gait.reference == "muscle_torque":
         key = "controller.enabled" if scenario.controller.enabled else "gait.reference"
         value = getattr(scenario.controller if key == "controller.enabled" else scenario.gait,
@@ -223,16 +223,15 @@ class Physics(domain.DomainPhysics):
     """
 
     domain_name = "snake"
+    body = PLANAR
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, backend: str = "mujoco",
                       target_radius: float | None = None) -> Physics:
         """The physics of the scenario's chain on ``backend``, straight along +x at rest."""
         model = display_spec(scenario, target_radius).compile()
-        physics = cls._built(scenario, backend, straight_positions(scenario),
-                             lambda engine: mj.MjData(model))
-        physics._restart()
-        return physics
+        return cls._built(scenario, backend, straight_positions(scenario),
+                          lambda engine: mj.MjData(model))
 
     def start_at(self, x0: np.ndarray) -> None:
         """Put the chain at rest at positions x0 (N, 2) in m, with no actuation; time 0."""

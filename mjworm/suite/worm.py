@@ -109,7 +109,7 @@ def task_scenario(name: str, n: int | None = None, overrides: Sequence[str] = ()
         raw = {**raw, "ramp": {**raw.get("ramp", {}), "slope_deg": slope_deg}}
     if ground is not None:
         raw = {**raw, "ground": {**raw.get("ground", {}), **task_ground(ground)}}
-    return domain.checked_body(scenarios.from_dict(raw), LINE, "worm")
+    return Physics.checked(scenarios.from_dict(raw))
 
 
 def task_ground(ground: Any) -> dict[str, Any]:
@@ -245,15 +245,13 @@ class Physics(domain.DomainPhysics):
     """
 
     domain_name = "worm"
+    body = LINE
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> Physics:
         """The physics of the scenario's single worm on its ramp, in the initial state."""
-        loop = _slope_tracker(scenario)
-        physics = cls._built(scenario, "mujoco", loop.initial_positions(),
-                             lambda engine: engine.data)
-        physics.worms = Worms(physics.engine, loop)
-        return physics
+        return cls._built(scenario, "mujoco", _slope_tracker(scenario).initial_positions(),
+                          lambda engine: engine.data)
 
     @property
     def closed_loop(self) -> ClosedLoop:
