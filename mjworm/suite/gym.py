@@ -257,8 +257,9 @@ def check_seed(seed: object, num_envs: int) -> list[int] | None:
 
 
 class _TaskEnv(NotCopyable, gymnasium.Env):
-    """A suite task's dm-control environment (:attr:`dm_env`) as a ``gymnasium.Env``: what
-    :class:`WormEnv` and :class:`SnakeEnv` share. The observation is the dm-control
+    """A suite task's dm-control environment (:attr:`dm_env`, or a one-worm vector
+    environment, :attr:`vector`) as a ``gymnasium.Env``: what :class:`WormEnv` and
+    :class:`SnakeEnv` share. The observation is the dm-control
     observation flattened in spec order (:attr:`observation_slices` names the parts), the
     action the task's (normalised unless ``physical_actions``); a step after the episode
     ended raises ``ResetNeeded``, a step whose physics fails ends the episode as terminated
@@ -288,11 +289,14 @@ class _TaskEnv(NotCopyable, gymnasium.Env):
         if seed is not None:
             check_seed(seed, 1)
         super().reset(seed=seed)
+        self._ended = False
+        self._last_physical = np.zeros(self.action_space.shape)
+        if self.vector is not None:
+            observation, info = self.vector.reset(seed=seed)
+            return observation[0], _first(info)
         if seed is not None:
             self.task._random = np.random.RandomState(seed)  # dm_control's Task keeps it here
         self.time_step = self.dm_env.reset()
-        self._ended = False
-        self._last_physical = np.zeros(self.action_space.shape)
         return self._flat(self.time_step.observation), self._info()
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
@@ -326,10 +330,18 @@ class _TaskEnv(NotCopyable, gymnasium.Env):
                 self._ended and not terminated, self._info())
 
     #: The one-worm vector environment that steps instead of dm-control (None: dm-control).
-    vector = None
+    vector: WormVectorEnv | None = None
 
     def _vector_step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        raise NotImplementedError
+        """:meth:`step` on the one-worm vector environment: its row, and at the end of the
+        episode the last observation (the vector environment has already started over)."""
+        observation, reward, terminated, truncated, info = self.vector.step(action[None])
+        if terminated[0] or truncated[0]:
+            self._ended = True
+            observation = info["final_obs"]
+            info = info["final_info"]
+        return (observation[0].copy(), float(reward[0]), bool(terminated[0]),
+                bool(truncated[0]), _first(info))
 
     def _info(self, **extra: Any) -> dict:
         raise NotImplementedError
@@ -377,35 +389,6 @@ class WormEnv(_TaskEnv):
     def _flat(self, observation: dict) -> np.ndarray:
         """The task's flat observation behind ``observation`` (a copy)."""
         return self.task.flat_observation.copy()
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None
-              ) -> tuple[np.ndarray, dict]:
-        """A new episode; ``seed`` fixes its random start (the task's random state)."""
-        if self.vector is None:
-            return super().reset(seed=seed, options=options)
-        if seed is not None:
-            check_seed(seed, 1)
-        gymnasium.Env.reset(self, seed=seed)
-        self._ended = False
-        observation, info = self.vector.reset(seed=seed)
-        return observation[0], _first(info)
-
-    def _vector_step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
-        """:meth:`step` on the one-worm vector environment: its row, and at the end of the
-        episode the last observation (the vector environment has already started over)."""
-        if np.iscomplexobj(action):
-            raise ValueError("action must be real numbers")
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != self.action_space.shape:
-            raise ValueError(f"action of shape {action.shape}: must have shape "
-                             f"{self.action_space.shape}")
-        observation, reward, terminated, truncated, info = self.vector.step(action[None])
-        if terminated[0] or truncated[0]:
-            self._ended = True
-            observation = info["final_obs"]
-            info = info["final_info"]
-        return (observation[0].copy(), float(reward[0]), bool(terminated[0]),
-                bool(truncated[0]), _first(info))
 
     def _info(self, **extra: Any) -> dict:
         values = _info_arrays(self.dm_env.physics.worms)[:, 0].tolist()
