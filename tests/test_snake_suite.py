@@ -372,3 +372,12 @@ def test_gymnasium_ends_a_failing_physics_step_as_terminated():
         "overrides": ["worm.bending_damping=0"], "random": 0})
     with pytest.raises(control.PhysicsError, match="MuJoCo warning"):
         episode(dm_env, random_policy(0), steps=100)
+
+
+def test_a_time_limit_of_none_is_the_scenarios_duration_as_in_the_worm_tasks():
+    """Both domains build their environments alike (domain.make_environment): None is the
+    scenario's duration (the snake's tasks refused it)."""
+    for domain, task in (("snake", "crawl"), ("worm", "example1")):
+        env = suite.load(domain, task, task_kwargs={"time_limit": None, "random": 0})
+        steps = env._step_limit  # noqa: SLF001 -- dm_control's episode length in control steps
+        assert steps == pytest.approx(env.task.scenario.duration / env.control_timestep())
