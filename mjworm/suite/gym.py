@@ -59,10 +59,12 @@ from gymnasium.vector.utils import batch_space
 from mjworm._gymnasium import gym_id, register_envs
 from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError, SimulationDiverged
+from mjworm.sim import BACKENDS
 from mjworm.sim.run import make_physics
 from mjworm.suite import build_environment, kernels
 from mjworm.suite.checks import NotCopyable, check_frame_size
-from mjworm.suite.worm import Crawl, checked_action
+from mjworm.suite.domain import DomainTask, checked_action
+from mjworm.suite.worm import Crawl
 from mjworm.suite.worms import Worms
 from mjworm.viz import video
 
@@ -71,20 +73,25 @@ __all__ = ["SnakeEnv", "WormEnv", "WormVectorEnv", "gym_id", "register_envs"]
 RENDER_FPS = 30  # frames per second that render_mode "rgb_array" advertises
 
 
-def _spaces(task: Crawl, physics_obs: dict[str, np.ndarray]
-            ) -> tuple[spaces.Box, spaces.Box, dict[str, slice]]:
+def _spaces(task: DomainTask) -> tuple[spaces.Box, spaces.Box, dict[str, slice]]:
     """The action and observation spaces of a task, and where each observation lies."""
     spec = task.action_spec()
     dtype = np.float64 if task.physical_actions else np.float32
     action_space = spaces.Box(spec.minimum.astype(dtype), spec.maximum.astype(dtype),
                               shape=spec.shape, dtype=dtype)
     slices, offset = {}, 0
-    for name, value in physics_obs.items():
-        size = int(np.prod(np.shape(value)))
+    for name, value in task.observation_spec().items():
+        size = int(np.prod(value.shape))
         slices[name] = slice(offset, offset + size)
         offset += size
     observation_space = spaces.Box(-np.inf, np.inf, shape=(offset,), dtype=np.float64)
     return action_space, observation_space, slices
+
+
+def _physical_space(task: DomainTask) -> spaces.Box:
+    """The task's action in physical units, as a space."""
+    spec = task.physical_action_spec()
+    return spaces.Box(spec.minimum, spec.maximum, dtype=np.float64)
 
 
 class _Frames:
@@ -140,6 +147,14 @@ def _info_arrays(worms: Worms) -> np.ndarray:
     return out
 
 
+def _check_render(env: Any, render_mode: str | None, width: int, height: int) -> None:
+    """``env.render_mode``: None or one of its metadata's, the frame size checked first."""
+    check_frame_size(width, height)
+    if render_mode is not None and render_mode not in env.metadata["render_modes"]:
+        raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
+    env.render_mode = render_mode
+
+
 def _warn_no_render_mode(env: Any) -> None:
     """Gymnasium's warning for ``render()`` without a render mode (as its own envs give)."""
     gymnasium.logger.warn(
@@ -172,9 +187,6 @@ def _sample(worms: Worms, worm: int) -> dict[str, np.ndarray]:
 def _frame_label(task: str, scenario: Scenario, backend: str) -> str:
     """The frames' label: the task, the scenario it is based on, and the engine."""
     return f"worm/{task} task ({scenario.name}) [{backend}]"
-
-
-BACKENDS = ("mujoco", "ode")
 
 
 #: Bytes a worm of N = 10 of :class:`WormVectorEnv` holds after its first reset (about
@@ -244,66 +256,32 @@ def check_seed(seed: object, num_envs: int) -> list[int] | None:
     return [int(s) for s in seed]
 
 
-class WormEnv(NotCopyable, gymnasium.Env):
-    """One worm of a suite task as a ``gymnasium.Env``.
-
-    ``task`` is a suite task name; other keyword arguments go to the task (``n``,
-    ``overrides``, ``ground``, ``time_limit``, ``physical_actions``, ``exact_start``,
-    ``egocentric``, ...), and ``environment_kwargs`` to dm_control's Environment
-    (``control_timestep``, ``n_sub_steps``). ``render_mode="rgb_array"`` renders with mjworm's
-    video renderer (``width`` x ``height``), headless through EGL.
-
-    ``backend="mujoco"`` (the default) steps the dm-control environment (:attr:`dm_env`,
-    :attr:`time_step`); ``backend="ode"`` one worm of :class:`WormVectorEnv` on the ODE
-    engine, the same episodes (bitwise those of the vector environment, to rounding those
-    of MuJoCo) at a fraction of the cost, without ``dm_env`` and ``time_step`` (None).
-    """
+class _TaskEnv(NotCopyable, gymnasium.Env):
+    """A suite task's dm-control environment (:attr:`dm_env`, or a one-worm vector
+    environment, :attr:`vector`) as a ``gymnasium.Env``: what :class:`WormEnv` and
+    :class:`SnakeEnv` share. The observation is the dm-control
+    observation flattened in spec order (:attr:`observation_slices` names the parts), the
+    action the task's (normalised unless ``physical_actions``); a step after the episode
+    ended raises ``ResetNeeded``, a step whose physics fails ends the episode as terminated
+    with ``info["diverged"]``; ``info["physical_action"]`` is the action applied. A domain
+    supplies :meth:`_info` and the rendering."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
-    def __init__(self, task: str = "gait", *, backend: str = "mujoco",
-                 render_mode: str | None = None, width: int = 640, height: int = 360,
-                 environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
-        check_frame_size(width, height)
-        if backend not in BACKENDS:
-            raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
-        self.task_name = task
-        self.render_mode = render_mode
-        self.backend = backend
-        #: The one-worm vector environment behind ``backend="ode"`` (None on MuJoCo).
-        self.vector: WormVectorEnv | None = None
-        if backend == "ode":
-            self.vector = WormVectorEnv(1, task, backend="ode", render_mode=render_mode,
-                                        width=width, height=height,
-                                        environment_kwargs=environment_kwargs, **task_kwargs)
-            self.dm_env = self.time_step = None
-            self.task = self.vector.task
-            self.scenario = self.vector.scenario
-            self.physical_action_space = self.vector.physical_action_space
-            self.action_space = self.vector.single_action_space
-            self.observation_space = self.vector.single_observation_space
-            self.observation_slices = self.vector.observation_slices
-            self._frames = None
-            self._ended = True  # before the first reset, or the episode ended: reset first
-            return
-        self.dm_env = build_environment("worm", task, task_kwargs, environment_kwargs)
-        self.task: Crawl = self.dm_env.task
-        self.scenario = self.task.scenario
-        self.physical_action_space = spaces.Box(
-            self.task.physical_action_spec().minimum, self.task.physical_action_spec().maximum,
-            dtype=np.float64)
+    def _serve(self, task: DomainTask) -> None:
+        """Serve ``task``: its scenario and spaces, no episode yet."""
+        self.task = task
+        self.scenario = task.scenario
+        self.physical_action_space = _physical_space(task)
+        self.action_space, self.observation_space, self.observation_slices = _spaces(task)
         #: dm-control's TimeStep of the last reset or step (for policies that read it)
-        self.time_step = self.dm_env.reset()
-        first = self.time_step.observation
-        self.action_space, self.observation_space, self.observation_slices = \
-            _spaces(self.task, first)
-        self._frames = _Frames(self.scenario, width, height,
-                               _frame_label(task, self.scenario, backend)) \
-            if render_mode else None
+        self.time_step = None
         self._last_physical = np.zeros(self.action_space.shape)
         self._ended = True  # before the first reset, or the episode ended: reset first
+
+    def _flat(self, observation: dict) -> np.ndarray:
+        """The observation flattened in spec order (a new array)."""
+        return np.concatenate([np.ravel(value) for value in observation.values()])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None
               ) -> tuple[np.ndarray, dict]:
@@ -312,14 +290,14 @@ class WormEnv(NotCopyable, gymnasium.Env):
             check_seed(seed, 1)
         super().reset(seed=seed)
         self._ended = False
+        self._last_physical = np.zeros(self.action_space.shape)
         if self.vector is not None:
             observation, info = self.vector.reset(seed=seed)
             return observation[0], _first(info)
         if seed is not None:
             self.task._random = np.random.RandomState(seed)  # dm_control's Task keeps it here
         self.time_step = self.dm_env.reset()
-        self._ended = False
-        return self.task.flat_observation.copy(), self._info()
+        return self._flat(self.time_step.observation), self._info()
 
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         """One control step: observation, reward in [0, 1], terminated, truncated, info.
@@ -339,26 +317,24 @@ class WormEnv(NotCopyable, gymnasium.Env):
         try:
             step = self.time_step = self.dm_env.step(action)
         except control.PhysicsError as exc:
-            self.task.get_observation(self.dm_env.physics)
-            observation = self.task.flat_observation.copy()
-            self._ended = True
-            return observation, 0.0, True, False, self._info(diverged=str(exc))
-        self._ended = bool(step.last())
+            step, diverged = None, str(exc)
         physical = self.task.physical_action  # None if dm_control reset instead of a step
         self._last_physical = self.task.to_physical(action) if physical is None else physical
-        # the flat observation behind step.observation (that of the reset after a last step)
-        return (self.task.flat_observation.copy(), float(step.reward), False,
-                bool(step.last()), self._info())
+        if step is None:
+            self._ended = True
+            observation = self._flat(self.task.get_observation(self.dm_env.physics))
+            return observation, 0.0, True, False, self._info(diverged=diverged)
+        self._ended = bool(step.last())
+        terminated = bool(step.last() and step.discount == 0.0)
+        return (self._flat(step.observation), float(step.reward), terminated,
+                self._ended and not terminated, self._info())
 
-    def _vector_step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
+    #: The one-worm vector environment that steps instead of dm-control (None: dm-control).
+    vector: WormVectorEnv | None = None
+
+    def _vector_step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         """:meth:`step` on the one-worm vector environment: its row, and at the end of the
         episode the last observation (the vector environment has already started over)."""
-        if np.iscomplexobj(action):
-            raise ValueError("action must be real numbers")
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != self.action_space.shape:
-            raise ValueError(f"action of shape {action.shape}: must have shape "
-                             f"{self.action_space.shape}")
         observation, reward, terminated, truncated, info = self.vector.step(action[None])
         if terminated[0] or truncated[0]:
             self._ended = True
@@ -366,6 +342,53 @@ class WormEnv(NotCopyable, gymnasium.Env):
             info = info["final_info"]
         return (observation[0].copy(), float(reward[0]), bool(terminated[0]),
                 bool(truncated[0]), _first(info))
+
+    def _info(self, **extra: Any) -> dict:
+        raise NotImplementedError
+
+
+class WormEnv(_TaskEnv):
+    """One worm of a suite task as a ``gymnasium.Env``.
+
+    ``task`` is a suite task name; other keyword arguments go to the task (``n``,
+    ``overrides``, ``ground``, ``time_limit``, ``physical_actions``, ``exact_start``,
+    ``egocentric``, ...), and ``environment_kwargs`` to dm_control's Environment
+    (``control_timestep``, ``n_sub_steps``). ``render_mode="rgb_array"`` renders with mjworm's
+    video renderer (``width`` x ``height``), headless through EGL.
+
+    ``backend="mujoco"`` (the default) steps the dm-control environment (:attr:`dm_env`,
+    :attr:`time_step`); ``backend="ode"`` one worm of :class:`WormVectorEnv` on the ODE
+    engine, the same episodes (bitwise those of the vector environment, to rounding those
+    of MuJoCo) at a fraction of the cost, without ``dm_env`` and ``time_step`` (None).
+    """
+
+    def __init__(self, task: str = "gait", *, backend: str = "mujoco",
+                 render_mode: str | None = None, width: int = 640, height: int = 360,
+                 environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
+        _check_render(self, render_mode, width, height)
+        if backend not in BACKENDS:
+            raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
+        self.task_name = task
+        self.backend = backend
+        self._frames = None
+        if backend == "ode":
+            #: The one-worm vector environment behind ``backend="ode"`` (None on MuJoCo).
+            self.vector = WormVectorEnv(1, task, backend="ode", render_mode=render_mode,
+                                        width=width, height=height,
+                                        environment_kwargs=environment_kwargs, **task_kwargs)
+            self.dm_env = None
+            self._serve(self.vector.task)
+            return
+        self.dm_env = build_environment("worm", task, task_kwargs, environment_kwargs)
+        self._serve(self.dm_env.task)
+        self.time_step = self.dm_env.reset()
+        if render_mode:
+            self._frames = _Frames(self.scenario, width, height,
+                                   _frame_label(task, self.scenario, backend))
+
+    def _flat(self, observation: dict) -> np.ndarray:
+        """The task's flat observation behind ``observation`` (a copy)."""
+        return self.task.flat_observation.copy()
 
     def _info(self, **extra: Any) -> dict:
         values = _info_arrays(self.dm_env.physics.worms)[:, 0].tolist()
@@ -417,9 +440,7 @@ class WormVectorEnv(NotCopyable, VectorEnv):
                  render_mode: str | None = None, width: int = 320, height: int = 180,
                  environment_kwargs: dict | None = None, **task_kwargs: Any) -> None:
         check_num_envs(num_envs)  # its type, before anything is built
-        check_frame_size(width, height)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
+        _check_render(self, render_mode, width, height)
         template = build_environment("worm", task, task_kwargs, environment_kwargs)
         self.task_name = task
         self.task: Crawl = template.task
@@ -427,21 +448,19 @@ class WormVectorEnv(NotCopyable, VectorEnv):
         num_envs = check_num_envs(num_envs, self.scenario.worm.n)  # the memory it needs
         self.backend = backend
         self.num_envs = num_envs
-        self.render_mode = render_mode
         self.substeps = self.task.control_substeps
         # dm_control's episode length in control steps (an episode ends when it is reached)
         self.step_limit = template._step_limit  # noqa: SLF001 -- set by its constructor
+        template.reset()
         self.single_action_space, self.single_observation_space, self.observation_slices = \
-            _spaces(self.task, template.reset().observation)
+            _spaces(self.task)
         # the task now serves the batch (its loop and gearboxes), not the template
         loop = self.task.make_loop(num_envs)
         engine = make_physics(self.scenario, backend, loop.initial_positions())
         self.worms = Worms(engine, loop, builtin_controller=self.task.builtin_controller)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self.physical_action_space = spaces.Box(
-            self.task.physical_action_spec().minimum, self.task.physical_action_spec().maximum,
-            dtype=np.float64)
+        self.physical_action_space = _physical_space(self.task)
         self.elapsed = np.zeros(num_envs, dtype=np.int64)  # control steps of each episode
         self._randoms = [np.random.RandomState() for _ in range(num_envs)]
         self._last_physical = np.zeros((num_envs,) + self.physical_action_space.shape)
@@ -537,96 +556,34 @@ class WormVectorEnv(NotCopyable, VectorEnv):
             self._frames.close()
 
 
-class SnakeEnv(NotCopyable, gymnasium.Env):
+class SnakeEnv(_TaskEnv):
     """A snake task (``crawl`` or ``reach``, :mod:`mjworm.suite.snake`) as a ``gymnasium.Env``.
 
     The dm-control environment of the task (:attr:`dm_env`) on ``backend`` (``"mujoco"``,
-    the default, or ``"ode"``: the planar engine under the planar loop). The observation is
-    the dm-control observation flattened in spec order (:attr:`observation_slices`), the
-    action the normalised bending torques in [-1, 1] (``physical_actions=True``: N m);
-    ``info["physical_action"]`` is the action applied. Other keyword arguments go to the task
-    (``scenario``, ``n``, ``overrides``, ``time_limit``, ``torque_bound``, ...),
-    ``environment_kwargs`` to dm_control's Environment. ``render_mode="rgb_array"`` renders
-    the planar MuJoCo scene from ``camera`` (``top``, ``side`` or ``overview``), headless.
-
-    Episodes end by truncation at the time limit, or (``reach`` with
-    ``terminate_at_target=True``) as terminated at the target; a step whose physics fails
-    ends the episode as terminated, with ``info["diverged"]``.
+    the default, or ``"ode"``: the planar engine under the planar loop), as
+    :class:`_TaskEnv` steps it; the action is the normalised bending torques in [-1, 1]
+    (``physical_actions=True``: N m). Other keyword arguments go to the task (``scenario``,
+    ``n``, ``overrides``, ``time_limit``, ``torque_bound``, ...), ``environment_kwargs`` to
+    dm_control's Environment. ``render_mode="rgb_array"`` renders the planar MuJoCo scene
+    from ``camera`` (``top``, ``side`` or ``overview``), headless. Episodes end by truncation
+    at the time limit, or (``reach`` with ``terminate_at_target=True``) as terminated at the
+    target.
     """
-
-    metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
     def __init__(self, task: str = "crawl", *, backend: str = "mujoco",
                  render_mode: str | None = None, width: int = 640, height: int = 360,
                  camera: str = "top", environment_kwargs: dict | None = None,
                  **task_kwargs: Any) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
-        check_frame_size(width, height)
+        _check_render(self, render_mode, width, height)
         self.task_name = task
-        self.render_mode = render_mode
         self.backend = backend
         self.width, self.height, self.camera = width, height, camera
         self.dm_env = build_environment("snake", task, {**task_kwargs, "backend": backend},
                                         environment_kwargs)
-        self.task = self.dm_env.task
-        self.scenario = self.task.scenario
+        self._serve(self.dm_env.task)
         if render_mode is not None and mujoco_camera_id(self.dm_env.physics, camera) < 0:
             raise ParameterError("camera", camera, "must be 'top', 'side' or 'overview'")
-        physical = self.task.physical_action_spec()
-        self.physical_action_space = spaces.Box(physical.minimum, physical.maximum,
-                                                dtype=np.float64)
-        spec = self.task.action_spec()
-        dtype = np.float64 if self.task.physical_actions else np.float32
-        self.action_space = spaces.Box(spec.minimum.astype(dtype), spec.maximum.astype(dtype),
-                                       shape=spec.shape, dtype=dtype)
-        self.observation_slices, offset = {}, 0
-        for name, array in self.task.observation_spec().items():
-            size = int(np.prod(array.shape))
-            self.observation_slices[name] = slice(offset, offset + size)
-            offset += size
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(offset,), dtype=np.float64)
-        #: dm-control's TimeStep of the last reset or step
-        self.time_step = None
-        self._last_physical = np.zeros(self.action_space.shape)
-        self._ended = True  # a step needs a reset first
         self._renderer: mj.Renderer | None = None
-
-    def _flat(self, observation: dict) -> np.ndarray:
-        return np.concatenate([np.ravel(value) for value in observation.values()])
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None
-              ) -> tuple[np.ndarray, dict]:
-        """A new episode; ``seed`` fixes its random start and target (the task's random
-        state)."""
-        if seed is not None:
-            check_seed(seed, 1)
-        super().reset(seed=seed)
-        if seed is not None:
-            self.task._random = np.random.RandomState(seed)  # dm_control's Task keeps it here
-        self.time_step = self.dm_env.reset()
-        self._ended = False
-        self._last_physical = np.zeros(self.action_space.shape)
-        return self._flat(self.time_step.observation), self._info()
-
-    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
-        """One control step: observation, reward in [0, 1], terminated, truncated, info."""
-        if self._ended:
-            raise gymnasium.error.ResetNeeded(
-                "step before a reset or after the episode ended: call reset() first")
-        action = checked_action(action, self.task.action_spec())
-        self._last_physical = self.task.to_physical(action)
-        try:
-            step = self.time_step = self.dm_env.step(action)
-        except control.PhysicsError as exc:
-            self._ended = True
-            observation = self.task.get_observation(self.dm_env.physics)
-            return self._flat(observation), 0.0, True, False, self._info(diverged=str(exc))
-        self._ended = bool(step.last())
-        terminated = bool(step.last() and step.discount == 0.0)
-        truncated = bool(step.last() and not terminated)
-        return (self._flat(step.observation), float(step.reward), terminated, truncated,
-                self._info())
 
     def _info(self, **extra: Any) -> dict:
         physics = self.dm_env.physics
