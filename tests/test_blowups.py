@@ -76,3 +76,24 @@ def test_a_link_past_the_runaway_stretch_is_a_torn_chain(stretch):
     Physics.x[0, 7:, 1] -= stretch * RUNAWAY_STRETCH * l0  # link 7 (points 6 to 7) stretched
     words = body_named("planar").runaway(sc, Physics)
     assert (words.startswith("link 7 is") and "tore" in words) if stretch > 1 else words == ""
+
+
+def test_a_snake_episode_that_tears_the_chain_ends_diverged():
+    """The snake crawl task on the ODE without its bending dampers, under random torques: the
+    chain tears (its links pass 10 x their rest length, all finite) and the episode ends as
+    terminated with info["diverged"] (before, it ran on with links of 2 m, rewarded)."""
+    import gymnasium
+
+    import mjworm  # noqa: F401  (registers the ids)
+
+    env = gymnasium.make("mjworm/SnakeCrawl-v0", backend="ode", bending_damping=None,
+                         random=0)
+    env.action_space.seed(1)
+    env.reset(seed=0)
+    for _ in range(1000):
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        if terminated or truncated:
+            break
+    assert terminated and not truncated
+    assert "tore" in info["diverged"] and "diverged at t = " in info["diverged"]
+    env.close()

@@ -236,6 +236,10 @@ class DomainPhysics(NotCopyable, mujoco.Physics):
         if not (all_finite(self.engine.x) and all_finite(self.engine.v)):
             raise control.PhysicsError(f"the {self.domain_name}'s state is not finite at "
                                        f"t = {self.time():.6g} s")
+        runaway = self.body.runaway(self.scenario, self.engine)  # finite, and torn all the same
+        if runaway:
+            raise control.PhysicsError(f"the {self.domain_name} diverged at "
+                                       f"t = {self.time():.6g} s: {runaway}")
         self._show()
 
     def _advance(self, nstep: int) -> None:
