@@ -28,8 +28,8 @@ __version__ = "0.1.0"
 #: stays light, and numba, MuJoCo and the kernels load with the first simulation.
 _LAZY = {
     **dict.fromkeys(("ControllerParams", "GaitParams", "IntegrationParams", "RampParams",
-                     "Scenario", "SlopeChange", "SpikeParams", "TransitionParams",
-                     "WormParams"), ("mjworm.core.params", None)),
+                     "Scenario", "SlopeChange", "SpikeParams", "SteeringParams",
+                     "TransitionParams", "WormParams"), ("mjworm.core.params", None)),
     "simulate": ("mjworm.sim.run", None),
     "load_scenario": ("mjworm.sim.scenario", "load"),
 }
@@ -43,6 +43,7 @@ if TYPE_CHECKING:
         Scenario,
         SlopeChange,
         SpikeParams,
+        SteeringParams,
         TransitionParams,
         WormParams,
     )
@@ -78,6 +79,7 @@ __all__ = [
     "Scenario",
     "SlopeChange",
     "SpikeParams",
+    "SteeringParams",
     "TransitionParams",
     "WormParams",
     "__version__",

@@ -104,3 +104,40 @@ def test_a_planar_spike_or_transition_key_that_does_not_fit_is_named(overrides, 
     with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
         load("example1", [*EXPLICIT, 'worm.body="planar"', "ground.mu_lateral=0.3",
                           *overrides])
+
+
+CROSSING_SHORT = ["duration=24"]
+
+
+def test_a_heading_turns_the_chain_and_the_line_refuses_it():
+    """worm.heading_deg turns the starting chain about its head; the line body refuses the
+    heading and the steering keys, naming them."""
+    sc = load("planar_crossing", CROSSING_SHORT)
+    from mjworm.core.bodies.planar import straight_positions
+
+    x = straight_positions(sc)[0]
+    assert np.allclose(np.degrees(np.arctan2(*(x[0] - x[-1])[::-1])), 45.0)
+    assert np.allclose(np.linalg.norm(np.diff(x, axis=0), axis=1), sc.worm.rest_length)
+    for key, value in (("worm.heading_deg", "10"), ("steering.enabled", "true"),
+                       ("steering.gain", "1.0")):
+        with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
+            load("example1", [f"{key}={value}"])
+
+
+@pytest.mark.parametrize("gain", [0.0, 0.5])
+def test_the_heading_controller_holds_the_course_across_the_ramp(gain):
+    """On planar_crossing (friction, 45 deg from the fall line, 30 deg steepening to 45 deg)
+    the controller keeps the heading within 2 deg of its course after the first period; with
+    gain 0 the weight's part across the body turns it further off, and the centre of mass
+    drifts down the slope, across the course (to its left, > 0), either way."""
+    sc = load("planar_crossing", [f"steering.gain={gain}"])  # 80 s
+    result = simulate(sc, "ode", record=False)
+    summary = result.summary
+    assert result.error is None
+    assert summary["course_deg"] == 45.0 and summary["heading_start_deg"] == pytest.approx(45)
+    assert summary["course_drift"] > 0.0  # down the slope: the weight pulls it to its left
+    if gain:
+        assert summary["heading_error_max_deg"] < 2.0
+    else:
+        held = simulate(load("planar_crossing"), "ode", record=False).summary
+        assert summary["heading_error_max_deg"] > 2.0 * held["heading_error_max_deg"]

@@ -273,54 +273,56 @@ def compile_notice() -> None:
 
 def format_summary(summary: dict, paths: dict[str, Path] | None = None) -> str:
     """A few lines for a person: the lines that apply to the run's body, ground and
-    controller (no spike force on a friction ground, no gain for an open-loop body)."""
-    from mjworm.core.bodies.planar import planar_controlled
+    controller (the spike force on spikes, the holding force on friction, no gain for an
+    open-loop body, the gait shifts and the course where the run has them)."""
+    from mjworm.core.loop import body_named
     from mjworm.sim.scenario import from_dict
     from mjworm.viz.words import ACROSS_SIGN, ground_force_name
 
     scenario = from_dict(summary["scenario"])
+    body = body_named(scenario.worm.body)
     compiling = summary.get("compile_time_s", 0.0)
     took = summary.get("simulation_time_s", summary["wall_time_s"])
-    first = (f"{summary['name']} [{summary['backend']}]: {summary['t_end']:.1f} s simulated "
+    lines = [f"{summary['name']} [{summary['backend']}]: {summary['t_end']:.1f} s simulated "
              f"in {took:.1f} s" + (f" (and {compiling:.1f} s compiling kernels, once)"
-                                   if compiling >= 0.05 else ""))
-    gain = (f"  gain final / max       {summary['gain_final']:9.1f} / "
-            f"{summary['gain_max']:.1f} N/m")
-    if scenario.worm.body == "planar":
+                                   if compiling >= 0.05 else "")]
+    if body.bends:  # in the plane: speeds and distances along and across its heading
         window = summary.get("speed_window_s") or [math.nan, math.nan]
-        lines = [
-            first,
+        lines += [
             f"  forward speed          {summary['forward_speed']:9.4f} m/s  (centre of mass, "
             f"{window[0]:g}-{window[1]:g} s)",
             f"  lateral speed          {summary['lateral_speed']:9.4f} m/s  ({ACROSS_SIGN})",
             f"  distance fwd / across  {summary['mean_distance']:9.3f} / "
             f"{summary['lateral_distance']:.3f} m",
         ]
-        if planar_controlled(scenario):  # else nothing drives the actuators, nor the gain
-            lines += [f"  max |actuator force|   {summary['max_abs_actuator_force']:9.3g} N",
-                      gain]
+    else:
+        lines += [f"  head distance          {summary['head_distance']:9.3f} m",
+                  f"  mean distance          {summary['mean_distance']:9.3f} m"]
+    transition, wave = scenario.transition.enabled, scenario.gait.reference == "wave"
+    if not body.bends or wave:  # the rest-move wave's loads
+        force = f"max {ground_force_name(scenario)}"
+        lines.append(f"  {force:<22} {summary['max_spike_force']:9.3f} N")
+    if body.controlled(scenario):  # else nothing drives the actuators, nor the gain
+        lines += [f"  max |actuator force|   {summary['max_abs_actuator_force']:9.3f} N",
+                  f"  gain final / max       {summary['gain_final']:9.1f} / "
+                  f"{summary['gain_max']:.1f} N/m"]
+    if body.bends:
         lines.append(f"  max |bending torque|   {summary['max_abs_bending_torque']:9.3g} N m")
-        lines.extend(f"  {name:<11} {path}" for name, path in (paths or {}).items())
-        return "\n".join(lines)
-    shifts = len(summary["gait_changes"]) - 1
-    force = f"max {ground_force_name(scenario)}"
-    lines = [
-        first,
-        f"  head distance          {summary['head_distance']:9.3f} m",
-        f"  mean distance          {summary['mean_distance']:9.3f} m",
-        f"  {force:<22} {summary['max_spike_force']:9.3f} N",
-        f"  max |actuator force|   {summary['max_abs_actuator_force']:9.3f} N",
-    ]
-    if scenario.controller.enabled:
-        lines.append(gain)
-    lines.append(f"  gait shifts            {shifts:9d}")
-    if scenario.ground.model != "spikes":
+    if not body.bends or transition:
+        lines.append(f"  gait shifts            {len(summary['gait_changes']) - 1:9d}")
+    if scenario.ground.model != "spikes" and (not body.bends or wave):
         lines.append(f"  max backward slip      {summary['max_backward_slip']:9.3f} m")
     no_hold = summary.get("no_gait_holds")
     if no_hold:
         lines.append(f"  no gait holds          from t = {no_hold['t']:.1f} s on "
                      f"{no_hold['slope_deg']:g} deg: settled in a = {no_hold['a']}, the "
                      "least backward")
-    for name, path in (paths or {}).items():
-        lines.append(f"  {name:<11} {path}")
+    if summary.get("course_deg") is not None:
+        lines += [f"  heading start / end    {summary['heading_start_deg']:9.2f} / "
+                  f"{summary['heading_end_deg']:.2f} deg (course {summary['course_deg']:g} "
+                  f"deg; largest error after settling {summary['heading_error_max_deg']:.2f} "
+                  "deg)",
+                  f"  drift across course    {summary['course_drift']:9.3f} m  "
+                  f"({summary['course_drift_speed']:.4f} m/s; {ACROSS_SIGN})"]
+    lines.extend(f"  {name:<11} {path}" for name, path in (paths or {}).items())
     return "\n".join(lines)

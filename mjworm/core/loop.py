@@ -63,9 +63,9 @@ _END, _INTERVAL, _SLOPE, _RECORD, _FAULT = (int(r) for r in StopReason)
 _STOP_REASONS = tuple(StopReason)  # by value
 
 #: Fields of the bundles that all worms share (not one row per worm): kept by reset_worm.
-_SHARED_FIELDS = frozenset({"phase"})
+_SHARED_FIELDS = frozenset({"phase", "arc", "torque_profile", "turn"})
 #: The loop's bundles that hold a row per worm (reset_worm resets the row).
-_ROW_BUNDLES = ("schedule", "tracker", "signals", "loads", "terrain", "slip")
+_ROW_BUNDLES = ("schedule", "tracker", "signals", "loads", "terrain", "slip", "bending")
 
 
 class Schedule(NamedTuple):
@@ -841,6 +841,11 @@ class Body(Protocol):
         """m, the points' uphill coordinates (B, N) from positions x."""
         ...
 
+    def course_positions(self, scenario: Scenario, x: np.ndarray) -> np.ndarray:
+        """m, the points' coordinates along the course the body keeps (..., N) from its
+        positions x: the studies' speeds are along it."""
+        ...
+
     def controlled(self, scenario: Scenario) -> bool:
         """Whether the tracker sets the actuators (else the gait's or the caller's outputs)."""
         ...
@@ -857,8 +862,8 @@ class Body(Protocol):
         """The readings and actuator outputs before the first step."""
         ...
 
-    def new_bending(self, scenario: Scenario, frequency: float) -> tuple:
-        """The bending half of the gait."""
+    def new_bending(self, scenario: Scenario, frequency: float, batch: int = 1) -> tuple:
+        """The bending half of the gait (with any per-worm state for ``batch`` worms)."""
         ...
 
     def sample_shapes(self, batch: int, n: int) -> dict[str, tuple[tuple[int, ...], type]]:
@@ -979,6 +984,8 @@ class ClosedLoop:
                 frequencies = [start_frequency(scenario, None)] * self.batch
         frequencies = [float(f) for f in frequencies]
         self._starts = (list(gaits_), frequencies)  # each worm's start, for reset_worm
+        #: Hz, each worm's first frequency (the speed windows' periods count in it)
+        self.start_frequencies = np.array(frequencies, dtype=float)
         for f in frequencies:
             if not (math.isfinite(f) and f > 0):
                 raise ParameterError("gait.frequency", f, "must be a finite number > 0 Hz")
@@ -1049,7 +1056,7 @@ class ClosedLoop:
         ]
         self.slope_changes: list[list[dict]] = [[] for _ in range(self.batch)]
         self.signals = self.body.new_signals(scenario, self.batch)
-        self.bending = self.body.new_bending(scenario, frequencies[0])
+        self.bending = self.body.new_bending(scenario, frequencies[0], self.batch)
         self._following = False  # follow_requests: the interval ends apply self.gears
         current_a = self.reference.current_a if wave else np.zeros(self.batch, dtype=np.int64)
         self.gears = Gears(requests=np.zeros((self.batch, 2)), current_a=current_a,

@@ -81,6 +81,8 @@ class WormParams:
     body: Body = "line"  # "line" (the paper's, on the ramp's line) or "planar" (in its plane)
     bending_stiffness: float = 0.0  # N m/rad, rotational spring of each bending joint (planar)
     bending_damping: float = 0.0  # N m s/rad, rotational damper of each bending joint (planar)
+    heading_deg: float = 0.0  # deg, planar: the body's first direction against the fall line
+    # (0 = straight up the slope, > 0 turned left, towards +y)
 
     def __post_init__(self) -> None:
         _check_int("worm", "n", self.n, 2, MAX_POINTS)
@@ -90,6 +92,9 @@ class WormParams:
             raise ParameterError("worm.body", self.body, 'must be "line" or "planar"')
         for name in ("bending_stiffness", "bending_damping"):  # the line refuses them
             _check_nonnegative("worm", name, getattr(self, name))
+        if not -180.0 < _check_number("worm", "heading_deg", self.heading_deg) <= 180.0:
+            raise ParameterError("worm.heading_deg", self.heading_deg,
+                                 "must lie in (-180, 180] degrees")
         if self.n < BODY_MIN_POINTS.get(self.body, 2):
             raise ParameterError("worm.n", self.n,
                                  f"a {self.body} body needs at least "
@@ -620,6 +625,36 @@ def expected_gain(scenario: Scenario) -> float:
 
 
 @dataclass(frozen=True, kw_only=True)
+class SteeringParams:
+    """A held course for a planar body (docs/planar.md): every joint's reference angle gains
+    the offset ``clip(gain * (target - heading), +-max_offset)`` beside ``gait.bending_offset``,
+    the heading being the direction from the tail to the head."""
+
+    enabled: bool = False
+    heading_deg: float | None = None  # deg, target against the fall line (None: worm.heading_deg)
+    gain: float = 0.5  # rad of offset per rad of heading error (0: measure the drift only)
+    max_offset: float = 0.1  # rad, the largest offset it adds
+    settle_periods: float = 1.0  # gait periods before the heading error counts (the summary's)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise ParameterError("steering.enabled", self.enabled, "must be true or false")
+        if self.heading_deg is not None and not -180.0 < _check_number(
+                "steering", "heading_deg", self.heading_deg) <= 180.0:
+            raise ParameterError("steering.heading_deg", self.heading_deg,
+                                 "must lie in (-180, 180] degrees")
+        _check_nonnegative("steering", "gain", self.gain)
+        if not 0.0 < _check_number("steering", "max_offset", self.max_offset) < math.pi / 2:
+            raise ParameterError("steering.max_offset", self.max_offset,
+                                 "must lie in (0, pi/2) rad")
+        _check_nonnegative("steering", "settle_periods", self.settle_periods)
+
+    def target_rad(self, worm: WormParams) -> float:
+        """rad, the course to hold."""
+        return math.radians(worm.heading_deg if self.heading_deg is None else self.heading_deg)
+
+
+@dataclass(frozen=True, kw_only=True)
 class Scenario:
     """A whole run: every parameter group, a name and a duration."""
 
@@ -634,6 +669,7 @@ class Scenario:
     spikes: SpikeParams = field(default_factory=SpikeParams)
     ground: GroundParams = field(default_factory=GroundParams)
     integration: IntegrationParams = field(default_factory=IntegrationParams)
+    steering: SteeringParams = field(default_factory=SteeringParams)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
@@ -641,7 +677,7 @@ class Scenario:
         if not isinstance(self.description, str):
             raise ParameterError("description", self.description, "must be a string")
         _check_positive("", "duration", self.duration)
-        for section, kind in _SECTION_TYPES.items():
+        for section, kind in SECTIONS.items():
             value = getattr(self, section)
             if not isinstance(value, kind):
                 raise ParameterError(section, value,
@@ -675,10 +711,11 @@ BODY_KEYS: dict[str, tuple[str, ...]] = {}
 #: The fewest points each body needs (a chain has at least 2).
 BODY_MIN_POINTS: dict[str, int] = {}
 
-#: The parameter groups of a :class:`Scenario`, each with its class.
-_SECTION_TYPES = {"worm": WormParams, "controller": ControllerParams, "gait": GaitParams,
-                  "ramp": RampParams, "transition": TransitionParams, "spikes": SpikeParams,
-                  "ground": GroundParams, "integration": IntegrationParams}
+#: The parameter groups of a :class:`Scenario` (its tables), each with its class.
+SECTIONS: dict[str, type] = {
+    "worm": WormParams, "controller": ControllerParams, "gait": GaitParams, "ramp": RampParams,
+    "transition": TransitionParams, "spikes": SpikeParams, "ground": GroundParams,
+    "integration": IntegrationParams, "steering": SteeringParams}
 
 
 def checked_scenario(value: object, name: str = "scenario") -> Scenario:

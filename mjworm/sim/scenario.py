@@ -40,30 +40,12 @@ from typing import Any
 from mjworm.core import gait as gaits
 from mjworm.core.loop import body_named, scenario_gait, start_frequency
 from mjworm.core.params import (
-    ControllerParams,
-    GaitParams,
-    GroundParams,
-    IntegrationParams,
-    RampParams,
+    SECTIONS,
     Scenario,
     SlopeChange,
-    SpikeParams,
-    TransitionParams,
-    WormParams,
 )
 from mjworm.errors import ParameterError, ScenarioError, short_repr
 
-#: The scenario's tables and the dataclass behind each.
-SECTIONS: dict[str, type] = {
-    "worm": WormParams,
-    "controller": ControllerParams,
-    "gait": GaitParams,
-    "ramp": RampParams,
-    "transition": TransitionParams,
-    "spikes": SpikeParams,
-    "ground": GroundParams,
-    "integration": IntegrationParams,
-}
 #: Keys whose value may be inf (TOML ``inf``): no backward motion.
 INFINITE_KEYS = ("ground.mu_backward", "ground.mu_static_backward")
 TOP_LEVEL = ("name", "description", "duration")

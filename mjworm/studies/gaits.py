@@ -9,7 +9,8 @@ the transition's table) runs at its ``f_max`` (eq. 12) as one batch, and, where 
 enables the transition, the transition runs from the scenario's start on the same slope.
 Per run:
 
-- ``speed``: the mean position's advance over the last ``window`` seconds, per second;
+- ``speed``: the mean position's advance over the last ``window`` seconds, per second (along
+  the body's course: up the ramp, or a planar body's held heading, ``steering``);
 - ``last_period_advance``: the mean position's advance over the run's last period (of the
   final frequency); the gait **holds** when it is not negative;
 - ``backward_slip``: the largest drop of any mass below its running maximum (summary.json's
@@ -162,8 +163,9 @@ def _motion(loop: ClosedLoop, arrays: dict[str, np.ndarray], worm: int, window: 
             ) -> dict[str, Any]:
     """Speed over the window, the last period's advance and the slip of one worm."""
     t = np.asarray(arrays["t"])
-    # the mean of the points' uphill coordinates (the body's: x itself on the line)
-    mean = loop.body.uphill_positions(np.asarray(arrays["x"])[:, worm]).mean(axis=1)
+    # the mean of the points' coordinates along the course (the body's: x itself on the line)
+    mean = loop.body.course_positions(loop.scenario,
+                                      np.asarray(arrays["x"])[:, worm]).mean(axis=1)
     t_end = float(t[-1])
     start = int(np.searchsorted(t, t_end - window - 1e-9))
     speed = float((mean[-1] - mean[start]) / (t_end - t[start]))

@@ -122,6 +122,10 @@ class LineBody:
         """m, the positions themselves: the line runs up the ramp."""
         return x
 
+    def course_positions(self, scenario: Scenario, x: np.ndarray) -> np.ndarray:
+        """m, the positions themselves: the course runs up the ramp."""
+        return x
+
     def controlled(self, scenario: Scenario) -> bool:
         """The controller is on (``controller.enabled``); else u is held as the caller sets it."""
         return bool(scenario.controller.enabled)
@@ -143,7 +147,7 @@ class LineBody:
                        actuator_force=np.zeros((batch, links)),
                        link_damping=np.zeros((batch, links)))
 
-    def new_bending(self, scenario: Scenario, frequency: float) -> NoBending:
+    def new_bending(self, scenario: Scenario, frequency: float, batch: int = 1) -> NoBending:
         """The line does not bend."""
         return NoBending(amplitude=0.0)
 

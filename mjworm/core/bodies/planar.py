@@ -92,6 +92,14 @@ class BendingWave(NamedTuple):
     offset_torque: float  # N m, -k_b offset: the muscle torques' steering
     turn: np.ndarray  # (cos, sin) of K / (N-1): the phase step from one joint to the next
     torque_limit: float  # N m, |tau| is clipped to this (inf: none)
+    steers: bool  # the heading controller acts (steering.enabled)
+    steer_target: float  # rad, the course to hold, against the fall line
+    steer_gain: float  # rad of offset per rad of heading error
+    steer_limit: float  # rad, the largest offset it adds
+    steer_torque: float  # N m per rad of offset: -k_b, the muscle torques' steering
+    settle_time: float  # s, from when the heading error counts
+    steer_offset: np.ndarray  # rad, the offset it adds now, per chain (B,)
+    heading_error_max: np.ndarray  # rad, the largest |error| after settle_time, per chain (B,)
 
 
 class PlanarSignals(NamedTuple):
@@ -177,6 +185,34 @@ def _clip(value: float, limit: float) -> float:
     return min(max(value, -limit), limit)
 
 
+@kernel(inline="always")
+def heading_of(x: np.ndarray) -> float:
+    """rad, a chain's heading against the fall line (+x): the direction from its tail to its
+    head (N, 2)."""
+    last = x.shape[0] - 1
+    return math.atan2(x[0, 1] - x[last, 1], x[0, 0] - x[last, 0])
+
+
+@kernel(inline="always")
+def wrapped(angle: float) -> float:
+    """rad, ``angle`` wrapped into (-pi, pi]."""
+    return angle - 2.0 * math.pi * math.floor((angle + math.pi) / (2.0 * math.pi)) \
+        if not -math.pi < angle <= math.pi else angle
+
+
+@kernel(inline="always")
+def steer_offset_into(t: float, x: np.ndarray, wave: BendingWave, b: int) -> float:
+    """rad, the heading controller's offset of chain ``b`` (positions x (N, 2)) at time ``t``:
+    ``clip(gain * (target - heading), +-limit)``; it notes the offset and, after the settle
+    time, the largest heading error."""
+    error = wrapped(wave.steer_target - heading_of(x))
+    if t >= wave.settle_time:
+        wave.heading_error_max[b] = max(wave.heading_error_max[b], abs(error))
+    steer = min(max(wave.steer_gain * error, -wave.steer_limit), wave.steer_limit)
+    wave.steer_offset[b] = steer
+    return steer
+
+
 @kernel
 def planar_control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedule,
                         wave: BendingWave, tracker: Tracker, signals: PlanarSignals,
@@ -199,6 +235,11 @@ def planar_control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedu
     turn_cos, turn_sin = wave.turn[0], wave.turn[1]
     ramp = min(1.0, t / wave.ramp_up)
     for b in range(x.shape[0]):
+        offset, offset_torque = wave.offset, wave.offset_torque
+        if wave.steers:
+            steer = steer_offset_into(t, x[b], wave, b)
+            offset = wave.offset + steer
+            offset_torque = wave.offset_torque + wave.steer_torque * steer
         links = signals.links[b]
         if controlled or read:
             link_frames_into(x[b], v[b], links)
@@ -226,17 +267,17 @@ def planar_control_into(t: float, x: np.ndarray, v: np.ndarray, schedule: Schedu
                 angle, angle_rate = joint_angle(links, i)
                 signals.angle[b, i - 1] = angle
             if wave.gait == MUSCLE_TORQUE:
-                signals.angle_ref[b, i - 1] = wave.offset
+                signals.angle_ref[b, i - 1] = offset
                 signals.bending_torque[b, i - 1] = -(ramp * wave.torque_profile[i - 1] * sin) \
-                    + wave.offset_torque
+                    + offset_torque
                 continue
             if wave.gait == SERPENOID:  # its amplitude ramps up as the muscle torques do
-                reference = ramp * wave.amplitude * sin + wave.offset
+                reference = ramp * wave.amplitude * sin + offset
                 reference_rate = ramp * wave.amplitude * wave.omega * cos
                 if t < wave.ramp_up:
                     reference_rate += wave.amplitude * sin / wave.ramp_up
             else:
-                reference, reference_rate = wave.offset, 0.0
+                reference, reference_rate = offset, 0.0
             signals.angle_ref[b, i - 1] = reference
             error = l0 * (angle - reference)
             if controlled or read:
@@ -341,10 +382,17 @@ def planar_controlled(scenario: Scenario) -> bool:
 
 
 def straight_positions(scenario: Scenario, batch: int = 1) -> np.ndarray:
-    """m, the planar chains at rest and straight along +x, the head at x = 0 (B, N, 2)."""
+    """m, the planar chains at rest and straight, the head at the origin, heading
+    ``worm.heading_deg`` against the fall line (+x; 0 by default) (B, N, 2)."""
     worm = scenario.worm
     x = np.zeros((batch, worm.n, 2))
-    x[:, :, 0] = -worm.rest_length * np.arange(worm.n)
+    behind = -worm.rest_length * np.arange(worm.n)
+    if worm.heading_deg == 0.0:  # exactly along +x, y = +0 (the line worm's positions)
+        x[:, :, 0] = behind
+    else:
+        heading = math.radians(worm.heading_deg)
+        x[:, :, 0] = behind * math.cos(heading)
+        x[:, :, 1] = behind * math.sin(heading)
     return x
 
 
@@ -356,7 +404,9 @@ class PlanarBody:
     own_keys = ("worm.bending_stiffness", "worm.bending_damping", "gait.wave_length",
                 "gait.bending_amplitude", "gait.bending_offset", "gait.torque_coefficients",
                 "gait.torque_scale", "gait.ramp_up_periods", "ground.mu_lateral",
-                "ground.mu_static_lateral", "ground.friction_set")
+                "ground.mu_static_lateral", "ground.friction_set", "worm.heading_deg",
+                "steering.enabled", "steering.heading_deg", "steering.gain",
+                "steering.max_offset", "steering.settle_periods")
     min_points = 3
     lacks = {"ranking": "the ranking weighs the line worm's spike and actuator loads "
                         '(eq. 8-9); it needs worm.body = "line"'}
@@ -427,6 +477,16 @@ class PlanarBody:
         """m, each point's coordinate up the ramp (the plane's x)."""
         return x[..., 0]
 
+    def course_positions(self, scenario: Scenario, x: np.ndarray) -> np.ndarray:
+        """m, each point's coordinate along the course: the steering's target (or the first
+        heading), the uphill coordinate itself straight up the slope."""
+        worm, steering = scenario.worm, scenario.steering
+        course = steering.target_rad(worm) if steering.enabled else math.radians(
+            worm.heading_deg)
+        if course == 0.0:
+            return x[..., 0]
+        return x[..., 0] * math.cos(course) + x[..., 1] * math.sin(course)
+
     def controlled(self, scenario: Scenario) -> bool:
         """:func:`planar_controlled`."""
         return planar_controlled(scenario)
@@ -452,9 +512,11 @@ class PlanarBody:
             axial_force=np.zeros((batch, links)), bending_torque=np.zeros((batch, joints)),
             links=np.zeros((batch, links, 4)))
 
-    def new_bending(self, scenario: Scenario, frequency: float) -> BendingWave:
-        """The gait's bending wave at ``frequency`` (Hz)."""
-        worm, gait = scenario.worm, scenario.gait
+    def new_bending(self, scenario: Scenario, frequency: float, batch: int = 1
+                    ) -> BendingWave:
+        """The gait's bending wave at ``frequency`` (Hz), with the heading controller's state
+        for ``batch`` chains."""
+        worm, gait, steering = scenario.worm, scenario.gait, scenario.steering
         n, code = worm.n, PLANAR_GAIT_CODES[gait.reference]
         arc = arc_coordinates(n)
         profile = np.zeros(n - 2)
@@ -468,7 +530,12 @@ class PlanarBody:
             offset_torque=-worm.bending_stiffness * float(gait.bending_offset),
             turn=np.array([math.cos(2.0 * math.pi / gait.wave_length / (n - 1)),
                            math.sin(2.0 * math.pi / gait.wave_length / (n - 1))]),
-            torque_limit=scenario.transition.actuator_saturation * worm.rest_length)
+            torque_limit=scenario.transition.actuator_saturation * worm.rest_length,
+            steers=bool(steering.enabled), steer_target=steering.target_rad(worm),
+            steer_gain=float(steering.gain), steer_limit=float(steering.max_offset),
+            steer_torque=-worm.bending_stiffness,
+            settle_time=steering.settle_periods / frequency,
+            steer_offset=np.zeros(batch), heading_error_max=np.zeros(batch))
 
     def sample_shapes(self, batch: int, n: int) -> dict[str, tuple[tuple[int, ...], type]]:
         """Each of :data:`PLANAR_SAMPLE_FIELDS`' shape per sample (float64)."""
@@ -527,7 +594,7 @@ class PlanarBody:
     def marks(self, scenario: Scenario, loop: ClosedLoop) -> tuple[int, ...]:
         """The steps of the speed window's ends (:func:`mjworm.core.geometry.speed_window`),
         where the runner keeps the positions for the summary's speeds."""
-        window = speed_window(scenario.duration, float(loop.frequency[0]))
+        window = speed_window(scenario.duration, float(loop.start_frequencies[0]))
         return tuple(round(bound / loop.dt) for bound in window)
 
     def summary(self, scenario: Scenario, loop: ClosedLoop, worm: int, t: float,
@@ -540,7 +607,7 @@ class PlanarBody:
         forward, left = heading_frame(x0)
         com = centre_of_mass(xw) - centre_of_mass(x0)
         marks = self.marks(scenario, loop)
-        window = speed_window(scenario.duration, float(loop.frequency[worm]))
+        window = speed_window(scenario.duration, float(loop.start_frequencies[worm]))
         if all(m in marked for m in marks):
             speeds = speeds_between(*window, centre_of_mass(marked[marks[0]][worm]),
                                     centre_of_mass(marked[marks[1]][worm]), x0)
@@ -554,6 +621,8 @@ class PlanarBody:
             "lateral_distance": float(com @ left),
         }
         summary.update(speeds)
+        summary.update(_course_fields(scenario, loop, worm, x0, xw, window,
+                                      [marked.get(m) for m in marks]))
         summary.update({
             "max_abs_actuator_force": float(np.max(maxima.actuator_force[worm])),
             "max_abs_bending_torque": float(np.max(maxima.bending_torque[worm])),
@@ -562,6 +631,35 @@ class PlanarBody:
             **ground_and_gait_fields(loop, worm, t, maxima),
         })
         return summary
+
+
+def _course_fields(scenario: Scenario, loop: ClosedLoop, worm: int, x0: np.ndarray,
+                   xw: np.ndarray, window: tuple[float, float], at_window: list
+                   ) -> dict[str, Any]:
+    """The summary's heading (deg, against the fall line, at the start and now) and, with the
+    heading controller, its course: the target, the largest heading error after settling,
+    the centre of mass's drift across the course (m, to the left) and its speeds along and
+    across it over the speed window (m/s; NaN when the run ended before the window)."""
+    fields: dict[str, Any] = {"heading_start_deg": math.degrees(heading_of(x0)),
+                              "heading_end_deg": math.degrees(heading_of(xw))}
+    steering = scenario.steering
+    course: dict[str, Any] = dict.fromkeys(("course_deg", "heading_error_max_deg",
+                                            "course_drift", "course_speed",
+                                            "course_drift_speed"))
+    if steering.enabled:
+        target = steering.target_rad(scenario.worm)
+        along = np.array([math.cos(target), math.sin(target)])
+        across = np.array([-along[1], along[0]])
+        course["course_deg"] = math.degrees(target)
+        course["heading_error_max_deg"] = math.degrees(
+            float(loop.bending.heading_error_max[worm]))
+        course["course_drift"] = float((centre_of_mass(xw) - centre_of_mass(x0)) @ across)
+        course["course_speed"] = course["course_drift_speed"] = math.nan
+        if all(x is not None for x in at_window) and window[1] > window[0]:
+            moved = centre_of_mass(at_window[1][worm]) - centre_of_mass(at_window[0][worm])
+            course["course_speed"] = float(moved @ along / (window[1] - window[0]))
+            course["course_drift_speed"] = float(moved @ across / (window[1] - window[0]))
+    return {**fields, **course}
 
 
 def planar_stable_dt(worm: Any) -> tuple[float, float, float]:
