@@ -15,13 +15,9 @@ from mjworm import cli
 from mjworm.sim import results
 from mjworm.sim.results import read_run
 from mjworm.sim.scenario import load
-from mjworm.viz import plots, render, video
-from mjworm.viz.planar_video import (
-    POINT_RGBA,
-    PlanarTrajectoryPose,
-    PlanarTrajectoryRenderer,
-    planar_overlay_text,
-)
+from mjworm.viz import draw, plots, render, video
+from mjworm.viz.scenes import line as line_scene
+from mjworm.viz.scenes.planar import POINT_RGBA, planar_overlay_text
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 DURATION = 2.0  # s
@@ -103,13 +99,13 @@ def test_a_planar_video_has_the_planar_cameras(planar_run, tmp_path, capsys) -> 
 def test_the_line_worm_keeps_its_figures_and_camera() -> None:
     line = load("example1")
     assert plots.figure_names(line) == plots.FIGURES
-    assert video.camera_names(line)[0] == video.SIDE_CAMERA
+    assert video.camera_names(line)[0] == line_scene.SIDE_CAMERA
     assert plots.figure_names(load("elastica_snake")) == plots.PLANAR_FIGURES
 
 
 def test_the_pose_is_the_recorded_chain(planar_run) -> None:
     summary, trajectory, scenario = read_run(planar_run / "run")
-    pose = PlanarTrajectoryPose(scenario, trajectory)
+    pose = video.TrajectoryPose(scenario, trajectory)
     n = scenario.worm.n
     for i in (0, len(trajectory["t"]) // 2, len(trajectory["t"]) - 1):
         pose.pose(float(trajectory["t"][i]))
@@ -118,8 +114,8 @@ def test_the_pose_is_the_recorded_chain(planar_run) -> None:
         np.testing.assert_allclose(shown, trajectory["x"][i], atol=1e-12)
     # the overlay's speed over the last period is the centre of mass's displacement over it
     t = float(trajectory["t"][-1])
-    forward, lateral, span = pose.speeds(t)
-    assert span == pytest.approx(min(pose.period, t))
+    forward, lateral, span = pose.replay.speeds(t)
+    assert span == pytest.approx(min(pose.replay.period, t))
     com = trajectory["x"].mean(axis=1)
     start = int(np.searchsorted(trajectory["t"], t - span - 1e-9))
     assert forward == pytest.approx((com[-1, 0] - com[start, 0]) / span, rel=1e-6)
@@ -146,7 +142,7 @@ def test_a_damaged_planar_trajectory_is_refused(planar_run, tmp_path) -> None:
     with pytest.raises(cli.UsageError, match="x has shape"):
         read_run(tmp_path / "run")
     with pytest.raises(ValueError, match="expected"):
-        PlanarTrajectoryRenderer(scenario, damaged)
+        video.TrajectoryRenderer(scenario, damaged)
 
 
 # --- what orients a reader: framing, fills of the rest-move gait, strain colours, marks ---
@@ -171,27 +167,27 @@ def test_the_top_camera_frames_the_body(planar_run, worm_run) -> None:
     """The chain fills most of the frame's width (the model's camera ``top`` gave it 200 of
     640 px, 0.31) and stays inside it, for the snake (here still bending up: 0.55) and for
     the worm (0.72)."""
-    from mjworm.viz.planar_video import HEAD_RGBA
+    from mjworm.viz.scenes.planar import HEAD_RGBA
 
     snake = render.load_run(planar_run / "run")
     options = video.VideoOptions(width=WIDTH, height=HEIGHT, overlay=False)
     for run, colours, t in ((snake, (POINT_RGBA, HEAD_RGBA), DURATION),
-                            (worm_run, (video.RESTING_RGBA, video.MOVING_RGBA), 3.0)):
-        with PlanarTrajectoryRenderer(run.scenario, run.trajectory, options) as r:
+                            (worm_run, (draw.RESTING_RGBA, draw.MOVING_RGBA), 3.0)):
+        with video.TrajectoryRenderer(run.scenario, run.trajectory, options) as r:
             columns = body_columns(r.frame(t), colours)
         span = (columns.max() - columns.min()) / WIDTH
         assert 0.5 < span and columns.min() > 0 and columns.max() < WIDTH - 1, span
 
 
 def test_projected_points_land_on_the_rendered_points(planar_run) -> None:
-    from mjworm.viz.planar_video import HEAD_RGBA
+    from mjworm.viz.scenes.planar import HEAD_RGBA
 
     snake = render.load_run(planar_run / "run")
     options = video.VideoOptions(width=WIDTH, height=HEIGHT, overlay=False)
-    with PlanarTrajectoryRenderer(snake.scenario, snake.trajectory, options) as r:
+    with video.TrajectoryRenderer(snake.scenario, snake.trajectory, options) as r:
         image = r.frame(1.0)
         x = r.state(1.0)["x"]
-        where = video.project_points(r.renderer.scene, np.column_stack([x, np.zeros(len(x))]),
+        where = draw.project_points(r.renderer.scene, np.column_stack([x, np.zeros(len(x))]),
                                       WIDTH, HEIGHT)
     def chroma(rgb):  # the colour without its brightness (the light brightens the spheres)
         rgb = np.asarray(rgb, dtype=float)[..., :3]
@@ -208,7 +204,7 @@ def test_the_scale_is_the_top_cameras(worm_run) -> None:
     """At height d straight above the plane, a frame H px high shows 2 d tan(fovy/2) m."""
     import math
 
-    with PlanarTrajectoryRenderer(worm_run.scenario, worm_run.trajectory) as r:
+    with video.TrajectoryRenderer(worm_run.scenario, worm_run.trajectory) as r:
         r.frame(1.0)
         x = r.state(1.0)["x"]
         marks = r._marks(np.column_stack([x, np.zeros(len(x))]))
@@ -218,7 +214,7 @@ def test_the_scale_is_the_top_cameras(worm_run) -> None:
         assert marks.uphill == pytest.approx((1.0, 0.0), abs=1e-9)  # x up the slope, right
         assert marks.uphill_text == "uphill"
         labels = {text: np.array([u, v]) for text, u, v in marks.labels}
-        where = video.project_points(r.renderer.scene, np.column_stack([x, np.zeros(len(x))]),
+        where = draw.project_points(r.renderer.scene, np.column_stack([x, np.zeros(len(x))]),
                                       r.options.width, r.options.height)
         for i in range(len(x)):
             assert int(np.argmin(np.linalg.norm(where - labels[str(i)], axis=1))) == i
@@ -226,7 +222,7 @@ def test_the_scale_is_the_top_cameras(worm_run) -> None:
 
 def test_the_snake_on_flat_ground_has_no_uphill(planar_run) -> None:
     snake = render.load_run(planar_run / "run")
-    with PlanarTrajectoryRenderer(snake.scenario, snake.trajectory) as r:
+    with video.TrajectoryRenderer(snake.scenario, snake.trajectory) as r:
         r.frame(1.0)
         x = r.state(1.0)["x"]
         marks = r._marks(np.column_stack([x, np.zeros(len(x))]))
@@ -239,7 +235,7 @@ def test_the_scheduled_rest_is_the_loops_schedule(worm_run) -> None:
     from mjworm.core.bodies.planar import planar_frequency
     from mjworm.core.gait import WaveSchedule
     from mjworm.core.loop import scenario_gait
-    from mjworm.viz.planar_video import planar_scheduled_rest
+    from mjworm.viz.scenes.planar import planar_scheduled_rest
 
     sc = worm_run.scenario
     f = planar_frequency(sc)
@@ -259,15 +255,15 @@ def test_the_rest_move_worm_shows_its_measured_state_and_schedule(worm_run) -> N
     """The planar worm's points are filled by their measured state (along the body: a point
     that does not move is resting, one moving toward the head moving forward) and the point
     the gait has resting has a ring."""
-    from mjworm.viz.planar_video import along_body_velocity, planar_scheduled_rest
+    from mjworm.viz.scenes.planar import along_body_velocity, planar_scheduled_rest
 
     tr = worm_run.trajectory
     k = int(np.searchsorted(tr["t"], 2.0))
     t = float(tr["t"][k])
     along = along_body_velocity(tr["x"][k], tr["v"][k])
-    states = video.measured_state(np.zeros(len(along)), along)
-    assert {video.RESTING, video.MOVING} <= set(states.tolist())
-    with PlanarTrajectoryRenderer(worm_run.scenario, tr) as r:
+    states = draw.measured_state(np.zeros(len(along)), along)
+    assert {draw.RESTING, draw.MOVING} <= set(states.tolist())
+    with video.TrajectoryRenderer(worm_run.scenario, tr) as r:
         image = r.frame(t)
         scene = r.renderer.scene
         geoms = [scene.geoms[g] for g in range(scene.ngeom)]
@@ -275,22 +271,22 @@ def test_the_rest_move_worm_shows_its_measured_state_and_schedule(worm_run) -> N
                  if g.objtype == mujoco.mjtObj.mjOBJ_GEOM}
         for i, state in enumerate(states):
             np.testing.assert_allclose(fills[r.model.geom(f"body_{i}").id],
-                                       video.STATE_RGBA[state], atol=1e-6)
+                                       draw.STATE_RGBA[state], atol=1e-6)
         rings = [np.array(g.pos) for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_UNKNOWN
-                 and np.allclose(g.rgba, video.SCHEDULED_REST_RGBA)]
-        scheduled = planar_scheduled_rest(worm_run.scenario, r.frequency, t)
+                 and np.allclose(g.rgba, draw.SCHEDULED_REST_RGBA)]
+        scheduled = planar_scheduled_rest(worm_run.scenario, r.scene.frequency, t)
         assert len(rings) == scheduled.sum() == worm_run.scenario.gait.a
         point = np.array([*tr["x"][k][np.flatnonzero(scheduled)[0]], 0.0])
         assert np.linalg.norm(rings[0][:2] - point[:2]) < 1e-5  # float32 in the scene
-    assert near(image, video.SCHEDULED_REST_RGBA, 20).sum() > 20  # the ring is on screen
-    assert near(image, video.RESTING_RGBA, 40).sum() > 20
+    assert near(image, draw.SCHEDULED_REST_RGBA, 20).sum() > 20  # the ring is on screen
+    assert near(image, draw.RESTING_RGBA, 40).sum() > 20
 
 
 def test_the_snakes_links_take_the_strain_colours(planar_run) -> None:
     """The muscle torques barely stretch the snake's links (|l/l0 - 1| ~ 1e-4, far below the
     gait's epsilon), so the colours span the run's largest strain: at the sample where it
     occurs that link is fully coloured, and the legend says at which l/l0."""
-    from mjworm.viz.planar_video import largest_strain
+    from mjworm.viz.scenes.planar import largest_strain
 
     snake = render.load_run(planar_run / "run")
     tr, sc = snake.trajectory, snake.scenario
@@ -298,11 +294,11 @@ def test_the_snakes_links_take_the_strain_colours(planar_run) -> None:
     k, j = np.unravel_index(np.argmax(np.abs(strain)), strain.shape)
     assert abs(strain[k, j]) < 1e-2 * sc.gait.epsilon
     assert largest_strain(tr["x"], sc.worm.rest_length) == pytest.approx(abs(strain[k, j]))
-    with PlanarTrajectoryRenderer(sc, tr) as r:
+    with video.TrajectoryRenderer(sc, tr) as r:
         r.frame(float(tr["t"][k]))
-        full = video.STRETCHED_RGBA if strain[k, j] > 0 else video.COMPRESSED_RGBA
+        full = draw.STRETCHED_RGBA if strain[k, j] > 0 else draw.COMPRESSED_RGBA
         np.testing.assert_allclose(r.model.tendon_rgba[r._links[j]], full, atol=1e-6)
-        texts = [text for _, text in r._overlay.LEGEND]
+        texts = [text for _, text in r._overlay.legend_rows]
     assert any(text.startswith("link stretched (full at l/l0 = 1.0") for text in texts)
     assert "number i: point x_i (0 head, 20 tail)" in texts
 
@@ -312,6 +308,6 @@ def test_a_planar_frame_is_a_function_of_its_time(worm_run) -> None:
     pixel, whatever came before (deterministic rendering)."""
     options = video.VideoOptions(width=160, height=96, fps=4, speed=1.0, end=2.0)
     frames = list(render.iter_frames(worm_run.scenario, worm_run.trajectory, options))
-    with PlanarTrajectoryRenderer(worm_run.scenario, worm_run.trajectory, options) as r:
+    with video.TrajectoryRenderer(worm_run.scenario, worm_run.trajectory, options) as r:
         for t, frame in reversed(frames):
             np.testing.assert_array_equal(r.frame(t), frame)

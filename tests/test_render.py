@@ -27,7 +27,8 @@ from mjworm.core.params import GaitParams, IntegrationParams, Scenario, WormPara
 from mjworm.errors import ParameterError
 from mjworm.sim import results
 from mjworm.sim import run as runner
-from mjworm.viz import render, video
+from mjworm.viz import draw, render, video
+from mjworm.viz.scenes import line as line_scene
 
 CLIP = 2.0  # s
 FPS = 30
@@ -72,8 +73,8 @@ def test_clip_frames_are_not_blank(clip_video) -> None:
     scene = frames.copy()
     scene[:, :45, :150] = 0  # the text box (top left, 300 x 90 px at full size)
     scene[:, 125:, 230:] = 0  # the legend (bottom right, from 460 x 250 px)
-    orange = near(scene, video.MOVING_RGBA).sum(axis=(1, 2))
-    green = near(scene, video.RESTING_RGBA).sum(axis=(1, 2))
+    orange = near(scene, draw.MOVING_RGBA).sum(axis=(1, 2))
+    green = near(scene, draw.RESTING_RGBA).sum(axis=(1, 2))
     segments = orange + green
     assert segments.min() > 0.7 * segments.max()  # all ten segments in view in every frame
     assert green.min() > 5  # with a = 1 a segment rests at any time (all, until t ~ 0.15 s)
@@ -118,10 +119,10 @@ def test_link_colour_is_monotone_in_strain(a: float, b: float) -> None:
 
 def test_link_colour_anchors() -> None:
     eps = 0.4
-    np.testing.assert_allclose(video.strain_rgba(1.0, eps), video.NEUTRAL_RGBA)
-    np.testing.assert_allclose(video.strain_rgba(1 + eps, eps), video.STRETCHED_RGBA)
-    np.testing.assert_allclose(video.strain_rgba(1 - eps, eps), video.COMPRESSED_RGBA)
-    np.testing.assert_allclose(video.strain_rgba(3.0, eps), video.STRETCHED_RGBA)
+    np.testing.assert_allclose(video.strain_rgba(1.0, eps), draw.NEUTRAL_RGBA)
+    np.testing.assert_allclose(video.strain_rgba(1 + eps, eps), draw.STRETCHED_RGBA)
+    np.testing.assert_allclose(video.strain_rgba(1 - eps, eps), draw.COMPRESSED_RGBA)
+    np.testing.assert_allclose(video.strain_rgba(3.0, eps), draw.STRETCHED_RGBA)
 
 
 def with_slope_change(result, at: float, slope_deg: float) -> dict:
@@ -169,11 +170,11 @@ def test_segments_coloured_by_state(clip_run) -> None:
         colours = {int(g.objid): np.array(g.rgba) for g in geoms
                    if g.objtype == mujoco.mjtObj.mjOBJ_GEOM}
         for i in range(10):
-            expected = video.RESTING_RGBA if i == rest else video.MOVING_RGBA
+            expected = draw.RESTING_RGBA if i == rest else draw.MOVING_RGBA
             np.testing.assert_allclose(colours[r.model.geom(f"body_{i}").id], expected,
                                        atol=1e-6)
         spikes = [g for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_UNKNOWN
-                  and np.allclose(g.rgba, video.SPIKE_RGBA)]
+                  and np.allclose(g.rgba, line_scene.SPIKE_RGBA)]
         assert len(spikes) == 1
 
 
@@ -188,7 +189,7 @@ def test_model_cameras_render(clip_run, camera: str) -> None:
 
 def test_overlay_text_shows_the_state(clip_run) -> None:
     with video.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
-        text = video.overlay_text(r.state(1.0))
+        text = line_scene.overlay_text(r.state(1.0))
     assert "t =    1.00 s" in text
     assert "slope 30\N{DEGREE SIGN}" in text
     assert "gait a = 1" in text
@@ -383,7 +384,7 @@ def test_scheduled_rest_is_the_gaits_rest_table(clip_run) -> None:
     """The rings' mask, derived from the reference link lengths, runs through the rows of
     the gait's own rest table (Gait.resting) in order, one interval after the other."""
     tr, sc = clip_run.trajectory, clip_run.scenario
-    masks = video.scheduled_rest(tr["link_length_ref"], sc.worm.rest_length)
+    masks = draw.scheduled_rest(tr["link_length_ref"], sc.worm.rest_length)
     assert masks.shape == tr["x"].shape
     assert np.mean(masks.sum(axis=1) == sc.gait.a) > 0.97
     table = scenario_gait(sc).rest_table()
@@ -416,21 +417,21 @@ def test_ring_marks_the_scheduled_rest_and_the_fill_the_measured_state(clip_run)
         fills = {int(g.objid): np.array(g.rgba) for g in geoms
                  if g.objtype == mujoco.mjtObj.mjOBJ_GEOM}
         for i in range(10):
-            expected = video.SLIDING_BACK_RGBA if i == 2 else \
-                video.MOVING_RGBA if i == 5 else video.RESTING_RGBA
+            expected = draw.SLIDING_BACK_RGBA if i == 2 else \
+                draw.MOVING_RGBA if i == 5 else draw.RESTING_RGBA
             np.testing.assert_allclose(fills[r.model.geom(f"body_{i}").id], expected,
                                        atol=1e-6)
         rings = [g for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_UNKNOWN
-                 and np.allclose(g.rgba, video.SCHEDULED_REST_RGBA)]
+                 and np.allclose(g.rgba, draw.SCHEDULED_REST_RGBA)]
         assert len(rings) == 2
         centres = r.data.xpos[[r.model.body(f"segment_{i}").id for i in (2, 3)]]
         for ring in rings:
             assert min(np.linalg.norm(np.array(ring.pos) - c) for c in centres) < 2 * r.radius
-    assert near(image, video.SLIDING_BACK_RGBA, 20).sum() > 20  # purple fill on screen
+    assert near(image, draw.SLIDING_BACK_RGBA, 20).sum() > 20  # purple fill on screen
 
 
 def test_overlay_of_agent_forces_names_no_gait() -> None:
-    text = video.overlay_text({"t": 1.0, "slope_deg": 30.0, "gait_a": 1, "frequency": 0.147,
+    text = line_scene.overlay_text({"t": 1.0, "slope_deg": 30.0, "gait_a": 1, "frequency": 0.147,
                                 "gain": 10.0, "forces_from_agent": True})
     assert "from the agent" in text and "gait a" not in text and "Hz" not in text
 
@@ -444,8 +445,8 @@ def test_a_friction_ground_run_shows_points_sliding_back_inside_their_rings() ->
     sc = load("example3_coulomb", ["duration=30"])
     run = runner.simulate(sc, "ode")
     tr = run.trajectory
-    scheduled = video.scheduled_rest(tr["link_length_ref"], sc.worm.rest_length)
-    slipping = video.sliding_back(tr["v"]) & scheduled
+    scheduled = draw.scheduled_rest(tr["link_length_ref"], sc.worm.rest_length)
+    slipping = draw.sliding_back(tr["v"]) & scheduled
     assert slipping.any(axis=1).mean() > 0.1  # the schedule's resting points slide back
     k = int(np.flatnonzero(slipping.any(axis=1))[0])
     point = int(np.flatnonzero(slipping[k])[0])
@@ -455,9 +456,9 @@ def test_a_friction_ground_run_shows_points_sliding_back_inside_their_rings() ->
         geoms = [scene.geoms[g] for g in range(scene.ngeom)]
         fill = next(np.array(g.rgba) for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_GEOM
                     and g.objid == r.model.geom(f"body_{point}").id)
-        np.testing.assert_allclose(fill, video.SLIDING_BACK_RGBA, atol=1e-6)
+        np.testing.assert_allclose(fill, draw.SLIDING_BACK_RGBA, atol=1e-6)
         rings = [np.array(g.pos) for g in geoms if g.objtype == mujoco.mjtObj.mjOBJ_UNKNOWN
-                 and np.allclose(g.rgba, video.SCHEDULED_REST_RGBA)]
+                 and np.allclose(g.rgba, draw.SCHEDULED_REST_RGBA)]
         assert len(rings) == scheduled[k].sum()
         centre = r.data.xpos[r.model.body(f"segment_{point}").id]
         assert min(np.linalg.norm(ring - centre) for ring in rings) < 2 * r.radius
@@ -465,11 +466,11 @@ def test_a_friction_ground_run_shows_points_sliding_back_inside_their_rings() ->
 
 # --- what orients a reader: point numbers, the head, uphill, the scale, units -------------
 
-STATE_FILLS = (video.MOVING_RGBA, video.RESTING_RGBA, video.SLIDING_BACK_RGBA)
+STATE_FILLS = (draw.MOVING_RGBA, draw.RESTING_RGBA, draw.SLIDING_BACK_RGBA)
 
 
 def closest_fill(pixel: np.ndarray) -> int:
-    """The measured state (video.MOVING, RESTING, SLIDING_BACK) whose fill is nearest."""
+    """The measured state (draw.MOVING, RESTING, SLIDING_BACK) whose fill is nearest."""
     return int(np.argmin([np.linalg.norm(pixel.astype(float) - 255 * np.asarray(c[:3]))
                           for c in STATE_FILLS]))
 
@@ -484,8 +485,8 @@ def test_projected_points_land_on_their_rendered_segments(clip_run, t: float) ->
         image = r.frame(t)
         state = r.state(t)
         centres = r.data.xpos[[r.model.body(f"segment_{i}").id for i in range(10)]]
-        where = video.project_points(r.renderer.scene, centres, 320, 180)
-    states = video.measured_state(state["spike_force"], state["v"])
+        where = draw.project_points(r.renderer.scene, centres, 320, 180)
+    states = draw.measured_state(state["spike_force"], state["v"])
     assert len(set(states.tolist())) == 2  # resting and moving points: the test can tell
     for (u, v), expected in zip(where, states, strict=True):
         assert closest_fill(image[int(v), int(u)]) == expected
@@ -499,10 +500,10 @@ def test_marks_number_the_points_from_the_head_and_point_uphill(clip_run) -> Non
     with video.TrajectoryRenderer(clip_run.scenario, tr, video.VideoOptions()) as r:
         for t in (0.5, 1.5):
             r.frame(t)
-            marks = r._marks()
+            marks = r._marks(r.data.xpos[r._bodies])
             scene = r.renderer.scene
             centres = r.data.xpos[[r.model.body(f"segment_{i}").id for i in range(10)]]
-            where = video.project_points(scene, centres, 640, 360)
+            where = draw.project_points(scene, centres, 640, 360)
             labels = {text: np.array([u, v]) for text, u, v in marks.labels}
             assert set(labels) == {*(str(i) for i in range(10)), "head"}
             for i in range(10):
@@ -521,14 +522,14 @@ def test_flat_ground_has_no_uphill_arrow(clip_run) -> None:
     tr = dict(clip_run.trajectory, slope_deg=np.zeros_like(clip_run.trajectory["slope_deg"]))
     with video.TrajectoryRenderer(sc, tr, video.VideoOptions()) as r:
         r.frame(0.5)
-        marks = r._marks()
+        marks = r._marks(r.data.xpos[r._bodies])
     assert marks.uphill is None and marks.uphill_text == video.FLAT_TEXT
 
 
 @given(st.floats(1e-3, 1e6))
 def test_the_scale_bar_is_1_2_or_5_and_fits(px_per_m: float) -> None:
-    metres, text = video.scale_bar(px_per_m)
-    assert video.SCALE_BAR_PX / 2.5 - 1e-6 <= metres * px_per_m <= video.SCALE_BAR_PX + 1e-6
+    metres, text = draw.scale_bar(px_per_m)
+    assert draw.SCALE_BAR_PX / 2.5 - 1e-6 <= metres * px_per_m <= draw.SCALE_BAR_PX + 1e-6
     mantissa = metres / 10 ** math.floor(math.log10(metres) + 1e-9)
     assert min(abs(mantissa - m) for m in (1, 2, 5)) < 1e-6
     number, unit = text.split()
@@ -536,10 +537,10 @@ def test_the_scale_bar_is_1_2_or_5_and_fits(px_per_m: float) -> None:
 
 
 def test_labelled_points_run_from_head_to_tail() -> None:
-    assert video.labelled_points(10) == list(range(10))
+    assert draw.labelled_points(10) == list(range(10))
     for n in (13, 21, 50):
-        shown = video.labelled_points(n)
-        assert shown[0] == 0 and shown[-1] == n - 1 and len(shown) <= video.MAX_POINT_LABELS + 1
+        shown = draw.labelled_points(n)
+        assert shown[0] == 0 and shown[-1] == n - 1 and len(shown) <= draw.MAX_POINT_LABELS + 1
 
 
 NUMBER = r"-?\d+(?:\.\d+)?"
@@ -559,10 +560,10 @@ def numbers_without_units(text: str) -> list[str]:
 
 
 def test_every_number_of_the_overlay_has_its_unit(clip_run) -> None:
-    from mjworm.viz.planar_video import WIDEST_STATE, planar_overlay_text
+    from mjworm.viz.scenes.planar import WIDEST_STATE, planar_overlay_text
 
     with video.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
-        assert numbers_without_units(video.overlay_text(r.state(1.0))) == []
+        assert numbers_without_units(line_scene.overlay_text(r.state(1.0))) == []
     for gait in ("wave", "muscle_torque"):
         for slope in (30.0, 0.0):
             text = planar_overlay_text(dict(WIDEST_STATE, gait=gait, slope_deg=slope))
@@ -572,7 +573,7 @@ def test_every_number_of_the_overlay_has_its_unit(clip_run) -> None:
 
 def test_the_legend_numbers_the_points_and_gives_the_full_strain_colours(clip_run) -> None:
     with video.TrajectoryRenderer(clip_run.scenario, clip_run.trajectory) as r:
-        texts = [text for _, text in r._overlay.LEGEND]
+        texts = [text for _, text in r._overlay.legend_rows]
     eps = clip_run.scenario.gait.epsilon
     assert f"link compressed (full at l/l0 = {1 - eps:g})" in texts
     assert f"link stretched (full at l/l0 = {1 + eps:g})" in texts

@@ -25,9 +25,11 @@ from PIL import Image
 from mjworm.cli import main as cli_main
 from mjworm.sim import scenario
 from mjworm.sim.run import simulate
-from mjworm.viz import viewer
-from mjworm.viz.planar_video import HEAD_RGBA, POINT_RGBA
-from mjworm.viz.video import MOVING_RGBA, RESTING_RGBA
+from mjworm.viz import draw, viewer
+from mjworm.viz.draw import MOVING_RGBA, RESTING_RGBA
+from mjworm.viz.scenes import line as line_scene
+from mjworm.viz.scenes import planar as planar_scene
+from mjworm.viz.scenes.planar import HEAD_RGBA, POINT_RGBA
 
 sys.path.insert(0, str(Path(__file__).parent))
 from chromium import INSTALL_HINT, Chromium, find_chromium  # noqa: E402
@@ -109,15 +111,16 @@ def test_a_closed_page_keeps_the_run_and_a_new_page_starts_it_again(monkeypatch)
 def test_segment_codes_are_the_video_fill_and_the_gait_ring() -> None:
     v = np.array([0.0, 0.2, -0.2, 0.0])
     spike = np.array([5.0, 0.0, 0.0, 0.0])
-    codes = viewer.segment_codes(spike, v, np.array([True, False, True, False]))
-    assert codes.tolist() == [viewer.RESTING + viewer.SCHEDULED_REST, viewer.MOVING,
-                              viewer.SLIDING_BACK + viewer.SCHEDULED_REST, viewer.RESTING]
+    codes = draw.segment_codes(spike, v, np.array([True, False, True, False]))
+    assert codes.tolist() == [draw.RESTING + draw.SCHEDULED_REST, draw.MOVING,
+                              draw.SLIDING_BACK + draw.SCHEDULED_REST, draw.RESTING]
     session = viewer.LiveSession(_short(), speed=1.0)
     display = viewer.Display(session.scenario)
     session.tick(0.5)
     session.show(display)
-    _, shown = viewer.panel_values(display.data.userdata, session.scenario.worm.n)
-    scheduled = (shown & viewer.SCHEDULED_REST) > 0
+    _, shown = viewer.panel_values(display.data.userdata, session.scenario.worm.n,
+                                   session.fields)
+    scheduled = (shown & draw.SCHEDULED_REST) > 0
     assert scheduled.sum() == session.loop.gait_a[0]  # the gait's a resting points
     np.testing.assert_array_equal(scheduled, session.loop.schedule.moving[0] == 0)
 
@@ -139,7 +142,8 @@ def test_live_slope_turns_the_streamed_ramp() -> None:
         body = f"segment_{i}"
         assert np.allclose(display.data.xpos[display.model.body(body).id],
                            physics.data.xpos[physics.model.body(body).id], atol=1e-12)
-    values, rest = viewer.panel_values(display.data.userdata, session.scenario.worm.n)
+    values, rest = viewer.panel_values(display.data.userdata, session.scenario.worm.n,
+                                      session.fields)
     assert values["slope_deg"] == 50.0 and values["t"] == session.t
     assert rest.shape == (session.scenario.worm.n,)
     session.command("slope", 200.0)  # clipped to the slider's range
@@ -160,7 +164,7 @@ def test_replay_poses_the_recording() -> None:
         assert np.allclose(display.data.qpos[7:], tr["x"][i], atol=1e-12)
         assert _ramp_pitch_deg(display.model, display.data) == pytest.approx(
             float(tr["slope_deg"][i]), abs=1e-9)
-        values, _ = viewer.panel_values(display.data.userdata, sc.worm.n)
+        values, _ = viewer.panel_values(display.data.userdata, sc.worm.n, session.fields)
         assert values["gain"] == pytest.approx(float(tr["gain"][i]))
         assert values["actuator_force_max"] == pytest.approx(
             float(np.max(np.abs(tr["actuator_force"][i]))))
@@ -182,9 +186,9 @@ def test_a_planar_live_session_gives_the_run_of_simulate() -> None:
     frame it is the run's chain, bitwise, and the display shows it where the engine has it."""
     sc = scenario.load("snake_serpenoid", ["duration=1.0"])
     session = viewer.live_session(sc, speed=2.5)
-    assert isinstance(session, viewer.PlanarLiveSession)
+    assert isinstance(session, viewer.LiveSession)
     display = session.new_display()
-    assert isinstance(display, viewer.PlanarDisplay)
+    assert isinstance(display, viewer.Display)
     while not session.finished:
         session.tick(1.0 / 60.0)
     run = simulate(sc, "mujoco")
@@ -193,7 +197,7 @@ def test_a_planar_live_session_gives_the_run_of_simulate() -> None:
     assert session.loop.tracker.gain[0] == run.trajectory["gain"][-1]
     session.show(display)
     np.testing.assert_allclose(_planar_points(display), session.physics.x[0], atol=1e-12)
-    values, _ = viewer.panel_values(display.data.userdata, sc.worm.n, viewer.PLANAR_FIELDS)
+    values, _ = viewer.panel_values(display.data.userdata, sc.worm.n, planar_scene.FIELDS)
     assert values["t"] == session.t and values["gain"] == session.loop.tracker.gain[0]
     text = session.text(values)
     assert "serpenoid" in text and "mm/s forward" in text and "gait a" not in text
@@ -205,7 +209,7 @@ def test_a_planar_replay_poses_the_recording() -> None:
     sc = scenario.load("elastica_snake", ["duration=1.0"])
     run = simulate(sc, "ode")
     session = viewer.replay_session(run, speed=1.0)
-    assert isinstance(session, viewer.PlanarReplaySession)
+    assert isinstance(session, viewer.ReplaySession)
     display = session.new_display()
     tr = run.trajectory
     for i in (0, len(tr["t"]) // 2, len(tr["t"]) - 1):
@@ -213,16 +217,16 @@ def test_a_planar_replay_poses_the_recording() -> None:
         session.show(display)
         np.testing.assert_allclose(_planar_points(display), tr["x"][i], atol=1e-12)
         values, _ = viewer.panel_values(display.data.userdata, sc.worm.n,
-                                        viewer.PLANAR_FIELDS)
+                                        planar_scene.FIELDS)
         assert values["bending_torque_max"] == pytest.approx(
             float(np.max(np.abs(tr["bending_torque"][i]))))
 
 
 def test_panel_text_is_the_video_overlay_and_the_loads() -> None:
-    values = {name: 0.0 for name in viewer.FIELDS}
+    values = {name: 0.0 for name in line_scene.FIELDS}
     values.update(t=12.5, slope_deg=60.0, gait_a=3.0, frequency=0.25, gain=812.0,
                   spike_force_max=81.5, actuator_force_max=70.25)
-    lines = viewer.panel_text(values).split("\n")
+    lines = line_scene.panel_text(values).split("\n")
     assert "12.50 s" in lines[0] and "60" in lines[0]
     assert "a = 3" in lines[1] and "0.250 Hz" in lines[1] and "812 N/m" in lines[1]
     assert "81.5 N" in lines[2] and "70.2 N" in lines[2]

@@ -21,8 +21,9 @@ and its limit lines. The figures, one file each:
 - ``actuator_forces.png``: actuator forces u_j(t), one panel per link, with +-u_max and the
   saturation (Fig. 6c).
 
-A planar run (``worm.body = "planar"``, chosen by the scenario's body) has its own figures
-(:data:`PLANAR_FIGURES`):
+The figures of a run are those its body's scene names (:func:`figure_names`,
+:mod:`mjworm.viz.scenes`), each drawn by the function :func:`drawers` gives for its file. A
+planar run (``worm.body = "planar"``) has these (:data:`PLANAR_FIGURES`):
 
 - ``planar_path.png``: the paths of the centre of mass and of the head in the ramp's plane
   (equal axes), with the body's outline at a few instants;
@@ -57,13 +58,14 @@ from mjworm.core.geometry import centre_of_mass, heading_frame
 from mjworm.core.params import Scenario
 from mjworm.sim.files import atomic_write
 from mjworm.sim.results import read_run
+from mjworm.viz import scenes
+from mjworm.viz.scenes import line, planar
 from mjworm.viz.words import ACROSS_SIGN, on_friction
 
-#: The files :func:`plot_run` writes for the line worm, in order.
-FIGURES = ("gait_frequency.png", "gain_error.png", "positions.png", "velocities.png",
-           "spike_forces.png", "actuator_forces.png")
-#: The files :func:`plot_run` writes for a planar body, in order.
-PLANAR_FIGURES = ("planar_path.png", "planar_curvature.png", "planar_speed.png")
+#: The files :func:`plot_run` writes for the line worm, in order (its scene's).
+FIGURES = line.FIGURES
+#: The files :func:`plot_run` writes for a planar body, in order (its scene's).
+PLANAR_FIGURES = planar.FIGURES
 #: Body outlines drawn on the path figure.
 OUTLINES = 6
 DPI = 120
@@ -81,8 +83,8 @@ MAX_PLOT_SAMPLES = 200_000
 
 
 def figure_names(scenario: Scenario) -> tuple[str, ...]:
-    """The files :func:`plot_arrays` writes for the scenario's body."""
-    return PLANAR_FIGURES if scenario.worm.body == "planar" else FIGURES
+    """The files :func:`plot_arrays` writes for the scenario's body (its scene's)."""
+    return scenes.of(scenario).figures
 
 
 def plot_run(result: Any, out_dir: str | os.PathLike) -> list[Path]:
@@ -130,22 +132,37 @@ def draw_figures(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
     if t.size == 0:
         raise ValueError("the run recorded no samples: nothing to plot (was record=False?)")
     title = f"{summary.get('name', scenario.name)} [{summary.get('backend', '?')}]"
-    if scenario.worm.body == "planar":
-        return _planar_figures(t, trajectory, summary, scenario, title)
-    slope_changes = summary.get("slope_changes", [])
-    drawers = (_gait_frequency, _gain_error, _positions, _velocities, _spike_forces,
-               _actuator_forces)
-    figures = {}
-    for name, draw in zip(FIGURES, drawers, strict=True):
+    draw = drawers()
+    return {name: draw[name](t, trajectory, summary, scenario, title)
+            for name in figure_names(scenario)}
+
+
+def _on_time_axis(draw):
+    """A figure of panels over time (the line worm's), finished: the slope changes marked on
+    every panel, the time axis of the run, a grid."""
+    def drawn(t, trajectory, summary, scenario, title) -> Figure:
         figure, panels = draw(t, trajectory, summary, scenario, title)
         FigureCanvasAgg(figure)
         for axes in panels:
-            _mark_slope_changes(axes, slope_changes, named=axes is panels[-1])
+            _mark_slope_changes(axes, summary.get("slope_changes", []),
+                                named=axes is panels[-1])
             axes.set_xlim(t[0], t[-1])
             axes.grid(True, alpha=0.3)
         panels[-1].set_xlabel("time t [s]")
-        figures[name] = figure
-    return figures
+        return figure
+    return drawn
+
+
+def _one_panel(draw):
+    """A figure of one panel (the planar chain's), titled by what ``draw`` returns."""
+    def drawn(t, trajectory, summary, scenario, title) -> Figure:
+        figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
+        axes = figure.add_subplot()
+        heading = draw(figure, axes, t, trajectory, summary, scenario)
+        figure.suptitle(f"{title}: {heading}", fontsize=10)
+        FigureCanvasAgg(figure)
+        return figure
+    return drawn
 
 
 def _single(title: str, heading: str) -> tuple[Figure, Axes]:
@@ -457,21 +474,6 @@ def _actuator_forces(t, trajectory, summary, scenario, title: str
 
 # --- the planar body -------------------------------------------------------------------------
 
-def _planar_figures(t: np.ndarray, trajectory: dict[str, np.ndarray], summary: dict[str, Any],
-                    scenario: Scenario, title: str) -> dict[str, Figure]:
-    """:data:`PLANAR_FIGURES`, drawn: file name to Figure."""
-    drawers = (_planar_path, _planar_curvature, _planar_speed)
-    figures = {}
-    for name, draw in zip(PLANAR_FIGURES, drawers, strict=True):
-        figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
-        axes = figure.add_subplot()
-        heading = draw(figure, axes, t, trajectory, summary, scenario)
-        figure.suptitle(f"{title}: {heading}", fontsize=10)
-        FigureCanvasAgg(figure)
-        figures[name] = figure
-    return figures
-
-
 def outline_times(t: np.ndarray, count: int = OUTLINES) -> np.ndarray:
     """Sample indices of ``count`` instants spread evenly over the run, first and last."""
     return np.unique(np.searchsorted(t, np.linspace(t[0], t[-1], count)).clip(0, len(t) - 1))
@@ -583,3 +585,13 @@ def _planar_speed(figure: Figure, axes: Axes, t, trajectory, summary, scenario) 
     forward = speed if speed is not None else math.nan
     return (f"speed of the centre of mass, {forward:.4f} m/s forward, {lateral:.4f} m/s "
             f"across\n({ACROSS_SIGN})")
+
+
+
+def drawers() -> dict:
+    """The function that draws each figure file (:func:`figure_names`), by its name."""
+    return {**dict(zip(FIGURES, map(_on_time_axis, (_gait_frequency, _gain_error, _positions,
+                                                    _velocities, _spike_forces,
+                                                    _actuator_forces)), strict=True)),
+            **dict(zip(PLANAR_FIGURES, map(_one_panel, (_planar_path, _planar_curvature,
+                                                        _planar_speed)), strict=True))}

@@ -1,9 +1,6 @@
-"""Videos and stills of a run, for every body: the body's renderer (the line worm's
-:class:`~mjworm.viz.video.TrajectoryRenderer` or the planar chain's
-:class:`~mjworm.viz.planar_video.PlanarTrajectoryRenderer`), its frames, a video file, a PNG
-still, and a run folder read back for them.
-
-It sits above both renderers, so that neither imports the other's module.
+"""Videos and stills of a run, for every body: the frames of the one renderer
+(:class:`~mjworm.viz.video.TrajectoryRenderer`, which asks the body's scene what to draw), a
+video file, a PNG still, and a run folder read back for them.
 """
 
 from __future__ import annotations
@@ -21,16 +18,13 @@ from mjworm.core.params import Scenario
 from mjworm.errors import ParameterError
 from mjworm.sim.progress import frames_bar
 from mjworm.sim.results import RunResult, read_run
-from mjworm.viz.planar_video import PlanarTrajectoryRenderer
 from mjworm.viz.video import (
-    FrameRenderer,
     TrajectoryRenderer,
     VideoOptions,
     VideoStats,
     auto_speed,
     frame_count,
     frame_times,
-    is_planar,
     use_bundled_ffmpeg,
 )
 
@@ -47,17 +41,6 @@ def _time_window(trajectory: Mapping[str, np.ndarray], options: VideoOptions
     return first, last, speed
 
 
-def trajectory_renderer(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
-                        options: VideoOptions | None = None, *, label: str = ""
-                        ) -> FrameRenderer:
-    """The renderer of the scenario's body: a
-    :class:`~mjworm.viz.video.TrajectoryRenderer` for the line worm, a
-    :class:`~mjworm.viz.planar_video.PlanarTrajectoryRenderer` for the planar chain."""
-    if is_planar(scenario):
-        return PlanarTrajectoryRenderer(scenario, trajectory, options, label=label)
-    return TrajectoryRenderer(scenario, trajectory, options, label=label)
-
-
 def iter_frames(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
                 options: VideoOptions | None = None, *, label: str = "",
                 progress: Callable[[float], None] | None = None
@@ -66,7 +49,7 @@ def iter_frames(scenario: Scenario, trajectory: Mapping[str, np.ndarray],
     options = options or VideoOptions()
     first, last, speed = _time_window(trajectory, options)
     options = replace(options, speed=speed)
-    with trajectory_renderer(scenario, trajectory, options, label=label) as renderer:
+    with TrajectoryRenderer(scenario, trajectory, options, label=label) as renderer:
         for t in frame_times(first, last, options.fps, speed):
             yield float(t), renderer.frame(float(t))
             if progress is not None:
@@ -130,7 +113,7 @@ def save_frame(scenario: Scenario, trajectory: Mapping[str, np.ndarray], t: floa
                path: str | Path, options: VideoOptions | None = None, *,
                label: str = "") -> Path:
     """Save the frame at simulated time t as a PNG; returns its path."""
-    with trajectory_renderer(scenario, trajectory, options, label=label) as renderer:
+    with TrajectoryRenderer(scenario, trajectory, options, label=label) as renderer:
         image = renderer.frame(float(t))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -6,31 +6,29 @@ time times a speed, and streams it to the browser page of MuJoCo Studio's web vi
 (WebAssembly, WebGL) draws the scene from the model and the state it receives over one HTTP
 port. ``mjworm view RUN_DIR`` replays a finished run from its ``trajectory.npz``.
 
-The pieces:
+The pieces, one for every body (what differs by body comes from its scene,
+:mod:`mjworm.viz.scenes`):
 
-- :class:`LiveSession` owns a :class:`~mjworm.core.loop.ClosedLoop` and a
-  :class:`~mjworm.engines.mujoco.physics.MujocoPhysics` built as ``mjworm.sim.run`` builds
-  them, and advances them with :meth:`~mjworm.core.loop.ClosedLoop.advance` in stretches of
-  one display frame (the one step pipeline; no stepping of its own). A live slope change goes
-  through :meth:`~mjworm.core.loop.ClosedLoop.set_slope_deg` and turns the ramp. The run's
-  divergence guard (:class:`~mjworm.sim.run.DivergenceGuard`) checks it every ``record_dt``.
+- :class:`LiveSession` owns a :class:`~mjworm.core.loop.ClosedLoop` and the MuJoCo engine of
+  the scenario's body, built as ``mjworm.sim.run`` builds them
+  (:func:`~mjworm.sim.run.make_physics`), and advances them with
+  :meth:`~mjworm.core.loop.ClosedLoop.advance` in stretches of one display frame (the one
+  step pipeline; no stepping of its own). A live slope change (where the scene allows it:
+  the line worm) goes through :meth:`~mjworm.core.loop.ClosedLoop.set_slope_deg` and turns
+  the ramp. The run's divergence guard (:class:`~mjworm.sim.run.DivergenceGuard`) checks it
+  every ``record_dt``. The scene's readout keeps the panel's numbers (the loads; a planar
+  chain's speeds over a period).
 - :class:`ReplaySession` poses the model from a recorded trajectory with
   :class:`~mjworm.viz.video.TrajectoryPose`, the posing of the video.
-- :class:`Display` is what is streamed: the worm model of the scenario with a free joint on
-  the ramp (so the ramp's pose is part of the streamed state and a slope change turns the ramp
-  in the browser too) and ``userdata`` carrying the overlay's numbers (:data:`FIELDS`).
-- :class:`WormPanel` (a Studio viewer plugin) draws the overlay (the video's
-  :func:`~mjworm.viz.video.overlay_text` and the loads) in an ImGui panel with pause, resume,
-  restart, the speed, and a slope slider (live) or a time slider (replay); it colours the
-  segments as the video does (green resting on the spike, orange moving) and makes the camera
-  follow the worm. Its buttons reach the session as :class:`ViewerCommand` events.
-
-A planar scenario (``worm.body = "planar"``) runs as :class:`PlanarLiveSession`: the closed
-loop (:class:`~mjworm.core.loop.ClosedLoop`) on the planar MuJoCo engine
-(:func:`~mjworm.sim.run.make_physics`), streamed as :class:`PlanarDisplay` (the
-planar model, whose joint coordinates are copied from the engine's ``mjData``) and watched
-from above, as the planar video's camera ``top`` does; a planar run folder replays as
-:class:`PlanarReplaySession`. :func:`live_session` and :func:`replay_session` choose by body.
+- :class:`Display` is what is streamed: the scene's display model (the line worm's with a
+  free joint on the ramp, so that a slope change turns the ramp in the browser too; the
+  planar chain's model) and ``userdata`` carrying the overlay's numbers (the scene's
+  ``fields``) and each point's state code (:func:`~mjworm.viz.draw.segment_codes`).
+- :class:`WormPanel` (a Studio viewer plugin) draws the overlay (the scene's panel text: the
+  video's overlay lines and the loads) in an ImGui panel with pause, resume, restart, the
+  speed, and a slope slider (live, line worm) or a time slider (replay); it colours the
+  points as the video does and makes the camera follow the body (the scene's: from the side,
+  or from above). Its buttons reach the session as :class:`ViewerCommand` events.
 
 Safety: the viewer has no authentication. It listens on 127.0.0.1 unless another host is
 given (:func:`serve_web`), and then prints a warning.
@@ -55,43 +53,15 @@ from mujoco.studio import launch_web, messages, plugin, viewer_handle, viewer_pr
 from mujoco.studio.dear_imgui import dear_imgui as imgui
 from mujoco.studio.web import web_server
 
-from mjworm.core.bodies.planar import planar_controlled, planar_frequency
-from mjworm.core.geometry import centre_of_mass, heading_frame
 from mjworm.core.loop import ClosedLoop
 from mjworm.core.params import Scenario
-from mjworm.engines.mujoco import model as mjcf
-from mjworm.engines.mujoco.planar import planar_scene_spec
 from mjworm.errors import SimulationDiverged, UsageError
 from mjworm.sim.results import RunResult
 from mjworm.sim.run import DivergenceGuard, _DeferredSignals, make_physics
-from mjworm.viz import video
+from mjworm.viz import scenes
+from mjworm.viz.draw import LINK_WIDTH, SCHEDULED_REST, SCHEDULED_REST_RGBA, strain_rgba
 from mjworm.viz.hosts import check_host_text
-from mjworm.viz.planar_video import (
-    HEAD_RGBA,
-    POINT_RGBA,
-    PlanarTrajectoryPose,
-    planar_overlay_text,
-)
-from mjworm.viz.video import (  # MOVING, RESTING, SLIDING_BACK: also the viewer's state codes
-    MOVING,  # noqa: F401
-    RESTING,  # noqa: F401
-    SCHEDULED_REST_RGBA,
-    SLIDING_BACK,  # noqa: F401
-    STATE_RGBA,
-    TrajectoryPose,
-    measured_state,
-    overlay_text,
-)
-
-#: The numbers the session puts into the display's ``userdata`` (then the segments' state
-#: codes, one per segment: :func:`segment_codes`), in this order.
-FIELDS = ("t", "slope_deg", "gait_a", "frequency", "gain", "spike_force_max",
-          "actuator_force_max", "paused", "speed", "t_end", "finished")
-_INDEX = {name: i for i, name in enumerate(FIELDS)}
-#: The numbers a planar session puts into its display's ``userdata``, in this order.
-PLANAR_FIELDS = ("t", "slope_deg", "frequency", "gain", "forward_speed", "lateral_speed",
-                 "speed_time", "axial_force_max", "bending_torque_max", "paused", "speed",
-                 "t_end", "finished")
+from mjworm.viz.video import TrajectoryPose
 
 DEFAULT_HOST = "127.0.0.1"
 #: The first port tried; without ``--port`` the next free one up to 8099 is taken.
@@ -109,20 +79,6 @@ HEARTBEAT = 0.25  # s of wall time between the panel's "alive" commands
 RING_RADIUS = 1.6  # radius of the scheduled-rest ring round a segment, in segment radii
 RING_WIDTH = 0.12  # the ring's thickness, in segment radii
 RING_PIECES = 16  # capsules that make the ring (in the plane of the ramp's side view)
-
-#: A segment's state code: the measured state (the video's MOVING, RESTING or SLIDING_BACK,
-#: what the fill shows) plus SCHEDULED_REST where the gait has the point resting (the ring).
-SCHEDULED_REST = 4
-
-
-def segment_codes(spike_force: np.ndarray, v: np.ndarray,
-                  scheduled: np.ndarray | None) -> np.ndarray:
-    """Each segment's state code (N,): resting, moving or sliding back as the video's fill,
-    plus :data:`SCHEDULED_REST` where the gait has it resting (the video's ring)."""
-    codes = measured_state(spike_force, v).astype(float)
-    if scheduled is not None:
-        codes += SCHEDULED_REST * np.asarray(scheduled, dtype=bool)
-    return codes
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,112 +98,60 @@ class StatusEvent(messages.Event):
 
 
 def display_model(scenario: Scenario) -> mujoco.MjModel:
-    """The scenario's worm model for display: a free joint on the ramp, overlay userdata."""
-    spec = mjcf.build_spec(scenario)
+    """The model of the scenario's body for display (its scene's), with the ``userdata``
+    of the overlay's numbers (the scene's :attr:`~mjworm.viz.scenes.Scene.fields`) and one
+    state code a point."""
+    scene = scenes.of(scenario)
+    spec = scene.display_spec()
     spec.modelname += "_view"
-    ramp = spec.body("ramp")
-    ramp.add_freejoint(name="ramp_pose")
-    ramp.explicitinertial = True  # a free body needs mass; this one is never stepped
-    ramp.mass = 1e-9
-    ramp.inertia = [1e-9, 1e-9, 1e-9]
-    ramp.ipos = [0.0, 0.0, 0.0]
-    spec.nuserdata = len(FIELDS) + scenario.worm.n
+    spec.nuserdata = len(scene.fields) + scenario.worm.n
     return spec.compile()
 
 
 class Display:
-    """The streamed model and data: :meth:`show` copies an engine's pose and the overlay."""
+    """The streamed model and data: :meth:`show` copies a pose and the overlay."""
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
+        self.fields = scenes.of(scenario).fields
         self.model = display_model(scenario)
         self.data = mujoco.MjData(self.model)
         self.n = scenario.worm.n
         mujoco.mj_forward(self.model, self.data)
 
-    def show(self, source: mujoco.MjModel, x: np.ndarray, values: Mapping[str, float],
-             codes: np.ndarray) -> None:
-        """Pose the ramp as in ``source`` and the segments at ``x`` (N,); store the overlay
-        and the segments' state codes (:func:`segment_codes`)."""
-        d, ramp = self.data, source.body("ramp").id
-        d.qpos[0:3] = source.body_pos[ramp]
-        d.qpos[3:7] = source.body_quat[ramp]
-        d.qpos[7:7 + self.n] = x
-        d.qvel[:] = 0.0
-        d.time = float(values["t"])
-        d.userdata[:len(FIELDS)] = [float(values[name]) for name in FIELDS]
-        d.userdata[len(FIELDS):] = np.asarray(codes, dtype=float)
-        mujoco.mj_forward(self.model, d)
-
-
-def panel_values(userdata: np.ndarray, n: int, fields: tuple[str, ...] = FIELDS
-                 ) -> tuple[dict[str, float], np.ndarray]:
-    """The overlay numbers (``fields``: :data:`FIELDS`, or a planar display's
-    :data:`PLANAR_FIELDS`) and the segments' state codes (N,) back from a display's
-    ``userdata``."""
-    values = {name: float(userdata[i]) for i, name in enumerate(fields)}
-    return values, np.rint(userdata[len(fields):len(fields) + n]).astype(int)
-
-
-def loads_text(values: Mapping[str, float]) -> str:
-    """The loads line: the largest spike force and actuator force |u| right now."""
-    return (f"F_Z max = {values['spike_force_max']:.1f} N   "
-            f"|u| max = {values['actuator_force_max']:.1f} N")
-
-
-def panel_text(values: Mapping[str, float]) -> str:
-    """The panel's numbers: the video's overlay lines (:func:`overlay_text`) and the loads."""
-    state = dict(values, gait_a=int(round(values["gait_a"])))
-    return f"{overlay_text(state)}\n{loads_text(values)}"
-
-
-def planar_panel_text(values: Mapping[str, float], scenario: Scenario) -> str:
-    """A planar panel's numbers: the planar video's overlay lines
-    (:func:`~mjworm.viz.planar_video.planar_overlay_text`) and the actuators' loads."""
-    state = dict(values, gait=scenario.gait.reference, controlled=planar_controlled(scenario))
-    return (f"{planar_overlay_text(state)}\n|u| max = {values['axial_force_max']:.3g} N   "
-            f"|tau| max = {values['bending_torque_max']:.3g} N m")
-
-
-def planar_display_model(scenario: Scenario) -> mujoco.MjModel:
-    """The planar model of one chain for display, with the overlay's ``userdata``."""
-    spec = planar_scene_spec(scenario)
-    spec.modelname += "_view"
-    spec.nuserdata = len(PLANAR_FIELDS) + scenario.worm.n
-    return spec.compile()
-
-
-class PlanarDisplay:
-    """The streamed planar model and data: :meth:`show` copies the chain's joint coordinates
-    (the engine's ``qpos``, or those of recorded positions) and the overlay's numbers."""
-
-    def __init__(self, scenario: Scenario) -> None:
-        self.scenario = scenario
-        self.model = planar_display_model(scenario)
-        self.data = mujoco.MjData(self.model)
-        self.n = scenario.worm.n
-        mujoco.mj_forward(self.model, self.data)
-
-    def show(self, qpos: np.ndarray, values: Mapping[str, float]) -> None:
-        """Pose the chain at joint coordinates ``qpos`` (2N,); store the overlay numbers."""
-        d = self.data
+    def show(self, qpos: np.ndarray, values: Mapping[str, float], codes: np.ndarray) -> None:
+        """Pose the display at joint coordinates ``qpos`` (the scene's
+        :meth:`~mjworm.viz.scenes.Scene.display_qpos`); store the overlay numbers and the
+        points' state codes (:func:`~mjworm.viz.draw.segment_codes`)."""
+        d, fields = self.data, self.fields
         d.qpos[:] = qpos
         d.qvel[:] = 0.0
         d.time = float(values["t"])
-        d.userdata[:len(PLANAR_FIELDS)] = [float(values[name]) for name in PLANAR_FIELDS]
+        d.userdata[:len(fields)] = [float(values[name]) for name in fields]
+        d.userdata[len(fields):] = np.asarray(codes, dtype=float)
         mujoco.mj_forward(self.model, d)
+
+
+def panel_values(userdata: np.ndarray, n: int, fields: tuple[str, ...]
+                 ) -> tuple[dict[str, float], np.ndarray]:
+    """The overlay numbers (``fields``: the scene's) and the points' state codes (N,) back
+    from a display's ``userdata``."""
+    values = {name: float(userdata[i]) for i, name in enumerate(fields)}
+    return values, np.rint(userdata[len(fields):len(fields) + n]).astype(int)
 
 
 class Session:
     """What the viewers drive: a time that runs at ``speed`` unless paused, and commands."""
 
     kind = ""
-    planar = False  # a planar chain (PlanarDisplay, PLANAR_FIELDS), else the line worm
-    fields = FIELDS  # the numbers of values(), as the display's userdata holds them
     scenario: Scenario
     t_end: float
 
-    def __init__(self, speed: float) -> None:
+    def __init__(self, scenario: Scenario, speed: float) -> None:
+        self.scenario = scenario
+        #: What differs by body (:mod:`mjworm.viz.scenes`).
+        self.scene = scenes.of(scenario)
+        self.fields = self.scene.fields  # the numbers of values(), as the display holds them
         self.speed = float(speed)
         self.paused = False
         self.finished = False
@@ -314,7 +218,12 @@ class Session:
         """Jump to time ``t`` (replay only)."""
 
     def values(self) -> dict[str, float]:
-        """The overlay numbers (:data:`FIELDS`)."""
+        """The overlay numbers (the scene's :attr:`~mjworm.viz.scenes.Scene.fields`)."""
+        return {"t": self.t, **self.body_values(), "paused": float(self.paused),
+                "speed": self.speed, "t_end": self.t_end, "finished": float(self.finished)}
+
+    def body_values(self) -> dict[str, float]:
+        """The body's part of :meth:`values`."""
         raise NotImplementedError
 
     def show(self, display: Display) -> None:
@@ -325,51 +234,50 @@ class Session:
         """deg, the range of the slope slider."""
         return 1.0, 85.0
 
-    def new_display(self) -> Display | PlanarDisplay:
-        """The display this session poses: the line worm's, or the planar chain's."""
-        return PlanarDisplay(self.scenario) if self.planar else Display(self.scenario)
+    def new_display(self) -> Display:
+        """The display this session poses."""
+        return Display(self.scenario)
 
     def text(self, values: Mapping[str, float]) -> str:
-        """The panel's numbers for ``values``."""
-        if self.planar:
-            return planar_panel_text(values, self.scenario)
-        return panel_text(values)
+        """The panel's numbers for ``values`` (the scene's)."""
+        return self.scene.panel_text(values)
 
 
-class _LiveClock(Session):
-    """What a live session of a scenario keeps of its time: the step, dt, the number of
-    steps and the end, and the status it ends with."""
+class LiveSession(Session):
+    """The scenario's closed loop on the MuJoCo engine of its body, advanced by the display's
+    clock in stretches of one display frame (the steps of ``mjworm.sim.run.simulate``)."""
 
     kind = "live"
 
     def __init__(self, scenario: Scenario, speed: float = 1.0) -> None:
-        super().__init__(speed)
-        self.scenario = scenario
+        super().__init__(scenario, speed)
         self.dt = scenario.integration.dt
         self.steps = int(math.ceil(scenario.duration / self.dt - 1e-9))
         self.t_end = self.steps * self.dt
         self.check_every = scenario.integration.record_every
+        self.restart()
 
     @property
     def t(self) -> float:
         return self.step * self.dt
 
-    def start_loop(self) -> None:
+    def restart(self) -> None:
         """A fresh loop, engine and guard at t = 0, as ``mjworm.sim.run.simulate`` builds
-        them (the MuJoCo engine of the scenario's body)."""
+        them (the MuJoCo engine of the scenario's body), and the scene's readout of them."""
         self.loop = ClosedLoop(self.scenario)
         self.physics = make_physics(self.scenario, "mujoco", self.loop.initial_positions())
         self.guard = DivergenceGuard(self.scenario)
         self.maxima = self.loop.new_maxima()
+        self.readout = self.scene.live_readout(self.loop, self.physics)
         self.step = 0
         self.paused = self.finished = False
         self.status = ""
 
-    def run_loop_to(self, t: float) -> bool:
+    def advance_to(self, t: float) -> None:
         """Run the closed loop up to time ``t`` (at most to the scenario's duration), the
-        guard checking every ``record_dt``; False if it diverged (then the status says so).
-        The maxima cover the steps of this call."""
-        stop = self.stop_step(t)
+        guard checking every ``record_dt``; a divergence stops it (the status says so). The
+        maxima cover the steps of this call."""
+        stop = min(self.steps, int(math.floor(t / self.dt + 1e-9)))
         loop, physics = self.loop, self.physics
         self.maxima = loop.new_maxima()
         try:
@@ -380,49 +288,20 @@ class _LiveClock(Session):
                     if self.step % self.check_every == 0 or self.step == stop:
                         self.guard.check(self.t, physics, loop)
         except SimulationDiverged as exc:
-            self.diverged(exc)
-            return False
-        return True
-
-    def stop_step(self, t: float) -> int:
-        """The step to advance to for the display's time ``t`` (at most the last one)."""
-        return min(self.steps, int(math.floor(t / self.dt + 1e-9)))
-
-    def diverged(self, exc: SimulationDiverged) -> None:
-        """Stop, with the divergence as the status."""
-        self.paused = self.finished = True
-        self.status = f"diverged: {exc}"
-
-    def end_if_done(self) -> None:
-        """At the scenario's duration: finished, with the status that says so."""
+            self.paused = self.finished = True
+            self.status = f"diverged: {exc}"
+            return
+        self.readout.update(self.t, self.maxima, physics)
         if self.step >= self.steps:
             self.finished = True
             self.status = (f"the run has ended at t = {self.t:g} s (its duration): "
                            "press Restart (or Resume) to run it again")
 
-
-class LiveSession(_LiveClock):
-    """The scenario's closed loop on the MuJoCo engine, advanced by the display's clock."""
-
-    def __init__(self, scenario: Scenario, speed: float = 1.0) -> None:
-        super().__init__(scenario, speed)
-        self.restart()
-
-    def restart(self) -> None:
-        """A fresh loop and engine at t = 0 (:meth:`start_loop`)."""
-        self.start_loop()
-        self._loads = (0.0, 0.0)
-
-    def advance_to(self, t: float) -> None:
-        """Run the closed loop up to time ``t`` (at most to the scenario's duration)."""
-        if not self.run_loop_to(t):
-            return
-        self._loads = (float(np.max(self.maxima.spike_force, initial=0.0)),
-                       float(np.max(self.maxima.actuator_force, initial=0.0)))
-        self.end_if_done()
-
     def set_slope(self, slope_deg: float) -> None:
-        """Put the worm on ``slope_deg`` now: the loop's slope and the engine's ramp."""
+        """Put the worm on ``slope_deg`` now: the loop's slope and the engine's ramp (where
+        the body's scene lets the slope change)."""
+        if not self.scene.live_slope:
+            return
         lo, hi = self.slope_range()
         slope = min(max(float(slope_deg), lo), hi)
         if self.loop.set_slope_deg(0, slope, self.t, self.physics.x):
@@ -432,30 +311,23 @@ class LiveSession(_LiveClock):
         # f_max (eq. 12) needs an uphill slope: with the gait transition stay above 0.
         return (1.0, 85.0) if self.loop.transitions is not None else (-45.0, 85.0)
 
-    def values(self) -> dict[str, float]:
-        loop = self.loop
-        return {"t": self.t, "slope_deg": float(loop.slope_deg[0]),
-                "gait_a": float(loop.gait_a[0]), "frequency": float(loop.frequency[0]),
-                "gain": float(loop.gain[0]), "spike_force_max": self._loads[0],
-                "actuator_force_max": self._loads[1], "paused": float(self.paused),
-                "speed": self.speed, "t_end": self.t_end, "finished": float(self.finished)}
+    def body_values(self) -> dict[str, float]:
+        return self.readout.values()
 
     def show(self, display: Display) -> None:
-        physics, loop = self.physics, self.loop
-        scheduled = (loop.schedule.moving[0] == 0) \
-            if self.scenario.gait.reference == "wave" else None
-        display.show(physics.model, physics.x[0], self.values(),
-                     segment_codes(physics.spike_force[0], physics.v[0], scheduled))
+        physics = self.physics
+        display.show(self.scene.display_qpos(physics.model, physics.data, physics.x[0]),
+                     self.values(), self.scene.live_codes(self.loop, physics))
 
 
 class ReplaySession(Session):
-    """A finished run replayed from its trajectory, posed as the video poses it."""
+    """A finished run replayed from its trajectory, posed as the video poses it
+    (:class:`~mjworm.viz.video.TrajectoryPose`)."""
 
     kind = "replay"
 
     def __init__(self, result: RunResult, speed: float = 1.0) -> None:
-        super().__init__(speed)
-        self.scenario = result.scenario
+        super().__init__(result.scenario, speed)
         self.result = result
         self.pose = TrajectoryPose(result.scenario, result.trajectory)
         self.t_start = float(self.pose.t[0])
@@ -480,149 +352,23 @@ class ReplaySession(Session):
         if math.isfinite(t):
             self.advance_to(t)
 
-    def values(self) -> dict[str, float]:
-        state = self.pose.state(self._t)
-        tr, i = self.pose.trajectory, int(state["index"])
-        u = tr.get("actuator_force")
-        return {"t": self._t, "slope_deg": state["slope_deg"], "gait_a": state["gait_a"],
-                "frequency": state["frequency"], "gain": state["gain"],
-                "spike_force_max": float(np.max(state["spike_force"])),
-                "actuator_force_max": float(np.max(np.abs(u[i]))) if u is not None else 0.0,
-                "paused": float(self.paused), "speed": self.speed, "t_end": self.t_end,
-                "finished": float(self.finished)}
+    def body_values(self) -> dict[str, float]:
+        return self.scene.replay_values(self.pose.state(self._t), self.pose.trajectory)
 
     def show(self, display: Display) -> None:
-        state = self.pose.pose(self._t)
-        display.show(self.pose.model, self.pose.physics.x[0], self.values(),
-                     segment_codes(state["spike_force"], state["v"], state["scheduled_rest"]))
+        pose, state = self.pose, self.pose.pose(self._t)
+        display.show(self.scene.display_qpos(pose.model, pose.data, state["x"]),
+                     self.values(), self.scene.codes(state))
 
 
-class PlanarLiveSession(_LiveClock):
-    """A planar scenario's loop (:class:`~mjworm.core.loop.ClosedLoop`) on the planar
-    MuJoCo engine, advanced by the display's clock as :class:`LiveSession` advances the line
-    worm's (the steps of ``mjworm.sim.run.simulate``, in other stretches)."""
-
-    planar = True
-    fields = PLANAR_FIELDS
-
-    def __init__(self, scenario: Scenario, speed: float = 1.0) -> None:
-        super().__init__(scenario, speed)
-        self.period = 1.0 / planar_frequency(scenario)
-        self.restart()
-
-    def restart(self) -> None:
-        """A fresh loop and engine at t = 0 (:meth:`start_loop`)."""
-        self.start_loop()
-        x0 = self.loop.initial_positions()[0]
-        forward, left = heading_frame(x0)
-        self._frame = np.stack([forward, left], axis=1)
-        self._history = [(0.0, centre_of_mass(x0) @ self._frame)]
-
-    def advance_to(self, t: float) -> None:
-        """Run the closed loop up to time ``t`` (at most to the scenario's duration)."""
-        if not self.run_loop_to(t):
-            return
-        history = self._history
-        history.append((self.t, centre_of_mass(self.physics.x[0]) @ self._frame))
-        while len(history) > 2 and history[1][0] <= self.t - self.period:
-            history.pop(0)  # keep one entry at or before a period ago
-        self.end_if_done()
-
-    def speeds(self) -> tuple[float, float, float]:
-        """m/s, the centre of mass's mean speed forward and across since the display frame
-        about one period ago (or since t = 0), and that span (s)."""
-        (then, start), (now, end) = self._history[0], self._history[-1]
-        if now <= then:
-            return 0.0, 0.0, 0.0
-        velocity = (end - start) / (now - then)
-        return float(velocity[0]), float(velocity[1]), now - then
-
-    def values(self) -> dict[str, float]:
-        loop = self.loop
-        forward, lateral, span = self.speeds()
-        return {"t": self.t, "slope_deg": float(self.scenario.ramp.slope_deg),
-                "frequency": float(loop.frequency[0]), "gain": float(loop.tracker.gain[0]),
-                "forward_speed": forward, "lateral_speed": lateral, "speed_time": span,
-                "axial_force_max": float(np.max(np.abs(loop.signals.axial_force[0]),
-                                                initial=0.0)),
-                "bending_torque_max": float(np.max(np.abs(loop.signals.bending_torque[0]),
-                                                   initial=0.0)),
-                "paused": float(self.paused), "speed": self.speed, "t_end": self.t_end,
-                "finished": float(self.finished)}
-
-    def show(self, display: PlanarDisplay) -> None:
-        display.show(self.physics.data.qpos, self.values())
-
-
-class PlanarReplaySession(ReplaySession):
-    """A finished planar run replayed from its trajectory, posed as the planar video poses it
-    (:class:`~mjworm.viz.planar_video.PlanarTrajectoryPose`)."""
-
-    planar = True
-    fields = PLANAR_FIELDS
-
-    def __init__(self, result: RunResult, speed: float = 1.0) -> None:
-        Session.__init__(self, speed)
-        self.scenario = result.scenario
-        self.result = result
-        self.pose = PlanarTrajectoryPose(result.scenario, result.trajectory)
-        self.t_start = float(self.pose.t[0])
-        self.t_end = float(self.pose.t[-1])
-        self._t = self.t_start
-
-    def values(self) -> dict[str, float]:
-        state = self.pose.state(self._t)
-        values = {name: float(state[name]) for name in
-                  ("t", "slope_deg", "frequency", "gain", "forward_speed", "lateral_speed",
-                   "speed_time")}
-        for name, key in (("axial_force_max", "axial_force"),
-                          ("bending_torque_max", "bending_torque")):
-            values[name] = float(np.max(np.abs(state[key]), initial=0.0)) if key in state \
-                else 0.0
-        values.update(paused=float(self.paused), speed=self.speed, t_end=self.t_end,
-                      finished=float(self.finished))
-        return values
-
-    def show(self, display: PlanarDisplay) -> None:
-        self.pose.pose(self._t)
-        display.show(self.pose.data.qpos, self.values())
-
-
-def live_session(scenario: Scenario, speed: float = 1.0) -> Session:
-    """The live session of the scenario's body: :class:`LiveSession` or
-    :class:`PlanarLiveSession`."""
-    if scenario.worm.body == "planar":
-        return PlanarLiveSession(scenario, speed=speed)
+def live_session(scenario: Scenario, speed: float = 1.0) -> LiveSession:
+    """The live session of the scenario (:class:`LiveSession`)."""
     return LiveSession(scenario, speed=speed)
 
 
-def replay_session(result: RunResult, speed: float = 1.0) -> Session:
-    """The replay of a run folder's body: :class:`ReplaySession` or
-    :class:`PlanarReplaySession`."""
-    if result.scenario.worm.body == "planar":
-        return PlanarReplaySession(result, speed=speed)
+def replay_session(result: RunResult, speed: float = 1.0) -> ReplaySession:
+    """The replay of a run folder (:class:`ReplaySession`)."""
     return ReplaySession(result, speed=speed)
-
-
-def top_camera(model: mujoco.MjModel, scenario: Scenario, camera: mujoco.MjvCamera) -> None:
-    """Make ``camera`` look straight down on a planar chain's centre of mass (x to the right,
-    y up the picture), from the height of the planar model's camera ``top``."""
-    worm = scenario.worm
-    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    camera.trackbodyid = model.body("point_0").id  # its subtree's centre of mass: the chain's
-    camera.azimuth = 90.0
-    camera.elevation = -90.0
-    camera.distance = 1.6 * worm.n * worm.rest_length
-
-
-def side_camera(model: mujoco.MjModel, scenario: Scenario, camera: mujoco.MjvCamera) -> None:
-    """Make ``camera`` follow the worm from its left side (the video's side view)."""
-    worm = scenario.worm
-    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    camera.trackbodyid = model.body("ramp").id  # its subtree's centre of mass is the worm's
-    camera.azimuth = 90.0
-    camera.elevation = -10.0
-    camera.distance = max(4.0 * worm.rest_length, 1.7 * (worm.n - 1) * worm.rest_length)
 
 
 class WormPanel(plugin.ViewerPlugin):
@@ -631,7 +377,7 @@ class WormPanel(plugin.ViewerPlugin):
     def __init__(self, session: Session, label: str) -> None:
         self.scenario = session.scenario
         self.kind = session.kind
-        self.planar = session.planar
+        self.scene = session.scene
         self.fields = session.fields
         self.text = session.text
         self.label = label
@@ -660,19 +406,11 @@ class WormPanel(plugin.ViewerPlugin):
         if m.nuserdata < len(self.fields) + self.n:  # not the worm (the viewer's empty model)
             self._segments = None
             return
-        self._rest_length = self.scenario.worm.rest_length
-        self._epsilon = self.scenario.gait.epsilon
-        if self.planar:
-            self._segments = np.array([m.body(f"point_{i}").id for i in range(self.n)])
-            self._radius = float(m.geom_size[m.geom("body_0").id, 0])
-            top_camera(m, self.scenario, self.viewer.camera)
-            return
-        self._segments = np.array([m.body(f"segment_{i}").id for i in range(self.n)])
-        self._ramp = m.body("ramp").id
+        self._segments = np.array([m.body(self.scene.point_body.format(i)).id
+                                   for i in range(self.n)])
         self._radius = float(m.geom_size[m.geom("body_0").id, 0])
-        self._rest_length = self.scenario.worm.rest_length
         self._epsilon = self.scenario.gait.epsilon
-        side_camera(m, self.scenario, self.viewer.camera)
+        self.scene.viewer_camera(m, self.viewer.camera)
 
     @messages.handler
     def on_status(self, event: StatusEvent) -> None:
@@ -709,7 +447,7 @@ class WormPanel(plugin.ViewerPlugin):
         imgui.SameLine()
         if imgui.Button("Restart"):
             self._send("restart")
-        if self.kind == "live" and not self.planar:  # a planar body stays on its slope
+        if self.kind == "live" and self.scene.live_slope:
             shown = values["slope_deg"] if self._slope is None else self._slope
             _, value = imgui.SliderFloat("slope [deg]", shown, self.slope_lo, self.slope_hi,
                                          "%.1f")
@@ -727,27 +465,24 @@ class WormPanel(plugin.ViewerPlugin):
                                            imgui.SliderFlags.Logarithmic)
         if changed:
             self._send("speed", speed)
-        if self.planar:
-            imgui.TextDisabled("points: the head darker; seen from above, x up the slope")
-        else:
-            imgui.TextDisabled("fill: green resting, orange moving forward, purple sliding back")
-            imgui.TextDisabled("white ring: the gait has the point resting")
+        for line in self.scene.panel_legend:
+            imgui.TextDisabled(line)
         imgui.TextDisabled("links: blue compressed, grey at l0, red stretched")
         imgui.End()
 
     @messages.handler
     def on_state(self, snapshot: messages.StateSnapshot) -> None:
         # After the viewer's own handler (a higher priority) has set and forwarded the state.
-        if self._segments is not None and self.planar:
-            self._colour_chain()
-        elif self._segments is not None:
-            self._colour_segments(panel_values(self.viewer.data.userdata, self.n)[1])
+        if self._segments is not None:
+            self._colour_segments(panel_values(self.viewer.data.userdata, self.n,
+                                               self.fields)[1])
 
     def _links(self, centres: np.ndarray, width: float) -> list[mujoco.MjvGeom]:
         """Capsules between neighbouring ``centres`` in the video's strain colours."""
         geoms = []
-        stretch = np.linalg.norm(centres[:-1] - centres[1:], axis=1) / self._rest_length
-        colours = video.strain_rgba(stretch, self._epsilon).astype(np.float32)
+        stretch = np.linalg.norm(centres[:-1] - centres[1:], axis=1) / \
+            self.scenario.worm.rest_length
+        colours = strain_rgba(stretch, self._epsilon).astype(np.float32)
         for j in range(len(stretch)):
             geom = mujoco.MjvGeom()
             mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
@@ -758,43 +493,28 @@ class WormPanel(plugin.ViewerPlugin):
             geoms.append(geom)
         return geoms
 
-    def _colour_chain(self) -> None:
-        """A planar chain as the planar video draws it: the points (the head darker) and the
-        links in their strain colours."""
-        viewer, r = self.viewer, self._radius
-        centres = viewer.data.xpos[self._segments]
-        geoms = []
-        size = np.full(3, SEGMENT_HALO * r)
-        for i, centre in enumerate(centres):
-            geom = mujoco.MjvGeom()
-            rgba = np.asarray(HEAD_RGBA if i == 0 else POINT_RGBA, dtype=np.float32)
-            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, size, centre,
-                                np.eye(3).ravel(), rgba)
-            geoms.append(geom)
-        geoms += self._links(centres, video.LINK_WIDTH * r * 1.1)
-        viewer.extra_geoms[:] = geoms
-
     def _colour_segments(self, codes: np.ndarray) -> None:
-        """Coloured spheres over the segments (the measured state), a ring round those the
-        gait has resting and the links in their strain colours, as the video draws them."""
+        """Coloured spheres over the points (the scene's colours: the measured state, or
+        the head darker), a ring round those the gait has resting (in the scene's plane) and
+        the links in their strain colours, as the video draws them."""
         viewer, geoms = self.viewer, []
         r = self._radius
         size = np.full(3, SEGMENT_HALO * r)
         centres = viewer.data.xpos[self._segments]
-        for i, centre in enumerate(centres):
+        for centre, rgba in zip(centres, self.scene.sphere_rgba(codes), strict=True):
             geom = mujoco.MjvGeom()
-            rgba = np.asarray(STATE_RGBA[int(codes[i]) & ~SCHEDULED_REST], dtype=np.float32)
             mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, size, centre,
-                                np.eye(3).ravel(), rgba)
+                                np.eye(3).ravel(), np.asarray(rgba, dtype=np.float32))
             geoms.append(geom)
-        geoms += self._links(centres, video.LINK_WIDTH * r * 1.1)
-        ramp = viewer.data.xmat[self._ramp].reshape(3, 3)
-        uphill, normal = ramp[:, 0], ramp[:, 2]  # the ring lies in the side view's plane
-        angles = np.linspace(0.0, 2.0 * math.pi, RING_PIECES + 1)
-        circle = RING_RADIUS * r * (np.cos(angles)[:, None] * uphill
-                                    + np.sin(angles)[:, None] * normal)
+        geoms += self._links(centres, LINK_WIDTH * r * 1.1)
+        ringed = np.flatnonzero(codes & SCHEDULED_REST)
+        if len(ringed):
+            first, second = self.scene.ring_axes(viewer.model, viewer.data)
+            angles = np.linspace(0.0, 2.0 * math.pi, RING_PIECES + 1)
+            circle = RING_RADIUS * r * (np.cos(angles)[:, None] * first
+                                        + np.sin(angles)[:, None] * second)
         rgba = np.asarray(SCHEDULED_REST_RGBA, dtype=np.float32)
-        for i in np.flatnonzero(codes & SCHEDULED_REST):
+        for i in ringed:
             points = centres[i] + circle
             for k in range(RING_PIECES):
                 geom = mujoco.MjvGeom()
@@ -940,7 +660,7 @@ def _serve_web(session: Session, *, host: str, port: int | None, label: str, out
                         handle.is_running, run_for)
 
 
-def _run_frames(session: Session, display: Display | PlanarDisplay, sync: Callable, send: Callable,
+def _run_frames(session: Session, display: Display, sync: Callable, send: Callable,
                 running: Callable[[], bool], run_for: float | None) -> None:
     """The frame loop: advance the session by the wall clock, pose, stream, wait."""
     period = 1.0 / FRAME_RATE
@@ -1070,8 +790,7 @@ def show_native(session: Session, *, label: str = "") -> None:
     session.show(display)
     with _threads_end(), mujoco.viewer.launch_passive(
             display.model, display.data, key_callback=on_key, show_left_ui=False) as window:
-        (top_camera if session.planar else side_camera)(display.model, session.scenario,
-                                                         window.cam)
+        session.scene.viewer_camera(display.model, window.cam)
         period = 1.0 / FRAME_RATE
         last = time.perf_counter()
         while window.is_running():
