@@ -58,6 +58,10 @@ def sliding_back(v: np.ndarray) -> np.ndarray:
 #: A segment's measured state, as its fill shows it.
 MOVING, RESTING, SLIDING_BACK = 0, 1, 2
 STATE_RGBA = {MOVING: MOVING_RGBA, RESTING: RESTING_RGBA, SLIDING_BACK: SLIDING_BACK_RGBA}
+#: The legend's fills: the measured state, and the ring of the scheduled rest.
+FILL_LEGEND = ((RESTING_RGBA, "fill: resting"), (MOVING_RGBA, "fill: moving forward"),
+               (SLIDING_BACK_RGBA, "fill: sliding back"),
+               (SCHEDULED_REST_RGBA, "ring: gait says rest"))
 
 
 def measured_state(spike_force: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -103,6 +107,24 @@ def scheduled_rest(link_length_ref: np.ndarray, rest_length: float) -> np.ndarra
     first = int(np.argmax(known))
     return rest[np.where(last >= 0, last, first)]
 
+
+def add_connector(scene: mujoco.MjvScene, kind: int, width: float, start: np.ndarray,
+                  end: np.ndarray, rgba: np.ndarray) -> bool:
+    """Add a decoration to the scene: a capsule or cylinder (``kind``) of radius ``width``
+    from ``start`` to ``end`` (m); False when the scene is full."""
+    if scene.ngeom >= scene.maxgeom:
+        return False
+    geom = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(geom, kind, np.zeros(3), np.zeros(3), np.eye(3).ravel(), rgba)
+    mujoco.mjv_connector(geom, kind, width, start, end)
+    geom.objtype = mujoco.mjtObj.mjOBJ_UNKNOWN  # mjv_initGeom leaves these unset
+    geom.objid = -1
+    geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+    geom.segid = scene.ngeom
+    scene.ngeom += 1
+    return True
+
+
 def add_rings(scene: mujoco.MjvScene, centres: np.ndarray, radius: float,
               scheduled: np.ndarray, behind: float = 1.02,
               away: np.ndarray | None = None) -> None:
@@ -113,25 +135,16 @@ def add_rings(scene: mujoco.MjvScene, centres: np.ndarray, radius: float,
     r = radius
     rgba = np.asarray(SCHEDULED_REST_RGBA, dtype=np.float32)
     for i in np.flatnonzero(scheduled):
-        if scene.ngeom >= scene.maxgeom:
-            return
         centre = centres[i]
         if away is None:
             direction = centre - eye
             direction /= max(float(np.linalg.norm(direction)), 1e-12)
         else:
             direction = away
-        geom = scene.geoms[scene.ngeom]
-        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CYLINDER, np.zeros(3), np.zeros(3),
-                            np.eye(3).ravel(), rgba)
-        mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CYLINDER, RING_RADIUS * r,
+        if not add_connector(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, RING_RADIUS * r,
                              centre + behind * r * direction,
-                             centre + (behind + 0.06) * r * direction)
-        geom.objtype = mujoco.mjtObj.mjOBJ_UNKNOWN
-        geom.objid = -1
-        geom.category = mujoco.mjtCatBit.mjCAT_DECOR
-        geom.segid = scene.ngeom
-        scene.ngeom += 1
+                             centre + (behind + 0.06) * r * direction, rgba):
+            return
 
 
 class Overlay:
@@ -147,11 +160,9 @@ class Overlay:
 
     def __init__(self, width: int, height: int, label: str, *,
                  legend: tuple[tuple[tuple[float, ...] | None, str], ...],
-                 text: Callable[[Mapping], str], widest: tuple[Mapping, ...],
-                 marks: bool = False) -> None:
+                 text: Callable[[Mapping], str], widest: tuple[Mapping, ...]) -> None:
         """``text(state)`` gives the lines of numbers; ``widest`` the states whose text is
-        the widest; ``legend`` the colours and their names (a colour None: a line of text);
-        ``marks``: room for :meth:`draw`'s marks."""
+        the widest; ``legend`` the colours and their names (a colour None: a line of text)."""
         self.legend_rows = legend
         self.text = text
         self.size = max(10, round(height / 24))
@@ -166,13 +177,12 @@ class Overlay:
         lines = [text(state).split("\n") for state in widest]
         widest_lines = [label, *(line for group in lines for line in group)]
         rows = 1 + max(len(group) for group in lines)  # the label and the numbers
-        self.marks = marks
         #: px, where the marks start: on the label's row, after the label
         self.marks_left = self.pad + self._text_width([label]) + 3 * self.pad
         self.arrow = self.line  # px, the uphill arrow's length
         marks_width = (self.marks_left + self.arrow + 3 * self.pad
                        + self._text_width([self.WIDEST_MARKS]) + SCALE_BAR_PX
-                       + self._text_width(["500 mm"]) - self.pad) if marks else 0
+                       + self._text_width(["500 mm"]) - self.pad)
         self.panel, draw = self._panel(max(self._text_width(widest_lines), marks_width),
                                        rows, 140)
         draw.text((self.pad, self.pad), label, font=self.font, fill=(255, 255, 255, 255))
@@ -213,10 +223,10 @@ class Overlay:
         for k, line in enumerate(self.text(state).split("\n"), start=1):
             draw.text((self.pad, self.pad + k * self.line), line, font=self.font,
                       fill=(255, 255, 255, 255))
-        if marks is not None and self.marks:
+        if marks is not None:
             image = self._draw_labels(image, marks)
         _blend(image, _premultiplied(np.asarray(panel)), 0, 0)
-        if marks is not None and self.marks:
+        if marks is not None:
             _blend_clipped(image, self._marks_patch(marks), 0, int(self.marks_left))
         h, w = self.legend[0].shape[:2]
         _blend(image, self.legend, self.height - h, self.width - w)

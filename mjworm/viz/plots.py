@@ -54,12 +54,13 @@ from matplotlib.figure import Figure
 
 from mjworm.core import gait as gaits
 from mjworm.core.bodies.planar import planar_frequency
-from mjworm.core.geometry import centre_of_mass, heading_frame
+from mjworm.core.geometry import centre_of_mass
 from mjworm.core.params import Scenario
 from mjworm.sim.files import atomic_write
 from mjworm.sim.results import read_run
 from mjworm.viz import scenes
 from mjworm.viz.scenes import line, planar
+from mjworm.viz.scenes.planar import heading_basis
 from mjworm.viz.words import ACROSS_SIGN, on_friction
 
 #: The files :func:`plot_run` writes for the line worm, in order (its scene's).
@@ -132,37 +133,19 @@ def draw_figures(trajectory: dict[str, np.ndarray], summary: dict[str, Any],
     if t.size == 0:
         raise ValueError("the run recorded no samples: nothing to plot (was record=False?)")
     title = f"{summary.get('name', scenario.name)} [{summary.get('backend', '?')}]"
-    draw = drawers()
-    return {name: draw[name](t, trajectory, summary, scenario, title)
-            for name in figure_names(scenario)}
-
-
-def _on_time_axis(draw):
-    """A figure of panels over time (the line worm's), finished: the slope changes marked on
-    every panel, the time axis of the run, a grid."""
-    def drawn(t, trajectory, summary, scenario, title) -> Figure:
-        figure, panels = draw(t, trajectory, summary, scenario, title)
+    draw, figures = drawers(), {}
+    for name in figure_names(scenario):
+        figure, panels = draw[name](t, trajectory, summary, scenario, title)
         FigureCanvasAgg(figure)
         for axes in panels:
             _mark_slope_changes(axes, summary.get("slope_changes", []),
                                 named=axes is panels[-1])
             axes.set_xlim(t[0], t[-1])
             axes.grid(True, alpha=0.3)
-        panels[-1].set_xlabel("time t [s]")
-        return figure
-    return drawn
-
-
-def _one_panel(draw):
-    """A figure of one panel (the planar chain's), titled by what ``draw`` returns."""
-    def drawn(t, trajectory, summary, scenario, title) -> Figure:
-        figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
-        axes = figure.add_subplot()
-        heading = draw(figure, axes, t, trajectory, summary, scenario)
-        figure.suptitle(f"{title}: {heading}", fontsize=10)
-        FigureCanvasAgg(figure)
-        return figure
-    return drawn
+        if panels:
+            panels[-1].set_xlabel("time t [s]")
+        figures[name] = figure
+    return figures
 
 
 def _single(title: str, heading: str) -> tuple[Figure, Axes]:
@@ -492,7 +475,10 @@ def plane_axis_labels(scenario: Scenario) -> tuple[str, str]:
     return f"x [m] (up {slope})", f"y [m] (across {slope})"
 
 
-def _planar_path(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> str:
+def _planar_path(t, trajectory, summary, scenario, title: str) -> tuple[Figure, list[Axes]]:
+    figure, axes = _single(title, f"path, {summary.get('mean_distance', float('nan')):.3f} m "
+                           f"forward, {summary.get('lateral_distance', float('nan')):.3f} m "
+                           f"across\n(along the initial heading and across it, {ACROSS_SIGN})")
     x = np.asarray(trajectory["x"], dtype=float).reshape(len(t), scenario.worm.n, 2)
     com = centre_of_mass(x)
     rows = outline_times(t)
@@ -510,9 +496,7 @@ def _planar_path(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -
     axes.set_ylabel(ylabel)
     axes.grid(True, alpha=0.3)
     axes.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False)
-    return (f"path, {summary.get('mean_distance', float('nan')):.3f} m forward, "
-            f"{summary.get('lateral_distance', float('nan')):.3f} m across\n"
-            f"(along the initial heading and across it, {ACROSS_SIGN})")
+    return figure, []  # not over time
 
 
 #: The format of the largest curvature in the curvature figure's title: enough digits to
@@ -520,13 +504,17 @@ def _planar_path(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -
 CURVATURE_FORMAT = ".3g"
 
 
-def _planar_curvature(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> str:
+def _planar_curvature(t, trajectory, summary, scenario, title: str
+                      ) -> tuple[Figure, list[Axes]]:
     worm = scenario.worm
     theta = np.asarray(trajectory["bending_angle"], dtype=float).reshape(len(t), worm.n - 2)
     curvature = theta / worm.rest_length
     s = np.arange(1, worm.n - 1) / (worm.n - 1)
     ds = 1.0 / (worm.n - 1)
     peak = float(np.nanmax(np.abs(curvature), initial=0.0))
+    figure, axes = _single(title, f"curvature along the body, max |κ| {peak:{CURVATURE_FORMAT}}"
+                           " 1/m " + ("(the colour bar's ends)" if peak
+                                      else "(the body stays straight)"))
     limit = peak or 1.0  # a straight body: a colour bar of +-1 1/m around its zeros
     image = axes.imshow(curvature.T, aspect="auto", origin="lower", cmap="RdBu_r",
                         vmin=-limit, vmax=limit, interpolation="nearest",
@@ -537,8 +525,7 @@ def _planar_curvature(figure: Figure, axes: Axes, t, trajectory, summary, scenar
     axes.set_ylim(0.0, 1.0)
     axes.set_xlabel("time t [s]")
     axes.set_ylabel("arc coordinate s = i/(N-1)\n(0 head, 1 tail)")
-    return (f"curvature along the body, max |κ| {peak:{CURVATURE_FORMAT}} 1/m "
-            + ("(the colour bar's ends)" if peak else "(the body stays straight)"))
+    return figure, []  # an image over time: no grid, no slope changes to mark
 
 
 def com_speeds(t: np.ndarray, x: np.ndarray, v: np.ndarray, period: float
@@ -546,8 +533,7 @@ def com_speeds(t: np.ndarray, x: np.ndarray, v: np.ndarray, period: float
     """m/s, the centre of mass's velocity (C, 2) as sampled and averaged over the ``period``
     before each sample (NaN in the first period), both along the initial heading and across
     it (to the left): columns forward, lateral."""
-    forward, left = heading_frame(x[0])
-    frame = np.stack([forward, left], axis=1)
+    frame = heading_basis(x[0])
     sampled = centre_of_mass(v) @ frame
     com = centre_of_mass(x) @ frame
     averaged = np.full_like(sampled, np.nan)
@@ -558,7 +544,12 @@ def com_speeds(t: np.ndarray, x: np.ndarray, v: np.ndarray, period: float
     return sampled, averaged
 
 
-def _planar_speed(figure: Figure, axes: Axes, t, trajectory, summary, scenario) -> str:
+def _planar_speed(t, trajectory, summary, scenario, title: str) -> tuple[Figure, list[Axes]]:
+    speed = summary.get("forward_speed")
+    forward = speed if speed is not None else math.nan
+    figure, axes = _single(title, f"speed of the centre of mass, {forward:.4f} m/s forward, "
+                           f"{summary.get('lateral_speed', float('nan')):.4f} m/s across\n"
+                           f"({ACROSS_SIGN})")
     n = scenario.worm.n
     x = np.asarray(trajectory["x"], dtype=float).reshape(len(t), n, 2)
     v = np.asarray(trajectory["v"], dtype=float).reshape(len(t), n, 2)
@@ -571,27 +562,19 @@ def _planar_speed(figure: Figure, axes: Axes, t, trajectory, summary, scenario) 
         axes.plot(t, averaged[:, k], color=colour, linewidth=1.6,
                   label=f"{name}, mean over one period ({period:g} s)")
     window = summary.get("speed_window_s")
-    speed = summary.get("forward_speed")
     if window and speed is not None and math.isfinite(speed):
         axes.hlines(speed, window[0], window[1], color="black", linestyle="--", linewidth=1.0,
                     label=f"forward_speed {speed:.4g} m/s")
     axes.axhline(0.0, color="grey", linewidth=0.6)
-    axes.set_xlim(t[0], t[-1])
-    axes.set_xlabel("time t [s]")
     axes.set_ylabel("centre-of-mass speed [m/s]")
-    axes.grid(True, alpha=0.3)
     axes.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False)
-    lateral = summary.get("lateral_speed", float("nan"))
-    forward = speed if speed is not None else math.nan
-    return (f"speed of the centre of mass, {forward:.4f} m/s forward, {lateral:.4f} m/s "
-            f"across\n({ACROSS_SIGN})")
-
+    return figure, [axes]
 
 
 def drawers() -> dict:
-    """The function that draws each figure file (:func:`figure_names`), by its name."""
-    return {**dict(zip(FIGURES, map(_on_time_axis, (_gait_frequency, _gain_error, _positions,
-                                                    _velocities, _spike_forces,
-                                                    _actuator_forces)), strict=True)),
-            **dict(zip(PLANAR_FIGURES, map(_one_panel, (_planar_path, _planar_curvature,
-                                                        _planar_speed)), strict=True))}
+    """The function that draws each figure file (:func:`figure_names`), by its name: it
+    returns the figure and its panels over time (to mark the slope changes on)."""
+    return {**dict(zip(FIGURES, (_gait_frequency, _gain_error, _positions, _velocities,
+                                 _spike_forces, _actuator_forces), strict=True)),
+            **dict(zip(PLANAR_FIGURES, (_planar_path, _planar_curvature, _planar_speed),
+                       strict=True))}

@@ -219,14 +219,18 @@ def camera_names(scenario: Scenario) -> list[str]:
     return model_cameras(scene.video_model(), scene.follow_camera)
 
 
+def check_camera(camera: str, names: list[str]) -> None:
+    """Raise ParameterError unless ``camera`` is one of ``names``."""
+    if camera not in names:
+        raise ParameterError("camera", camera, f"must be one of {', '.join(names)}")
+
+
 def check_options(scenario: Scenario, options: VideoOptions,
                   duration: float | None = None) -> None:
     """Raise ParameterError for a camera the scenario's model lacks, or a video of more than
     :data:`MAX_FRAMES` frames over ``duration`` s (default: the scenario's); before a long run."""
     if options.camera is not None:
-        names = camera_names(scenario)
-        if options.camera not in names:
-            raise ParameterError("camera", options.camera, f"must be one of {', '.join(names)}")
+        check_camera(options.camera, camera_names(scenario))
     first = options.start
     last = scenario.duration if duration is None else duration
     last = last if options.end is None else min(last, options.end)
@@ -346,9 +350,7 @@ class TrajectoryRenderer(TrajectoryPose):
         self.label = label or scenario.name
         scene, m, n = self.scene, self.model, scenario.worm.n
         camera = scene.follow_camera if options.camera is None else options.camera
-        names = model_cameras(m, scene.follow_camera)
-        if camera not in names:
-            raise ParameterError("camera", camera, f"must be one of {', '.join(names)}")
+        check_camera(camera, model_cameras(m, scene.follow_camera))
         self._bodies = np.array([m.body(scene.point_body.format(i)).id for i in range(n)])
         self._point_geoms = np.array([m.geom(f"body_{i}").id for i in range(n)])
         self._links = np.array([m.tendon(f"link_{j}").id for j in range(1, n)])
@@ -365,7 +367,7 @@ class TrajectoryRenderer(TrajectoryPose):
             else self.follower.camera
         self._overlay = (Overlay(options.width, options.height, self.label,
                                  legend=scene.legend(self.strain_scale),
-                                 text=scene.overlay_text, widest=scene.widest, marks=True)
+                                 text=scene.overlay_text, widest=scene.widest)
                          if options.overlay else None)
 
     def _open_gl(self, m: mujoco.MjModel, options: VideoOptions) -> None:

@@ -371,6 +371,16 @@ def replay_session(result: RunResult, speed: float = 1.0) -> ReplaySession:
     return ReplaySession(result, speed=speed)
 
 
+def follow(camera: mujoco.MjvCamera, model: mujoco.MjModel, scene: scenes.Scene) -> None:
+    """Make ``camera`` track the body as its scene views it (from the side, or from above)."""
+    body, elevation, distance = scene.viewer_view()
+    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    camera.trackbodyid = model.body(body).id
+    camera.azimuth = 90.0
+    camera.elevation = elevation
+    camera.distance = distance
+
+
 class WormPanel(plugin.ViewerPlugin):
     """The viewer side: the overlay panel and its controls, segment colours, the camera."""
 
@@ -410,7 +420,7 @@ class WormPanel(plugin.ViewerPlugin):
                                    for i in range(self.n)])
         self._radius = float(m.geom_size[m.geom("body_0").id, 0])
         self._epsilon = self.scenario.gait.epsilon
-        self.scene.viewer_camera(m, self.viewer.camera)
+        follow(self.viewer.camera, m, self.scene)
 
     @messages.handler
     def on_status(self, event: StatusEvent) -> None:
@@ -477,26 +487,10 @@ class WormPanel(plugin.ViewerPlugin):
             self._colour_segments(panel_values(self.viewer.data.userdata, self.n,
                                                self.fields)[1])
 
-    def _links(self, centres: np.ndarray, width: float) -> list[mujoco.MjvGeom]:
-        """Capsules between neighbouring ``centres`` in the video's strain colours."""
-        geoms = []
-        stretch = np.linalg.norm(centres[:-1] - centres[1:], axis=1) / \
-            self.scenario.worm.rest_length
-        colours = strain_rgba(stretch, self._epsilon).astype(np.float32)
-        for j in range(len(stretch)):
-            geom = mujoco.MjvGeom()
-            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
-                                np.eye(3).ravel(), colours[j])
-            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE,
-                                 width / math.sqrt(max(float(stretch[j]), 0.2)), centres[j],
-                                 centres[j + 1])
-            geoms.append(geom)
-        return geoms
-
     def _colour_segments(self, codes: np.ndarray) -> None:
         """Coloured spheres over the points (the scene's colours: the measured state, or
         the head darker), a ring round those the gait has resting (in the scene's plane) and
-        the links in their strain colours, as the video draws them."""
+        the links in their strain colours (thinner where stretched), as the video draws them."""
         viewer, geoms = self.viewer, []
         r = self._radius
         size = np.full(3, SEGMENT_HALO * r)
@@ -506,7 +500,12 @@ class WormPanel(plugin.ViewerPlugin):
             mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, size, centre,
                                 np.eye(3).ravel(), np.asarray(rgba, dtype=np.float32))
             geoms.append(geom)
-        geoms += self._links(centres, LINK_WIDTH * r * 1.1)
+        stretch = np.linalg.norm(centres[:-1] - centres[1:], axis=1) / \
+            self.scenario.worm.rest_length
+        colours = strain_rgba(stretch, self._epsilon).astype(np.float32)
+        for j, length in enumerate(stretch):
+            geoms.append(_capsule(LINK_WIDTH * r * 1.1 / math.sqrt(max(float(length), 0.2)),
+                                  centres[j], centres[j + 1], colours[j]))
         ringed = np.flatnonzero(codes & SCHEDULED_REST)
         if len(ringed):
             first, second = self.scene.ring_axes(viewer.model, viewer.data)
@@ -516,14 +515,19 @@ class WormPanel(plugin.ViewerPlugin):
         rgba = np.asarray(SCHEDULED_REST_RGBA, dtype=np.float32)
         for i in ringed:
             points = centres[i] + circle
-            for k in range(RING_PIECES):
-                geom = mujoco.MjvGeom()
-                mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3),
-                                    np.zeros(3), np.eye(3).ravel(), rgba)
-                mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, RING_WIDTH * r,
-                                     points[k], points[k + 1])
-                geoms.append(geom)
+            geoms += [_capsule(RING_WIDTH * r, points[k], points[k + 1], rgba)
+                      for k in range(RING_PIECES)]
         viewer.extra_geoms[:] = geoms
+
+
+def _capsule(width: float, start: np.ndarray, end: np.ndarray,
+             rgba: np.ndarray) -> mujoco.MjvGeom:
+    """A capsule of radius ``width`` from ``start`` to ``end`` (m) for the viewer's scene."""
+    geom = mujoco.MjvGeom()
+    mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
+                        np.eye(3).ravel(), rgba)
+    mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, width, start, end)
+    return geom
 
 
 class _Commands(plugin.SimPlugin):
@@ -790,7 +794,7 @@ def show_native(session: Session, *, label: str = "") -> None:
     session.show(display)
     with _threads_end(), mujoco.viewer.launch_passive(
             display.model, display.data, key_callback=on_key, show_left_ui=False) as window:
-        session.scene.viewer_camera(display.model, window.cam)
+        follow(window.cam, display.model, session.scene)
         period = 1.0 / FRAME_RATE
         last = time.perf_counter()
         while window.is_running():

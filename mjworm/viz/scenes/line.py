@@ -21,13 +21,11 @@ from mjworm.core.params import Scenario
 from mjworm.engines.mujoco import model as mjcf
 from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.viz.draw import (
+    FILL_LEGEND,
     LABEL_OFFSET,
-    MOVING_RGBA,
-    RESTING_RGBA,
     SCHEDULED_REST,
-    SCHEDULED_REST_RGBA,
-    SLIDING_BACK_RGBA,
     STATE_RGBA,
+    add_connector,
     add_rings,
     measured_rgba,
     numbering_text,
@@ -44,10 +42,6 @@ SPIKE_RGBA = (0.05, 0.25, 0.08, 1.0)  # spike of a resting segment
 #: The files the figures of a line worm's run are written to, in order.
 FIGURES = ("gait_frequency.png", "gain_error.png", "positions.png", "velocities.png",
            "spike_forces.png", "actuator_forces.png")
-#: The legend's fills: the measured state, and the ring of the scheduled rest.
-FILL_LEGEND = ((RESTING_RGBA, "fill: resting"), (MOVING_RGBA, "fill: moving forward"),
-               (SLIDING_BACK_RGBA, "fill: sliding back"),
-               (SCHEDULED_REST_RGBA, "ring: gait says rest"))
 #: A state whose overlay text is as wide as any (to size the text panel once).
 WIDEST_STATE = {"t": 9999.99, "slope_deg": -88.0, "gait_a": 88, "frequency": 8.888,
                 "gain": 88888.0}
@@ -181,18 +175,9 @@ def add_spikes(scene: mujoco.MjvScene, centres: np.ndarray, ramp: np.ndarray, ra
     tip = ramp @ np.array([-3.2 * r, 0.0, -1.05 * r])
     rgba = np.asarray(SPIKE_RGBA, dtype=np.float32)
     for i in np.flatnonzero(rest):
-        if scene.ngeom >= scene.maxgeom:
+        if not add_connector(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.3 * r, centres[i],
+                             centres[i] + tip, rgba):
             return
-        geom = scene.geoms[scene.ngeom]
-        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
-                            np.eye(3).ravel(), rgba)
-        mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.3 * r, centres[i],
-                             centres[i] + tip)
-        geom.objtype = mujoco.mjtObj.mjOBJ_UNKNOWN  # mjv_initGeom leaves these unset
-        geom.objid = -1
-        geom.category = mujoco.mjtCatBit.mjCAT_DECOR
-        geom.segid = scene.ngeom
-        scene.ngeom += 1
 
 
 def ramp_frame(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
@@ -318,14 +303,11 @@ class LineScene:
             if self.scenario.gait.reference == "wave" else None
         return segment_codes(physics.spike_force[0], physics.v[0], scheduled)
 
-    def viewer_camera(self, model: mujoco.MjModel, camera: mujoco.MjvCamera) -> None:
-        """Make ``camera`` follow the worm from its left side (the video's side view)."""
+    def viewer_view(self) -> tuple[str, float, float]:
+        """The viewer's camera: the body it tracks (the ramp: its subtree's centre of mass is
+        the worm's), the elevation (deg: from the left side, as the video's) and distance."""
         worm = self.scenario.worm
-        camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-        camera.trackbodyid = model.body("ramp").id  # its subtree's centre of mass: the worm's
-        camera.azimuth = 90.0
-        camera.elevation = -10.0
-        camera.distance = max(4.0 * worm.rest_length, 1.7 * (worm.n - 1) * worm.rest_length)
+        return "ramp", -10.0, max(4.0 * worm.rest_length, 1.7 * (worm.n - 1) * worm.rest_length)
 
     def sphere_rgba(self, codes: np.ndarray) -> np.ndarray:
         """The viewer's segment colours (N, 4): the measured state of the codes."""

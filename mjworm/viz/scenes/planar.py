@@ -35,11 +35,8 @@ from mjworm.core.loop import scenario_gait
 from mjworm.core.params import Scenario
 from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
 from mjworm.viz.draw import (
+    FILL_LEGEND,
     LABEL_OFFSET,
-    MOVING_RGBA,
-    RESTING_RGBA,
-    SCHEDULED_REST_RGBA,
-    SLIDING_BACK_RGBA,
     add_rings,
     measured_rgba,
     numbering_text,
@@ -74,9 +71,7 @@ def planar_legend(scenario: Scenario, strain_scale: float) -> tuple:
     ring of the scheduled rest) or the head and point colours; the links' strain colours
     (full at ``1 -+ strain_scale``); the point numbers."""
     if scenario.gait.reference == REST_MOVE:
-        points = ((RESTING_RGBA, "fill: resting"), (MOVING_RGBA, "fill: moving forward"),
-                  (SLIDING_BACK_RGBA, "fill: sliding back"),
-                  (SCHEDULED_REST_RGBA, "ring: gait says rest"))
+        points = FILL_LEGEND
     else:
         points = ((HEAD_RGBA, "head"), (POINT_RGBA, "point"))
     return (*points, *strain_legend(strain_scale), (None, numbering_text(scenario.worm.n)))
@@ -100,6 +95,13 @@ def planar_overlay_text(state: Mapping) -> str:
             f"speed {1000 * state['forward_speed']:.1f} mm/s forward, "
             f"{1000 * state['lateral_speed']:.1f} mm/s across "
             + (f"(last {state['speed_time']:.3g} s)" if state["speed_time"] > 0 else "(sampled)"))
+
+
+def heading_basis(x0: np.ndarray) -> np.ndarray:
+    """(2, 2), the initial heading and across it (to the left) as columns
+    (:func:`~mjworm.core.geometry.heading_frame` of positions (N, 2)): ``p @ basis`` is p
+    forward and across."""
+    return np.stack(heading_frame(x0), axis=1)
 
 
 def body_tangents(x: np.ndarray) -> np.ndarray:
@@ -161,8 +163,7 @@ class PlanarReplay:
         self.frequency = planar_frequency(scenario)
         self.period = 1.0 / self.frequency
         self.controlled = planar_controlled(scenario)
-        forward, left = heading_frame(tr["x"][0])
-        self._frame = np.stack([forward, left], axis=1)
+        self._frame = heading_basis(tr["x"][0])
         #: m, the centre of mass at each sample along the initial heading and across (C, 2)
         self.com = centre_of_mass(tr["x"]) @ self._frame
 
@@ -352,15 +353,12 @@ class PlanarScene:
         return (f"{planar_overlay_text(state)}\n|u| max = {values['axial_force_max']:.3g} N   "
                 f"|tau| max = {values['bending_torque_max']:.3g} N m")
 
-    def viewer_camera(self, model: mujoco.MjModel, camera: mujoco.MjvCamera) -> None:
-        """Make ``camera`` look straight down on the chain's centre of mass (x to the right,
-        y up the picture), from the height of the planar model's camera ``top``."""
+    def viewer_view(self) -> tuple[str, float, float]:
+        """The viewer's camera: the body it tracks (point 0: its subtree's centre of mass is
+        the chain's), the elevation (deg: straight down, x to the right, y up the picture) and
+        the distance."""
         worm = self.scenario.worm
-        camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-        camera.trackbodyid = model.body("point_0").id  # its subtree's centre of mass: the chain's
-        camera.azimuth = 90.0
-        camera.elevation = -90.0
-        camera.distance = 1.6 * worm.n * worm.rest_length
+        return "point_0", -90.0, 1.6 * worm.n * worm.rest_length
 
     def sphere_rgba(self, codes: np.ndarray) -> np.ndarray:
         """The viewer's point colours (N, 4): the head darker."""
@@ -379,8 +377,7 @@ class PlanarReadout:
         self.scenario, self.loop = scenario, loop
         self.period = 1.0 / planar_frequency(scenario)
         x0 = loop.initial_positions()[0]
-        forward, left = heading_frame(x0)
-        self._frame = np.stack([forward, left], axis=1)
+        self._frame = heading_basis(x0)
         self._history = [(0.0, centre_of_mass(x0) @ self._frame)]
 
     def update(self, t: float, maxima, physics) -> None:
