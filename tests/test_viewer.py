@@ -29,7 +29,7 @@ from mjworm.viz import draw, viewer
 from mjworm.viz.draw import MOVING_RGBA, RESTING_RGBA
 from mjworm.viz.scenes import line as line_scene
 from mjworm.viz.scenes import planar as planar_scene
-from mjworm.viz.scenes.planar import HEAD_RGBA, POINT_RGBA
+from mjworm.viz.scenes.planar import HEAD_RGBA, POINT_RGBA, planar_overlay_text
 
 sys.path.insert(0, str(Path(__file__).parent))
 from chromium import INSTALL_HINT, Chromium, find_chromium  # noqa: E402
@@ -220,6 +220,24 @@ def test_a_planar_replay_poses_the_recording() -> None:
                                         planar_scene.FIELDS)
         assert values["bending_torque_max"] == pytest.approx(
             float(np.max(np.abs(tr["bending_torque"][i]))))
+
+
+def test_a_rest_move_planar_panel_shows_the_video_overlay_with_the_gait_a() -> None:
+    """planar_worm's rest-move gait: the panel's lines are the video's overlay of the same
+    instant, its gait a included (the panel text raised KeyError 'gait_a' before), live and
+    replayed."""
+    sc = scenario.load("planar_worm", ["duration=0.5"])
+    replay = viewer.replay_session(simulate(sc, "ode"), speed=1.0)
+    replay.command("seek", 0.3)
+    display = replay.new_display()
+    replay.show(display)
+    values, _ = viewer.panel_values(display.data.userdata, sc.worm.n, replay.fields)
+    overlay = planar_overlay_text(replay.pose.state(0.3)).split("\n")
+    assert replay.text(values).split("\n")[:3] == overlay
+    assert f"rest-move wave a = {sc.gait.a} resting" in overlay[1]
+    live = viewer.live_session(sc, speed=1.0)
+    live.tick(0.05)
+    assert f"rest-move wave a = {sc.gait.a} resting" in live.text(live.values())
 
 
 def test_panel_text_is_the_video_overlay_and_the_loads() -> None:

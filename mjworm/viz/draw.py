@@ -147,6 +147,22 @@ def add_rings(scene: mujoco.MjvScene, centres: np.ndarray, radius: float,
             return
 
 
+class Follower:
+    """A camera that follows a body: free, at azimuth 90 deg (the world's x to the right of
+    the picture) and ``elevation`` deg, and the tangents of half its view, vertical and
+    horizontal, for frames of ``options``' size (to frame the body with). A body's scene aims
+    it at every frame."""
+
+    def __init__(self, model: mujoco.MjModel, options, radius: float,
+                 elevation: float) -> None:
+        self.options, self.radius = options, radius
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        self.camera.azimuth, self.camera.elevation = 90.0, elevation
+        self.tan_v = math.tan(math.radians(float(model.vis.global_.fovy)) / 2)
+        self.tan_h = self.tan_v * options.width / options.height
+
+
 class Overlay:
     """Text (top left) and colour legend (bottom right) drawn on frames with Pillow.
 

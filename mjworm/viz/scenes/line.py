@@ -25,6 +25,7 @@ from mjworm.viz.draw import (
     LABEL_OFFSET,
     SCHEDULED_REST,
     STATE_RGBA,
+    Follower,
     add_connector,
     add_rings,
     measured_rgba,
@@ -128,31 +129,25 @@ class LineReplay:
             self._applied_changes += 1
 
 
-class SideFollower:
+class SideFollower(Follower):
     """The camera ``side``: a free camera level with the world, looking at the worm from its
     left side, at the distance at which the worm fills about 70 % of the frame; after a slope
     change it zooms to the new distance over about :data:`ZOOM_TIME` s of video."""
 
     def __init__(self, scenario: Scenario, model: mujoco.MjModel, options, radius: float,
                  slope_deg: float) -> None:
-        self.scenario, self.options, self.radius = scenario, options, radius
-        self.fovy = float(model.vis.global_.fovy)
-        self.camera = camera = mujoco.MjvCamera()
-        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        camera.azimuth = 90.0
-        camera.elevation = -10.0
-        camera.distance = self.side_distance(slope_deg)
+        super().__init__(model, options, radius, -10.0)
+        self.scenario = scenario
+        self.camera.distance = self.side_distance(slope_deg)
         self._last_t: float | None = None
 
     def side_distance(self, slope_deg: float) -> float:
         """m, distance of the side camera at which the worm fills about 70 % of the frame."""
         worm = self.scenario.worm
         length = (worm.n - 1) * worm.rest_length + 4 * self.radius
-        tan_v = math.tan(math.radians(self.fovy) / 2)
-        tan_h = tan_v * self.options.width / self.options.height
         slope = math.radians(slope_deg)
-        return max(4.0 * worm.rest_length, 0.7 * length * abs(math.cos(slope)) / tan_h,
-                   0.7 * length * abs(math.sin(slope)) / tan_v)
+        return max(4.0 * worm.rest_length, 0.7 * length * abs(math.cos(slope)) / self.tan_h,
+                   0.7 * length * abs(math.sin(slope)) / self.tan_v)
 
     def aim(self, t: float, state: Mapping, centres: np.ndarray) -> None:
         """Aim at the worm's centre; zoom to a new slope over ~1 s of video."""

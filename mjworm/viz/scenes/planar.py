@@ -37,6 +37,7 @@ from mjworm.engines.mujoco.planar import joint_positions, planar_scene_spec
 from mjworm.viz.draw import (
     FILL_LEGEND,
     LABEL_OFFSET,
+    Follower,
     add_rings,
     measured_rgba,
     numbering_text,
@@ -200,29 +201,23 @@ class PlanarReplay:
         self.data.qpos[:] = joint_positions(state["x"], self.scenario.worm.rest_length)
 
 
-class TopFollower:
+class TopFollower(Follower):
     """The camera ``top``: straight down at the centre of mass, from the height at which the
     body's framed extents (:func:`framing_extents`) fill :data:`FRAME_FILL` of the frame."""
 
     def __init__(self, model: mujoco.MjModel, options, trajectory: Mapping[str, np.ndarray],
                  radius: float, period: float) -> None:
-        self.options, self.radius = options, radius
-        self.fovy = float(model.vis.global_.fovy)
-        self.camera = mujoco.MjvCamera()
-        self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self.camera.azimuth, self.camera.elevation = 90.0, -90.0  # x right, y up
+        super().__init__(model, options, radius, -90.0)  # straight down: x right, y up
         self._framing = framing_extents(trajectory["t"], trajectory["x"], period)
 
     def aim(self, t: float, state: Mapping, centres: np.ndarray) -> None:
         """Aim at the centre of mass at time t, from the framing's height."""
         times, extents = self._framing
         half = np.array([np.interp(t, times, extents[:, k]) for k in range(2)]) + self.radius
-        tan_v = math.tan(math.radians(self.fovy) / 2)
-        tan_h = tan_v * self.options.width / self.options.height
-        camera = self.camera
-        camera.lookat[:] = (*centre_of_mass(state["x"]), 0.0)
-        camera.distance = max(half[0] / (FRAME_FILL * tan_h), half[1] / (FRAME_FILL * tan_v),
-                              4.0 * self.radius / tan_v)
+        self.camera.lookat[:] = (*centre_of_mass(state["x"]), 0.0)
+        self.camera.distance = max(half[0] / (FRAME_FILL * self.tan_h),
+                                   half[1] / (FRAME_FILL * self.tan_v),
+                                   4.0 * self.radius / self.tan_v)
 
 
 class PlanarScene:
