@@ -240,6 +240,29 @@ def test_a_rest_move_planar_panel_shows_the_video_overlay_with_the_gait_a() -> N
     assert f"rest-move wave a = {sc.gait.a} resting" in live.text(live.values())
 
 
+def test_a_rest_move_planar_display_carries_the_fills_and_rings_of_the_video() -> None:
+    """planar_worm: every display frame marks the gait's a points it has resting (the
+    video's rings) and fills the points by their measured state as the video's frame does;
+    on main the planar display carried no codes (all 0: no ring, one colour)."""
+    sc = scenario.load("planar_worm", ["duration=1.0"])
+    replay = viewer.replay_session(simulate(sc, "ode"), speed=1.0)
+    live = viewer.live_session(sc, speed=1.0)
+    display = replay.new_display()
+    for t in (0.2, 0.5, 0.9):
+        replay.command("seek", t)
+        live.advance_to(t)
+        for session in (replay, live):
+            session.show(display)
+            _, codes = viewer.panel_values(display.data.userdata, sc.worm.n, session.fields)
+            assert np.count_nonzero(codes & draw.SCHEDULED_REST) == sc.gait.a, (t, codes)
+        state = replay.pose.state(t)
+        video_fills = draw.measured_rgba(np.zeros(sc.worm.n), planar_scene.along_body_velocity(
+            state["x"], state["v"]))
+        replay.show(display)
+        _, codes = viewer.panel_values(display.data.userdata, sc.worm.n, replay.fields)
+        np.testing.assert_array_equal(replay.scene.fills(codes), video_fills)
+
+
 def test_panel_text_is_the_video_overlay_and_the_loads() -> None:
     values = {name: 0.0 for name in line_scene.FIELDS}
     values.update(t=12.5, slope_deg=60.0, gait_a=3.0, frequency=0.25, gain=812.0,

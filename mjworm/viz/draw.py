@@ -482,3 +482,8 @@ def segment_codes(spike_force: np.ndarray, v: np.ndarray,
     if scheduled is not None:
         codes += SCHEDULED_REST * np.asarray(scheduled, dtype=bool)
     return codes
+
+
+def code_rgba(codes: np.ndarray) -> np.ndarray:
+    """The fills (N, 4) of state codes (:func:`segment_codes`): their measured state."""
+    return np.array([STATE_RGBA[int(code) & ~SCHEDULED_REST] for code in codes])

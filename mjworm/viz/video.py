@@ -56,8 +56,10 @@ from mjworm.viz import scenes
 from mjworm.viz.draw import (
     FLAT_TEXT,
     LINK_WIDTH,
+    SCHEDULED_REST,
     FrameMarks,
     Overlay,
+    add_rings,
     frame_marks,
     head_anchor,
     strain_rgba,
@@ -409,12 +411,16 @@ class TrajectoryRenderer(TrajectoryPose):
         stretch = scene.stretch(state["x"])
         m.tendon_rgba[self._links] = strain_rgba(stretch, self.strain_scale)
         m.tendon_width[self._links] = LINK_WIDTH * r / np.sqrt(np.maximum(stretch, 0.2))
-        m.geom_rgba[self._point_geoms] = scene.fills(state)
+        codes = scene.codes(state)
+        m.geom_rgba[self._point_geoms] = scene.fills(codes)
         centres = scene.centres(state, self.data, self._bodies)
         if self.follower is not None:
             self.follower.aim(t, state, centres)
         self.renderer.update_scene(self.data, camera=self.camera)
         scene.decorate(self.renderer.scene, m, self.data, state, centres, r)
+        ringed = codes.astype(int) & SCHEDULED_REST
+        if ringed.any():
+            add_rings(self.renderer.scene, centres, r, ringed, **scene.rings)
         image = self.renderer.render()
         return self._finish(image, state, self._marks(centres) if self._overlay is not None
                             else None)

@@ -495,7 +495,7 @@ class WormPanel(plugin.ViewerPlugin):
         r = self._radius
         size = np.full(3, SEGMENT_HALO * r)
         centres = viewer.data.xpos[self._segments]
-        for centre, rgba in zip(centres, self.scene.sphere_rgba(codes), strict=True):
+        for centre, rgba in zip(centres, self.scene.fills(codes), strict=True):
             geom = mujoco.MjvGeom()
             mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, size, centre,
                                 np.eye(3).ravel(), np.asarray(rgba, dtype=np.float32))

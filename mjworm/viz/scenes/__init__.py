@@ -11,14 +11,16 @@ scenario's scene for what differs by body; a scene has the attributes and method
 
 - the video: the model drawn (``video_model``) and how a sample poses it (``replay``: the
   body's model and data, its part of a state, the joints set), the links' ``stretch`` and
-  ``strain_scale``, the points' ``fills``, ``centres`` and ``decorate`` (spikes, rings), the
-  marks (``mark_offsets``, ``uphill``), the overlay (``overlay_text``, ``widest``,
-  ``legend``), the camera that follows the body (``follow_camera``, ``follower``), what a
-  trajectory must hold (``trajectory_keys``, ``point_keys``, ``point_shape``, ``what``);
+  ``strain_scale``, the points' state ``codes`` (:func:`~mjworm.viz.draw.segment_codes`:
+  their ``fills`` and their rings, placed by ``rings``), ``centres`` and other decorations
+  (``decorate``: the spikes), the marks (``mark_offsets``, ``uphill``), the overlay
+  (``overlay_text``, ``widest``, ``legend``), the camera that follows the body
+  (``follow_camera``, ``follower``), what a trajectory must hold (``trajectory_keys``,
+  ``point_keys``, ``point_shape``, ``what``);
 - the viewer: the display's model (``display_spec``, ``display_qpos``), its numbers
   (``fields``, ``live_readout``, ``replay_values``, ``panel_text``, ``panel_legend``), the
-  points' state codes (``codes``, ``live_codes``) and colours (``sphere_rgba``,
-  ``ring_axes``), the camera (``viewer_view``), whether the slope can change
+  live points' state codes (``live_codes``; the fills and rings as the video's, the rings in
+  the plane of ``ring_axes``), the camera (``viewer_view``), whether the slope can change
   (``live_slope``);
 - the figures' file names (``figures``).
 """

@@ -23,12 +23,9 @@ from mjworm.engines.mujoco.physics import MujocoPhysics
 from mjworm.viz.draw import (
     FILL_LEGEND,
     LABEL_OFFSET,
-    SCHEDULED_REST,
-    STATE_RGBA,
     Follower,
     add_connector,
-    add_rings,
-    measured_rgba,
+    code_rgba,
     numbering_text,
     resting,
     scheduled_rest,
@@ -192,6 +189,7 @@ class LineScene:
     widest = (WIDEST_STATE, {**WIDEST_STATE, "forces_from_agent": True})
     fields = FIELDS
     live_slope = True
+    rings: dict = {}  # the rings face the camera (draw.add_rings)
     panel_legend = ("fill: green resting, orange moving forward, purple sliding back",
                     "white ring: the gait has the point resting")
     overlay_text = staticmethod(overlay_text)
@@ -217,21 +215,15 @@ class LineScene:
         """Each link's ``l/l0`` (N-1,) from positions (N,)."""
         return (x[:-1] - x[1:]) / self.scenario.worm.rest_length
 
-    def fills(self, state: Mapping) -> np.ndarray:
-        """The segments' fills (N, 4): the measured state."""
-        return measured_rgba(state["spike_force"], state["v"])
-
     def centres(self, state: Mapping, data: mujoco.MjData, bodies: np.ndarray) -> np.ndarray:
         """m, the segments' centres in the world (N, 3)."""
         return data.xpos[bodies]
 
     def decorate(self, scene: mujoco.MjvScene, model: mujoco.MjModel, data: mujoco.MjData,
                  state: Mapping, centres: np.ndarray, radius: float) -> None:
-        """A spike under each resting segment, a ring round each the gait has resting."""
+        """A spike under each resting segment (drawn before the rings)."""
         add_spikes(scene, centres, ramp_frame(model, data), radius,
                    resting(state["spike_force"], state["v"]))
-        if state["scheduled_rest"] is not None:
-            add_rings(scene, centres, radius, state["scheduled_rest"])
 
     def mark_offsets(self, centres: np.ndarray, model: mujoco.MjModel, data: mujoco.MjData,
                      radius: float) -> np.ndarray:
@@ -289,7 +281,8 @@ class LineScene:
                 if u is not None else 0.0}
 
     def codes(self, state: Mapping) -> np.ndarray:
-        """The segments' state codes of a recorded state."""
+        """The segments' state codes of a recorded state
+        (:func:`~mjworm.viz.draw.segment_codes`): their fills and rings."""
         return segment_codes(state["spike_force"], state["v"], state["scheduled_rest"])
 
     def live_codes(self, loop, physics) -> np.ndarray:
@@ -304,9 +297,9 @@ class LineScene:
         worm = self.scenario.worm
         return "ramp", -10.0, max(4.0 * worm.rest_length, 1.7 * (worm.n - 1) * worm.rest_length)
 
-    def sphere_rgba(self, codes: np.ndarray) -> np.ndarray:
-        """The viewer's segment colours (N, 4): the measured state of the codes."""
-        return np.array([STATE_RGBA[int(code) & ~SCHEDULED_REST] for code in codes])
+    def fills(self, codes: np.ndarray) -> np.ndarray:
+        """The segments' fills (N, 4) of their state codes: the measured state."""
+        return code_rgba(codes)
 
     def ring_axes(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple:
         """The plane of the viewer's rings: the side view's (the ramp's x and normal)."""

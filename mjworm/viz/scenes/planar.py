@@ -38,9 +38,9 @@ from mjworm.viz.draw import (
     FILL_LEGEND,
     LABEL_OFFSET,
     Follower,
-    add_rings,
-    measured_rgba,
+    code_rgba,
     numbering_text,
+    segment_codes,
     strain_legend,
 )
 
@@ -233,6 +233,7 @@ class PlanarScene:
     widest = (WIDEST_STATE,)
     fields = FIELDS
     live_slope = False  # a planar body stays on its slope
+    rings = {"behind": 0.9, "away": np.array([0.0, 0.0, -1.0])}  # flat above the ground
     panel_legend = ("points: the head darker; seen from above, x up the slope",)
     overlay_text = staticmethod(planar_overlay_text)
 
@@ -263,14 +264,6 @@ class PlanarScene:
         """Each link's ``l/l0`` (N-1,) from positions (N, 2)."""
         return np.linalg.norm(x[:-1] - x[1:], axis=1) / self.scenario.worm.rest_length
 
-    def fills(self, state: Mapping) -> np.ndarray:
-        """The points' fills (N, 4): a rest-move gait's measured state (that of the speed
-        along the body: no spikes), else the head's and the points' colours."""
-        if not self.rest_move:
-            return self._colours
-        return measured_rgba(np.zeros(len(state["x"])), along_body_velocity(state["x"],
-                                                                            state["v"]))
-
     def centres(self, state: Mapping, data: mujoco.MjData, bodies: np.ndarray) -> np.ndarray:
         """m, the points in the world (N, 3): on the ground's plane."""
         x = state["x"]
@@ -278,11 +271,7 @@ class PlanarScene:
 
     def decorate(self, scene: mujoco.MjvScene, model: mujoco.MjModel, data: mujoco.MjData,
                  state: Mapping, centres: np.ndarray, radius: float) -> None:
-        """A rest-move gait: a ring round each point it has resting, flat above the ground."""
-        if self.rest_move:
-            add_rings(scene, centres, radius,
-                      planar_scheduled_rest(self.scenario, self.frequency, state["t"]),
-                      behind=0.9, away=np.array([0.0, 0.0, -1.0]))
+        """Nothing besides the rings (no spikes)."""
 
     def mark_offsets(self, centres: np.ndarray, model: mujoco.MjModel, data: mujoco.MjData,
                      radius: float) -> np.ndarray:
@@ -332,12 +321,20 @@ class PlanarScene:
         return values
 
     def codes(self, state: Mapping) -> np.ndarray:
-        """The points' state codes: none (0)."""
-        return np.zeros(self.scenario.worm.n)
+        """The points' state codes (:func:`~mjworm.viz.draw.segment_codes`): a rest-move
+        gait's measured state (that of the speed along the body: no spikes) and its rest at
+        the state's time (:func:`planar_scheduled_rest`); else none (0)."""
+        return self._codes(state["x"], state["v"], lambda: planar_scheduled_rest(
+            self.scenario, self.frequency, state["t"]))
 
     def live_codes(self, loop, physics) -> np.ndarray:
-        """The points' state codes: none (0)."""
-        return np.zeros(self.scenario.worm.n)
+        """The points' state codes of a live loop (:meth:`codes`, the loop's rest now)."""
+        return self._codes(physics.x[0], physics.v[0], lambda: loop.schedule.moving[0] == 0)
+
+    def _codes(self, x: np.ndarray, v: np.ndarray, scheduled) -> np.ndarray:
+        if not self.rest_move:
+            return np.zeros(self.scenario.worm.n)
+        return segment_codes(np.zeros(len(x)), along_body_velocity(x, v), scheduled())
 
     def panel_text(self, values: Mapping[str, float]) -> str:
         """The viewer panel's numbers: the video's overlay lines
@@ -355,9 +352,10 @@ class PlanarScene:
         worm = self.scenario.worm
         return "point_0", -90.0, 1.6 * worm.n * worm.rest_length
 
-    def sphere_rgba(self, codes: np.ndarray) -> np.ndarray:
-        """The viewer's point colours (N, 4): the head darker."""
-        return self._colours
+    def fills(self, codes: np.ndarray) -> np.ndarray:
+        """The points' fills (N, 4) of their state codes: a rest-move gait's measured state,
+        else the head darker than the other points."""
+        return code_rgba(codes) if self.rest_move else self._colours
 
     def ring_axes(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple:
         """The plane of the viewer's rings: the ground's."""
