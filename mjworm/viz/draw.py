@@ -3,6 +3,18 @@ of a link, the gait's scheduled rest), the decorations added to a MuJoCo scene (
 overlay drawn on a frame with Pillow (text panel, legend, point numbers, uphill arrow, scale
 bar) and the projection of world points into a frame.
 
+- each point's fill is what it **does** (the measured state): green when **resting** (on
+  the line worm: spike force > 0 or v ~ 0, with a spike drawn into the ramp), orange when
+  **moving forward**, purple when **sliding back** (on a friction ground: a velocity below
+  ``-1 mm/s``); a planar chain without a rest-move gait: the head darker;
+- a white **ring** round a point marks what the **gait asks**: the point is scheduled to rest
+  in the running interval, so a ring round an orange or purple fill is a point that should
+  rest and does not;
+- links coloured by strain ``l/l0``: blue compressed, grey at rest length, red stretched (full
+  colour at ``l/l0 = 1 -+ epsilon``), and thicker when compressed;
+- the overlay: time, slope, gait, frequency, gain; the point numbers, an uphill arrow and a
+  scale bar; a colour legend.
+
 The body's scene (:mod:`mjworm.viz.scenes`) chooses among them; the renderer
 (:mod:`mjworm.viz.video`) and the live viewer (:mod:`mjworm.viz.viewer`) draw with them.
 """

@@ -8,22 +8,11 @@ worm's slide joints are the recorded ``x_i(t)`` on the ramp turned to the record
 :class:`TrajectoryRenderer` renders that with :class:`mujoco.Renderer`. ODE and MuJoCo runs
 therefore look the same. The live viewer (:mod:`mjworm.viz.viewer`) replays with the same pose.
 
-What every frame shows (the scene chooses the colours, decorations and camera):
-
-- each point's fill is what it **does** (the measured state, :mod:`mjworm.viz.draw`): green
-  when **resting** (on the line worm: spike force > 0 or v ~ 0, with a spike drawn into the
-  ramp), orange when **moving forward**, purple when **sliding back** (on a friction ground:
-  a velocity below ``-1 mm/s``); a planar chain without a rest-move gait: the head darker;
-- a white **ring** round a point marks what the **gait asks**: the point is scheduled to
-  rest in the running interval, so a ring round an orange or purple fill is a point that
-  should rest and does not;
-- links coloured by strain ``l/l0``: blue compressed, grey at rest length, red stretched (full
-  colour at ``l/l0 = 1 -+ epsilon``), and thicker when compressed;
-- the default camera follows the body (the line worm's ``side``, level with the world, so a
-  slope change turns the ramp in the picture; the planar chain's ``top``, straight down); the
-  model's cameras work as well (:func:`camera_names`);
-- a text overlay (time, slope, gait, frequency, gain; the point numbers, an uphill arrow and a
-  scale bar) and a colour legend.
+Every frame shows the body's points filled by their measured state and ringed where the gait
+has them resting, its links coloured by strain (:mod:`mjworm.viz.draw`), from the camera that
+follows the body (the line worm's ``side``, level with the world, so a slope change turns the
+ramp in the picture; the planar chain's ``top``, straight down) or one of the model's
+(:func:`camera_names`), under a text overlay and a colour legend.
 
 Cost: on software GL (Mesa llvmpipe) shadows and multisampling are off by default, since
 llvmpipe is 10-40x slower with shadows; the sky is then painted in with numpy where nothing was
