@@ -51,6 +51,8 @@ from mjworm.viz.draw import (
     add_rings,
     frame_marks,
     head_anchor,
+    numbering_text,
+    strain_legend,
     strain_rgba,
 )
 
@@ -357,7 +359,8 @@ class TrajectoryRenderer(TrajectoryPose):
         self.camera: mujoco.MjvCamera | str = camera if self.follower is None \
             else self.follower.camera
         self._overlay = (Overlay(options.width, options.height, self.label,
-                                 legend=scene.legend(self.strain_scale),
+                                 legend=(*scene.legend_fills, *strain_legend(self.strain_scale),
+                                         (None, numbering_text(n))),
                                  text=scene.overlay_text, widest=scene.widest)
                          if options.overlay else None)
 

@@ -14,7 +14,7 @@ scenario's scene for what differs by body; a scene has the attributes and method
   ``strain_scale``, the points' state ``codes`` (:func:`~mjworm.viz.draw.segment_codes`:
   their ``fills`` and their rings, placed by ``rings``), ``centres`` and other decorations
   (``decorate``: the spikes), the marks (``mark_offsets``, ``uphill``), the overlay
-  (``overlay_text``, ``widest``, ``legend``), the camera that follows the body
+  (``overlay_text``, ``widest``, ``legend_fills``), the camera that follows the body
   (``follow_camera``, ``follower``), what a trajectory must hold (``trajectory_keys``,
   ``point_keys``, ``point_shape``, ``what``);
 - the viewer: the display's model (``display_spec``, ``display_qpos``), its numbers

@@ -26,11 +26,9 @@ from mjworm.viz.draw import (
     Follower,
     add_connector,
     code_rgba,
-    numbering_text,
     resting,
     scheduled_rest,
     segment_codes,
-    strain_legend,
 )
 
 #: The built-in camera: level with the world, following the worm's centre from the side.
@@ -189,6 +187,7 @@ class LineScene:
     widest = (WIDEST_STATE, {**WIDEST_STATE, "forces_from_agent": True})
     fields = FIELDS
     live_slope = True
+    legend_fills = FILL_LEGEND  # the measured state, the scheduled rest's ring
     rings: dict = {}  # the rings face the camera (draw.add_rings)
     panel_legend = ("fill: green resting, orange moving forward, purple sliding back",
                     "white ring: the gait has the point resting")
@@ -235,11 +234,6 @@ class LineScene:
         """The world's direction up the ramp (where z rises along it); None on flat ground."""
         along = ramp_frame(model, data)[:, 0]
         return None if abs(along[2]) < 1e-9 else along * math.copysign(1.0, along[2])
-
-    def legend(self, strain_scale: float) -> tuple:
-        """The overlay's legend: the fills, the links' strain colours, the point numbers."""
-        return (*FILL_LEGEND, *strain_legend(strain_scale),
-                (None, numbering_text(self.scenario.worm.n)))
 
     def follower(self, model: mujoco.MjModel, options, trajectory: Mapping[str, np.ndarray],
                  radius: float) -> SideFollower:

@@ -39,9 +39,7 @@ from mjworm.viz.draw import (
     LABEL_OFFSET,
     Follower,
     code_rgba,
-    numbering_text,
     segment_codes,
-    strain_legend,
 )
 
 #: The planar video's default camera: the model's, straight down on the chain.
@@ -65,17 +63,6 @@ WIDEST_STATE = {"t": 9999.99, "slope_deg": -88.0, "gait": "muscle_torque", "gait
 FIELDS = ("t", "slope_deg", "frequency", "gain", "forward_speed", "lateral_speed",
           "speed_time", "axial_force_max", "bending_torque_max", "paused", "speed",
           "t_end", "finished")
-
-
-def planar_legend(scenario: Scenario, strain_scale: float) -> tuple:
-    """The planar overlay's legend: the fills of a rest-move gait (measured state, and the
-    ring of the scheduled rest) or the head and point colours; the links' strain colours
-    (full at ``1 -+ strain_scale``); the point numbers."""
-    if scenario.gait.reference == REST_MOVE:
-        points = FILL_LEGEND
-    else:
-        points = ((HEAD_RGBA, "head"), (POINT_RGBA, "point"))
-    return (*points, *strain_legend(strain_scale), (None, numbering_text(scenario.worm.n)))
 
 
 def planar_overlay_text(state: Mapping) -> str:
@@ -244,6 +231,10 @@ class PlanarScene:
         self.rest_move = scenario.gait.reference == REST_MOVE
         self.frequency = planar_frequency(scenario)
         self._colours = np.array([HEAD_RGBA] + [POINT_RGBA] * (scenario.worm.n - 1))
+        #: The legend's fills: a rest-move gait's (measured state, scheduled rest's ring),
+        #: else the head's and the points' colours.
+        self.legend_fills = FILL_LEGEND if self.rest_move else ((HEAD_RGBA, "head"),
+                                                                (POINT_RGBA, "point"))
 
     def video_model(self) -> mujoco.MjModel:
         """The model a video shows: the chain on the ramp's plane."""
@@ -284,10 +275,6 @@ class PlanarScene:
         """Up the ramp: its x (the fall line); None on flat ground."""
         slope = self.scenario.ramp.slope_deg
         return None if slope == 0 else np.array([math.copysign(1.0, slope), 0.0, 0.0])
-
-    def legend(self, strain_scale: float) -> tuple:
-        """The overlay's legend (:func:`planar_legend`)."""
-        return planar_legend(self.scenario, strain_scale)
 
     def follower(self, model: mujoco.MjModel, options, trajectory: Mapping[str, np.ndarray],
                  radius: float) -> TopFollower:
