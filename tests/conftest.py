@@ -15,6 +15,8 @@ import signal
 
 import pytest
 
+from tests.bodies import BODIES, BodyCase
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 # A suite started as a background job (``make test &``) inherits Ctrl-C ignored, and so would
@@ -38,3 +40,10 @@ def example1():
 
     return Scenario(name="example1", duration=40.0, worm=WormParams(n=10),
                     gait=GaitParams(a=1, start=(1,), direction="r", frequency="max"))
+
+
+@pytest.fixture(scope="module", params=sorted(BODIES))
+def body(request) -> BodyCase:
+    """Each body's short run (:class:`tests.bodies.BodyCase`): a test that takes it runs once
+    per body, its id ``line`` or ``planar`` (``-k planar`` selects the planar cases)."""
+    return BODIES[request.param]

@@ -17,22 +17,9 @@ from mjworm.sim import recording, results
 from mjworm.sim.run import make_physics, simulate
 from tests.test_promises import interrupt_at
 
-#: (scenario, overrides, backend) of a short run of each body
-BODIES = {
-    "line": ("example1", ["duration=3", "worm.n=4", "gait.start=[0]"], "ode"),
-    "planar": ("planar_worm", ["duration=1.5", "gait.bending_offset=0.05"], "ode"),
-}
-
-
-@pytest.fixture(params=sorted(BODIES))
-def body(request):
-    """(scenario, backend) of a short run of each body."""
-    name, overrides, backend = BODIES[request.param]
-    return mjworm.load_scenario(name, overrides), backend
-
 
 def test_an_interrupted_run_keeps_its_samples_in_the_stream(body, tmp_path):
-    scenario, backend = body
+    scenario, backend = body.scenario("duration=2"), body.backend
     stream = tmp_path / "trajectory.stream"
     result = simulate(scenario, backend, stream_dir=stream,
                       progress=interrupt_at(0.4 * scenario.duration))
@@ -46,7 +33,7 @@ def test_an_interrupted_run_keeps_its_samples_in_the_stream(body, tmp_path):
 
 
 def test_the_maxima_are_the_same_with_and_without_recording(body):
-    scenario, backend = body
+    scenario, backend = body.scenario("duration=2"), body.backend
     recorded = simulate(scenario, backend).summary
     unrecorded = simulate(scenario, backend, record=False).summary
     keys = [k for k in recorded if k.startswith("max") or k.startswith("gain")]
@@ -57,7 +44,7 @@ def test_the_maxima_are_the_same_with_and_without_recording(body):
 def test_the_maxima_cover_every_step_not_the_samples(body):
     """The summary's largest actuator force is the largest of every step's, so at least the
     largest sampled one, and the samples every 10 steps miss some step's peak."""
-    scenario, backend = body
+    scenario, backend = body.scenario("duration=2"), body.backend
     result = simulate(scenario, backend)
     force = "axial_force" if scenario.worm.body == "planar" else "actuator_force"
     sampled = float(np.max(np.abs(result.trajectory[force])))
@@ -65,18 +52,8 @@ def test_the_maxima_cover_every_step_not_the_samples(body):
     assert result.summary["gain_max"] >= float(np.max(result.trajectory["gain"]))
 
 
-DIVERGING = {
-    "line": ("example1", ["duration=3", "worm.n=4", "gait.start=[0]",
-                          "integration.scheme=\"explicit\"", "integration.dt=2e-4",
-                          "controller.gamma=1e6"]),
-    "planar": ("planar_worm", ["duration=4", "integration.dt=1e-3"]),
-}
-
-
-@pytest.mark.parametrize("body_name", sorted(DIVERGING))
-def test_a_diverged_run_is_summarised_at_its_last_finite_instant(body_name, tmp_path):
-    name, overrides = DIVERGING[body_name]
-    result = simulate(mjworm.load_scenario(name, overrides), "ode")
+def test_a_diverged_run_is_summarised_at_its_last_finite_instant(body, tmp_path):
+    result = simulate(body.scenario(*body.diverging, "duration=4"), body.backend)
     assert result.error and "t = " in result.error
     t_end = result.summary["t_end"]
     t = result.trajectory["t"]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import signal
 import zipfile
 from contextlib import redirect_stderr, redirect_stdout
@@ -27,6 +28,7 @@ from mjworm.sim import recording, results, scenario
 from mjworm.sim import run as runner
 from mjworm.studies import ranking
 from mjworm.viz import video
+from tests.bodies import BODIES, mean_advance
 
 #: A short valid run of an N = 4 worm on the ODE engine.
 SHORT = ["--backend", "ode", "--set", "worm.n=4", "--set", "gait.start=[0]", "--quiet"]
@@ -51,11 +53,6 @@ def assert_one_line(code: int, err: str, *words: str, exit_code: int = 2) -> Non
         assert word in err, (word, err)
 
 
-def short_scenario(**integration):
-    sc = scenario.load("example1", ["worm.n=4", "gait.start=[0]"])
-    return replace(sc, integration=replace(sc.integration, **integration))
-
-
 def interrupt_at(t_stop: float):
     """A progress callback that sends this process SIGINT once the run reaches ``t_stop``."""
     sent = []
@@ -70,35 +67,42 @@ def interrupt_at(t_stop: float):
 
 # -- partial summaries describe one instant; the final state is always recorded ------------
 
-def test_an_interrupted_summary_describes_the_instant_it_stopped_at() -> None:
-    sc = replace(short_scenario(record_dt=0.5), duration=20.0)
-    result = runner.simulate(sc, "ode", progress=interrupt_at(3.3))
+def at_an_instant(summary: dict) -> list[str]:
+    """The summary's keys that describe the state at its instant: the maxima up to it, the
+    gain and the distances travelled (each body has its own)."""
+    return [key for key in summary if key.startswith(("max", "gain")) or
+            key.endswith("_distance")]
+
+
+def test_an_interrupted_summary_describes_the_instant_it_stopped_at(body) -> None:
+    sc = body.scenario("duration=20", "integration.record_dt=0.5")
+    result = runner.simulate(sc, body.backend, progress=interrupt_at(3.3))
     assert result.interrupted
     s, tr = result.summary, result.trajectory
     t_end = s["t_end"]
     assert 3.3 <= t_end < 20.0 and tr["t"][-1] == t_end  # the stop itself is recorded
-    assert s["head_distance"] == tr["x"][-1, 0] - tr["x"][0, 0]
-    assert s["mean_distance"] == pytest.approx(np.mean(tr["x"][-1]) - np.mean(tr["x"][0]))
+    assert np.all(np.diff(tr["t"]) > 0)
+    assert s["mean_distance"] == pytest.approx(mean_advance(tr["x"]), rel=1e-12)
     assert s["gain_final"] == tr["gain"][-1] and s["gain_max"] >= s["gain_final"]
     # the maxima cover every step taken: those of a complete run of the same steps
     steps = round(t_end / sc.integration.dt)
-    whole = runner.simulate(replace(sc, duration=steps * sc.integration.dt), "ode",
+    whole = runner.simulate(replace(sc, duration=steps * sc.integration.dt), body.backend,
                             record=False).summary
-    for key in ("max_spike_force", "max_abs_actuator_force", "gain_max", "head_distance"):
-        assert s[key] == whole[key], key
+    assert at_an_instant(s) and {k: s[k] for k in at_an_instant(whole)} == {
+        k: whole[k] for k in at_an_instant(whole)}
 
 
 @pytest.mark.parametrize("record_dt, expected", [(0.3, [0, 0.3, 0.6, 0.9, 1.0]),
                                                  (5.0, [0.0, 1.0])])
 def test_the_final_state_is_recorded_when_record_dt_does_not_divide_the_run(
-        record_dt, expected) -> None:
-    sc = replace(short_scenario(record_dt=record_dt), duration=1.0)
-    result = runner.simulate(sc, "ode")
+        body, record_dt, expected) -> None:
+    sc = body.scenario("duration=1", f"integration.record_dt={record_dt}")
+    result = runner.simulate(sc, body.backend)
     t = result.trajectory["t"]
     assert np.allclose(t, expected)
     assert result.summary["t_end"] == pytest.approx(1.0)
-    assert result.summary["head_distance"] == result.trajectory["x"][-1, 0] - \
-        result.trajectory["x"][0, 0]
+    assert result.summary["mean_distance"] == pytest.approx(
+        mean_advance(result.trajectory["x"]), rel=1e-12)
 
 
 @pytest.mark.parametrize("dt, record_dt", [(2e-4, 3e-4), (2e-4, 0.0101), (1e-3, 0.0025)])
@@ -118,33 +122,34 @@ def test_a_record_dt_of_too_many_steps_is_an_error_naming_it(record_dt) -> None:
     assert info.value.key == "integration.record_dt" and "at most" in str(info.value)
 
 
-def test_a_diverged_run_reports_its_last_finite_instant() -> None:
-    sc = replace(scenario.load("example1", list(DIVERGING)), duration=3.0)
-    result = runner.simulate(sc, "ode", record=False)
+def test_a_diverged_run_reports_its_last_finite_instant(body) -> None:
+    sc = body.scenario(*body.diverging, "duration=3")
+    result = runner.simulate(sc, body.backend, record=False)
     s = result.summary
     assert result.error and "diverged at t = " in result.error
     t_diverged = float(result.error.split("t = ")[1].split(" s")[0])
     assert 0 < s["t_end"] < t_diverged
-    for key in ("max_spike_force", "max_abs_actuator_force", "gain_max", "gain_final",
-                "head_distance"):
+    assert at_an_instant(s)
+    for key in at_an_instant(s):
         assert np.isfinite(s[key]), key
     assert s["gain_max"] >= s["gain_final"] > 0
 
 
-def test_a_diverged_sweep_point_fails_the_sweep(tmp_path) -> None:
-    code, err = run_cli("sweep", "example1", "--backend", "ode", "--set", "duration=1",
-                        *DIVERGING_SET, "--grid", "ramp.slope_deg=30", "--workers", "1",
-                        "--out", str(tmp_path / "sweep"), "--quiet")
+def test_a_diverged_sweep_point_fails_the_sweep(body, tmp_path) -> None:
+    code, err = run_cli("sweep", *body.run_args("duration=1", *body.diverging),
+                        "--grid", "ramp.slope_deg=30", "--workers", "1",
+                        "--out", str(tmp_path / "sweep"))
     assert_one_line(code, err, "diverged", exit_code=1)
     row = next(iter((tmp_path / "sweep" / "sweep.csv").read_text().splitlines()[1:]))
     assert "diverged" in row
 
 
-def test_a_full_disk_while_streaming_stops_the_run_with_a_summary(tmp_path, monkeypatch
-                                                                   ) -> None:
+def test_a_full_disk_while_streaming_stops_the_run_with_a_summary(body, tmp_path,
+                                                                   monkeypatch) -> None:
     real_open = open
-    # bytes the disk takes in all before it is full: one and a half chunks of samples of N = 4
-    row = 8 * (1 + 3 * 4 + 3 * 3 + 5)  # t; x, v, F_Z; l, l_ref, u; ||e||, k, a, f, slope
+    # bytes the disk takes in all before it is full: one and a half chunks of samples
+    sample = runner.simulate(body.scenario("duration=0.1"), body.backend).trajectory
+    row = sum(values[0].nbytes for values in sample.values())
     budget = [int(1.5 * recording.CHUNK_SAMPLES * row)]
 
     class Full(io.FileIO):
@@ -160,20 +165,22 @@ def test_a_full_disk_while_streaming_stops_the_run_with_a_summary(tmp_path, monk
 
     monkeypatch.setattr(recording, "open", full_open, raising=False)
     out = tmp_path / "out"
-    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=20", "--out", str(out))
+    code, err = run_cli("run", *body.run_args("duration=20"), "--out", str(out))
     assert_one_line(code, err, "No space left", exit_code=1)
     summary = json.loads((out / "summary.json").read_text())
     trajectory = np.load(out / "trajectory.npz")
     assert "No space left" in summary["error"] and 0 < summary["t_end"] < 20
+    assert set(trajectory.files) == set(sample)
     assert len(trajectory["t"]) >= 1 and all(
-        len(trajectory[k]) == len(trajectory["t"]) for k in recording.TRAJECTORY_FIELDS)
+        len(trajectory[k]) == len(trajectory["t"]) for k in trajectory.files)
 
 
 # -- a complete result is never replaced by a partial one; a folder in use is locked ------
 
-def test_an_interrupted_forced_run_keeps_the_complete_result(tmp_path, monkeypatch) -> None:
+def test_an_interrupted_forced_run_keeps_the_complete_result(body, tmp_path, monkeypatch
+                                                            ) -> None:
     out = tmp_path / "out"
-    assert run_cli("run", "example1", *SHORT, "--set", "duration=1", "--out", str(out))[0] == 0
+    assert run_cli("run", *body.run_args("duration=1"), "--out", str(out))[0] == 0
     before = {name: (out / name).read_bytes() for name in cli.RESULT_FILES}
     simulate = runner.simulate
 
@@ -181,12 +188,12 @@ def test_an_interrupted_forced_run_keeps_the_complete_result(tmp_path, monkeypat
         return simulate(sc, backend, **{**kwargs, "progress": interrupt_at(0.5)})
 
     monkeypatch.setattr(runner, "simulate", interrupted)
-    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=30", "--out", str(out),
-                        "--force")
+    code, err = run_cli("run", *body.run_args("duration=30"), "--out", str(out), "--force")
     assert_one_line(code, err, "interrupted", str(out / "partial"), exit_code=130)
     assert {name: (out / name).read_bytes() for name in cli.RESULT_FILES} == before
-    partial = json.loads((out / "partial" / "summary.json").read_text())
+    partial, trajectory, _ = results.read_run(out / "partial")
     assert partial["interrupted"] and partial["t_end"] < 30
+    assert trajectory["t"][-1] == partial["t_end"]
     assert not (out / cli.STREAM_NAME).exists()
 
 
@@ -237,25 +244,34 @@ def test_a_byte_order_mark_is_read_as_utf8(tmp_path) -> None:
 
 # -- bad values: one line that names the key and says what is wrong -----------------------
 
-@pytest.mark.parametrize("overrides, key, words", [
+#: (overrides, key, words) of bad values on any body's scenario
+EVERY_BODY_BAD_VALUES = [
     (["gait.frequency=nan"], "gait.frequency", ["finite"]),
     (["gait.frequency=-inf"], "gait.frequency", ["finite"]),
+    (["duration=1e18"], "duration", ["steps"]),
+    (["duration=1e300", "integration.dt=1e-5", "integration.record_dt=1e-5"], "duration",
+     ["steps"]),
+]
+#: the same, of values the line worm's checks find (the transition, the spikes' mass)
+LINE_BAD_VALUES = [
     (["transition.enabled=true", "transition.frequency_floor=1e6"],
      "transition.frequency_floor", ["integration.dt"]),
     (["transition.enabled=true", "transition.frequency_floor=2.0"],
      "transition.frequency_floor", ["f_max"]),
     (["worm.mass=1e-300"], "worm.mass", ["too small"]),
     (["worm.mass=1e-200", "worm.stiffness=1e5"], "worm.mass", ["too small"]),
-    (["duration=1e18"], "duration", ["steps"]),
-    (["duration=1e300", "integration.dt=1e-5", "integration.record_dt=1e-5"], "duration",
-     ["steps"]),
     (["worm.n=4", "transition.enabled=true",
       'transition.gait_table=[{a=2,start=[0,1],direction="r"},{a=2,start=[1,2],direction="l"}]'],
      "transition.gait_table[1].a", ["repeats"]),
-])
-def test_bad_values_name_the_key(overrides, key, words) -> None:
+]
+
+
+@pytest.mark.parametrize("task, overrides, key, words", [
+    *[(case.task, *row) for case in BODIES.values() for row in EVERY_BODY_BAD_VALUES],
+    *[("example1", *row) for row in LINE_BAD_VALUES]])
+def test_bad_values_name_the_key(task, overrides, key, words) -> None:
     with pytest.raises(ParameterError) as info:
-        scenario.load("example1", overrides)
+        scenario.load(task, overrides)
     message = str(info.value)
     assert info.value.key == key, message
     assert "must be a string" not in message and "dt < 0 s" not in message
@@ -263,9 +279,9 @@ def test_bad_values_name_the_key(overrides, key, words) -> None:
         assert word in message
 
 
-def test_a_run_too_long_to_count_leaves_no_folder(tmp_path) -> None:
+def test_a_run_too_long_to_count_leaves_no_folder(body, tmp_path) -> None:
     out = tmp_path / "out"
-    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=1e18", "--out", str(out))
+    code, err = run_cli("run", *body.run_args("duration=1e18"), "--out", str(out))
     assert_one_line(code, err, "duration")
     assert not out.exists()
 
@@ -318,24 +334,24 @@ def no_work(monkeypatch):
     monkeypatch.setattr(sweep, "run_point", forbidden)
 
 
-def test_outputs_are_checked_before_the_work(tmp_path, no_work) -> None:
+def test_outputs_are_checked_before_the_work(body, tmp_path, no_work) -> None:
     afile = tmp_path / "afile"
     afile.write_text("x")
     blocked = afile / "below"  # a folder that cannot be made: its parent is a file
     cases = [
         (["rank", "--n", "4", "--out", str(afile)], "--out"),
         (["rank", "--n", "4", "--out", str(blocked)], "--out"),
-        (["sweep", "example1", "--grid", "ramp.slope_deg=20,30", "--out", str(afile)],
+        (["sweep", body.task, "--grid", "ramp.slope_deg=20,30", "--out", str(afile)],
          "--out"),
         (["bench", "--out", str(blocked / "b.json")], "--out"),
         (["bench", "--out", str(tmp_path)], "--out"),
-        (["run", "example1", *SHORT, "--out", str(tmp_path / "o"), "--video",
+        (["run", *body.run_args(), "--out", str(tmp_path / "o"), "--video",
           str(blocked / "v.mp4")], "--video"),
-        (["run", "example1", *SHORT, "--out", str(tmp_path / "o"), "--video",
+        (["run", *body.run_args(), "--out", str(tmp_path / "o"), "--video",
           str(tmp_path / "v.txt")], "--video"),
-        (["run", "example1", *SHORT, "--out", str(tmp_path / "o"), "--video",
+        (["run", *body.run_args(), "--out", str(tmp_path / "o"), "--video",
           str(tmp_path)], "--video"),
-        (["run", "example1", *SHORT, "--out", ""], "--out"),
+        (["run", *body.run_args(), "--out", ""], "--out"),
         (["rank", "--n", "4", "--out", ""], "--out"),
     ]
     for argv, flag in cases:
@@ -343,18 +359,18 @@ def test_outputs_are_checked_before_the_work(tmp_path, no_work) -> None:
         assert code == 2 and "Traceback" not in err and flag in err, (argv, err)
 
 
-def test_an_existing_video_is_named_as_the_video(tmp_path, no_work) -> None:
+def test_an_existing_video_is_named_as_the_video(body, tmp_path, no_work) -> None:
     existing = tmp_path / "v.mp4"
     existing.write_bytes(b"old")
-    code, err = run_cli("run", "example1", *SHORT, "--out", str(tmp_path / "o"),
+    code, err = run_cli("run", *body.run_args(), "--out", str(tmp_path / "o"),
                         "--video", str(existing))
     assert_one_line(code, err, "--video", "--force")
     assert "--out" not in err and existing.read_bytes() == b"old"
 
 
-def test_a_video_of_absurdly_many_frames_is_refused_before_the_run(tmp_path, no_work
+def test_a_video_of_absurdly_many_frames_is_refused_before_the_run(body, tmp_path, no_work
                                                                     ) -> None:
-    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=300", "--out",
+    code, err = run_cli("run", *body.run_args("duration=300"), "--out",
                         str(tmp_path / "o"), "--video", str(tmp_path / "big.mp4"),
                         "--speed", "1e-9", "--fps", "1")
     assert_one_line(code, err, "frames", "3e+11")
@@ -365,9 +381,9 @@ def test_a_video_of_absurdly_many_frames_is_refused_before_the_run(tmp_path, no_
 # -- files read back: summary.json, trajectory.npz -----------------------------------------
 
 @pytest.fixture(scope="module")
-def finished_run(tmp_path_factory) -> Path:
+def finished_run(body, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("finished") / "run"
-    assert run_cli("run", "example1", *SHORT, "--set", "duration=1", "--out", str(out))[0] == 0
+    assert run_cli("run", *body.run_args("duration=1"), "--out", str(out))[0] == 0
     return out
 
 
@@ -389,7 +405,7 @@ def _npz(**arrays) -> bytes:
     ("summary.json", lambda s, t: b'{"name": '),
     ("summary.json", lambda s, t: b"[]"),
     ("summary.json", lambda s, t: b"\xff\xfe"),
-    ("summary.json", lambda s, t: s.replace(b'"n": 4', b'"n": 7')),  # another run's N
+    ("summary.json", lambda s, t: re.sub(rb'"n": \d+', b'"n": 7', s)),  # another run's N
     ("trajectory.npz", lambda s, t: t[: len(t) // 2]),
     ("trajectory.npz", lambda s, t: b""),
     ("trajectory.npz", lambda s, t: _npz(t=np.arange(3.0))),
