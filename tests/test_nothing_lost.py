@@ -16,13 +16,18 @@ from mjworm.cli import run as run_command
 from mjworm.sim import recording, results
 from mjworm.sim import run as runner
 from mjworm.viz import plots
-from tests.test_promises import SHORT, assert_one_line, interrupt_at, run_cli
+from tests.bodies import BODIES
+from tests.test_promises import assert_one_line, interrupt_at, run_cli
+
+#: for a test whose promise does not involve the body: the line worm's case alone
+LINE_ONLY = pytest.mark.parametrize("body", [BODIES["line"]], ids=["line"])
 
 
 @pytest.fixture
-def finished(tmp_path):
+def finished(body, tmp_path):
+    """A finished 1 s run of the body's case, in its folder."""
     out = tmp_path / "run"
-    assert run_cli("run", "example1", *SHORT, "--set", "duration=1", "--out", str(out))[0] == 0
+    assert run_cli("run", *body.run_args("duration=1"), "--out", str(out))[0] == 0
     return out
 
 
@@ -35,6 +40,7 @@ def _interrupted(monkeypatch, t_stop: float = 0.3) -> None:
     monkeypatch.setattr(runner, "simulate", interrupted)
 
 
+@LINE_ONLY
 def test_bench_refuses_to_replace_a_file_without_force(finished, monkeypatch) -> None:
     from mjworm.studies import bench
     monkeypatch.setattr(bench, "measure", lambda **kw: pytest.fail("measured before checking"))
@@ -45,7 +51,7 @@ def test_bench_refuses_to_replace_a_file_without_force(finished, monkeypatch) ->
 
 
 @pytest.mark.parametrize("where", ["readonly", "file", "figure_folder"])
-def test_plot_checks_where_it_writes(finished, tmp_path, monkeypatch, where) -> None:
+def test_plot_checks_where_it_writes(body, finished, tmp_path, monkeypatch, where) -> None:
     if where == "readonly":
         out = tmp_path / "ro"
         out.mkdir()
@@ -62,15 +68,16 @@ def test_plot_checks_where_it_writes(finished, tmp_path, monkeypatch, where) -> 
         out.write_text("x")
     else:
         out = tmp_path / "figs"
-        (out / plots.FIGURES[2]).mkdir(parents=True)
+        (out / plots.figure_names(body.scenario())[2]).mkdir(parents=True)
     code, err = run_cli("plot", str(finished), "--out", str(out))
     assert_one_line(code, err, "--out", str(out))
     assert not [p for p in tmp_path.rglob("*.png") if p.is_file()]
 
 
-def test_a_second_partial_result_does_not_replace_the_first(finished, monkeypatch) -> None:
+def test_a_second_partial_result_does_not_replace_the_first(body, finished, monkeypatch
+                                                           ) -> None:
     _interrupted(monkeypatch)
-    args = ("run", "example1", *SHORT, "--set", "duration=30", "--out", str(finished), "--force")
+    args = ("run", *body.run_args("duration=30"), "--out", str(finished), "--force")
     assert run_cli(*args)[0] == cli.EXIT_INTERRUPTED
     first = (finished / "partial" / "summary.json").read_bytes()
     code, err = run_cli(*args)
@@ -79,7 +86,7 @@ def test_a_second_partial_result_does_not_replace_the_first(finished, monkeypatc
 
 
 @pytest.mark.parametrize("previous", [False, True], ids=["fresh", "forced"])
-def test_a_second_interrupt_while_saving_leaves_a_readable_result(finished, tmp_path,
+def test_a_second_interrupt_while_saving_leaves_a_readable_result(body, finished, tmp_path,
                                                                   monkeypatch, previous) -> None:
     """Ctrl-C while trajectory.npz is assembled: summary.json and the stream are kept, the
     message names the stream, and plot reads the folder."""
@@ -93,8 +100,7 @@ def test_a_second_interrupt_while_saving_leaves_a_readable_result(finished, tmp_
     monkeypatch.setattr(results, "write_outputs", interrupted_write)
     out = finished if previous else tmp_path / "fresh"
     before = (finished / "summary.json").read_bytes()
-    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=30", "--out", str(out),
-                        "--force")
+    code, err = run_cli("run", *body.run_args("duration=30"), "--out", str(out), "--force")
     where = out / "partial" if previous else out
     assert_one_line(code, err, "interrupted", str(where / cli.STREAM_NAME), exit_code=130)
     summary = json.loads((where / "summary.json").read_text())
@@ -106,7 +112,7 @@ def test_a_second_interrupt_while_saving_leaves_a_readable_result(finished, tmp_
     assert run_cli("plot", str(where))[0] == 0
 
 
-def test_a_completed_run_interrupted_while_saving_keeps_the_old_result(finished,
+def test_a_completed_run_interrupted_while_saving_keeps_the_old_result(body, finished,
                                                                       monkeypatch) -> None:
     write = results.write_outputs
 
@@ -116,49 +122,52 @@ def test_a_completed_run_interrupted_while_saving_keeps_the_old_result(finished,
 
     monkeypatch.setattr(results, "write_outputs", interrupted_write)
     before = {name: (finished / name).read_bytes() for name in cli.RESULT_FILES}
-    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=0.5", "--out",
-                        str(finished), "--force")
+    code, err = run_cli("run", *body.run_args("duration=0.5"), "--out", str(finished),
+                        "--force")
     assert_one_line(code, err, "while saving", str(finished / "partial"), exit_code=130)
     assert {name: (finished / name).read_bytes() for name in cli.RESULT_FILES} == before
     assert results.read_run(finished / "partial")[0]["t_end"] == pytest.approx(0.5)
 
 
-def test_a_long_interrupted_run_does_not_assemble_its_samples(tmp_path, monkeypatch) -> None:
+def test_a_long_interrupted_run_does_not_assemble_its_samples(body, tmp_path, monkeypatch
+                                                             ) -> None:
     """Above PROMPT_ASSEMBLY_BYTES the samples stay streamed: nothing is compressed."""
     _interrupted(monkeypatch)
     monkeypatch.setattr(run_command, "PROMPT_ASSEMBLY_BYTES", 0)
     monkeypatch.setattr(results, "write_outputs", lambda *a: pytest.fail("assembled"))
     out = tmp_path / "out"
-    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=30", "--out", str(out))
+    code, err = run_cli("run", *body.run_args("duration=30"), "--out", str(out))
     assert_one_line(code, err, "not assembled", str(out / cli.STREAM_NAME), exit_code=130)
     summary, trajectory, _ = results.read_run(out)
     assert summary["interrupted"] and trajectory["t"][-1] == summary["t_end"]
+    assert np.all(np.diff(trajectory["t"]) > 0)
     # the stream counts as a result: a new run refuses to replace it without --force
-    assert run_cli("run", "example1", *SHORT, "--out", str(out))[0] == 2
+    assert run_cli("run", *body.run_args(), "--out", str(out))[0] == 2
 
 
-def test_a_result_kept_as_a_stream_is_not_replaced_even_with_force(tmp_path,
+def test_a_result_kept_as_a_stream_is_not_replaced_even_with_force(body, tmp_path,
                                                                    monkeypatch) -> None:
     _interrupted(monkeypatch)
     monkeypatch.setattr(run_command, "PROMPT_ASSEMBLY_BYTES", 0)
     out = tmp_path / "out"
-    assert run_cli("run", "example1", *SHORT, "--set", "duration=30", "--out", str(out))[0] \
+    assert run_cli("run", *body.run_args("duration=30"), "--out", str(out))[0] \
         == cli.EXIT_INTERRUPTED
     before = recording.read_stream(out / cli.STREAM_NAME)["x"].copy()
-    code, err = run_cli("run", "example1", *SHORT, "--out", str(out), "--force")
+    code, err = run_cli("run", *body.run_args(), "--out", str(out), "--force")
     assert_one_line(code, err, "--out", str(out / cli.STREAM_NAME), "another --out")
     np.testing.assert_array_equal(recording.read_stream(out / cli.STREAM_NAME)["x"], before)
 
 
-def test_run_plots_checks_its_figures_before_the_run(tmp_path, monkeypatch) -> None:
+def test_run_plots_checks_its_figures_before_the_run(body, tmp_path, monkeypatch) -> None:
     out = tmp_path / "out"
-    (out / plots.FIGURES[0]).mkdir(parents=True)
+    figure = plots.figure_names(body.scenario())[0]
+    (out / figure).mkdir(parents=True)
     monkeypatch.setattr(runner, "simulate", lambda *a, **k: pytest.fail("ran first"))
-    code, err = run_cli("run", "example1", *SHORT, "--out", str(out), "--plots")
-    assert_one_line(code, err, "--out", plots.FIGURES[0], "is a folder")
+    code, err = run_cli("run", *body.run_args(), "--out", str(out), "--plots")
+    assert_one_line(code, err, "--out", figure, "is a folder")
 
 
-def test_sigterm_ends_a_long_run_at_once_with_its_samples_in_place(tmp_path) -> None:
+def test_sigterm_ends_a_long_run_at_once_with_its_samples_in_place(body, tmp_path) -> None:
     """A real SIGTERM to a run whose stream is over the assembly bound (set to 0 here): the
     process exits 130 with summary.json beside trajectory.stream/, and names it."""
     import subprocess
@@ -169,8 +178,8 @@ def test_sigterm_ends_a_long_run_at_once_with_its_samples_in_place(tmp_path) -> 
     code = ("import sys; from mjworm.cli import run; run.PROMPT_ASSEMBLY_BYTES = 0; "
             "from mjworm import cli; sys.exit(cli.main(sys.argv[1:]))")
     process = subprocess.Popen(
-        [sys.executable, "-c", code, "run", "example1", *SHORT, "--set", "duration=1e9",
-         "--set", "integration.record_dt=0.05", "--out", str(out)],
+        [sys.executable, "-c", code, "run",
+         *body.run_args("duration=1e9", "integration.record_dt=0.05"), "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     limit = time.monotonic() + 300  # a guard against a hung child only
     while time.monotonic() < limit and process.poll() is None:
@@ -187,6 +196,7 @@ def test_sigterm_ends_a_long_run_at_once_with_its_samples_in_place(tmp_path) -> 
     summary, trajectory, _ = results.read_run(out)
     assert summary["interrupted"] and summary["trajectory"] == cli.STREAM_NAME
     assert trajectory["t"][-1] == summary["t_end"] and len(trajectory["t"]) >= 600
+    assert np.all(np.diff(trajectory["t"]) > 0)
     assert not (out / "trajectory.npz").exists()
 
 
@@ -204,19 +214,20 @@ def test_train_checks_its_folder_before_the_learning(tmp_path, monkeypatch) -> N
     assert_one_line(code, err, "--out", "cannot write there")
 
 
-def test_an_interrupt_while_drawing_keeps_the_result_and_says_so(tmp_path, monkeypatch) -> None:
+def test_an_interrupt_while_drawing_keeps_the_result_and_says_so(body, tmp_path,
+                                                                 monkeypatch) -> None:
     def interrupted(result, out):
         os.kill(os.getpid(), signal.SIGTERM)
         return []
 
     monkeypatch.setattr(plots, "plot_run", interrupted)
     out = tmp_path / "out"
-    code, err = run_cli("run", "example1", *SHORT, "--set", "duration=0.5", "--out", str(out),
-                        "--plots")
+    code, err = run_cli("run", *body.run_args("duration=0.5"), "--out", str(out), "--plots")
     assert_one_line(code, err, "interrupted while drawing", str(out), exit_code=130)
     assert results.read_run(out)[0]["t_end"] == pytest.approx(0.5)
 
 
+@LINE_ONLY
 def test_a_long_trajectory_is_plotted_from_a_subset(finished, tmp_path, monkeypatch) -> None:
     """More than MAX_PLOT_SAMPLES samples: every k-th one and the last are drawn."""
     drawn = []
