@@ -30,6 +30,11 @@ class BodyCase:
 
         return scenario.load(self.task, [*self.overrides, *more])
 
+    @property
+    def dt(self) -> float:
+        """s, the case's time step."""
+        return self.scenario().integration.dt
+
     def run_args(self, *more: str) -> list[str]:
         """``mjworm run``'s arguments after ``run``: the task, the backend, every override
         (the case's, then ``more``) as ``--set``, and ``--quiet``."""

@@ -16,14 +16,20 @@ import pytest
 from mjworm import cli
 from mjworm.cli.options import LOCK_NAME
 from mjworm.sim import recording
+from tests.bodies import BodyCase, mean_advance
 
 MJWORM = Path(sys.executable).with_name("mjworm")
-#: A short, valid run (N = 4 worm, 2 s).
-SHORT = ["--backend", "ode", "--set", "worm.n=4", "--set", "gait.start=[0]",
-         "--set", "duration=2", "--quiet"]
-#: A run far longer than any test waits for; sparse samples keep its stream small.
-ENDLESS = ["--backend", "ode", "--set", "worm.n=4", "--set", "gait.start=[0]",
-           "--set", "duration=1e6", "--set", "integration.record_dt=0.05", "--quiet"]
+#: A short, valid run of a body's case (2 s).
+SHORT = ("duration=2",)
+#: Steps between the samples of a run far longer than any test waits for (:func:`endless`).
+ENDLESS_RECORD_STEPS = 50
+
+
+def endless(body: BodyCase) -> tuple[list[str], float]:
+    """``mjworm run``'s arguments for a run of the body's case far longer than any test waits
+    for, and its record_dt (s): sparse samples keep its stream small."""
+    record_dt = ENDLESS_RECORD_STEPS * body.dt
+    return body.run_args("duration=1e6", f"integration.record_dt={record_dt!r}"), record_dt
 #: s, a guard against a hung child process only; no test measures time.
 HANG_GUARD = 300.0
 
@@ -34,19 +40,19 @@ def snapshot(folder: Path) -> dict[str, bytes]:
             if p.is_file() and p.name != LOCK_NAME}
 
 
-def test_existing_result_is_not_replaced_without_force(tmp_path, capsys):
+def test_existing_result_is_not_replaced_without_force(body, tmp_path, capsys):
+    short = body.run_args(*SHORT)
     out = tmp_path / "out"
-    assert cli.main(["run", "example1", *SHORT, "--out", str(out)]) == 0
+    assert cli.main(["run", *short, "--out", str(out)]) == 0
     before = snapshot(out)
     assert set(before) == {"summary.json", "trajectory.npz"}
     assert sorted(p.name for p in out.iterdir()) == sorted(before)  # the lock file is gone
-    code = cli.main(["run", "example1", *SHORT, "--set", "duration=1", "--out", str(out)])
+    code = cli.main(["run", *short, "--set", "duration=1", "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 2 and "--force" in err and "summary.json" in err
     assert len(err.strip().splitlines()) == 1
     assert snapshot(out) == before and not (out / LOCK_NAME).exists()
-    assert cli.main(["run", "example1", *SHORT, "--set", "duration=1", "--out", str(out),
-                     "--force"]) == 0
+    assert cli.main(["run", *short, "--set", "duration=1", "--out", str(out), "--force"]) == 0
     assert not (out / LOCK_NAME).exists()
     assert json.loads((out / "summary.json").read_text())["t_end"] == pytest.approx(1.0)
     assert np.load(out / "trajectory.npz")["t"][-1] == pytest.approx(1.0)
@@ -66,17 +72,18 @@ def test_the_lock_file_goes_when_the_run_ends(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["result"]
 
 
-def test_out_must_be_a_writable_folder(tmp_path, capsys):
+def test_out_must_be_a_writable_folder(body, tmp_path, capsys):
     afile = tmp_path / "file"
     afile.write_text("x")
-    assert cli.main(["run", "example1", *SHORT, "--out", str(afile)]) == 2
+    assert cli.main(["run", *body.run_args(*SHORT), "--out", str(afile)]) == 2
     assert "is a file" in capsys.readouterr().err
     assert afile.read_text() == "x"
 
 
-def test_a_failing_write_leaves_the_previous_file_whole(tmp_path, monkeypatch):
+def test_a_failing_write_leaves_the_previous_file_whole(body, tmp_path, monkeypatch):
+    short = body.run_args(*SHORT)
     out = tmp_path / "out"
-    assert cli.main(["run", "example1", *SHORT, "--out", str(out)]) == 0
+    assert cli.main(["run", *short, "--out", str(out)]) == 0
     before = snapshot(out)
 
     def broken(handle, **arrays):
@@ -84,8 +91,7 @@ def test_a_failing_write_leaves_the_previous_file_whole(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(np, "savez_compressed", broken)
-    code = cli.main(["run", "example1", *SHORT, "--set", "duration=1", "--out", str(out),
-                     "--force"])
+    code = cli.main(["run", *short, "--set", "duration=1", "--out", str(out), "--force"])
     assert code == 1
     stream = out / cli.STREAM_NAME
     after = snapshot(out)
@@ -93,8 +99,8 @@ def test_a_failing_write_leaves_the_previous_file_whole(tmp_path, monkeypatch):
     assert recording.read_stream(stream)["t"][-1] == pytest.approx(1.0)  # the samples are kept
 
 
-def _start(out: Path) -> subprocess.Popen:
-    return subprocess.Popen([str(MJWORM), "run", "example1", *ENDLESS, "--out", str(out)],
+def _start(body: BodyCase, out: Path) -> subprocess.Popen:
+    return subprocess.Popen([str(MJWORM), "run", *endless(body)[0], "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -114,9 +120,9 @@ def _wait_for_samples(process: subprocess.Popen, stream: Path, samples: int) -> 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_interrupt_saves_what_was_computed(tmp_path, signum):
+def test_interrupt_saves_what_was_computed(body, tmp_path, signum):
     out = tmp_path / "out"
-    process = _start(out)
+    process = _start(body, out)
     _wait_for_samples(process, out / cli.STREAM_NAME, 2 * recording.CHUNK_SAMPLES)
     process.send_signal(signum)
     _, err = process.communicate(timeout=HANG_GUARD)
@@ -127,21 +133,24 @@ def test_interrupt_saves_what_was_computed(tmp_path, signum):
     trajectory = np.load(out / "trajectory.npz")
     t = trajectory["t"]
     assert len(t) >= 2 * recording.CHUNK_SAMPLES
+    record_dt = endless(body)[1]
     steps = np.diff(t)  # every record_dt, and the state where the run stopped
-    assert np.allclose(steps[:-1], 0.05) and 0 < steps[-1] <= 0.05 + 1e-9
+    assert np.allclose(steps[:-1], record_dt) and 0 < steps[-1] <= record_dt * (1 + 1e-9)
     assert summary["t_end"] == t[-1]
-    assert summary["head_distance"] == trajectory["x"][-1, 0] - trajectory["x"][0, 0]
-    assert np.all(np.isfinite(trajectory["x"])) and trajectory["x"].shape == (len(t), 4)
+    assert summary["mean_distance"] == pytest.approx(mean_advance(trajectory["x"]), rel=1e-12)
+    assert np.all(np.isfinite(trajectory["x"]))
+    assert trajectory["x"].shape[:2] == (len(t), body.scenario().worm.n)
     assert not (out / cli.STREAM_NAME).exists()
 
 
 @pytest.mark.slow
-def test_killed_process_keeps_previous_result_and_a_readable_stream(tmp_path):
+def test_killed_process_keeps_previous_result_and_a_readable_stream(body, tmp_path):
     out = tmp_path / "out"
-    assert cli.main(["run", "example1", *SHORT, "--out", str(out)]) == 0
+    assert cli.main(["run", *body.run_args(*SHORT), "--out", str(out)]) == 0
     before = snapshot(out)
-    process = subprocess.Popen([str(MJWORM), "run", "example1", *ENDLESS, "--out", str(out),
-                                "--force"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    args, record_dt = endless(body)
+    process = subprocess.Popen([str(MJWORM), "run", *args, "--out", str(out), "--force"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     stream = out / cli.STREAM_NAME
     _wait_for_samples(process, stream, 3 * recording.CHUNK_SAMPLES)
     os.kill(process.pid, signal.SIGKILL)
@@ -151,11 +160,13 @@ def test_killed_process_keeps_previous_result_and_a_readable_stream(tmp_path):
     partial = recording.read_stream(stream)
     rows = len(partial["t"])
     assert rows >= 3 * recording.CHUNK_SAMPLES
-    assert all(len(partial[k]) == rows for k in recording.TRAJECTORY_FIELDS)
-    assert np.allclose(partial["t"], np.arange(rows) * 0.05)
-    assert np.all(np.diff(partial["x"], axis=0) >= -1e-12)
+    assert all(len(partial[k]) == rows for k in partial)
+    assert np.allclose(partial["t"], np.arange(rows) * record_dt)
+    assert np.all(np.isfinite(partial["x"]))
+    if partial["x"].ndim == 2:  # the line worm's masses never move back
+        assert np.all(np.diff(partial["x"], axis=0) >= -1e-12)
     manifest = json.loads((stream / recording.STREAM_MANIFEST).read_text())
     assert manifest["scenario"]["duration"] == 1e6 and manifest["backend"] == "ode"
     # the partial stream counts as a result: a new run refuses to replace it without --force
-    assert cli.main(["run", "example1", *SHORT, "--out", str(out)]) == 2
+    assert cli.main(["run", *body.run_args(*SHORT), "--out", str(out)]) == 2
     assert stream.exists()
