@@ -8,6 +8,7 @@ import pytest
 from mjworm.core.loop import ClosedLoop
 from mjworm.sim import recording, results, scenario
 from mjworm.sim import run as runner
+from tests.bodies import expect_planar_bug
 
 OVERRIDES = [
     "duration=12.0", "worm.n=5", "gait.a=2", "gait.start=[1,2]",
@@ -47,25 +48,61 @@ def test_compiled_loop_equals_stepping_one_step_at_a_time(backend: str, mode: st
     assert np.array_equal(fused_stats.gain_max, stepped_stats.gain_max)
 
 
-@pytest.mark.parametrize("backend", ["ode", "mujoco"])
-def test_compiled_batch_equals_stepping(backend: str) -> None:
-    """All 2N gaits of every a at their own f_max in one batch, as the ranking runs them."""
+#: steps of the batch runs (6 s of the line worm's, 0.3 s of the planar worm's)
+BATCH_STEPS = 6000
+
+
+def batch_of_gaits(body) -> tuple:
+    """(scenario, family): the body's case for BATCH_STEPS and 24 gaits (on the line worm of
+    N = 4 all 2N of every a)."""
     from mjworm.core import gait as gaits
 
-    sc = scenario.load("example1", ["duration=6.0", "worm.n=4", "gait.start=[1]"])
-    family = [g for a in range(1, 4) for g in gaits.all_gaits(4, a)]
-    results = []
-    for hook in (None, lambda *args: None):
-        loop = ClosedLoop(sc, family)
-        physics = runner.make_physics(sc, backend, loop.initial_positions())
-        recorder = recording.Recorder(50)
-        stats = runner.run_loop(sc, physics, loop, recorder=recorder, on_step=hook)
-        results.append((recorder.arrays(None), stats))
-    (fused, fused_stats), (stepped, stepped_stats) = results
+    sc = body.scenario(f"duration={BATCH_STEPS * body.dt!r}")
+    family = [g for a in range(1, 4) for g in gaits.all_gaits(sc.worm.n, a)][:24]
+    return sc, family
+
+
+def run_batch(sc, backend: str, family, hook) -> tuple[dict, results.RunStats]:
+    """The samples of every worm and the maxima of ``family``'s batch run by run_loop."""
+    loop = ClosedLoop(sc, family)
+    physics = runner.make_physics(sc, backend, loop.initial_positions())
+    recorder = recording.Recorder(sc.integration.record_every)
+    stats = runner.run_loop(sc, physics, loop, recorder=recorder, on_step=hook)
+    return recorder.arrays(None), stats
+
+
+@pytest.mark.parametrize("backend", ["ode", "mujoco"])
+def test_compiled_batch_equals_stepping(body, backend: str, request) -> None:
+    """The gaits at their own f_max in one batch, as the ranking runs them."""
+    expect_planar_bug(request, body, "mujoco batch" if backend == "mujoco" else "hook")
+    sc, family = batch_of_gaits(body)
+    fused, fused_stats = run_batch(sc, backend, family, None)
+    stepped, stepped_stats = run_batch(sc, backend, family, lambda *args: None)
     assert fused["x"].shape[1] == len(family) == 24
     for key in fused:
         assert np.array_equal(fused[key], stepped[key]), key
-    assert np.array_equal(fused_stats.max_spike_force, stepped_stats.max_spike_force)
+    for a, b in zip(fused_stats.maxima, stepped_stats.maxima, strict=True):
+        assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("backend", ["ode", "mujoco"])
+def test_a_worm_of_a_batch_is_the_lone_run_of_its_gait(body, backend: str, request) -> None:
+    """The last worm of the batch of test_compiled_batch_equals_stepping, bitwise the run of
+    its gait alone (simulate), and the first worm too, with the largest gain of its own run."""
+    if backend == "mujoco":
+        expect_planar_bug(request, body, "mujoco batch")
+    sc, family = batch_of_gaits(body)
+    batch, stats = run_batch(sc, backend, family, None)
+    for worm in (0, -1):
+        gait = family[worm]
+        alone = runner.simulate(scenario.load(sc.name, [
+            *body.overrides, f"duration={sc.duration!r}", f"gait.a={gait.a}",
+            f"gait.start={list(gait.start)}", f'gait.direction="{gait.direction}"']), backend)
+        assert set(alone.trajectory) == set(batch)
+        for key, values in alone.trajectory.items():
+            expected = batch[key] if key == "t" else batch[key][:, worm]
+            assert np.array_equal(values, expected), (worm, key)
+        assert alone.summary["gain_max"] == float(stats.maxima.gain[worm])
 
 
 def test_compiled_call_redispatches_when_an_argument_changes() -> None:

@@ -14,6 +14,7 @@ from mjworm.core import gait
 from mjworm.errors import ParameterError
 from mjworm.sim import batch, scenario
 from mjworm.sim import run as runner
+from tests.bodies import BODIES, expect_planar_bug
 
 
 @settings(max_examples=300, deadline=None)
@@ -30,17 +31,23 @@ def test_hook_idle_steps_are_exactly_the_steps_inside_the_span(dt, steps, t_firs
     assert runner.hook_idle_steps(None, dt, steps) == (0, steps)
 
 
-def test_run_batch_shards_cover_the_gaits_in_order():
-    sc = scenario.load("example1", ["duration=0.5"])
-    family = gait.all_gaits(10, 2)[:7]
-    shards = batch.run_batch(sc, "ode", family, threads=3)
+def test_run_batch_shards_cover_the_gaits_in_order(body):
+    sc = body.scenario("duration=0.5")
+    family = gait.all_gaits(sc.worm.n, 2)[:7]
+    shards = batch.run_batch(sc, body.backend, family, threads=3)
     assert [len(s.gaits) for s in shards] == [2, 3, 2]
     assert [g for s in shards for g in s.gaits] == family
-    single = batch.run_batch(sc, "ode", family, threads=1)[0]
+    single = batch.run_batch(sc, body.backend, family, threads=1)[0]
     gains = np.concatenate([s.loop.gain for s in shards])
     np.testing.assert_array_equal(gains, single.loop.gain)  # the worms are independent
     x = np.concatenate([s.physics.x for s in shards])
     np.testing.assert_array_equal(x, single.physics.x)
+    # and each is the lone run of its gait: the last one's end
+    last = family[-1]
+    alone = runner.simulate(body.scenario("duration=0.5", f"gait.a={last.a}",
+                                          f"gait.start={list(last.start)}",
+                                          f'gait.direction="{last.direction}"'), body.backend)
+    np.testing.assert_array_equal(x[-1], alone.trajectory["x"][-1])
 
 
 @pytest.mark.parametrize("threads", [0, -1, 1.5, True])
@@ -50,10 +57,11 @@ def test_run_batch_refuses_a_bad_thread_count(threads):
         batch.run_batch(sc, "ode", gait.all_gaits(10, 1), threads=threads)
 
 
-def test_a_failing_shard_stops_the_batch_with_its_error():
+def test_a_failing_shard_stops_the_batch_with_its_error(body, request):
     """One shard's divergence is raised; the other shard is cancelled, not run to the end."""
-    sc = scenario.load("example1", ["duration=20"])
-    family = gait.all_gaits(10, 1)[:4]
+    expect_planar_bug(request, body, "hook")
+    sc = body.scenario("duration=20")
+    family = gait.all_gaits(sc.worm.n, 1)[:4]
     reached = []
 
     def make_hook(loop):
@@ -67,7 +75,7 @@ def test_a_failing_shard_stops_the_batch_with_its_error():
         return hook
 
     with pytest.raises(errors.SimulationDiverged, match="position x is nan"):
-        batch.run_batch(sc, "ode", family, threads=2, make_hook=make_hook)
+        batch.run_batch(sc, body.backend, family, threads=2, make_hook=make_hook)
     assert len(reached) == 2
     assert 0.0 < reached[1] < sc.duration / 2  # cancelled at a progress report
 
@@ -80,6 +88,9 @@ class _PythonSampling:
         pass
 
 
+PLANAR = BODIES["planar"]
+
+
 @pytest.mark.parametrize("backend", ["ode", "mujoco"])
 @pytest.mark.parametrize("name, overrides", [
     ("example1", ("duration=2.0",)),
@@ -87,11 +98,15 @@ class _PythonSampling:
     # transitions, with slope changes soon after the start (at record steps and between them)
     ("example4", ("duration=3.0", "ramp.changes=[{at_mean_distance=0.05, slope_deg=60.0}, "
                   "{at_mean_distance=0.3, slope_deg=20.0}]")),
-], ids=["implicit", "explicit", "transitions+slopes"])
+    (PLANAR.task, (*PLANAR.overrides, "duration=1.0")),
+], ids=["implicit", "explicit", "transitions+slopes", "planar"])
 def test_compiled_samples_equal_the_samples_taken_in_python(tmp_path, backend, name,
-                                                            overrides):
+                                                            overrides, request):
     """The samples and checks the compiled loop makes (Samples) are bitwise those the
-    runner takes in Python after each step, and the run's summary the same."""
+    runner takes in Python after each step, and the run's summary the same; both are the
+    samples of :func:`simulate`."""
+    if name == PLANAR.task:
+        expect_planar_bug(request, PLANAR, "hook")
     sc = scenario.load(name, list(overrides))
     results = []
     for hook in (None, _PythonSampling()):
@@ -112,5 +127,9 @@ def test_compiled_samples_equal_the_samples_taken_in_python(tmp_path, backend, n
     for a, b in zip(stats_c.maxima, stats_p.maxima, strict=True):
         assert np.array_equal(a, b)
     assert slopes_c == slopes_p
+    simulated = runner.simulate(sc, backend).trajectory
+    assert set(simulated) == set(compiled)
+    for key, values in simulated.items():
+        assert np.array_equal(values, compiled[key]), key
     if name == "example4":
         assert len(slopes_c) == 2  # both changes happened inside the run
