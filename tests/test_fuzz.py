@@ -31,7 +31,8 @@ scalars = st.one_of(
     st.none(), st.booleans(), st.integers(), st.integers(min_value=-10, max_value=12),
     st.integers(min_value=10**300, max_value=10**400), st.floats(allow_nan=True),
     st.floats(min_value=-100, max_value=100), st.sampled_from([0.0, -0.0, 1e-300, 1e300]),
-    st.text(max_size=12), st.sampled_from(["max", "l", "r", "wave", "sinusoid", "peak"]),
+    st.text(max_size=12), st.sampled_from(["max", "l", "r", "wave", "sinusoid", "peak",
+                                           "planar", "line", "serpenoid", "ellipse"]),
 )
 values = st.recursive(scalars, lambda inner: st.one_of(
     st.lists(inner, max_size=5),
@@ -94,8 +95,8 @@ def test_toml_documents_raise_only_scenario_errors(lines) -> None:
 
 @FUZZ
 @given(st.lists(st.text(max_size=30), max_size=3))
-def test_arbitrary_overrides_raise_only_scenario_errors(assignments) -> None:
-    _only_validation_errors(lambda: scenario.load("example1", assignments))
+def test_arbitrary_overrides_raise_only_scenario_errors(body, assignments) -> None:
+    _only_validation_errors(lambda: scenario.load(body.task, assignments))
 
 
 override_values = st.one_of(
@@ -107,9 +108,9 @@ override_values = st.one_of(
 @FUZZ
 @given(st.lists(st.tuples(st.sampled_from(DOTTED + ["worm", "wrom.n", "worm.n.x", "a..b"]),
                           override_values), max_size=3))
-def test_overrides_of_known_keys_raise_only_scenario_errors(pairs) -> None:
+def test_overrides_of_known_keys_raise_only_scenario_errors(body, pairs) -> None:
     assignments = [f"{key}={value}" for key, value in pairs]
-    result = _only_validation_errors(lambda: scenario.load("example1", assignments))
+    result = _only_validation_errors(lambda: scenario.load(body.task, assignments))
     if result is not None:
         scenario.check(result)  # a loaded scenario passes its own cross-field checks
 
@@ -182,7 +183,7 @@ rank_options = st.lists(st.tuples(st.sampled_from(
 @settings(max_examples=150, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(command=st.sampled_from(["run", "rank"]), data=st.data())
-def test_cli_options_give_one_line_errors(command, data, tmp_path, monkeypatch) -> None:
+def test_cli_options_give_one_line_errors(body, command, data, tmp_path, monkeypatch) -> None:
     from mjworm.sim import run as runner
     from mjworm.studies import ranking
 
@@ -193,7 +194,7 @@ def test_cli_options_give_one_line_errors(command, data, tmp_path, monkeypatch) 
     monkeypatch.setattr(ranking, "rank", reached)
     monkeypatch.chdir(tmp_path)
     pairs = data.draw(run_options if command == "run" else rank_options)
-    argv = [command] + (["example1", "--quiet"] if command == "run" else ["--quiet"])
+    argv = [command] + ([body.task, "--quiet"] if command == "run" else ["--quiet"])
     if command == "rank" and not any(flag == "--n" for flag, _ in pairs):
         argv += ["--n", "4"]
     for flag, value in pairs:
@@ -209,28 +210,29 @@ def test_cli_options_give_one_line_errors(command, data, tmp_path, monkeypatch) 
 
 # -- the files a run reads back: summary.json, trajectory.npz, stream folders ---------------
 
-def _finished_run(folder):
+def _finished_run(folder, body):
     from mjworm.sim import results
     from mjworm.sim import run as runner
 
-    sc = scenario.load("example1", ["worm.n=4", "gait.start=[0]", "duration=0.2",
-                                    "integration.record_dt=0.02"])
-    result = runner.simulate(sc, "ode", stream_dir=folder / "trajectory.stream")
+    sc = body.scenario("duration=0.2", "integration.record_dt=0.02")
+    result = runner.simulate(sc, body.backend, stream_dir=folder / "trajectory.stream")
     results.write_outputs(result, folder)
     return folder
 
 
-_RUN_CACHE: dict[str, bytes] = {}
+#: the files of each body's finished run (:func:`_run_bytes`), by body
+_RUN_CACHE: dict[str, dict[str, bytes]] = {}
 
 
-def _run_bytes(tmp_path_factory) -> dict[str, bytes]:
-    if not _RUN_CACHE:
-        folder = _finished_run(tmp_path_factory.mktemp("fuzzrun"))
-        _RUN_CACHE.update({p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()})
+def _run_bytes(tmp_path_factory, body) -> dict[str, bytes]:
+    if body.body not in _RUN_CACHE:
+        folder = _finished_run(tmp_path_factory.mktemp("fuzzrun"), body)
+        files = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
         stream = folder / "trajectory.stream"
         if stream.is_dir():
-            _RUN_CACHE.update({f"stream/{p.name}": p.read_bytes() for p in stream.iterdir()})
-    return _RUN_CACHE
+            files.update({f"stream/{p.name}": p.read_bytes() for p in stream.iterdir()})
+        _RUN_CACHE[body.body] = files
+    return _RUN_CACHE[body.body]
 
 
 def _mutate(data: bytes, draw) -> bytes:
@@ -248,11 +250,11 @@ def _mutate(data: bytes, draw) -> bytes:
 @settings(max_examples=150, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(data=st.data())
-def test_a_corrupt_run_folder_gives_one_line_errors(data, tmp_path_factory) -> None:
+def test_a_corrupt_run_folder_gives_one_line_errors(body, data, tmp_path_factory) -> None:
     from mjworm.errors import UsageError
     from mjworm.sim import results
 
-    files = _run_bytes(tmp_path_factory)
+    files = _run_bytes(tmp_path_factory, body)
     folder = tmp_path_factory.mktemp("corrupt")
     name = data.draw(st.sampled_from(["summary.json", "trajectory.npz"]))
     for file in ("summary.json", "trajectory.npz"):
@@ -264,16 +266,19 @@ def test_a_corrupt_run_folder_gives_one_line_errors(data, tmp_path_factory) -> N
         assert "\n" not in str(exc) and str(folder) in str(exc)
         return
     # what is accepted is whole: one worm of the scenario's N, every field per sample
-    assert results.trajectory_problem(trajectory, sc.worm.n) == ""
+    assert sc.worm.body == body.body
+    assert results.trajectory_problem(trajectory, sc.worm.n,
+                                      planar=body.body == "planar") == ""
 
 
 @settings(max_examples=100, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(data=st.data())
-def test_a_corrupt_stream_folder_raises_only_clear_errors(data, tmp_path_factory) -> None:
+def test_a_corrupt_stream_folder_raises_only_clear_errors(body, data, tmp_path_factory
+                                                          ) -> None:
     from mjworm.sim import recording
 
-    files = {k[len("stream/"):]: v for k, v in _run_bytes(tmp_path_factory).items()
+    files = {k[len("stream/"):]: v for k, v in _run_bytes(tmp_path_factory, body).items()
              if k.startswith("stream/")}
     assert files, "the run's stream folder is kept when stream_dir is given"
     folder = tmp_path_factory.mktemp("badstream")
