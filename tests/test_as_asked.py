@@ -72,9 +72,10 @@ def _nan_run(folder, how: str) -> None:
 
 
 @pytest.fixture
-def finished(tmp_path):
+def finished(body, tmp_path):
+    """A finished 1 s run of the body's case, in its folder."""
     out = tmp_path / "run"
-    assert run_cli("run", "example1", *SHORT, "--set", "duration=1", "--out", str(out))[0] == 0
+    assert run_cli("run", *body.run_args("duration=1"), "--out", str(out))[0] == 0
     return out
 
 
@@ -93,17 +94,18 @@ def test_a_trajectory_not_finite_is_refused_not_drawn_blank(finished, tmp_path, 
     assert not list(tmp_path.rglob("*.png")) and not (tmp_path / "v.mp4").exists()
 
 
-def test_a_diverged_run_still_reads_back(tmp_path) -> None:
-    """Samples after the last finite instant (a diverged run's) may be NaN."""
-    from tests.test_promises import DIVERGING_SET
+def test_a_diverged_run_still_reads_back(body, tmp_path) -> None:
+    """Samples after the last finite instant (a diverged run's) may be NaN; plot draws the
+    finite ones."""
     out = tmp_path / "diverged"
-    code, _ = run_cli("run", "example1", *SHORT, *DIVERGING_SET, "--set", "duration=5",
-                      "--out", str(out))
+    code, _ = run_cli("run", *body.run_args(*body.diverging, "duration=5"), "--out", str(out))
     assert code == cli.EXIT_FAILED
     summary, trajectory, _ = results.read_run(out)
-    assert "error" in summary
-    assert results.nonfinite_problem(trajectory, summary["t_end"]) == ""
-    assert results.nonfinite_problem(trajectory, math.nan) != ""
+    assert "error" in summary and 0 < summary["t_end"] < 5
+    assert run_cli("plot", str(out))[0] == 0
+    planar = body.body == "planar"
+    assert results.nonfinite_problem(trajectory, summary["t_end"], planar=planar) == ""
+    assert results.nonfinite_problem(trajectory, math.nan, planar=planar) != ""
 
 
 @pytest.mark.parametrize(("host", "words"), [
