@@ -7,7 +7,6 @@ speed against a 100 s run.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import tracemalloc
 
@@ -74,15 +73,12 @@ def test_stream_on_disk_matches_the_trajectory(long_run):
         assert np.array_equal(on_disk[key], result.trajectory[key]), key
 
 
-def _peak_memory(duration: float, tmp_path, record_dt: float) -> tuple[int, int]:
-    sc = Scenario(name="memory", duration=duration, worm=WormParams(n=4),
-                  gait=GaitParams(a=1, start=(0,), direction="r", frequency="max"))
-    sc = dataclasses.replace(sc, integration=dataclasses.replace(
-        sc.integration, dt=1e-3, record_dt=record_dt))
-    runner.simulate(sc, "ode", record=False)  # compile and warm up outside the measurement
+def _peak_memory(body, duration: float, tmp_path, record_dt: float) -> tuple[int, int]:
+    sc = body.scenario(f"duration={duration!r}", f"integration.record_dt={record_dt!r}")
+    runner.simulate(sc, body.backend, record=False)  # compile and warm up outside the measurement
     tracemalloc.start()
     try:
-        result = runner.simulate(sc, "ode", stream_dir=tmp_path / f"s{duration:g}")
+        result = runner.simulate(sc, body.backend, stream_dir=tmp_path / f"s{duration:g}")
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
@@ -92,22 +88,21 @@ def _peak_memory(duration: float, tmp_path, record_dt: float) -> tuple[int, int]
     return peak, row
 
 
-def test_recording_memory_does_not_grow_with_duration(tmp_path):
+def test_recording_memory_does_not_grow_with_duration(body, tmp_path):
     """4x the duration, 3 more trajectories' worth of samples: the peak stays within a small
     fraction of what holding them in memory would add."""
-    short, row = _peak_memory(5.0, tmp_path, record_dt=1e-3)
-    long, _ = _peak_memory(20.0, tmp_path, record_dt=1e-3)
+    short, row = _peak_memory(body, 5.0, tmp_path, record_dt=1e-3)
+    long, _ = _peak_memory(body, 20.0, tmp_path, record_dt=1e-3)
     held = row * (20_000 - 5_000)  # bytes an in-memory recorder would add
     assert held > 10 * recording.CHUNK_SAMPLES * row
     assert long - short < 0.1 * held, (short, long, held)
 
 
-def test_killed_stream_loses_at_most_the_last_chunk(tmp_path):
+def test_killed_stream_loses_at_most_the_last_chunk(body, tmp_path):
     """The stream files hold every complete chunk before the recorder is closed."""
-    sc = Scenario(name="chunks", duration=3.0, worm=WormParams(n=4),
-                  gait=GaitParams(a=1, start=(0,), direction="r", frequency="max"))
+    sc = body.scenario("duration=3", "integration.record_dt=0.01")
     loop = ClosedLoop(sc)
-    physics = runner.make_physics(sc, "ode", loop.initial_positions())
+    physics = runner.make_physics(sc, body.backend, loop.initial_positions())
     recorder = recording.Recorder(round(sc.integration.record_dt / sc.integration.dt),
                                stream_dir=tmp_path, chunk_samples=64)
     runner.run_loop(sc, physics, loop, recorder=recorder)
@@ -116,5 +111,6 @@ def test_killed_stream_loses_at_most_the_last_chunk(tmp_path):
     assert total == 301
     assert len(on_disk["t"]) == 64 * math.floor(total / 64)
     assert np.allclose(on_disk["t"], np.arange(len(on_disk["t"])) * sc.integration.record_dt)
+    assert set(on_disk) == set(runner.simulate(sc, body.backend).trajectory)
     recorder.close()
     assert len(recording.read_stream(tmp_path)["t"]) == total
