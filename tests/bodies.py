@@ -44,7 +44,10 @@ class BodyCase:
 
 
 #: A short run of each body: the line worm (N = 4) and the planar worm bent to steer (so
-#: that its bending joints and the ground across the body are in play).
+#: that its bending joints and the ground across the body are in play). The line diverges as
+#: its gain grows past the explicit step's stability limit within a fraction of a second (the
+#: implicit step is stable at any gain a run reaches), the planar worm as its gain passes
+#: the explicit planar step's limit at dt = 1 ms (within a second).
 BODIES = {
     "line": BodyCase(body="line", task="example1", overrides=("worm.n=4", "gait.start=[0]"),
                      diverging=("integration.scheme=explicit", "integration.dt=2e-4",

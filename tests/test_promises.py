@@ -30,11 +30,11 @@ from mjworm.studies import ranking
 from mjworm.viz import video
 from tests.bodies import BODIES, mean_advance
 
-#: A short valid run of an N = 4 worm on the ODE engine.
-SHORT = ["--backend", "ode", "--set", "worm.n=4", "--set", "gait.start=[0]", "--quiet"]
+#: A short valid run of an N = 4 worm on the ODE engine: ``mjworm run example1 SHORT``.
+SHORT = BODIES["line"].run_args()[1:]
 #: A gain that grows past the stability limit of the explicit step within a fraction of a
 #: second (the implicit step is stable at any gain a run reaches).
-DIVERGING = ("integration.scheme=explicit", "integration.dt=2e-4", "controller.gamma=1e6")
+DIVERGING = BODIES["line"].diverging
 DIVERGING_SET = tuple(item for override in DIVERGING for item in ("--set", override))
 
 
