@@ -42,6 +42,19 @@ class BodyCase:
         sets = [item for override in (*self.overrides, *more) for item in ("--set", override)]
         return [self.task, "--backend", self.backend, *sets, "--quiet"]
 
+    def endless_run_args(self) -> tuple[list[str], float]:
+        """:meth:`run_args` of a run far longer than any test waits for (10^6 s), and its
+        record_dt (s): a sample every :data:`ENDLESS_RECORD_STEPS` steps, so that a test
+        waits for a given number of samples about as long on every body and the stream stays
+        small."""
+        record_dt = ENDLESS_RECORD_STEPS * self.dt
+        return (self.run_args("duration=1e6", f"integration.record_dt={record_dt!r}"),
+                record_dt)
+
+
+#: Steps between the samples of :meth:`BodyCase.endless_run_args` (the line worm's 0.05 s).
+ENDLESS_RECORD_STEPS = 50
+
 
 #: A short run of each body: the line worm (N = 4) and the planar worm bent to steer (so
 #: that its bending joints and the ground across the body are in play). The line diverges as

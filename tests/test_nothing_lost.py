@@ -178,8 +178,7 @@ def test_sigterm_ends_a_long_run_at_once_with_its_samples_in_place(body, tmp_pat
     code = ("import sys; from mjworm.cli import run; run.PROMPT_ASSEMBLY_BYTES = 0; "
             "from mjworm import cli; sys.exit(cli.main(sys.argv[1:]))")
     process = subprocess.Popen(
-        [sys.executable, "-c", code, "run",
-         *body.run_args("duration=1e9", "integration.record_dt=0.05"), "--out", str(out)],
+        [sys.executable, "-c", code, "run", *body.endless_run_args()[0], "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     limit = time.monotonic() + 300  # a guard against a hung child only
     while time.monotonic() < limit and process.poll() is None:

@@ -21,15 +21,6 @@ from tests.bodies import BodyCase, mean_advance
 MJWORM = Path(sys.executable).with_name("mjworm")
 #: A short, valid run of a body's case (2 s).
 SHORT = ("duration=2",)
-#: Steps between the samples of a run far longer than any test waits for (:func:`endless`).
-ENDLESS_RECORD_STEPS = 50
-
-
-def endless(body: BodyCase) -> tuple[list[str], float]:
-    """``mjworm run``'s arguments for a run of the body's case far longer than any test waits
-    for, and its record_dt (s): sparse samples keep its stream small."""
-    record_dt = ENDLESS_RECORD_STEPS * body.dt
-    return body.run_args("duration=1e6", f"integration.record_dt={record_dt!r}"), record_dt
 #: s, a guard against a hung child process only; no test measures time.
 HANG_GUARD = 300.0
 
@@ -100,7 +91,7 @@ def test_a_failing_write_leaves_the_previous_file_whole(body, tmp_path, monkeypa
 
 
 def _start(body: BodyCase, out: Path) -> subprocess.Popen:
-    return subprocess.Popen([str(MJWORM), "run", *endless(body)[0], "--out", str(out)],
+    return subprocess.Popen([str(MJWORM), "run", *body.endless_run_args()[0], "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -133,7 +124,7 @@ def test_interrupt_saves_what_was_computed(body, tmp_path, signum):
     trajectory = np.load(out / "trajectory.npz")
     t = trajectory["t"]
     assert len(t) >= 2 * recording.CHUNK_SAMPLES
-    record_dt = endless(body)[1]
+    record_dt = body.endless_run_args()[1]
     steps = np.diff(t)  # every record_dt, and the state where the run stopped
     assert np.allclose(steps[:-1], record_dt) and 0 < steps[-1] <= record_dt * (1 + 1e-9)
     assert summary["t_end"] == t[-1]
@@ -148,7 +139,7 @@ def test_killed_process_keeps_previous_result_and_a_readable_stream(body, tmp_pa
     out = tmp_path / "out"
     assert cli.main(["run", *body.run_args(*SHORT), "--out", str(out)]) == 0
     before = snapshot(out)
-    args, record_dt = endless(body)
+    args, record_dt = body.endless_run_args()
     process = subprocess.Popen([str(MJWORM), "run", *args, "--out", str(out), "--force"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     stream = out / cli.STREAM_NAME
