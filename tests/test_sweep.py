@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from mjworm.errors import ScenarioError
@@ -28,12 +29,17 @@ def _stable(rows):
     return [{k: v for k, v in row.items() if k not in VOLATILE} for row in rows]
 
 
+def _base(body) -> tuple[str, ...]:
+    """The overrides of every point of a body's sweep: its case's, 0.6 s."""
+    return (*body.overrides, "duration=0.6")
+
+
 @pytest.fixture(scope="module")
-def local_sweep(tmp_path_factory):
-    """The reference sweep on the local process pool."""
+def local_sweep(body, tmp_path_factory):
+    """The reference sweep of the body's case on the local process pool."""
     out = tmp_path_factory.mktemp("local")
-    return sweep.run_sweep("example1", GRID, out, base_overrides=BASE, backend="ode",
-                           executor="local", workers=2)
+    return sweep.run_sweep(body.task, GRID, out, base_overrides=_base(body),
+                           backend=body.backend, executor="local", workers=2)
 
 
 def test_split_values_respects_brackets_and_quotes():
@@ -62,20 +68,22 @@ def test_every_point_is_validated_before_anything_runs(tmp_path):
                         backend="ode")
 
 
-def test_table_rows_hold_each_runs_summary(local_sweep):
+def test_table_rows_hold_each_runs_summary(body, local_sweep):
     rows = local_sweep.rows
     assert [r["run"] for r in rows] == [0, 1, 2, 3]
     assert [(r["ramp.slope_deg"], r["gait.start"]) for r in rows] == [
         (20, "[0]"), (20, "[2]"), (30.5, "[0]"), (30.5, "[2]")]
-    # an independent single run of the third point gives the same summary fields
-    sc = scenario.load("example1", [*BASE, "ramp.slope_deg=30.5", "gait.start=[0]"])
-    summary = runner.simulate(sc, "ode", record=False).summary
+    # an independent single run of the third point, recorded (a sweep's are not), gives the
+    # same summary numbers: the distances, the maxima over every step, the gain, t_end
+    sc = scenario.load(body.task, [*_base(body), "ramp.slope_deg=30.5", "gait.start=[0]"])
+    summary = runner.simulate(sc, body.backend).summary
     row = rows[2]
-    for key in ("head_distance", "mean_distance", "max_spike_force", "max_abs_actuator_force",
-                "gain_final", "gain_max", "t_end"):
-        assert row[key] == summary[key], key
-    assert row["scenario.ramp.slope_deg"] == 30.5 and row["scenario.worm.n"] == 4
-    assert row["gait_shifts"] == 0 and row["error"] is None
+    numbers = [k for k, v in summary.items() if k not in VOLATILE
+               and isinstance(v, int | float) and not isinstance(v, bool)]
+    assert {"mean_distance", "max_abs_actuator_force", "gain_max", "t_end"} <= set(numbers)
+    np.testing.assert_equal({k: row[k] for k in numbers}, {k: summary[k] for k in numbers})
+    assert row["scenario.ramp.slope_deg"] == 30.5 and row["scenario.worm.n"] == sc.worm.n
+    assert row.get("gait_shifts", 0) == 0 and row["error"] is None
     with open(local_sweep.paths["csv"]) as handle:
         table = list(csv.DictReader(handle))
     assert len(table) == 4 and float(table[2]["head_distance"]) == row["head_distance"]
@@ -84,22 +92,22 @@ def test_table_rows_hold_each_runs_summary(local_sweep):
 def test_parquet_table_matches_csv(local_sweep):
     pq = pytest.importorskip("pyarrow.parquet")
     table = pq.read_table(local_sweep.paths["parquet"]).to_pylist()
-    assert _stable(table) == _stable(local_sweep.rows)
+    np.testing.assert_equal(_stable(table), _stable(local_sweep.rows))
 
 
-def test_dask_local_cluster_gives_the_same_table(local_sweep, tmp_path):
+def test_dask_local_cluster_gives_the_same_table(body, local_sweep, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:
-            result = sweep.run_sweep("example1", GRID, tmp_path, base_overrides=BASE,
-                                     backend="ode", executor="dask", scheduler=client)
+            result = sweep.run_sweep(body.task, GRID, tmp_path, base_overrides=_base(body),
+                                     backend=body.backend, executor="dask", scheduler=client)
     assert result.ran == 4
-    assert _stable(result.rows) == _stable(local_sweep.rows)
+    np.testing.assert_equal(_stable(result.rows), _stable(local_sweep.rows))
 
 
 @pytest.mark.slow
-def test_interrupted_sweep_resumes_with_identical_results(local_sweep, tmp_path):
+def test_interrupted_sweep_resumes_with_identical_results(body, local_sweep, tmp_path):
     finished = []
 
     def interrupt_after_two(point, summary):
@@ -107,22 +115,22 @@ def test_interrupted_sweep_resumes_with_identical_results(local_sweep, tmp_path)
         if len(finished) == 2:
             raise KeyboardInterrupt
 
+    run = dict(base_overrides=_base(body), backend=body.backend)
     with pytest.raises(KeyboardInterrupt):
-        sweep.run_sweep("example1", GRID, tmp_path, base_overrides=BASE, backend="ode",
-                        workers=1, on_result=interrupt_after_two)
+        sweep.run_sweep(body.task, GRID, tmp_path, **run, workers=1,
+                        on_result=interrupt_after_two)
     kept = {p.stem: p.read_text() for p in (tmp_path / sweep.RUNS_DIR).glob("*.json")}
     assert sorted(kept) == sorted(finished)
     assert not (tmp_path / sweep.TABLE_CSV).exists()
 
-    result = sweep.run_sweep("example1", GRID, tmp_path, base_overrides=BASE, backend="ode",
-                             workers=2)
+    result = sweep.run_sweep(body.task, GRID, tmp_path, **run, workers=2)
     assert (result.resumed, result.ran) == (2, 2)
     for run_id, text in kept.items():  # finished runs were read back, not re-run
         assert (tmp_path / sweep.RUNS_DIR / f"{run_id}.json").read_text() == text
-    assert _stable(result.rows) == _stable(local_sweep.rows)
-    again = sweep.run_sweep("example1", GRID, tmp_path, base_overrides=BASE, backend="ode")
+    np.testing.assert_equal(_stable(result.rows), _stable(local_sweep.rows))
+    again = sweep.run_sweep(body.task, GRID, tmp_path, **run)
     assert (again.resumed, again.ran) == (4, 0)
-    assert again.rows == result.rows
+    np.testing.assert_equal(again.rows, result.rows)
     assert Path(again.paths["csv"]).read_text() == Path(result.paths["csv"]).read_text()
 
 
