@@ -103,9 +103,8 @@ def test_a_diverged_run_still_reads_back(body, tmp_path) -> None:
     summary, trajectory, _ = results.read_run(out)
     assert "error" in summary and 0 < summary["t_end"] < 5
     assert run_cli("plot", str(out))[0] == 0
-    planar = body.body == "planar"
-    assert results.nonfinite_problem(trajectory, summary["t_end"], planar=planar) == ""
-    assert results.nonfinite_problem(trajectory, math.nan, planar=planar) != ""
+    assert results.nonfinite_problem(trajectory, summary["t_end"], body=body.body) == ""
+    assert results.nonfinite_problem(trajectory, math.nan, body=body.body) != ""
 
 
 @pytest.mark.parametrize(("host", "words"), [

@@ -267,8 +267,7 @@ def test_a_corrupt_run_folder_gives_one_line_errors(body, data, tmp_path_factory
         return
     # what is accepted is whole: one worm of the scenario's N, every field per sample
     assert sc.worm.body == body.body
-    assert results.trajectory_problem(trajectory, sc.worm.n,
-                                      planar=body.body == "planar") == ""
+    assert results.trajectory_problem(trajectory, sc.worm.n, body=body.body) == ""
 
 
 @settings(max_examples=100, deadline=None,

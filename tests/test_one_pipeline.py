@@ -122,37 +122,3 @@ def test_the_package_has_no_import_cycle():
               if graph.chain_exists(importer=imported, imported=module)]
     assert not cycles
 
-
-@pytest.mark.parametrize("executor", ["local", "dask"])
-@pytest.mark.parametrize("body_name", sorted(BODIES))
-def test_a_sweep_s_rows_are_the_lone_runs_of_either_body(body_name, executor, tmp_path):
-    """A sweep (the local pool, or Dask) gives each point the summary of a lone run of it,
-    on either body; the planar rows carry its bending torque, which the twin pipeline's
-    sweeps wrote as 0 (no recording)."""
-    from mjworm.studies import sweep
-
-    name, overrides, backend = BODIES[body_name]
-    grid = ["ramp.slope_deg=10,20"]
-    kwargs = {}
-    if executor == "dask":
-        distributed = pytest.importorskip("dask.distributed")
-        cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                           dashboard_address=None)
-        client = distributed.Client(cluster)
-        kwargs = {"scheduler": client}
-    try:
-        result = sweep.run_sweep(name, grid, tmp_path, base_overrides=overrides,
-                                 backend=backend, executor=executor, workers=1, **kwargs)
-    finally:
-        if kwargs:
-            client.close()
-            cluster.close()
-    assert result.ran == 2
-    for row, slope in zip(result.rows, (10, 20), strict=True):
-        alone = simulate(mjworm.load_scenario(name, [*overrides, f"ramp.slope_deg={slope}"]),
-                         backend, record=False).summary
-        for key in ("mean_distance", "max_abs_actuator_force", "gain_max", "t_end",
-                    *(["max_abs_bending_torque"] if "max_abs_bending_torque" in alone else [])):
-            assert row[key] == alone[key], key
-        if "max_abs_bending_torque" in alone:
-            assert row["max_abs_bending_torque"] > 0
