@@ -7,7 +7,6 @@ import dataclasses
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pytest
 
 if TYPE_CHECKING:
     from mjworm.core.params import Scenario
@@ -81,23 +80,3 @@ def mean_advance(x: np.ndarray) -> float:
     return float(moved @ heading / np.linalg.norm(heading))
 
 
-#: The planar body's bugs on main that the contract tests find, reported and not mended here
-#: (the tests are marked as failing with exactly that error, strictly: once mended, the mark
-#: must go): (exception, what goes wrong).
-PLANAR_BUGS = {
-    "hook": (AttributeError,
-             "run_loop with an on_step hook passes the hook ClosedLoop.actuator_force, which "
-             "the planar body's signals lack (PlanarSignals has axial_force)"),
-    "mujoco batch": (RuntimeError,
-                     "the planar MuJoCo engine of more than one chain places chain b in a lane "
-                     "13.5 m across and compares its world positions with x0: 'the planar "
-                     "model does not start at the given positions'"),
-}
-
-
-def expect_planar_bug(request: pytest.FixtureRequest, body: BodyCase, bug: str) -> None:
-    """Mark the running test as failing, on the planar body, with bug ``bug`` of
-    :data:`PLANAR_BUGS`."""
-    if body.body == "planar":
-        raises, reason = PLANAR_BUGS[bug]
-        request.applymarker(pytest.mark.xfail(raises=raises, strict=True, reason=reason))

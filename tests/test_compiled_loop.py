@@ -8,7 +8,6 @@ import pytest
 from mjworm.core.loop import ClosedLoop
 from mjworm.sim import recording, results, scenario
 from mjworm.sim import run as runner
-from tests.bodies import expect_planar_bug
 
 OVERRIDES = [
     "duration=12.0", "worm.n=5", "gait.a=2", "gait.start=[1,2]",
@@ -72,9 +71,8 @@ def run_batch(sc, backend: str, family, hook) -> tuple[dict, results.RunStats]:
 
 
 @pytest.mark.parametrize("backend", ["ode", "mujoco"])
-def test_compiled_batch_equals_stepping(body, backend: str, request) -> None:
+def test_compiled_batch_equals_stepping(body, backend: str) -> None:
     """The gaits at their own f_max in one batch, as the ranking runs them."""
-    expect_planar_bug(request, body, "mujoco batch" if backend == "mujoco" else "hook")
     sc, family = batch_of_gaits(body)
     fused, fused_stats = run_batch(sc, backend, family, None)
     stepped, stepped_stats = run_batch(sc, backend, family, lambda *args: None)
@@ -86,11 +84,9 @@ def test_compiled_batch_equals_stepping(body, backend: str, request) -> None:
 
 
 @pytest.mark.parametrize("backend", ["ode", "mujoco"])
-def test_a_worm_of_a_batch_is_the_lone_run_of_its_gait(body, backend: str, request) -> None:
+def test_a_worm_of_a_batch_is_the_lone_run_of_its_gait(body, backend: str) -> None:
     """The last worm of the batch of test_compiled_batch_equals_stepping, bitwise the run of
     its gait alone (simulate), and the first worm too, with the largest gain of its own run."""
-    if backend == "mujoco":
-        expect_planar_bug(request, body, "mujoco batch")
     sc, family = batch_of_gaits(body)
     batch, stats = run_batch(sc, backend, family, None)
     for worm in (0, -1):
@@ -99,10 +95,22 @@ def test_a_worm_of_a_batch_is_the_lone_run_of_its_gait(body, backend: str, reque
             *body.overrides, f"duration={sc.duration!r}", f"gait.a={gait.a}",
             f"gait.start={list(gait.start)}", f'gait.direction="{gait.direction}"']), backend)
         assert set(alone.trajectory) == set(batch)
+        # MuJoCo draws a planar batch's chains side by side, in lanes 13.5 m apart: its
+        # world coordinates round otherwise than a lone chain's, to 1e-16 relative
+        lanes = body.body == "planar" and backend == "mujoco"
         for key, values in alone.trajectory.items():
             expected = batch[key] if key == "t" else batch[key][:, worm]
-            assert np.array_equal(values, expected), (worm, key)
-        assert alone.summary["gain_max"] == float(stats.maxima.gain[worm])
+            if lanes:
+                scale = max(1.0, float(np.max(np.abs(expected))))
+                np.testing.assert_allclose(values, expected, rtol=0, atol=1e-12 * scale,
+                                           err_msg=f"{worm} {key}")
+            else:
+                assert np.array_equal(values, expected), (worm, key)
+        if lanes:
+            assert alone.summary["gain_max"] == pytest.approx(float(stats.maxima.gain[worm]),
+                                                              rel=1e-12)
+        else:
+            assert alone.summary["gain_max"] == float(stats.maxima.gain[worm])
 
 
 def test_compiled_call_redispatches_when_an_argument_changes() -> None:

@@ -14,7 +14,7 @@ from mjworm.core import gait
 from mjworm.errors import ParameterError
 from mjworm.sim import batch, scenario
 from mjworm.sim import run as runner
-from tests.bodies import BODIES, expect_planar_bug
+from tests.bodies import BODIES
 
 
 @settings(max_examples=300, deadline=None)
@@ -57,9 +57,8 @@ def test_run_batch_refuses_a_bad_thread_count(threads):
         batch.run_batch(sc, "ode", gait.all_gaits(10, 1), threads=threads)
 
 
-def test_a_failing_shard_stops_the_batch_with_its_error(body, request):
+def test_a_failing_shard_stops_the_batch_with_its_error(body):
     """One shard's divergence is raised; the other shard is cancelled, not run to the end."""
-    expect_planar_bug(request, body, "hook")
     sc = body.scenario("duration=20")
     family = gait.all_gaits(sc.worm.n, 1)[:4]
     reached = []
@@ -101,12 +100,10 @@ PLANAR = BODIES["planar"]
     (PLANAR.task, (*PLANAR.overrides, "duration=1.0")),
 ], ids=["implicit", "explicit", "transitions+slopes", "planar"])
 def test_compiled_samples_equal_the_samples_taken_in_python(tmp_path, backend, name,
-                                                            overrides, request):
+                                                            overrides):
     """The samples and checks the compiled loop makes (Samples) are bitwise those the
     runner takes in Python after each step, and the run's summary the same; both are the
     samples of :func:`simulate`."""
-    if name == PLANAR.task:
-        expect_planar_bug(request, PLANAR, "hook")
     sc = scenario.load(name, list(overrides))
     results = []
     for hook in (None, _PythonSampling()):

@@ -846,6 +846,10 @@ class Body(Protocol):
         positions x: the studies' speeds are along it."""
         ...
 
+    def link_forces(self, signals: tuple) -> np.ndarray:
+        """N, the links' actuator forces (B, N-1) in its readings."""
+        ...
+
     def controlled(self, scenario: Scenario) -> bool:
         """Whether the tracker sets the actuators (else the gait's or the caller's outputs)."""
         ...
@@ -1199,8 +1203,9 @@ class ClosedLoop:
 
     @property
     def actuator_force(self) -> np.ndarray:
-        """N, the actuator forces u of the last step (B, N-1)."""
-        return self.signals.actuator_force
+        """N, the links' actuator forces u of the last step (B, N-1) (the body's: a planar
+        body's axial forces; its bending torques are ``signals.bending_torque``)."""
+        return self.body.link_forces(self.signals)
 
     def control(self, t: float, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """N, actuator forces u (B, N-1) at time ``t`` for positions and velocities (B, N).

@@ -122,6 +122,10 @@ class LineBody:
         """m, the positions themselves: the line runs up the ramp."""
         return x
 
+    def link_forces(self, signals: tuple) -> np.ndarray:
+        """N, ``signals.actuator_force``."""
+        return signals.actuator_force
+
     def course_positions(self, scenario: Scenario, x: np.ndarray) -> np.ndarray:
         """m, the positions themselves: the course runs up the ramp."""
         return x

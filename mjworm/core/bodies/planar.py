@@ -477,6 +477,10 @@ class PlanarBody:
         """m, each point's coordinate up the ramp (the plane's x)."""
         return x[..., 0]
 
+    def link_forces(self, signals: tuple) -> np.ndarray:
+        """N, ``signals.axial_force``."""
+        return signals.axial_force
+
     def course_positions(self, scenario: Scenario, x: np.ndarray) -> np.ndarray:
         """m, each point's coordinate along the course: the steering's target (or the first
         heading), the uphill coordinate itself straight up the slope."""

@@ -376,8 +376,10 @@ class PlanarMujocoPhysics:
         mujoco.mj_resetData(m, d)
         self.state.qpos[:] = joint_positions(x0, self.scenario.worm.rest_length)
         mujoco.mj_forward(m, d)
-        for b in range(self.batch):
+        lane = CHAIN_SPACING * (self.n - 1) * self.scenario.worm.rest_length
+        for b in range(self.batch):  # chain b is drawn in its lane, b lanes across
             self.x[b] = point_positions(m, d, self.n, mjcf.prefix(self.batch, b))
+            self.x[b, :, 1] -= b * lane
         if not np.allclose(self.x, x0, rtol=0,
                            atol=1e-12 * max(1.0, self.scenario.worm.rest_length)):
             raise RuntimeError("the planar model does not start at the given positions")
