@@ -490,6 +490,19 @@ def _planar_path(t, trajectory, summary, scenario, title: str) -> tuple[Figure, 
     axes.plot(x[:, 0, 0], x[:, 0, 1], color="tab:red", linewidth=0.6, alpha=0.8,
               label="head $x_0$")
     axes.plot(com[:, 0], com[:, 1], color="black", linewidth=1.4, label="centre of mass")
+    steering = scenario.steering
+    if steering.enabled:  # the course to hold, from the start as far as the run got along it
+        course = steering.target_rad(scenario.worm)
+        along = np.array([math.cos(course), math.sin(course)])
+        reach = max(0.0, float(np.max((com - com[0]) @ along)))
+        ends = com[0] + np.outer([0.0, reach], along)
+        axes.plot(ends[:, 0], ends[:, 1], color="tab:green", linestyle="--", linewidth=1.2,
+                  label=f"course {math.degrees(course):g} deg")
+    if scenario.ramp.slope_deg or scenario.ramp.changes:  # which way is down the slope
+        axes.annotate("fall line (downhill)", xy=(0.70, 0.04), xytext=(0.97, 0.04),
+                      xycoords="axes fraction", textcoords="axes fraction", fontsize=7,
+                      ha="right", va="bottom", color="tab:blue",
+                      arrowprops={"arrowstyle": "->", "color": "tab:blue"})
     axes.set_aspect("equal", adjustable="datalim")
     xlabel, ylabel = plane_axis_labels(scenario)
     axes.set_xlabel(xlabel)

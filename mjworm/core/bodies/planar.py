@@ -130,7 +130,13 @@ class PlanarSamples(NamedTuple):
     ground_force: np.ndarray  # N, (C, B, N, 2)
     gain: np.ndarray  # N/m, (C, B)
     error_norm: np.ndarray  # m, (C, B)
+    link_length_ref: np.ndarray  # m, (C, B, N-1): the rest-move wave's reference lengths
+    gait_a: np.ndarray  # -, (C, B) int: the rest-move wave's a (0 for the other gaits)
+    frequency: np.ndarray  # Hz, (C, B)
+    slope_deg: np.ndarray  # deg, (C, B)
     count: np.ndarray  # rows written, (1,) int
+    gait_a_now: np.ndarray  # -, each chain's current a (B,) int: ClosedLoop.current_gait_a
+    slope_deg_now: np.ndarray  # deg, each chain's current slope (B,): the loop's own array
     record: bool  # write a row at every sample
     check: bool  # check the state at every sample
     gain_limit: float  # N/m, a gain above it fails the check
@@ -163,7 +169,8 @@ def longest_link_of(x: np.ndarray) -> tuple[int, int, float]:
 
 #: The columns of :class:`PlanarSamples`: the fields of a planar run's trajectory, in order.
 PLANAR_SAMPLE_FIELDS = ("t", "x", "v", "link_length", "bending_angle", "bending_angle_ref",
-                        "axial_force", "bending_torque", "ground_force", "gain", "error_norm")
+                        "axial_force", "bending_torque", "ground_force", "gain", "error_norm",
+                        "link_length_ref", "gait_a", "frequency", "slope_deg")
 
 
 def planar_physics_step(state: tuple, axial_force: np.ndarray, bending_torque: np.ndarray,
@@ -318,6 +325,10 @@ def planar_sample_into(t: float, steps: int, x: np.ndarray, v: np.ndarray,
         copy_into(ground_force, samples.ground_force[row])
         copy_into(tracker.gain, samples.gain[row])
         copy_into(signals.error_norm, samples.error_norm[row])
+        copy_into(signals.length_ref, samples.link_length_ref[row])
+        copy_into(samples.gait_a_now, samples.gait_a[row])
+        copy_into(state.schedule.frequency, samples.frequency[row])
+        copy_into(samples.slope_deg_now, samples.slope_deg[row])
         samples.count[0] = row + 1
     if not (all_finite(x) and all_finite(v) and all_finite(tracker.gain)
             and all_finite(signals.axial_force) and all_finite(signals.bending_torque)
@@ -542,13 +553,16 @@ class PlanarBody:
             steer_offset=np.zeros(batch), heading_error_max=np.zeros(batch))
 
     def sample_shapes(self, batch: int, n: int) -> dict[str, tuple[tuple[int, ...], type]]:
-        """Each of :data:`PLANAR_SAMPLE_FIELDS`' shape per sample (float64)."""
+        """Each of :data:`PLANAR_SAMPLE_FIELDS`' shape per sample and dtype (int64 for
+        gait_a, float64 else)."""
         shapes = {"t": (), "x": (batch, n, 2), "v": (batch, n, 2),
                   "link_length": (batch, n - 1), "bending_angle": (batch, n - 2),
                   "bending_angle_ref": (batch, n - 2), "axial_force": (batch, n - 1),
                   "bending_torque": (batch, n - 2), "ground_force": (batch, n, 2),
-                  "gain": (batch,), "error_norm": (batch,)}
-        return {name: (shape, np.float64) for name, shape in shapes.items()}
+                  "gain": (batch,), "error_norm": (batch,), "link_length_ref": (batch, n - 1),
+                  "gait_a": (batch,), "frequency": (batch,), "slope_deg": (batch,)}
+        return {name: (shape, np.int64 if name == "gait_a" else np.float64)
+                for name, shape in shapes.items()}
 
     def new_samples(self, loop: ClosedLoop, columns: dict[str, np.ndarray],
                     count: np.ndarray, *, gain_limit: float, record: bool,
@@ -558,7 +572,8 @@ class PlanarBody:
         arrays = {name: columns.get(name, np.zeros((0, *shape), dtype))
                   for name, (shape, dtype) in self.sample_shapes(b, n).items()}
         return PlanarSamples(
-            **arrays, count=count, record=bool(record), check=bool(check),
+            **arrays, count=count, gait_a_now=loop.current_gait_a,
+            slope_deg_now=loop.slope_deg, record=bool(record), check=bool(check),
             gain_limit=float(gain_limit),
             longest_link=RUNAWAY_STRETCH * loop.scenario.worm.rest_length, checked_t=np.zeros(1),
             checked_steps=np.full(1, -1, dtype=np.int64), checked_x=np.zeros((b, n, 2)),

@@ -39,6 +39,7 @@ from mjworm.viz.draw import (
     LABEL_OFFSET,
     Follower,
     code_rgba,
+    scheduled_rest,
     segment_codes,
 )
 
@@ -154,6 +155,10 @@ class PlanarReplay:
         self._frame = heading_basis(tr["x"][0])
         #: m, the centre of mass at each sample along the initial heading and across (C, 2)
         self.com = centre_of_mass(tr["x"]) @ self._frame
+        #: the gait's resting points at each sample, from the recorded reference lengths (a
+        #: transition's gaits and frequencies too); None for a recording without them
+        self.resting = scheduled_rest(tr["link_length_ref"], scenario.worm.rest_length) \
+            if "link_length_ref" in tr else None
 
     def speeds(self, t: float) -> tuple[float, float, float]:
         """m/s, the centre of mass's mean speed forward and across over the last period before
@@ -173,14 +178,18 @@ class PlanarReplay:
         """The planar chain's part of the recorded state at sample i and time t."""
         tr, scenario = self.trajectory, self.scenario
         forward, lateral, span = self.speeds(t)
-        state = {"slope_deg": float(scenario.ramp.slope_deg),
-                 "gait": scenario.gait.reference, "gait_a": scenario.gait.a,
-                 "frequency": self.frequency,
+        recorded = {key: tr[key][i] for key in ("slope_deg", "gait_a", "frequency") if key in tr}
+        state = {"slope_deg": float(recorded.get("slope_deg", scenario.ramp.slope_deg)),
+                 "gait": scenario.gait.reference,
+                 "gait_a": int(recorded.get("gait_a", scenario.gait.a)),
+                 "frequency": float(recorded.get("frequency", self.frequency)),
                  "gain": float(tr["gain"][i]), "controlled": self.controlled,
                  "forward_speed": forward, "lateral_speed": lateral, "speed_time": span}
         for key in ("axial_force", "bending_torque", "error_norm"):
             if key in tr:
                 state[key] = tr[key][i]
+        if self.resting is not None:
+            state["scheduled_rest"] = self.resting[i]
         return state
 
     def pose(self, state: Mapping) -> None:
@@ -311,6 +320,8 @@ class PlanarScene:
         """The points' state codes (:func:`~mjworm.viz.draw.segment_codes`): a rest-move
         gait's measured state (that of the speed along the body: no spikes) and its rest at
         the state's time (:func:`planar_scheduled_rest`); else none (0)."""
+        if "scheduled_rest" in state:  # recorded: the gait and frequency of the moment
+            return self._codes(state["x"], state["v"], lambda: state["scheduled_rest"])
         return self._codes(state["x"], state["v"], lambda: planar_scheduled_rest(
             self.scenario, self.frequency, state["t"]))
 
