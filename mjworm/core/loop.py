@@ -28,6 +28,7 @@ from enum import IntEnum
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
+from numba import literal_unroll
 from numba.core import types as numba_types
 from numba.extending import overload
 
@@ -263,6 +264,17 @@ def all_finite(values: np.ndarray) -> bool:
     return True
 
 
+@kernel  # not inlined: numba unrolls the loop over the pairs in a function of its own
+def record_row_into(t: float, columns: tuple, samples: tuple) -> None:
+    """Write time ``t`` and each (reading, column) pair of ``columns`` as the next row of the
+    body's ``samples`` (their columns (C, ...) and their ``count``)."""
+    row = samples.count[0]
+    samples.t[row] = t
+    for pair in literal_unroll(columns):
+        copy_into(pair[0], pair[1][row])
+    samples.count[0] = row + 1
+
+
 @kernel
 def sample_into(t: float, steps: int, x: np.ndarray, v: np.ndarray, spike_force: np.ndarray,
                 schedule: Schedule, tracker: Tracker, signals: Signals, maxima: Maxima,
@@ -272,25 +284,20 @@ def sample_into(t: float, steps: int, x: np.ndarray, v: np.ndarray, spike_force:
     True when the caller must take over: the columns are full or the check failed.
     """
     if samples.record:
-        row = samples.count[0]
         if samples.keep_force:
             copy_into(signals.actuator_force, samples.held_force)
         readings_into(t, x, v, schedule, tracker, signals)
         if samples.keep_force:
             copy_into(samples.held_force, signals.actuator_force)
-        samples.t[row] = t
-        copy_into(x, samples.x[row])
-        copy_into(v, samples.v[row])
-        copy_into(signals.length, samples.link_length[row])
-        copy_into(signals.length_ref, samples.link_length_ref[row])
-        copy_into(signals.error_norm, samples.error_norm[row])
-        copy_into(tracker.gain, samples.gain[row])
-        copy_into(signals.actuator_force, samples.actuator_force[row])
-        copy_into(spike_force, samples.spike_force[row])
-        copy_into(samples.gait_a_now, samples.gait_a[row])
-        copy_into(schedule.frequency, samples.frequency[row])
-        copy_into(samples.slope_deg_now, samples.slope_deg[row])
-        samples.count[0] = row + 1
+        record_row_into(t, ((x, samples.x), (v, samples.v),
+                            (signals.length, samples.link_length),
+                            (signals.length_ref, samples.link_length_ref),
+                            (signals.error_norm, samples.error_norm), (tracker.gain, samples.gain),
+                            (signals.actuator_force, samples.actuator_force),
+                            (spike_force, samples.spike_force),
+                            (samples.gait_a_now, samples.gait_a),
+                            (schedule.frequency, samples.frequency),
+                            (samples.slope_deg_now, samples.slope_deg)), samples)
     if not (all_finite(x) and all_finite(v) and all_finite(signals.actuator_force)
             and all_finite(tracker.gain) and all_finite(spike_force)):
         return True
@@ -565,12 +572,14 @@ def signals_type(state: numba_types.BaseNamedTuple) -> numba_types.Type | None:
     return None
 
 
-def body_part(stub: Callable, accepts: Callable[..., bool], *, inline: str = "always"
+def body_part(part: str, accepts: Callable[..., bool], *, inline: str = "always"
               ) -> Callable[[Callable], Callable]:
     """A decorator: the decorated function becomes the compiled implementation, inlined, of
-    the ``body_*`` function ``stub`` for the argument types that ``accepts`` takes (those of
-    one body: its readings' type, or its positions' dimensions); numba's ``overload``, with
-    the stub's own signature."""
+    the part ``part`` of a step (the function ``body_<part>`` of this module) for the
+    argument types that ``accepts`` takes (those of one body: its readings' type, or its
+    positions' dimensions); numba's ``overload``, with the part's own signature."""
+    stub = globals()[f"body_{part}"]
+
     def register(implementation: Callable) -> Callable:
         def typer(*argument_types):
             return implementation if accepts(*argument_types) else None

@@ -17,14 +17,7 @@ from mjworm.core.loop import (
     NoBending,
     Signals,
     accumulate_loads_into,
-    body_control_into,
-    body_loads_into,
-    body_maxima_into,
-    body_mean_advance,
     body_part,
-    body_physics_step,
-    body_sample_into,
-    body_slip_into,
     control_into,
     ground_and_gait_fields,
     mean_of,
@@ -216,39 +209,39 @@ class LineBody:
 LINE = register_body(LineBody())
 
 
-@body_part(body_control_into, readings_are(Signals, 3, in_state=True))
+@body_part("control_into", readings_are(Signals, 3, in_state=True))
 def _line_control(t, x, v, state, settings):
     if settings.controlled:
         control_into(t, x, v, state.schedule, state.tracker, state.signals, settings.dt)
 
 
-@body_part(body_physics_step, readings_are(Signals, 1))
+@body_part("physics_step", readings_are(Signals, 1))
 def _line_physics_step(physics_state, signals, terrain, ground_force):
     return physics_step(physics_state, signals.actuator_force, signals.link_damping,
                         terrain.sin_slope, terrain.cos_slope, ground_force)
 
 
-@body_part(body_loads_into, readings_are(Signals, 1))
+@body_part("loads_into", readings_are(Signals, 1))
 def _line_loads(ground_force, signals, dt, loads):
     accumulate_loads_into(ground_force, signals.actuator_force, dt, loads)
 
 
-@body_part(body_maxima_into, readings_are(Signals, 1))
+@body_part("maxima_into", readings_are(Signals, 1))
 def _line_maxima(ground_force, signals, gain, maxima):
     update_maxima_into(ground_force, signals.actuator_force, gain, maxima)
 
 
-@body_part(body_slip_into, positions_are(2))
+@body_part("slip_into", positions_are(2))
 def _line_slip(x, slip):
     update_slip_into(x, slip)
 
 
-@body_part(body_mean_advance, positions_are(2))
+@body_part("mean_advance", positions_are(2))
 def _line_mean_advance(x, worm):
     return mean_of(x[worm])
 
 
-@body_part(body_sample_into, readings_are(Signals, 5, in_state=True))
+@body_part("sample_into", readings_are(Signals, 5, in_state=True))
 def _line_sample(t, steps, x, v, ground_force, state, maxima, samples):
     return sample_into(t, steps, x, v, ground_force, state.schedule, state.tracker,
                        state.signals, maxima, samples)

@@ -33,7 +33,7 @@ import numpy as np
 from mjworm.core.controller import control_law, gain_rate_into
 from mjworm.core.gait import wave_reference_into
 from mjworm.core.geometry import centre_of_mass, heading_frame, speed_window, speeds_between
-from mjworm.core.kernel import copy_into, kernel
+from mjworm.core.kernel import kernel
 from mjworm.core.loop import (
     ClosedLoop,
     Loads,
@@ -43,19 +43,13 @@ from mjworm.core.loop import (
     Slip,
     Tracker,
     all_finite,
-    body_control_into,
-    body_loads_into,
-    body_maxima_into,
-    body_mean_advance,
     body_part,
-    body_physics_step,
-    body_sample_into,
-    body_slip_into,
     checked_into,
     ground_and_gait_fields,
     mean_of,
     positions_are,
     readings_are,
+    record_row_into,
     register_body,
     scenario_gait,
     start_frequency,
@@ -313,23 +307,18 @@ def planar_sample_into(t: float, steps: int, x: np.ndarray, v: np.ndarray,
     if samples.record:
         planar_control_into(t, x, v, state.schedule, state.bending, tracker, signals, 0.0,
                             False, True)
-        row = samples.count[0]
-        samples.t[row] = t
-        copy_into(x, samples.x[row])
-        copy_into(v, samples.v[row])
-        copy_into(signals.length, samples.link_length[row])
-        copy_into(signals.angle, samples.bending_angle[row])
-        copy_into(signals.angle_ref, samples.bending_angle_ref[row])
-        copy_into(signals.axial_force, samples.axial_force[row])
-        copy_into(signals.bending_torque, samples.bending_torque[row])
-        copy_into(ground_force, samples.ground_force[row])
-        copy_into(tracker.gain, samples.gain[row])
-        copy_into(signals.error_norm, samples.error_norm[row])
-        copy_into(signals.length_ref, samples.link_length_ref[row])
-        copy_into(samples.gait_a_now, samples.gait_a[row])
-        copy_into(state.schedule.frequency, samples.frequency[row])
-        copy_into(samples.slope_deg_now, samples.slope_deg[row])
-        samples.count[0] = row + 1
+        record_row_into(t, ((x, samples.x), (v, samples.v),
+                            (signals.length, samples.link_length),
+                            (signals.angle, samples.bending_angle),
+                            (signals.angle_ref, samples.bending_angle_ref),
+                            (signals.axial_force, samples.axial_force),
+                            (signals.bending_torque, samples.bending_torque),
+                            (ground_force, samples.ground_force), (tracker.gain, samples.gain),
+                            (signals.error_norm, samples.error_norm),
+                            (signals.length_ref, samples.link_length_ref),
+                            (samples.gait_a_now, samples.gait_a),
+                            (state.schedule.frequency, samples.frequency),
+                            (samples.slope_deg_now, samples.slope_deg)), samples)
     if not (all_finite(x) and all_finite(v) and all_finite(tracker.gain)
             and all_finite(signals.axial_force) and all_finite(signals.bending_torque)
             and all_finite(ground_force)):
@@ -722,39 +711,39 @@ def planar_frequency(scenario: Scenario) -> float:
 PLANAR = register_body(PlanarBody())
 
 
-@body_part(body_control_into, readings_are(PlanarSignals, 3, in_state=True))
+@body_part("control_into", readings_are(PlanarSignals, 3, in_state=True))
 def _planar_control(t, x, v, state, settings):
     planar_control_into(t, x, v, state.schedule, state.bending, state.tracker, state.signals,
                         settings.dt, settings.controlled, False)
 
 
 # compiled apart, called once a step: inlined, the snake's ODE loop ran about 20 % slower
-@body_part(body_physics_step, readings_are(PlanarSignals, 1), inline="never")
+@body_part("physics_step", readings_are(PlanarSignals, 1), inline="never")
 def _planar_body_step(physics_state, signals, terrain, ground_force):
     return planar_physics_step(physics_state, signals.axial_force, signals.bending_torque,
                                terrain.sin_slope, terrain.cos_slope, ground_force)
 
 
-@body_part(body_loads_into, readings_are(PlanarSignals, 1))
+@body_part("loads_into", readings_are(PlanarSignals, 1))
 def _planar_loads(ground_force, signals, dt, loads):
     planar_loads_into(ground_force, signals, dt, loads)
 
 
-@body_part(body_maxima_into, readings_are(PlanarSignals, 1))
+@body_part("maxima_into", readings_are(PlanarSignals, 1))
 def _planar_maxima(ground_force, signals, gain, maxima):
     planar_maxima_into(ground_force, signals, gain, maxima)
 
 
-@body_part(body_slip_into, positions_are(3))
+@body_part("slip_into", positions_are(3))
 def _planar_slip(x, slip):
     planar_slip_into(x, slip)
 
 
-@body_part(body_mean_advance, positions_are(3))
+@body_part("mean_advance", positions_are(3))
 def _planar_mean_advance(x, worm):
     return mean_of(x[worm, :, 0])
 
 
-@body_part(body_sample_into, readings_are(PlanarSignals, 5, in_state=True))
+@body_part("sample_into", readings_are(PlanarSignals, 5, in_state=True))
 def _planar_sample(t, steps, x, v, ground_force, state, maxima, samples):
     return planar_sample_into(t, steps, x, v, ground_force, state, maxima, samples)
