@@ -141,3 +141,19 @@ def test_the_heading_controller_holds_the_course_across_the_ramp(gain):
     else:
         held = simulate(load("planar_crossing"), "ode", record=False).summary
         assert summary["heading_error_max_deg"] > 2.0 * held["heading_error_max_deg"]
+
+
+def test_the_transition_across_the_ramp_keeps_up_with_the_best_fixed_gait():
+    """planar_crossing's 45 deg slope held for 40 s: every gait at its f_max with the same
+    heading control, against the slip-aware transition; the transition is at least 0.85 x
+    the best fixed gait that holds, along the course, over the last 10 s, and ends in a gait
+    that holds (the study at 80 s / 20 s: 1.00 x, docs/transition.md)."""
+    from mjworm.studies import gaits as study
+
+    sc = load("planar_crossing", ["duration=40"])
+    result = study.study_slope(sc, 45.0, "ode", 10.0)
+    best = study.best_row(result.rows)
+    assert best is not None and best["a"] > 2  # a = 1, 2 slide back on 45 deg
+    assert any(not row["holds"] for row in result.rows)
+    assert result.transition["speed"] >= 0.85 * best["speed"]
+    assert result.transition["holds"]
