@@ -311,3 +311,34 @@ def test_a_planar_frame_is_a_function_of_its_time(worm_run) -> None:
     with video.TrajectoryRenderer(worm_run.scenario, worm_run.trajectory, options) as r:
         for t, frame in reversed(frames):
             np.testing.assert_array_equal(r.frame(t), frame)
+
+
+def test_the_video_draws_the_course_the_heading_controller_holds():
+    """planar_crossing's frames carry the course as a line on the ground (a capsule in the
+    course's direction through the start's centre of mass) and name it in the legend."""
+    import math
+
+    from mjworm.core.bodies.planar import straight_positions
+    from mjworm.core.geometry import centre_of_mass
+    from mjworm.sim.run import simulate
+    from mjworm.sim.scenario import load
+    from mjworm.viz import scenes
+    from mjworm.viz.scenes.planar import COURSE_RGBA
+
+    sc = load("planar_crossing", ["duration=1"])
+    scene_of = scenes.of(sc)
+    assert any("course 45 deg" in label for _, label in scene_of.legend_fills)
+    result = simulate(sc, "ode")
+    model = scene_of.video_model()
+    scene = mujoco.MjvScene(model, maxgeom=1000)
+    centres = np.column_stack([result.trajectory["x"][-1, 0] if result.trajectory["x"].ndim == 4
+                               else result.trajectory["x"][-1], np.full(sc.worm.n, 0.1)])
+    scene_of.decorate(scene, model, mujoco.MjData(model), {}, centres, 0.1)
+    course = [scene.geoms[k] for k in range(scene.ngeom)
+              if np.allclose(scene.geoms[k].rgba, COURSE_RGBA)]
+    assert len(course) == 1
+    axis = np.asarray(course[0].mat).reshape(3, 3)[:, 2]  # a capsule's axis is its z
+    assert abs(abs(axis[:2] @ [math.cos(math.pi / 4), math.sin(math.pi / 4)]) - 1) < 1e-6  # float32
+    start = centre_of_mass(straight_positions(sc)[0])
+    offset = np.asarray(course[0].pos)[:2] - start  # its middle lies on the course
+    assert abs(offset @ [-math.sin(math.pi / 4), math.cos(math.pi / 4)]) < 1e-5

@@ -29,7 +29,11 @@ import mujoco
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from mjworm.core.bodies.planar import planar_controlled, planar_frequency
+from mjworm.core.bodies.planar import (
+    planar_controlled,
+    planar_frequency,
+    straight_positions,
+)
 from mjworm.core.geometry import centre_of_mass, heading_frame
 from mjworm.core.loop import scenario_gait
 from mjworm.core.params import Scenario
@@ -38,6 +42,7 @@ from mjworm.viz.draw import (
     FILL_LEGEND,
     LABEL_OFFSET,
     Follower,
+    add_connector,
     code_rgba,
     scheduled_rest,
     segment_codes,
@@ -47,6 +52,8 @@ from mjworm.viz.draw import (
 TOP_CAMERA = "top"
 HEAD_RGBA = (0.70, 0.20, 0.30, 1.0)  # the head point (the model's "head" material)
 POINT_RGBA = (0.85, 0.45, 0.50, 1.0)  # the other points (the model's "segment" material)
+#: The heading controller's course drawn on the ground (the path figure's green).
+COURSE_RGBA = (0.17, 0.63, 0.17, 0.9)
 #: The gait whose points rest and move in turn (the rest-move wave of the line worm).
 REST_MOVE = "wave"
 #: The share of the frame's width or height that the body's extent fills (camera ``top``).
@@ -244,6 +251,9 @@ class PlanarScene:
         #: else the head's and the points' colours.
         self.legend_fills = FILL_LEGEND if self.rest_move else ((HEAD_RGBA, "head"),
                                                                 (POINT_RGBA, "point"))
+        if scenario.steering.enabled:  # the course line of decorate
+            course = math.degrees(scenario.steering.target_rad(scenario.worm))
+            self.legend_fills = (*self.legend_fills, (COURSE_RGBA, f"line: course {course:g} deg"))
 
     def video_model(self) -> mujoco.MjModel:
         """The model a video shows: the chain on the ramp's plane."""
@@ -271,7 +281,21 @@ class PlanarScene:
 
     def decorate(self, scene: mujoco.MjvScene, model: mujoco.MjModel, data: mujoco.MjData,
                  state: Mapping, centres: np.ndarray, radius: float) -> None:
-        """Nothing besides the rings (no spikes)."""
+        """Besides the rings (no spikes): the heading controller's course, a thin line on the
+        ground from the start's centre of mass to a body length past the body's now."""
+        steering = self.scenario.steering
+        if not steering.enabled:
+            return
+        course = steering.target_rad(self.scenario.worm)
+        along = np.array([math.cos(course), math.sin(course)])
+        start = centre_of_mass(straight_positions(self.scenario)[0])
+        length = (self.scenario.worm.n - 1) * self.scenario.worm.rest_length
+        reach = max(0.0, float((centre_of_mass(centres[:, :2]) - start) @ along)) + length
+        ground = float(np.min(centres[:, 2])) - radius
+        end = start + reach * along
+        add_connector(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.12 * radius,
+                      np.array([start[0], start[1], ground]),
+                      np.array([end[0], end[1], ground]), np.asarray(COURSE_RGBA, np.float32))
 
     def mark_offsets(self, centres: np.ndarray, model: mujoco.MjModel, data: mujoco.MjData,
                      radius: float) -> np.ndarray:
