@@ -16,6 +16,7 @@ import argparse
 import json
 from pathlib import Path
 
+from mjworm.errors import SimulationDiverged
 from mjworm.sim.scenario import load
 from mjworm.studies import gaits as study
 
@@ -24,7 +25,8 @@ CASES = (
     ("planar_crossing", ()),
     ("heading 30 deg", ("worm.heading_deg=30",)),
     ("heading 60 deg", ("worm.heading_deg=60",)),
-    ("mu_lateral 1", ("ground.mu_lateral=1.0",)),
+    # at the scenario's dt a fixed gait's gain passes the explicit step's limit at 45 deg
+    ("mu_lateral 1, dt 2.5e-5", ("ground.mu_lateral=1.0", "integration.dt=2.5e-5")),
     ("slopes 20 -> 35 deg", ("ramp.slope_deg=20",
                              "ramp.changes=[{at_mean_distance = 10.0, slope_deg = 35.0}]")),
 )
@@ -38,7 +40,13 @@ def main() -> None:
     rows = []
     for label, overrides in CASES:
         sc = load("planar_crossing", list(overrides))
-        for result in study.study(sc, args.backend).slopes:
+        try:
+            slopes = study.study(sc, args.backend).slopes
+        except SimulationDiverged as exc:  # a gait of the batch, or the transition, diverged
+            print(f"{label:<22} diverged: {exc}", flush=True)
+            rows.append({"case": label, "error": str(exc)})
+            continue
+        for result in slopes:
             best = study.best_row(result.rows)
             moving = result.transition
             ratio = moving["speed"] / best["speed"] if best else float("nan")
