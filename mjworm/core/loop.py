@@ -823,7 +823,7 @@ class Body(Protocol):
     bends: bool  # its joints bend (bending torques, their maxima)
     own_keys: tuple[str, ...]  # the keys it alone reads ("section.name"), refused elsewhere
     min_points: int  # the fewest points it needs
-    #: what it cannot do (a study, a task: "ranking", "bending"), each with why
+    #: what it cannot do (a study: "ranking"), each with why
     lacks: dict[str, str]
 
     def check(self, scenario: Scenario) -> None:

@@ -92,7 +92,6 @@ class BendingWave(NamedTuple):
     steer_limit: float  # rad, the largest offset it adds
     steer_torque: float  # N m per rad of offset: -k_b, the muscle torques' steering
     settle_time: float  # s, from when the heading error counts
-    steer_offset: np.ndarray  # rad, the offset it adds now, per chain (B,)
     heading_error_max: np.ndarray  # rad, the largest |error| after settle_time, per chain (B,)
 
 
@@ -204,14 +203,12 @@ def wrapped(angle: float) -> float:
 @kernel(inline="always")
 def steer_offset_into(t: float, x: np.ndarray, wave: BendingWave, b: int) -> float:
     """rad, the heading controller's offset of chain ``b`` (positions x (N, 2)) at time ``t``:
-    ``clip(gain * (target - heading), +-limit)``; it notes the offset and, after the settle
-    time, the largest heading error."""
+    ``clip(gain * (target - heading), +-limit)``; after the settle time it notes the largest
+    heading error."""
     error = wrapped(wave.steer_target - heading_of(x))
     if t >= wave.settle_time:
         wave.heading_error_max[b] = max(wave.heading_error_max[b], abs(error))
-    steer = min(max(wave.steer_gain * error, -wave.steer_limit), wave.steer_limit)
-    wave.steer_offset[b] = steer
-    return steer
+    return min(max(wave.steer_gain * error, -wave.steer_limit), wave.steer_limit)
 
 
 @kernel
@@ -539,7 +536,7 @@ class PlanarBody:
             steer_gain=float(steering.gain), steer_limit=float(steering.max_offset),
             steer_torque=-worm.bending_stiffness,
             settle_time=steering.settle_periods / frequency,
-            steer_offset=np.zeros(batch), heading_error_max=np.zeros(batch))
+            heading_error_max=np.zeros(batch))
 
     def sample_shapes(self, batch: int, n: int) -> dict[str, tuple[tuple[int, ...], type]]:
         """Each of :data:`PLANAR_SAMPLE_FIELDS`' shape per sample and dtype (int64 for
@@ -648,8 +645,9 @@ def _course_fields(scenario: Scenario, loop: ClosedLoop, worm: int, x0: np.ndarr
     heading controller, its course: the target, the largest heading error after settling,
     the centre of mass's drift across the course (m, to the left) and its speeds along and
     across it over the speed window (m/s; NaN when the run ended before the window)."""
-    fields: dict[str, Any] = {"heading_start_deg": math.degrees(heading_of(x0)),
-                              "heading_end_deg": math.degrees(heading_of(xw))}
+    heading = heading_of.py_func  # the kernel's arithmetic, without compiling it for Python
+    fields: dict[str, Any] = {"heading_start_deg": math.degrees(heading(x0)),
+                              "heading_end_deg": math.degrees(heading(xw))}
     steering = scenario.steering
     course: dict[str, Any] = dict.fromkeys(("course_deg", "heading_error_max_deg",
                                             "course_drift", "course_speed",

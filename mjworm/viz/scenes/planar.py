@@ -251,9 +251,15 @@ class PlanarScene:
         #: else the head's and the points' colours.
         self.legend_fills = FILL_LEGEND if self.rest_move else ((HEAD_RGBA, "head"),
                                                                 (POINT_RGBA, "point"))
-        if scenario.steering.enabled:  # the course line of decorate
-            course = math.degrees(scenario.steering.target_rad(scenario.worm))
-            self.legend_fills = (*self.legend_fills, (COURSE_RGBA, f"line: course {course:g} deg"))
+        #: The heading controller's course, drawn by :meth:`decorate`: its start (the first
+        #: centre of mass) and unit direction (2,) each; None without steering.
+        self.course: tuple[np.ndarray, np.ndarray] | None = None
+        if scenario.steering.enabled:
+            course = scenario.steering.target_rad(scenario.worm)
+            self.course = (centre_of_mass(straight_positions(scenario)[0]),
+                           np.array([math.cos(course), math.sin(course)]))
+            self.legend_fills = (*self.legend_fills,
+                                 (COURSE_RGBA, f"line: course {math.degrees(course):g} deg"))
 
     def video_model(self) -> mujoco.MjModel:
         """The model a video shows: the chain on the ramp's plane."""
@@ -283,12 +289,9 @@ class PlanarScene:
                  state: Mapping, centres: np.ndarray, radius: float) -> None:
         """Besides the rings (no spikes): the heading controller's course, a thin line on the
         ground from the start's centre of mass to a body length past the body's now."""
-        steering = self.scenario.steering
-        if not steering.enabled:
+        if self.course is None:
             return
-        course = steering.target_rad(self.scenario.worm)
-        along = np.array([math.cos(course), math.sin(course)])
-        start = centre_of_mass(straight_positions(self.scenario)[0])
+        start, along = self.course
         length = (self.scenario.worm.n - 1) * self.scenario.worm.rest_length
         reach = max(0.0, float((centre_of_mass(centres[:, :2]) - start) @ along)) + length
         ground = float(np.min(centres[:, 2])) - radius
